@@ -731,3 +731,49 @@ def test_every_single_mutation_of_the_paper_scenario():
             _check_mutant("paper", data, [_dotted(path)])
             count += 1
     assert count >= 400
+
+
+# ---------------------------------------------------------------------------
+# from_data: an already-parsed scenario, the same checks and messages
+# ---------------------------------------------------------------------------
+
+
+def test_from_data_equals_loads_text_and_keeps_its_messages():
+    """from_data on tomllib's dict gives the scenario loads_text gives, and the same message for a bad value."""
+    from zerog.scenario import from_data
+
+    text = builtin_path("paper").read_text(encoding="utf-8")
+    data = tomllib.loads(text)
+    a, b = loads_text(text, file="p.toml"), from_data(data, file="p.toml")
+    assert (a.arm.n, a.field, a.method, a.compare, a.crosscheck) == (b.arm.n, b.field, b.method, b.compare, b.crosscheck)
+    assert (a.t == b.t).all()
+    bad = copy.deepcopy(data)
+    bad["field"]["unloading_error"] = 1.5
+    with pytest.raises(ScenarioError) as e1:
+        loads_text(text.replace("unloading_error = -0.005", "unloading_error = 1.5"), file="p.toml")
+    with pytest.raises(ScenarioError) as e2:
+        from_data(bad, file="p.toml", lines=key_lines(text))
+    assert str(e1.value) == str(e2.value)
+    assert str(e2.value).startswith("p.toml:")  # the line is there when lines are given
+    with pytest.raises(ScenarioError) as e3:
+        from_data(bad, file="p.toml")
+    assert str(e3.value).startswith("p.toml: field.unloading_error = 1.5: expected a number > -1 and < 1")
+    assert data["field"]["unloading_error"] == -0.005  # the caller's dict is not modified
+
+
+def test_from_data_accepts_numpy_scalars_and_tuples_and_refuses_other_objects():
+    import numpy as np
+
+    from zerog.scenario import from_data
+
+    data = tomllib.loads(builtin_path("paper").read_text(encoding="utf-8"))
+    data["field"]["unloading_error"] = np.float64(-0.01)
+    data["trajectory"]["samples"] = np.int64(101)
+    data["trajectory"]["q0_deg"] = (-50.0, 40.0, -100.0)
+    sc = from_data(data)
+    assert sc.field.unloading_error == -0.01 and sc.t.size == 101
+    data["field"]["unloading_error"] = object()
+    with pytest.raises(ScenarioError, match=r"^<data>: field.unloading_error = object: expected a TOML value"):
+        from_data(data)
+    with pytest.raises(ScenarioError, match="expected a table of scenario keys"):
+        from_data([1, 2])

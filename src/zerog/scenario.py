@@ -28,6 +28,7 @@ The default scenario, ``paper``, ships inside the package
 
 from __future__ import annotations
 
+import datetime
 import difflib
 import json
 import math
@@ -50,6 +51,7 @@ __all__ = [
     "ScenarioError",
     "load",
     "loads_text",
+    "from_data",
     "builtin_scenarios",
     "builtin_path",
     "describe",
@@ -1151,6 +1153,8 @@ def loads_text(text: str, *, file: str = "<text>", base: str | Path | None = Non
 
     ``file`` names it in messages; ``base`` is the folder relative paths in it
     are resolved against (the scenario file's folder; default: the current one).
+    The text is parsed with :mod:`tomllib`, then validated by :func:`from_data`
+    with the line of every key.
     """
     if "\x00" in text:
         raise ScenarioError(f"{file}: holds binary data (NUL bytes), not TOML text; expected a TOML scenario file",
@@ -1161,7 +1165,60 @@ def loads_text(text: str, *, file: str = "<text>", base: str | Path | None = Non
         raise _toml_error(text, file, e) from None
     except RecursionError:
         raise ScenarioError(f"{file}: invalid TOML: arrays or tables nested too deeply", file=file) from None
-    r = _Reader(file, key_lines(text))
+    return from_data(data, file=file, base=base, lines=key_lines(text))
+
+
+#: Deepest nesting of tables and lists :func:`from_data` accepts (a scenario needs 4).
+MAX_DEPTH = 32
+_SCALARS = (bool, int, float, str, datetime.date, datetime.time)  # datetime.datetime is a date
+
+
+def _plain(v, key: str, file: str, depth: int = 0):
+    """A copy of ``v`` holding TOML's types only: tuples become lists, NumPy scalars Python numbers."""
+    if depth > MAX_DEPTH:
+        raise ScenarioError(f"{file}: {key or 'the scenario'}: nested more than {MAX_DEPTH} deep; expected a "
+                            "scenario's tables and lists", file=file, key=key)
+    if isinstance(v, _SCALARS):
+        return v
+    if isinstance(v, np.generic) and isinstance(v.item(), (bool, int, float)):
+        return v.item()
+    if isinstance(v, dict):
+        out = {}
+        for k, x in v.items():
+            if not isinstance(k, str):
+                raise ScenarioError(f"{file}: {key or 'the scenario'}: has the key {k!r}, which is not text; "
+                                    "expected text keys, as in TOML", file=file, key=key)
+            out[k] = _plain(x, f"{key}.{k}" if key else k, file, depth + 1)
+        return out
+    if isinstance(v, (list, tuple)):
+        return [_plain(x, f"{key}[{i}]", file, depth + 1) for i, x in enumerate(v, start=1)]
+    raise ScenarioError(f"{file}: {key or 'the scenario'} = {type(v).__name__}: expected a TOML value (a number, "
+                        "a text, true or false, a date, a list or a table)", file=file, key=key)
+
+
+def from_data(data: dict, *, file: str = "<data>", base: str | Path | None = None,
+              lines: dict[str, int] | None = None) -> Scenario:
+    """Validate an already-parsed scenario (the dict :func:`tomllib.loads` returns).
+
+    The same checks and messages as :func:`loads_text`; ``file`` names the
+    scenario in them, ``base`` is the folder relative paths (``run.out``) are
+    resolved against, and ``lines`` maps dotted keys to 1-based lines (as
+    :func:`key_lines` gives) so messages can say ``FILE:LINE:``. A study
+    varies keys on the dict and calls this for each variant; ``data`` is not
+    modified. Besides TOML's own types, tuples (as lists) and NumPy scalars
+    (as Python numbers) are accepted.
+
+    >>> import tomllib
+    >>> d = tomllib.loads(builtin_path("paper").read_text())
+    >>> d["field"]["unloading_error"] = -0.01
+    >>> from_data(d).field.unloading_error
+    -0.01
+    """
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{file}: is a {type(data).__name__}; expected a table of scenario keys (a dict)",
+                            file=file)
+    data = _plain(data, "", file)
+    r = _Reader(file, dict(lines) if lines else {})
     if not data:
         where = builtin_path("paper")
         raise ScenarioError(f"{file}: holds no settings; expected a scenario with [arm], [field] and [trajectory] "
@@ -1170,7 +1227,7 @@ def loads_text(text: str, *, file: str = "<text>", base: str | Path | None = Non
     if file.startswith("builtin:"):
         default_name = file.split(":", 1)[1]
     else:
-        default_name = "scenario" if file == "<text>" else Path(file).stem
+        default_name = "scenario" if file in ("<text>", "<data>") else Path(file).stem
     name = r.string(data, "name", default=default_name)
     if (not name.strip() or any(c in name for c in "/\\:") or name in (".", "..") or len(name) > 100
             or any(ord(c) < 32 for c in name)):
