@@ -15,6 +15,10 @@ dynamics is reused:
   suspension point, carrying the device's added mass M_k (comoving model), and
   the unloading force (1 + δ)(m_k + M_k)·g applied there through
   ``xfrc_applied`` (at that body's centre of mass, so with no moment);
+- the field's numbers (δ, g, M_k, the suspended links and their points) are
+  read from the field's own attributes and the force is written out here
+  (:func:`unloading_forces`), not taken from :func:`zerog.fields.loads`, which
+  the model uses: an error there shows up as a cross-check failure;
 - gravity in ``opt.gravity``; no geoms, so no contacts; no joint damping,
   armature or friction.
 
@@ -35,7 +39,7 @@ from ..arm import Arm
 from ..errors import ZerogError
 from ..fields import Field, Offload, Orbit, loads
 
-__all__ = ["MujocoArm", "add_arm", "build", "inverse", "forward", "POINT_INERTIA", "CrosscheckError"]
+__all__ = ["MujocoArm", "add_arm", "build", "inverse", "forward", "unloading_forces", "POINT_INERTIA", "CrosscheckError"]
 
 #: Smallest principal moment (kg·m²) and mass (kg) given to bodies MuJoCo would
 #: otherwise refuse (point masses, massless links). Their effect on the joint
@@ -124,6 +128,31 @@ def add_arm(spec, arm: Arm, *, joint_damping: bool = False) -> list:
     return bodies
 
 
+def unloading_forces(arm: Arm, field: Field) -> list[tuple[int, tuple[float, float, float], float, float]]:
+    """Each suspended link's unloading device, from the field's own parameters.
+
+    Returns one ``(k, point, M_k, F_k)`` per suspended link k (0-based): the
+    suspension point in link frame k (m; the link's centre of mass unless the
+    field gives one), the device's added mass M_k (kg) and the cable's upward
+    force F_k = (1 + δ)·(m_k + M_k)·g (N), m_k the link's own mass. Written
+    out from the paper's definition of the compound field, independently of
+    :func:`zerog.fields.loads`. Empty for :class:`~zerog.Orbit` and
+    :class:`~zerog.Ground`.
+    """
+    if not isinstance(field, Offload):
+        return []
+    delta, g = field.unloading_error, field.g
+    suspended = range(arm.n) if field.suspended is None else field.suspended
+    out = []
+    for k in sorted(suspended):
+        m_k = arm.links[k].mass
+        M_k = field.added_mass[k]
+        given = None if field.points is None else field.points[k]
+        point = tuple(float(c) for c in (arm.links[k].com if given is None else given))
+        out.append((k, point, float(M_k), (1.0 + delta) * (m_k + M_k) * g))
+    return out
+
+
 def build(arm: Arm, field: Field, *, timestep: float = 1e-3) -> MujocoArm:
     """Build and compile the MuJoCo model of ``arm`` in ``field`` with ``MjSpec``.
 
@@ -136,8 +165,10 @@ def build(arm: Arm, field: Field, *, timestep: float = 1e-3) -> MujocoArm:
     """
     import mujoco
 
-    ld = loads(arm, field)  # resolves and validates the field against the arm (no dynamics)
-    if isinstance(field, Offload) and field.added_mass_model == "vertical" and np.any(ld.vmass > 0):
+    # Only to validate the field against the arm (same messages as the model); none of its numbers is used here.
+    loads(arm, field)
+    devices = unloading_forces(arm, field)
+    if isinstance(field, Offload) and field.added_mass_model == "vertical" and any(M > 0 for _, _, M, _ in devices):
         raise CrosscheckError(
             "the MuJoCo cross-check supports the 'comoving' added-mass model only; the 'vertical' model "
             "(a balance beam reflecting inertia along the cable) is cross-checked with the rig"
@@ -149,21 +180,15 @@ def build(arm: Arm, field: Field, *, timestep: float = 1e-3) -> MujocoArm:
     g = 0.0 if isinstance(field, Orbit) else field.g
     spec.option.gravity = [0.0, 0.0, -g]
 
-    suspended = set()
-    if isinstance(field, Offload):
-        suspended = set(range(arm.n)) if field.suspended is None else set(field.suspended)
+    bodies = add_arm(spec, arm)
     device_bodies = []
-    for k, body in enumerate(add_arm(spec, arm)):
-        if k in suspended:
-            lk = arm.links[k]
-            pt = np.array(lk.com) if field.points is None or field.points[k] is None else np.array(field.points[k])
-            dev = body.add_body(name=f"device{k + 1}", pos=pt)
-            dev.explicitinertial = True
-            M = field.added_mass[k]
-            dev.mass = M if M > 0 else POINT_INERTIA
-            dev.ipos = [0.0, 0.0, 0.0]
-            dev.fullinertia = [POINT_INERTIA] * 3 + [0.0] * 3
-            device_bodies.append((f"device{k + 1}", float(ld.lift[k])))
+    for k, point, M, F in devices:
+        dev = bodies[k].add_body(name=f"device{k + 1}", pos=list(point))
+        dev.explicitinertial = True
+        dev.mass = M if M > 0 else POINT_INERTIA
+        dev.ipos = [0.0, 0.0, 0.0]
+        dev.fullinertia = [POINT_INERTIA] * 3 + [0.0] * 3
+        device_bodies.append((f"device{k + 1}", F))
     model = spec.compile()
     ids = tuple(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name) for name, _ in device_bodies)
     return MujocoArm(model, spec, arm, ids, tuple(f for _, f in device_bodies))
