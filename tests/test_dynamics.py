@@ -318,8 +318,9 @@ def test_vertical_added_mass_only_adds_vertical_inertia(rng):
 
 
 def test_massless_distal_chain_is_singular():
+    """Link 2 has no mass: joint 2 moves nothing (M's second LDLᵀ pivot is 0), and the message names joint 2."""
     arm = Arm([Link(a=1.0, mass=1.0, com=(-0.5, 0, 0)), Link(a=1.0, mass=0.0)])
-    with pytest.raises(zerog.SingularMassMatrixError, match="some joint moves"):
+    with pytest.raises(zerog.SingularMassMatrixError, match="joint 2 moves"):
         zerog.forward_dynamics(arm, Ground(), [0.1, 0.2], [0, 0], [0, 0])
 
 

@@ -13,7 +13,16 @@ Importing zerog loads only numpy.
 from .arm import WAIVABLE_CHECKS, Arm, Link, arm_from_rows
 from .arms import CATALOGUE, get_arm, paper_angles, dh_angles, paper_arm, paper_eq1_3, paper_eq5, paper_ik, puma560, ur5
 from .errors import (
+    ArgumentError,
     ArmError,
+    CrosscheckError,
+    CrosscheckFailure,
+    ExportError,
+    NameLookupError,
+    OptionError,
+    RigError,
+    SimulationError,
+    StructureMismatchError,
     DynamicsError,
     IntegrationError,
     JointLimitError,
@@ -103,4 +112,13 @@ __all__ = [
     "UnreachableError",
     "SingularTargetError",
     "SingularityWarning",
+    "ArgumentError",
+    "OptionError",
+    "NameLookupError",
+    "SimulationError",
+    "RigError",
+    "CrosscheckError",
+    "CrosscheckFailure",
+    "ExportError",
+    "StructureMismatchError",
 ]

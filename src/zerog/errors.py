@@ -1,16 +1,35 @@
 """The errors zerog raises on purpose.
 
 Every error zerog raises deliberately derives from :class:`ZerogError`, so a
-caller can catch all of them in one place; each also derives from the builtin
-exception a Python user would expect (``ValueError`` for a bad value), so
-``except ValueError`` keeps working.
+caller can catch all of them in one place. :class:`ZerogError` is itself a
+``ValueError`` (bad input is the usual cause), and some classes also derive
+from the builtin a Python user would expect there (``ArithmeticError`` for the
+dynamics, ``OSError`` for output files, ``TypeError`` for an argument of the
+wrong kind, ``KeyError`` for an unknown name), so ``except ValueError`` and
+those keep working.
+
+This module is the one home of zerog's error classes; the modules that raised
+some of them first re-export them (``zerog.fields.FieldError``,
+``zerog.rig.RigError``, ``zerog.crosscheck.mujoco.CrosscheckError``,
+``zerog.export.ExportError``, ``zerog.dynamics.lagrange.StructureMismatchError``),
+so older imports keep working. A new error class goes here, deriving from
+:class:`ZerogError`.
 """
 
 from __future__ import annotations
 
 __all__ = [
     "ZerogError",
+    "ArgumentError",
+    "OptionError",
+    "NameLookupError",
     "ArmError",
+    "FieldError",
+    "StructureMismatchError",
+    "RigError",
+    "CrosscheckError",
+    "CrosscheckFailure",
+    "ExportError",
     "ShapeError",
     "IKError",
     "UnreachableError",
@@ -19,6 +38,7 @@ __all__ = [
     "DynamicsError",
     "SingularMassMatrixError",
     "IntegrationError",
+    "SimulationError",
     "NonFiniteError",
     "TrajectoryError",
     "JointLimitError",
@@ -27,8 +47,30 @@ __all__ = [
 ]
 
 
-class ZerogError(Exception):
-    """Base of every error zerog raises on purpose."""
+class ZerogError(ValueError):
+    """Base of every error zerog raises on purpose (a ``ValueError``)."""
+
+
+class ArgumentError(ZerogError, TypeError):
+    """An argument of the wrong kind: a string where a :class:`zerog.Arm` is needed, an unknown keyword, ...
+
+    Also a ``TypeError``, as Python raises for an unexpected keyword argument.
+    """
+
+
+class OptionError(ZerogError):
+    """An option names no choice the function knows (``method='bogus'``, ``convention='dh'``, ...)."""
+
+
+class NameLookupError(ZerogError, KeyError):
+    """A name (a parameter, a symbol) that the object does not have.
+
+    Also a ``KeyError``; unlike a plain ``KeyError``, ``str(err)`` is the
+    message itself, without quotes.
+    """
+
+    def __str__(self) -> str:
+        return ZerogError.__str__(self)
 
 
 class ArmError(ZerogError, ValueError):
@@ -101,8 +143,16 @@ class IntegrationError(DynamicsError):
         self.partial = partial
 
 
+class SimulationError(ZerogError, ValueError):
+    """A simulation's own arguments are invalid: sample times, time span, t_eval, gains, integrator method."""
+
+
 class NonFiniteError(ZerogError, ValueError):
-    """An input array holds NaN or inf where finite numbers are needed."""
+    """An input array holds NaN or inf where finite numbers are needed, or finite inputs gave NaN or inf.
+
+    The second case is an overflow: finite but huge inputs (q̇ = 1e200) whose
+    torques or accelerations exceed the floating-point range.
+    """
 
 
 class SingularMassMatrixError(DynamicsError):
@@ -181,3 +231,37 @@ class OutputError(ZerogError, OSError):
     def __init__(self, message: str, *, path: str = ""):
         super().__init__(message)
         self.path = path
+
+
+class FieldError(ZerogError, ValueError):
+    """A field description is invalid, or does not fit the arm it is used with."""
+
+
+class StructureMismatchError(FieldError):
+    """Parameters were asked of a CompiledDynamics for an arm/field of another structure."""
+
+
+class RigError(ZerogError, ValueError):
+    """A rig description is invalid or does not fit the arm."""
+
+
+class CrosscheckError(ZerogError, ValueError):
+    """The arm or field cannot be represented in the independent engine."""
+
+
+class CrosscheckFailure(ZerogError, ArithmeticError):
+    """A cross-check disagreed beyond its stated tolerance: the result is not to be trusted.
+
+    Attributes
+    ----------
+    checks : tuple of str
+        The names of the failed checks (as in ``summary.json``'s ``checks``).
+    """
+
+    def __init__(self, message: str, *, checks: tuple = ()):
+        super().__init__(message)
+        self.checks = tuple(checks)
+
+
+class ExportError(ZerogError, ValueError):
+    """The arm cannot be written in the requested format, or the format is unknown."""

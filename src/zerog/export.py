@@ -79,7 +79,7 @@ from typing import Sequence
 import numpy as np
 
 from .arm import Arm
-from .errors import ZerogError
+from .errors import ExportError, ShapeError
 
 __all__ = [
     "FORMATS",
@@ -101,10 +101,6 @@ FORMATS = ("urdf", "mjcf")
 MUJOCO_MASS_FLOOR = 1e-12
 
 
-class ExportError(ZerogError, ValueError):
-    """The arm cannot be written in the requested format, or the format is unknown."""
-
-
 # ---- rotations ---------------------------------------------------------------
 
 
@@ -124,7 +120,7 @@ def rpy_to_matrix(rpy) -> np.ndarray:
     """
     rpy = np.asarray(rpy, dtype=float)
     if rpy.shape[-1:] != (3,):
-        raise ValueError(f"rpy has shape {rpy.shape}; expected (..., 3) angles (roll, pitch, yaw) in rad")
+        raise ShapeError(f"rpy has shape {rpy.shape}; expected (..., 3) angles (roll, pitch, yaw) in rad")
     cr, sr = np.cos(rpy[..., 0]), np.sin(rpy[..., 0])
     cp, sp = np.cos(rpy[..., 1]), np.sin(rpy[..., 1])
     cy, sy = np.cos(rpy[..., 2]), np.sin(rpy[..., 2])
@@ -159,7 +155,7 @@ def matrix_to_rpy(R) -> np.ndarray:
     """
     R = np.asarray(R, dtype=float)
     if R.shape[-2:] != (3, 3):
-        raise ValueError(f"R has shape {R.shape}; expected (..., 3, 3) rotation matrices")
+        raise ShapeError(f"R has shape {R.shape}; expected (..., 3, 3) rotation matrices")
     roll = np.arctan2(R[..., 2, 1], R[..., 2, 2])
     cr, sr = np.cos(roll), np.sin(roll)
     # R·Rx(roll)ᵀ = Rz(yaw)·Ry(pitch); its y column is (-sin yaw, cos yaw, 0).
@@ -425,7 +421,7 @@ def export(arm: Arm, fmt: str, **kwargs) -> str:
     >>> export(zerog.paper_arm(), "step")
     Traceback (most recent call last):
     ...
-    zerog.export.ExportError: unknown export format 'step'; expected one of 'urdf', 'mjcf'
+    zerog.errors.ExportError: unknown export format 'step'; expected one of 'urdf', 'mjcf'
     """
     key = fmt.lower() if isinstance(fmt, str) else fmt
     if key == "urdf":

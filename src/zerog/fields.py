@@ -36,16 +36,12 @@ from typing import Literal
 import numpy as np
 
 from .arm import Arm
-from .errors import ZerogError
+from .errors import FieldError
 
 __all__ = ["Orbit", "Ground", "Offload", "Field", "Loads", "loads", "FieldError", "G_STANDARD"]
 
 #: Standard gravity used when none is given, m/s² (DESIGN.md: g = 9.81 unless set).
 G_STANDARD = 9.81
-
-
-class FieldError(ZerogError, ValueError):
-    """A field description is invalid, or does not fit the arm it is used with."""
 
 
 def _number(value, what: str, unit: str = "", *, lo: float | None = None, lo_open: bool = False, hi: float | None = None, hi_open: bool = False) -> float:

@@ -15,6 +15,7 @@ import numpy as np
 
 from .arm import Arm
 from .errors import NonFiniteError, ShapeError, SingularityWarning, UnreachableError
+from .validate import require_arm
 
 __all__ = [
     "link_transforms",
@@ -32,6 +33,8 @@ __all__ = [
 
 def as_joint_array(arm: Arm, q, what: str = "q") -> np.ndarray:
     """``q`` as a float array of shape (..., n); a ShapeError or NonFiniteError says what was expected."""
+    if type(arm) is not Arm:
+        require_arm(arm)
     try:
         arr = np.asarray(q, dtype=float)
     except (TypeError, ValueError):

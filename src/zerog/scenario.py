@@ -1107,7 +1107,7 @@ def _run_section(r: _Reader, data: dict, base: Path | None):
 
 def _check_mass_matrix(r: _Reader, arm: Arm, field: Field, traj, t: np.ndarray, data: dict) -> None:
     """The forward runs need M(q) positive definite along the motion: check it at (up to 2001 of) the samples."""
-    from .dynamics import forward_dynamics, mass_matrix
+    from .dynamics import forward_dynamics, mass_matrix, singular_joint
 
     ts = t if t.size <= 2001 else np.unique(np.concatenate([t[:: max(1, t.size // 2000)], t[-1:]]))
     q = traj(ts)[0]
@@ -1117,20 +1117,8 @@ def _check_mass_matrix(r: _Reader, arm: Arm, field: Field, traj, t: np.ndarray, 
         return
     except SingularMassMatrixError:
         pass
-    M = mass_matrix(arm, field, q)  # (K, n, n)
-    K, n = q.shape
-    # LDLᵀ pivots per sample, relative to the largest: the first tiny one names the joint
-    d = np.zeros((K, n))
-    L = np.zeros((K, n, n))
-    for j in range(n):
-        d[:, j] = M[:, j, j] - np.einsum("km,km,km->k", L[:, j, :j], L[:, j, :j], d[:, :j])
-        for i in range(j + 1, n):
-            dj = np.where(np.abs(d[:, j]) > 0, d[:, j], np.inf)
-            L[:, i, j] = (M[:, i, j] - np.einsum("km,km,km->k", L[:, i, :j], L[:, j, :j], d[:, :j])) / dj
-    scale = np.maximum(np.max(np.abs(d), axis=1, keepdims=True), 1e-300)
-    ratio = d / scale
-    k = int(np.argmin(np.min(ratio, axis=1)))
-    j = int(np.argmin(ratio[k]))
+    s = singular_joint(mass_matrix(arm, field, q))  # the first joint with (almost) nothing to move
+    k, j, pivot = (s.sample[0], s.joint, s.pivot) if s is not None else (0, arm.n - 1, 0.0)
     arm_sec = data.get("arm", {}) if isinstance(data.get("arm"), dict) else {}
     if "links" in arm_sec:
         key = f"arm.links[{j + 1}].mass"
@@ -1142,7 +1130,7 @@ def _check_mass_matrix(r: _Reader, arm: Arm, field: Field, traj, t: np.ndarray, 
         key, present, value = "arm", False, None
     unit = "kg·m²" if arm.links[j].revolute else "kg"
     problem = (f"the mass matrix is singular at t = {ts[k]:g} s: joint {j + 1} moves (almost) no mass or inertia "
-               f"(pivot {d[k, j]:.3g} {unit}); expected mass or inertia on link {j + 1} or beyond"
+               f"(pivot {pivot:.3g} {unit}); expected mass or inertia on link {j + 1} or beyond"
                + (f", away from the joint {j + 1} axis" if arm.links[j].revolute else ""))
     head = f"{key} = {show_value(value)}" if present else (f"{key} (not given, so 0)" if key != "arm" else key)
     raise r.make(f"{r.where(key)}{head}: {problem}", key, cls=SingularMassMatrixError)

@@ -11,16 +11,17 @@ SI units throughout; arrays (K, n) along K time samples.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field as dc_field
 from typing import Callable, Protocol
 
 import numpy as np
 
 from .arm import Arm
 from .dynamics import TorqueParts, decompose, forward_dynamics, inverse_dynamics, mass_matrix, bias_torque, gravity_torque
-from .errors import IntegrationError, ZerogError
+from .errors import IntegrationError, NonFiniteError, ShapeError, SimulationError
 from .fields import Field
 from .kinematics import as_joint_array
+from .validate import numbers, require_arm
 
 __all__ = [
     "Result",
@@ -32,7 +33,12 @@ __all__ = [
     "PD",
     "ComputedTorque",
     "IntegrationError",
+    "SimulationError",
 ]
+
+
+#: The integrators of scipy's ``solve_ivp`` that ``forward(method=...)`` accepts by name.
+IVP_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 
 
 class _Reference(Protocol):
@@ -74,12 +80,14 @@ class Result:
         return self.status == "completed"
 
 
-def _times(t) -> np.ndarray:
-    t = np.asarray(t, dtype=float)
+def _times(t, what: str = "t") -> np.ndarray:
+    t = numbers(t, what, error=SimulationError, unit="s", expected="increasing sample times in s")
     if t.ndim != 1 or t.size == 0:
-        raise ZerogError(f"t has shape {t.shape}; expected a 1-D array of sample times in s")
-    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
-        raise ZerogError("t holds NaN/inf or is not strictly increasing; expected increasing sample times in s")
+        raise SimulationError(f"{what} has shape {t.shape}; expected a 1-D array of sample times in s")
+    if t.size > 1 and not (np.diff(t) > 0).all():
+        k = int(np.flatnonzero(np.diff(t) <= 0)[0])
+        raise SimulationError(f"{what}[{k + 1}] = {float(t[k + 1])!r} s follows {float(t[k])!r} s; expected strictly increasing "
+                              "sample times in s")
     return t
 
 
@@ -94,6 +102,7 @@ def inverse(arm: Arm, field: Field, trajectory: _Reference, t, *, method: str = 
     method : "rnea" or "lagrange" for the total; the parts are Newton–Euler.
     check_limits : raise :class:`~zerog.errors.JointLimitError` if the motion leaves the limits.
     """
+    require_arm(arm)
     t = _times(t)
     if check_limits and hasattr(trajectory, "check_limits"):
         trajectory.check_limits(arm, t)
@@ -140,10 +149,18 @@ class Feedforward:
         return inverse_dynamics(self.arm, self.field, qr, qdr, qddr)
 
 
-def _gain(k, n: int, what: str) -> np.ndarray:
-    arr = np.broadcast_to(np.asarray(k, dtype=float), (n,)).copy()
-    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
-        raise ZerogError(f"{what} = {k!r}; expected finite gains ≥ 0 (scalar or one per joint)")
+def _gain(k, what: str) -> np.ndarray:
+    """A gain checked once, when the controller is built: finite, ≥ 0, a scalar or one value per joint."""
+    want = "finite gains ≥ 0 (scalar or one per joint)"
+    arr = numbers(k, what, error=SimulationError, expected=want)
+    if arr.ndim > 1 or (arr < 0).any():
+        raise SimulationError(f"{what} = {k!r}; expected {want}")
+    return arr
+
+
+def _per_joint_gain(arr: np.ndarray, n: int, what: str) -> np.ndarray:
+    if arr.ndim and arr.shape[0] != n:
+        raise ShapeError(f"{what} has {arr.shape[0]} values; expected a scalar or {n}, one per joint")
     return arr
 
 
@@ -157,11 +174,18 @@ class PD:
     arm: Arm | None = None
     field: Field | None = None
     gravity_compensation: bool = False
+    _gains: tuple = dc_field(init=False, repr=False, default=())
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_gains", (_gain(self.kp, "PD kp"), _gain(self.kd, "PD kd")))
+        if self.gravity_compensation:
+            require_arm(self.arm, "PD arm (needed for gravity_compensation)")
 
     def __call__(self, t, q, qd):
         qr, qdr, _ = self.reference(t)
         n = len(q)
-        tau = _gain(self.kp, n, "PD kp") * (qr - q) + _gain(self.kd, n, "PD kd") * (qdr - qd)
+        kp, kd = self._gains
+        tau = _per_joint_gain(kp, n, "PD kp") * (qr - q) + _per_joint_gain(kd, n, "PD kd") * (qdr - qd)
         if self.gravity_compensation:
             tau = tau + gravity_torque(self.arm, self.field, q)
         return tau
@@ -179,11 +203,18 @@ class ComputedTorque:
     reference: _Reference
     kp: object = 100.0
     kd: object = 20.0
+    _gains: tuple = dc_field(init=False, repr=False, default=())
+
+    def __post_init__(self) -> None:
+        require_arm(self.arm, "ComputedTorque arm")
+        object.__setattr__(self, "_gains", (_gain(self.kp, "ComputedTorque kp"), _gain(self.kd, "ComputedTorque kd")))
 
     def __call__(self, t, q, qd):
         qr, qdr, qddr = self.reference(t)
         n = len(q)
-        v = qddr + _gain(self.kd, n, "ComputedTorque kd") * (qdr - qd) + _gain(self.kp, n, "ComputedTorque kp") * (qr - q)
+        kp, kd = self._gains
+        v = (qddr + _per_joint_gain(kd, n, "ComputedTorque kd") * (qdr - qd)
+             + _per_joint_gain(kp, n, "ComputedTorque kp") * (qr - q))
         h = bias_torque(self.arm, self.field, q, qd) + gravity_torque(self.arm, self.field, q)
         return mass_matrix(self.arm, self.field, q) @ v + h
 
@@ -228,25 +259,39 @@ def forward(arm: Arm, field: Field, q0, qd0, t_span, control: Controller, *, t_e
         The integrator failed or the state blew up; ``err.partial`` holds the
         Result up to the last good sample.
     """
-    from scipy.integrate import solve_ivp
+    from scipy.integrate import OdeSolver, solve_ivp
 
+    require_arm(arm)
     n = arm.n
     q0 = as_joint_array(arm, q0, "q0")
     qd0 = as_joint_array(arm, qd0, "qd0")
-    t0, t1 = (float(x) for x in t_span)
-    if not (math.isfinite(t0) and math.isfinite(t1) and t1 > t0):
-        raise ZerogError(f"t_span = {t_span!r}; expected (t0, t1) with t1 > t0, in s")
+    span = numbers(t_span, "t_span", error=SimulationError, unit="s", expected="(t0, t1) with t1 > t0, in s")
+    if span.shape != (2,) or not span[1] > span[0]:
+        raise SimulationError(f"t_span = {t_span!r}; expected (t0, t1) with t1 > t0, in s")
+    t0, t1 = float(span[0]), float(span[1])
+    if not (isinstance(method, str) and method in IVP_METHODS) and not (isinstance(method, type)
+                                                                       and issubclass(method, OdeSolver)):
+        raise SimulationError(f"method = {method!r}; expected one of scipy's solve_ivp methods "
+                              f"({', '.join(repr(m) for m in IVP_METHODS)}) or an OdeSolver subclass")
+    if t_eval is not None:
+        t_eval = _times(t_eval, "t_eval")
+        if t_eval[0] < t0 or t_eval[-1] > t1:
+            raise SimulationError(f"t_eval spans {float(t_eval[0])!r} … {float(t_eval[-1])!r} s, outside t_span = ({t0!r}, {t1!r}) s; "
+                                  "expected sample times within t_span")
 
     bad_torque: list = []  # first time the controller returned NaN/inf
 
     def rhs(t, y):
         q, qd = y[:n], y[n:]
         tau = np.asarray(control(t, q, qd), dtype=float)
-        if not np.all(np.isfinite(tau)) or not np.all(np.isfinite(y)):
-            if not bad_torque or t < bad_torque[0]:
-                bad_torque[:] = [t]
-            return np.zeros(2 * n)  # hold still: the run is cut at that time below
-        return np.concatenate([qd, forward_dynamics(arm, field, q, qd, tau)])
+        if np.isfinite(tau).all() and np.isfinite(y).all():
+            try:
+                return np.concatenate([qd, forward_dynamics(arm, field, q, qd, tau)])
+            except NonFiniteError:  # finite but huge: overflowed
+                pass
+        if not bad_torque or t < bad_torque[0]:
+            bad_torque[:] = [t]
+        return np.zeros(2 * n)  # hold still: the run is cut at that time below
 
     def blew_up(t, y):
         return blowup - np.max(np.abs(y[n:]))

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..arm import Arm, Link
-from ..errors import ShapeError, SingularityWarning, SingularTargetError, UnreachableError
+from ..errors import ArgumentError, ShapeError, SingularityWarning, SingularTargetError, UnreachableError
 
 __all__ = [
     "PAPER_DEFAULTS",
@@ -83,7 +83,7 @@ def paper_arm(**overrides: float) -> Arm:
     """
     unknown = set(overrides) - set(PAPER_DEFAULTS)
     if unknown:
-        raise TypeError(
+        raise ArgumentError(
             f"paper_arm() got unknown parameter(s) {sorted(unknown)}; expected some of {list(PAPER_DEFAULTS)}"
         )
     p = {**PAPER_DEFAULTS, **overrides}

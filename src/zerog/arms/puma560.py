@@ -34,6 +34,7 @@ import math
 from dataclasses import replace
 
 from ..arm import Arm, Link
+from ..errors import OptionError
 
 __all__ = ["puma560", "PUMA560_POSTURES"]
 
@@ -90,4 +91,4 @@ def puma560(convention: str = "standard", *, as_published: bool = True) -> Arm:
         return arm
     if convention == "modified":
         return replace(arm.to_modified(), name=arm.name.replace("puma560", "puma560-mdh"))
-    raise ValueError(f"convention = {convention!r}; expected 'standard' or 'modified'")
+    raise OptionError(f"convention = {convention!r}; expected 'standard' or 'modified'")

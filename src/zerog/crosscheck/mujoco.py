@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..arm import Arm
-from ..errors import ZerogError
+from ..errors import CrosscheckError
 from ..fields import Field, Offload, Orbit, loads
 
 __all__ = ["MujocoArm", "add_arm", "build", "inverse", "forward", "unloading_forces", "POINT_INERTIA", "CrosscheckError"]
@@ -45,10 +45,6 @@ __all__ = ["MujocoArm", "add_arm", "build", "inverse", "forward", "unloading_for
 #: otherwise refuse (point masses, massless links). Their effect on the joint
 #: torques is of order 1e-12 × the joint acceleration.
 POINT_INERTIA = 1e-12
-
-
-class CrosscheckError(ZerogError, ValueError):
-    """The arm or field cannot be represented in the independent engine."""
 
 
 @dataclass(frozen=True, eq=False)

@@ -21,8 +21,9 @@ from functools import lru_cache
 import numpy as np
 
 from ..arm import Arm
-from ..errors import SingularMassMatrixError
-from ..fields import Field, Loads, loads
+from ..errors import FieldError, NonFiniteError, OptionError, ShapeError, SingularMassMatrixError, ZerogError
+from ..fields import Field, Ground, Loads, Offload, Orbit, loads
+from ..validate import require_arm
 from ..kinematics import as_joint_array
 from .rnea import ExternalWrench, Packed, pack, rnea, rnea_forward, rnea_mass_matrix
 
@@ -36,7 +37,16 @@ __all__ = [
     "TorqueParts",
     "ExternalWrench",
     "resolved_loads",
+    "Singularity",
+    "singular_joint",
 ]
+
+#: forward_dynamics: a mass matrix whose smallest Cholesky pivot (√ of an LDLᵀ pivot) is below this
+#: fraction of its largest counts as singular.
+SINGULAR_PIVOT_RATIO = 1e-8
+#: singular_joint: an LDLᵀ pivot below this fraction of the sample's largest is (almost) zero; looser than
+#: SINGULAR_PIVOT_RATIO² so that a matrix the Cholesky test refused is always explained despite rounding.
+SINGULAR_LDL_RATIO = 1e-12
 
 
 @lru_cache(maxsize=256)
@@ -52,7 +62,48 @@ def _packed(arm: Arm, field: Field) -> Packed:
 
 def _check_method(method: str) -> None:
     if method not in ("rnea", "lagrange"):
-        raise ValueError(f"method = {method!r}; expected 'rnea' (Newton–Euler) or 'lagrange'")
+        raise OptionError(f"method = {method!r}; expected 'rnea' (Newton–Euler) or 'lagrange'")
+
+
+def _pk(arm: Arm, field: Field) -> Packed:
+    """The packed arm and loads, after checking that ``arm`` and ``field`` are what they must be."""
+    if type(arm) is not Arm:
+        require_arm(arm)
+    if not isinstance(field, (Orbit, Ground, Offload)):
+        text = repr(field)
+        raise FieldError(f"field = {text if len(text) <= 80 else text[:77] + '...'}; "
+                         "expected zerog.Orbit(), zerog.Ground() or zerog.Offload(...)")
+    return _packed(arm, field)
+
+
+def _shapes_text(names, arrays) -> str:
+    return ", ".join(f"{nm} {np.shape(a)}" for nm, a in zip(names, arrays))
+
+
+def _call(fn, names, arrays, *args, **kw):
+    """``fn(*args, *arrays, **kw)``, with numpy's broadcasting failure turned into a ShapeError naming the shapes."""
+    try:
+        return fn(*args, *arrays, **kw)
+    except ZerogError:
+        raise
+    except ValueError as e:
+        try:
+            np.broadcast_shapes(*(np.shape(a) for a in arrays))
+        except ValueError:
+            raise ShapeError(f"the shapes {_shapes_text(names, arrays)} do not broadcast together; expected (..., n) "
+                             "arrays whose leading (batch) shapes match or are 1") from None
+        raise e
+
+
+def _finite_out(out: np.ndarray, what: str, names, arrays) -> np.ndarray:
+    """``out``, or a NonFiniteError if finite inputs gave NaN or inf (an overflow)."""
+    if np.isfinite(out).all():
+        return out
+    bad = np.argwhere(~np.isfinite(out))[0]
+    where = f" at index {tuple(int(i) for i in bad)}" if out.ndim > 1 else f" for joint {int(bad[-1]) + 1}"
+    big = ", ".join(f"{nm} up to {float(np.max(np.abs(a))):.3g}" for nm, a in zip(names, arrays))
+    raise NonFiniteError(f"{what} came out as {float(out[tuple(bad)])!r}{where} from finite inputs ({big}): the "
+                         "numbers overflow the floating-point range; expected inputs of physical size")
 
 
 def inverse_dynamics(arm: Arm, field: Field, q, qd, qdd, *, method: str = "rnea",
@@ -76,29 +127,36 @@ def inverse_dynamics(arm: Arm, field: Field, q, qd, qdd, *, method: str = "rnea"
     42.183
     """
     _check_method(method)
+    names, arrays = ("q", "qd", "qdd"), (q, qd, qdd)
     if method == "lagrange":
         if external is not None:
-            raise ValueError("external wrenches are supported by method='rnea' only")
+            raise OptionError("external wrenches are supported by method='rnea' only")
         from .lagrange import compile_dynamics
 
-        return compile_dynamics(arm, field).inverse(q, qd, qdd)
-    return rnea(arm, _packed(arm, field), q, qd, qdd, external=external)
+        if type(arm) is not Arm:
+            require_arm(arm)
+        tau = _call(compile_dynamics(arm, field).inverse, names, arrays)
+    else:
+        tau = _call(rnea, names, arrays, arm, _pk(arm, field), external=external)
+    return _finite_out(tau, "the torque", names, arrays)
 
 
 def mass_matrix(arm: Arm, field: Field, q) -> np.ndarray:
     """Joint-space inertia M(q) (..., n, n), including the field's added masses."""
-    return rnea_mass_matrix(arm, _packed(arm, field), q)
+    return rnea_mass_matrix(arm, _pk(arm, field), q)
 
 
 def bias_torque(arm: Arm, field: Field, q, qd) -> np.ndarray:
     """Coriolis and centrifugal torques C(q, q̇)·q̇ (..., n)."""
-    return rnea(arm, _packed(arm, field), q, qd, np.zeros(arm.n), gravity=False, lift=False)
+    pk = _pk(arm, field)
+    return _call(rnea, ("q", "qd"), (q, qd), arm, pk, qdd=np.zeros(arm.n), gravity=False, lift=False)
 
 
 def gravity_torque(arm: Arm, field: Field, q) -> np.ndarray:
     """G(q) (..., n): torques holding the arm still against gravity and the unloading forces."""
+    pk = _pk(arm, field)
     z = np.zeros(arm.n)
-    return rnea(arm, _packed(arm, field), q, z, z)
+    return rnea(arm, pk, q, z, z)
 
 
 @dataclass(frozen=True)
@@ -129,10 +187,10 @@ def decompose(arm: Arm, field: Field, q, qd, qdd, *, external: ExternalWrench | 
     and its velocity terms vanish at q̇ = 0, so each part is one Newton–Euler
     pass with the other inputs switched off.
     """
-    pk = _packed(arm, field)
+    pk = _pk(arm, field)
     z = np.zeros(arm.n)
     q = as_joint_array(arm, q)
-    shape = np.broadcast_shapes(q.shape, np.shape(qd), np.shape(qdd))
+    shape = _call(lambda *a: np.broadcast_shapes(*(np.shape(x) for x in a)), ("q", "qd", "qdd"), (q, qd, qdd))
     b = lambda x: np.broadcast_to(x, shape).copy()  # noqa: E731
     inertial = rnea(arm, pk, q, z, qdd, gravity=False, lift=False)
     coriolis = rnea(arm, pk, q, qd, z, gravity=False, lift=False)
@@ -151,16 +209,87 @@ def forward_dynamics(arm: Arm, field: Field, q, qd, tau, *, external: ExternalWr
     ------
     SingularMassMatrixError
         If M(q) is singular or not positive definite at some sample (a joint
-        with nothing to move).
+        with nothing to move); the message names the joint (1-based).
+    NonFiniteError
+        If finite but huge inputs overflow to NaN or inf.
     """
-    qdd, pivot = rnea_forward(arm, _packed(arm, field), q, qd, tau, external=external)
-    bad = pivot <= 1e-8
-    if np.any(bad):
-        k = int(np.argmin(pivot.ravel()))
-        where = f" at sample {tuple(int(i) for i in np.unravel_index(k, pivot.shape))}" if pivot.ndim else ""
-        raise SingularMassMatrixError(
-            f"the mass matrix is singular or not positive definite{where} (Cholesky pivot ratio "
-            f"{float(pivot.ravel()[k]):.3g}): some joint moves (almost) no mass or inertia; give the distal "
-            "links mass (or inertia about their joint axes)"
-        )
-    return qdd
+    names, arrays = ("q", "qd", "tau"), (q, qd, tau)
+    pk = _pk(arm, field)
+    qdd, pivot = _call(rnea_forward, names, arrays, arm, pk, external=external)
+    if pivot.ndim:
+        if (pivot <= SINGULAR_PIVOT_RATIO).any():
+            _singular(arm, pk, q, pivot)
+    elif pivot <= SINGULAR_PIVOT_RATIO:
+        _singular(arm, pk, q, pivot)
+    return _finite_out(qdd, "the joint acceleration", names, arrays)
+
+
+def _singular(arm: Arm, pk: Packed, q, pivot: np.ndarray):
+    k = int(np.argmin(pivot.ravel()))
+    sample = tuple(int(i) for i in np.unravel_index(k, pivot.shape))
+    where = f" at sample {sample}" if pivot.ndim else ""
+    qk = np.broadcast_to(as_joint_array(arm, q), pivot.shape + (arm.n,))[sample]
+    Mk = rnea_mass_matrix(arm, pk, qk)
+    s = singular_joint(Mk)
+    j = s.joint if s is not None else int(np.argmin(np.diag(Mk)))
+    unit = "kg·m²" if arm.links[j].revolute else "kg"
+    pv = f"LDLᵀ pivot {s.pivot:.3g} {unit}, " if s is not None else ""
+    raise SingularMassMatrixError(
+        f"the mass matrix is singular or not positive definite{where} ({pv}Cholesky pivot ratio "
+        f"{float(pivot.ravel()[k]):.3g}): joint {j + 1} moves (almost) no mass or inertia; expected mass or "
+        f"inertia on link {j + 1} or beyond" + (f", away from the joint {j + 1} axis" if arm.links[j].revolute else "")
+    )
+
+
+@dataclass(frozen=True)
+class Singularity:
+    """Where a mass matrix is singular: the first joint whose LDLᵀ pivot is (almost) zero.
+
+    sample : index of the worst sample in the batch (``()`` for a single matrix)
+    joint : 0-based joint index (messages print ``joint + 1``)
+    pivot : that pivot (kg·m² for a revolute joint, kg for a prismatic one)
+    ratio : the pivot over the sample's largest pivot
+    """
+
+    sample: tuple
+    joint: int
+    pivot: float
+    ratio: float
+
+
+def singular_joint(M, *, tol: float = SINGULAR_LDL_RATIO) -> Singularity | None:
+    """The joint that makes M (..., n, n) singular, or None if every sample is positive definite.
+
+    An LDLᵀ factorisation (no square roots, so a zero or negative pivot is
+    seen as such) per sample: pivot j is what joint j adds to the inertia
+    that joints 1..j−1 do not already carry. The worst sample is the one with
+    the smallest pivot ratio (pivot / largest pivot of that sample); the
+    joint is the first one there whose ratio is ≤ ``tol``. None when no
+    sample has such a pivot.
+
+    >>> import zerog
+    >>> arm = zerog.paper_arm(m3=0.0)  # link 3 a massless point: joint 3 moves nothing
+    >>> s = singular_joint(mass_matrix(arm, zerog.Orbit(), [[0, 0, 0], [0, 1, 0]]))
+    >>> s.joint + 1, s.pivot
+    (3, 0.0)
+    """
+    M = np.asarray(M, dtype=float)
+    batch, n = M.shape[:-2], M.shape[-1]
+    A = M.reshape(-1, n, n)
+    K = A.shape[0]
+    d = np.zeros((K, n))
+    L = np.zeros((K, n, n))
+    for j in range(n):
+        d[:, j] = A[:, j, j] - np.einsum("km,km,km->k", L[:, j, :j], L[:, j, :j], d[:, :j])
+        dj = np.where(np.abs(d[:, j]) > 0, d[:, j], np.inf)
+        for i in range(j + 1, n):
+            L[:, i, j] = (A[:, i, j] - np.einsum("km,km,km->k", L[:, i, :j], L[:, j, :j], d[:, :j])) / dj
+    scale = np.maximum(np.max(np.abs(d), axis=1, keepdims=True), 1e-300)
+    ratio = d / scale
+    worst = np.min(ratio, axis=1)
+    k = int(np.argmin(worst))
+    if worst[k] > tol:
+        return None
+    j = int(np.flatnonzero(ratio[k] <= tol)[0])
+    sample = tuple(int(i) for i in np.unravel_index(k, batch)) if batch else ()
+    return Singularity(sample, j, float(d[k, j]), float(ratio[k, j]))

@@ -74,7 +74,7 @@ from pathlib import Path
 import numpy as np
 
 from ..arm import Arm
-from ..errors import ShapeError
+from ..errors import ArgumentError, NameLookupError, ShapeError, StructureMismatchError
 from ..fields import FieldError, Ground, Offload, Orbit, loads
 
 __all__ = [
@@ -92,10 +92,6 @@ __all__ = [
 CODE_VERSION = "4"
 
 _INERTIA_ENTRIES = (((0, 0), "xx"), ((1, 1), "yy"), ((2, 2), "zz"), ((0, 1), "xy"), ((1, 2), "yz"), ((0, 2), "xz"))
-
-
-class StructureMismatchError(FieldError):
-    """Parameters were asked of a CompiledDynamics for an arm/field of another structure."""
 
 
 def link_param_names(i: int) -> dict:
@@ -138,7 +134,7 @@ class _Structure:
 
 def _structure(arm: Arm, field) -> _Structure:
     if not isinstance(arm, Arm):
-        raise TypeError(f"arm = {arm!r}; expected a zerog.Arm")
+        raise ArgumentError(f"arm = {arm!r}; expected a zerog.Arm")
     if not isinstance(field, (Orbit, Ground, Offload)):
         raise FieldError(f"field = {field!r}; expected zerog.Orbit(), zerog.Ground() or zerog.Offload(...)")
     loads(arm, field)  # validates the field against the arm (raises FieldError naming the problem)
@@ -267,7 +263,7 @@ class LagrangeModel:
             if s.name == name:
                 return s
         have = [s.name for s in self.params]
-        raise KeyError(
+        raise NameLookupError(
             f"no symbol {name!r} in this model; parameters: {have or 'none (derived with numbers: use symbolic=True)'}"
         )
 
@@ -447,7 +443,7 @@ class CompiledDynamics:
         try:
             return self.param_names.index(name)
         except ValueError:
-            raise KeyError(f"no parameter {name!r}; this structure's parameters are {list(self.param_names)}") from None
+            raise NameLookupError(f"no parameter {name!r}; this structure's parameters are {list(self.param_names)}") from None
 
     # -- evaluation --------------------------------------------------------
     def _prep(self, arrays, p):

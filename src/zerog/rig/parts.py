@@ -20,13 +20,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..arm import Arm
-from ..errors import ZerogError
+from ..errors import RigError
 
 __all__ = ["RigError", "Servo", "BalanceBeam", "ConstantForce", "Suspension", "Measurement", "Rig"]
-
-
-class RigError(ZerogError, ValueError):
-    """A rig description is invalid or does not fit the arm."""
 
 
 def _pos(x, what: str, *, allow_inf: bool = False, allow_zero: bool = False) -> float:

@@ -1,0 +1,166 @@
+"""One home for errors: every error raised on purpose is a specific ZerogError, which is a ValueError.
+
+Regression tests for issue #10 item 13 (library errors that were numpy's,
+scipy's or Python's own) and item 9 (finite inputs giving NaN silently), and
+for issue #14's "one home for errors": the classes defined in other modules
+are the ones in ``zerog.errors``.
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import zerog
+from zerog import errors
+from zerog.simulate import PD, OpenLoop, forward, inverse
+
+SRC = Path(zerog.__file__).parent
+ARM = zerog.paper_arm()
+Z3 = [0.0, 0.0, 0.0]
+
+
+def test_zerog_error_is_a_value_error():
+    assert issubclass(errors.ZerogError, ValueError)
+    assert issubclass(errors.OutputError, OSError) and issubclass(errors.ArgumentError, TypeError)
+    assert issubclass(errors.NameLookupError, KeyError)
+    # a KeyError prints its message quoted; the zerog one prints it as written
+    assert str(errors.NameLookupError("no parameter 'x'")) == "no parameter 'x'"
+
+
+def test_error_classes_live_in_errors_and_old_imports_still_work():
+    from zerog.crosscheck.mujoco import CrosscheckError
+    from zerog.dynamics.lagrange import StructureMismatchError
+    from zerog.export import ExportError
+    from zerog.fields import FieldError
+    from zerog.rig import RigError
+
+    assert CrosscheckError is errors.CrosscheckError and StructureMismatchError is errors.StructureMismatchError
+    assert ExportError is errors.ExportError and FieldError is errors.FieldError and RigError is errors.RigError
+    # no exception class is defined anywhere else in the package
+    outside = []
+    for path in SRC.rglob("*.py"):
+        if path.name == "errors.py" and path.parent == SRC:
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ClassDef) and any(
+                    isinstance(b, ast.Name) and (b.id.endswith("Error") or b.id in ("Exception", "ValueError"))
+                    for b in node.bases):
+                outside.append(f"{path.relative_to(SRC)}:{node.lineno} {node.name}")
+    assert outside == []
+
+
+@pytest.mark.parametrize("module", ["dynamics/__init__.py", "dynamics/lagrange.py", "arms/paper.py",
+                                    "arms/puma560.py", "export.py", "simulate.py"])
+def test_no_bare_builtin_or_base_error_raised_on_purpose(module):
+    """Parsed, not grepped: every ``raise X(...)`` in these modules names a specific zerog error."""
+    bare = {"ValueError", "TypeError", "KeyError", "IndexError", "RuntimeError", "ZerogError"}
+    tree = ast.parse((SRC / module).read_text(encoding="utf-8"))
+    found = [f"{module}:{n.lineno} {n.exc.func.id}" for n in ast.walk(tree)
+             if isinstance(n, ast.Raise) and isinstance(n.exc, ast.Call) and isinstance(n.exc.func, ast.Name)
+             and n.exc.func.id in bare]
+    assert found == []
+
+
+# ---------------------------------------------------------------------------
+# issue #10 item 13: what users hit
+# ---------------------------------------------------------------------------
+
+
+def test_mismatched_batch_shapes_are_a_shape_error():
+    with pytest.raises(zerog.ShapeError, match=r"q \(2, 3\), qd \(4, 3\), qdd \(3,\) do not broadcast"):
+        zerog.inverse_dynamics(ARM, zerog.Orbit(), np.zeros((2, 3)), np.zeros((4, 3)), Z3)
+    with pytest.raises(zerog.ShapeError, match=r"tau \(5, 3\) do not broadcast"):
+        zerog.forward_dynamics(ARM, zerog.Ground(), np.zeros((2, 3)), Z3, np.zeros((5, 3)))
+    with pytest.raises(zerog.ShapeError, match="do not broadcast"):
+        zerog.decompose(ARM, zerog.Ground(), np.zeros((2, 3)), np.zeros((4, 3)), Z3)
+
+
+def test_unknown_method_is_an_option_error():
+    with pytest.raises(zerog.OptionError, match=r"method = 'bogus'; expected 'rnea' \(Newton–Euler\) or 'lagrange'"):
+        zerog.inverse_dynamics(ARM, zerog.Orbit(), Z3, Z3, Z3, method="bogus")
+    with pytest.raises(zerog.SimulationError, match=r"method = 'bogus'; expected one of scipy's solve_ivp methods"):
+        forward(ARM, zerog.Orbit(), Z3, Z3, (0.0, 1.0), OpenLoop(lambda t: np.zeros(3)), method="bogus")
+    with pytest.raises(zerog.OptionError, match="convention = 'dh'"):
+        zerog.puma560("dh")
+
+
+def test_arm_given_as_a_string_says_how_to_get_one():
+    for call in (lambda: zerog.inverse_dynamics("paper", zerog.Orbit(), Z3, Z3, Z3),
+                 lambda: zerog.forward_dynamics("paper", zerog.Orbit(), Z3, Z3, Z3),
+                 lambda: zerog.mass_matrix("paper", zerog.Orbit(), Z3),
+                 lambda: zerog.fk("paper", Z3),
+                 lambda: inverse("paper", zerog.Orbit(), zerog.UniformAcceleration(Z3, Z3, duration=1.0), [0.0, 1.0])):
+        with pytest.raises(zerog.ArgumentError, match=r"arm = 'paper'; expected a zerog.Arm \(.*get_arm\('paper'\)"):
+            call()
+    with pytest.raises(zerog.FieldError, match="field = 'orbit'; expected zerog.Orbit()"):
+        zerog.inverse_dynamics(ARM, "orbit", Z3, Z3, Z3)
+
+
+def test_t_eval_outside_the_span_is_a_zerog_error():
+    with pytest.raises(zerog.SimulationError, match=r"t_eval spans 0.0 … 2.0 s, outside t_span = \(0.0, 1.0\) s"):
+        forward(ARM, zerog.Orbit(), Z3, Z3, (0.0, 1.0), OpenLoop(lambda t: np.zeros(3)), t_eval=[0.0, 2.0])
+    with pytest.raises(zerog.SimulationError, match=r"t\[2\] = 0.5 s follows 1.0 s"):
+        inverse(ARM, zerog.Orbit(), zerog.UniformAcceleration(Z3, Z3, duration=1.0), [0.0, 1.0, 0.5])
+
+
+def test_gains_checked_when_the_controller_is_built():
+    hold = zerog.UniformAcceleration(Z3, Z3, duration=1.0)
+    with pytest.raises(zerog.SimulationError, match=r"PD kp = -1.0; expected finite gains ≥ 0"):
+        PD(hold, kp=-1.0, kd=1.0)
+    with pytest.raises(zerog.SimulationError, match="holds NaN or inf"):
+        PD(hold, kp=1.0, kd=math.nan)
+    ctrl = PD(hold, kp=[1.0, 2.0], kd=1.0)
+    with pytest.raises(zerog.ShapeError, match="PD kp has 2 values; expected a scalar or 3"):
+        ctrl(0.0, np.zeros(3), np.zeros(3))
+
+
+def test_unknown_parameter_and_symbol_names():
+    with pytest.raises(zerog.ArgumentError, match=r"unknown parameter\(s\) \['L2'\]"):
+        zerog.paper_arm(L2=1.0)
+
+
+# ---------------------------------------------------------------------------
+# issue #10 item 9: finite but huge inputs
+# ---------------------------------------------------------------------------
+
+
+def test_huge_finite_inputs_raise_non_finite_error_not_nan():
+    """q̇ = 1e200: the centrifugal terms ~ m·l·q̇² = 1e400 overflow; the answer is an error, not NaN."""
+    with pytest.raises(zerog.NonFiniteError, match=r"torque came out as .* from finite inputs .*qd up to 1e\+200"):
+        zerog.inverse_dynamics(ARM, zerog.Orbit(), Z3, [1e200, 1e200, 0.0], Z3)
+    with pytest.raises(zerog.NonFiniteError, match="joint acceleration came out as"):
+        zerog.forward_dynamics(ARM, zerog.Orbit(), Z3, [1e200, 1e200, 0.0], Z3)
+    # large but representable values still compute: τ = M·q̈ is linear, 1e150 × O(1) inertia is finite
+    tau = zerog.inverse_dynamics(ARM, zerog.Orbit(), Z3, Z3, [1e150, 0.0, 0.0])
+    assert np.isfinite(tau).all() and tau[0] > 1e150
+
+
+def test_forward_run_with_overflowing_torques_keeps_the_partial_result():
+    with pytest.raises(zerog.IntegrationError, match="NaN or inf"):
+        forward(ARM, zerog.Orbit(), Z3, Z3, (0.0, 1.0), OpenLoop(lambda t: np.full(3, 1e305 if t > 0.5 else 0.0)))
+
+
+# ---------------------------------------------------------------------------
+# one singular_joint for forward_dynamics and the scenario check
+# ---------------------------------------------------------------------------
+
+
+def test_forward_dynamics_names_the_joint_that_moves_no_mass():
+    """m3 = 0 makes link 3 a massless point: joint 3 has nothing to accelerate (hand: M[2,2] = m3·(l3/2)² = 0)."""
+    arm = zerog.paper_arm(m3=0.0)
+    with pytest.raises(zerog.SingularMassMatrixError, match=r"at sample \(0,\) .*joint 3 moves \(almost\) no mass"):
+        zerog.forward_dynamics(arm, zerog.Orbit(), [[0.0, 0.0, 0.0], [0.1, 0.2, 0.3]], Z3, Z3)
+
+
+def test_singular_joint_on_hand_built_matrices():
+    from zerog.dynamics import singular_joint
+
+    assert singular_joint(np.diag([2.0, 1.0, 3.0])) is None
+    # joint 2 adds nothing that joint 1 does not carry: rows 1 and 2 equal, LDLᵀ pivot d2 = 1 − 1·1 = 0
+    s = singular_joint(np.array([[[4.0, 0, 0], [0, 1, 0], [0, 0, 1]], [[1.0, 1.0, 0], [1.0, 1.0, 0], [0, 0, 2.0]]]))
+    assert (s.sample, s.joint, s.pivot) == ((1,), 1, 0.0)
