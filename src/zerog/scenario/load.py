@@ -1,0 +1,272 @@
+"""Scenario files in, :class:`Scenario` out: reading, parsing, validating, describing."""
+
+from __future__ import annotations
+
+import datetime
+import difflib
+import tomllib
+from dataclasses import dataclass, field as dc_field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..arm import Arm
+from ..errors import ScenarioError, ZerogError
+from ..fields import Field, Ground, Offload, Orbit
+from .motion import _check_mass_matrix, _run_section, _trajectory
+from .reader import MAX_FILE_BYTES, _Reader
+from .sections import _TOP_KEYS, _arm, _field
+from .text import _toml_error, key_lines
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """A validated scenario.
+
+    Attributes
+    ----------
+    name, description : str
+    arm : Arm
+    field : the field of the test (Orbit, Ground or Offload)
+    trajectory : a :mod:`zerog.trajectory` profile
+    t : (K,) sample times, s
+    method : "rnea" or "lagrange"
+    compare : fields run beside it for comparison ("orbit", "ground")
+    crosscheck : run MuJoCo beside the model
+    source : where it came from (a path or "builtin:NAME")
+    out : output folder from ``run.out`` (relative to the scenario file), or None
+    notes : remarks on values that are valid but look like slips (printed by the CLI)
+    kind : the trajectory type as written in the file ("uniform-acceleration", ...)
+    lines : dotted key -> 1-based line in the file (for messages after loading)
+    rig : the suspension rig of a ``[rig]`` section (:mod:`zerog.rig.config`), or None
+    """
+
+    name: str
+    description: str
+    arm: Arm
+    field: Field
+    trajectory: Any
+    t: np.ndarray
+    method: str
+    compare: tuple[str, ...]
+    crosscheck: bool
+    source: str
+    out: Path | None = None
+    notes: tuple[str, ...] = ()
+    kind: str = ""
+    lines: dict = dc_field(default_factory=dict, repr=False)
+    rig: Any = None
+
+
+def loads_text(text: str, *, file: str = "<text>", base: str | Path | None = None) -> Scenario:
+    """Parse and validate scenario TOML ``text``.
+
+    ``file`` names it in messages; ``base`` is the folder relative paths in it
+    are resolved against (the scenario file's folder; default: the current one).
+    The text is parsed with :mod:`tomllib`, then validated by :func:`from_data`
+    with the line of every key.
+    """
+    if "\x00" in text:
+        raise ScenarioError(f"{file}: holds binary data (NUL bytes), not TOML text; expected a TOML scenario file",
+                            file=file)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise _toml_error(text, file, e) from None
+    except RecursionError:
+        raise ScenarioError(f"{file}: invalid TOML: arrays or tables nested too deeply", file=file) from None
+    return from_data(data, file=file, base=base, lines=key_lines(text))
+
+
+#: Deepest nesting of tables and lists :func:`from_data` accepts (a scenario needs 4).
+MAX_DEPTH = 32
+_SCALARS = (bool, int, float, str, datetime.date, datetime.time)  # datetime.datetime is a date
+
+
+def _plain(v, key: str, file: str, depth: int = 0):
+    """A copy of ``v`` holding TOML's types only: tuples become lists, NumPy scalars Python numbers."""
+    if depth > MAX_DEPTH:
+        raise ScenarioError(f"{file}: {key or 'the scenario'}: nested more than {MAX_DEPTH} deep; expected a "
+                            "scenario's tables and lists", file=file, key=key)
+    if isinstance(v, _SCALARS):
+        return v
+    if isinstance(v, np.generic) and isinstance(v.item(), (bool, int, float)):
+        return v.item()
+    if isinstance(v, dict):
+        out = {}
+        for k, x in v.items():
+            if not isinstance(k, str):
+                raise ScenarioError(f"{file}: {key or 'the scenario'}: has the key {k!r}, which is not text; "
+                                    "expected text keys, as in TOML", file=file, key=key)
+            out[k] = _plain(x, f"{key}.{k}" if key else k, file, depth + 1)
+        return out
+    if isinstance(v, (list, tuple)):
+        return [_plain(x, f"{key}[{i}]", file, depth + 1) for i, x in enumerate(v, start=1)]
+    raise ScenarioError(f"{file}: {key or 'the scenario'} = {type(v).__name__}: expected a TOML value (a number, "
+                        "a text, true or false, a date, a list or a table)", file=file, key=key)
+
+
+def from_data(data: dict, *, file: str = "<data>", base: str | Path | None = None,
+              lines: dict[str, int] | None = None) -> Scenario:
+    """Validate an already-parsed scenario (the dict :func:`tomllib.loads` returns).
+
+    The same checks and messages as :func:`loads_text`; ``file`` names the
+    scenario in them, ``base`` is the folder relative paths (``run.out``) are
+    resolved against, and ``lines`` maps dotted keys to 1-based lines (as
+    :func:`key_lines` gives) so messages can say ``FILE:LINE:``. A study
+    varies keys on the dict and calls this for each variant; ``data`` is not
+    modified. Besides TOML's own types, tuples (as lists) and NumPy scalars
+    (as Python numbers) are accepted.
+
+    >>> import tomllib
+    >>> d = tomllib.loads(builtin_path("paper").read_text())
+    >>> d["field"]["unloading_error"] = -0.01
+    >>> from_data(d).field.unloading_error
+    -0.01
+    """
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{file}: is a {type(data).__name__}; expected a table of scenario keys (a dict)",
+                            file=file)
+    data = _plain(data, "", file)
+    r = _Reader(file, dict(lines) if lines else {})
+    if not data:
+        where = builtin_path("paper")
+        raise ScenarioError(f"{file}: holds no settings; expected a scenario with [arm], [field] and [trajectory] "
+                            f"tables (an example: {where})", file=file)
+    r.unknown(data, "", _TOP_KEYS)
+    if file.startswith("builtin:"):
+        default_name = file.split(":", 1)[1]
+    else:
+        default_name = "scenario" if file in ("<text>", "<data>") else Path(file).stem
+    name = r.string(data, "name", default=default_name)
+    if (not name.strip() or any(c in name for c in "/\\:") or name in (".", "..") or len(name) > 100
+            or any(ord(c) < 32 for c in name)):
+        raise r.bad("name", name, "a plain name of at most 100 characters, without / \\ : or control characters")
+    description = r.string(data, "description", default="")
+    arm = _arm(r, data)
+    if isinstance(data["arm"], dict) and "links" in data["arm"]:
+        r.joints_text = f"arm.links gives {arm.n} link{'s' if arm.n != 1 else ''}"
+    else:
+        r.joints_text = f"the {arm.name} arm has {arm.n} joint{'s' if arm.n != 1 else ''}"
+    field = _field(r, data, arm)
+    rig = None
+    if "rig" in data:  # the suspension rig's own reader, with this reader's messages
+        from ..rig.config import parse_rig
+
+        rig = parse_rig(r, data, arm, getattr(field, "g", 9.81) or 9.81)
+    traj, t, kind = _trajectory(r, data, arm)
+    method, compare, crosscheck, out = _run_section(r, data, Path(base) if base is not None else None)
+    _check_mass_matrix(r, arm, field, traj, t, data)
+    return Scenario(name, description, arm, field, traj, t, method, compare, crosscheck, file, out,
+                    tuple(r.notes), kind, r.lines, rig)
+
+
+def builtin_path(name: str):
+    """The packaged scenario file ``name`` (a Traversable)."""
+    return resources.files("zerog").joinpath("scenarios", f"{name}.toml")
+
+
+def builtin_scenarios() -> list[str]:
+    """Names of the scenarios shipped inside the package."""
+    return sorted(p.name[:-5] for p in resources.files("zerog").joinpath("scenarios").iterdir() if p.name.endswith(".toml"))
+
+
+def load(path_or_name: str | Path) -> Scenario:
+    """Load a scenario file, or a packaged scenario by name (``"paper"``).
+
+    Raises
+    ------
+    ScenarioError
+        The file cannot be read, is not TOML, or holds a bad value.
+    SingularMassMatrixError
+        The arm's mass matrix is singular somewhere along the motion (a joint
+        that moves no mass); it carries ``file``, ``line`` and ``key`` too.
+    """
+    p = Path(path_or_name)
+    if not p.suffix and not p.exists() and str(path_or_name) in builtin_scenarios():
+        text = builtin_path(str(path_or_name)).read_text(encoding="utf-8")
+        return loads_text(text, file=f"builtin:{path_or_name}")
+    try:
+        if p.is_dir():
+            raise ScenarioError(f"{p}: is a folder; expected a scenario .toml file", file=str(p))
+        size = p.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise ScenarioError(f"{p}: is {size / 1e6:.1f} MB, too large for a scenario; expected a TOML file of at "
+                                f"most {MAX_FILE_BYTES // (1024 * 1024)} MB", file=str(p))
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        names = builtin_scenarios()
+        close = difflib.get_close_matches(p.stem, names, n=1)
+        hint = f" (did you mean the built-in {close[0]!r}?)" if close and str(p) != close[0] else ""
+        raise ScenarioError(f"{p}: no such file{hint}; expected a scenario .toml file or a built-in name "
+                            f"({', '.join(names)})", file=str(p)) from None
+    except OSError as e:
+        raise ScenarioError(f"{p}: cannot read it: {e.strerror or e}", file=str(p)) from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        line = raw[: e.start].count(b"\n") + 1
+        raise ScenarioError(f"{p}:{line}: not a text file (byte {e.start} is not UTF-8); expected a TOML scenario "
+                            "saved as UTF-8", file=str(p), line=line) from None
+    if text.startswith("\ufeff"):  # a byte-order mark, as some editors write
+        text = text[1:]
+    return loads_text(text, file=str(p), base=p.parent)
+
+
+# ---------------------------------------------------------------------------
+# after loading: a one-line description, and checks that need the engines
+# ---------------------------------------------------------------------------
+
+_FIELD_NAMES = {Orbit: "orbit", Ground: "ground", Offload: "offload"}
+
+
+def describe(sc: Scenario) -> str:
+    """One line: ``paper — paper arm (3 joints), offload field (δ = -0.5 %, links 2, 3 suspended), ...``."""
+    arm = sc.arm
+    conv = ", modified D-H" if arm.convention == "modified" else ""
+    a = f"{arm.name or 'custom'} arm ({arm.n} joint{'s' if arm.n != 1 else ''}{conv})"
+    f = sc.field
+    if isinstance(f, Orbit):
+        fd = "orbit field (0 g)"
+    elif isinstance(f, Ground):
+        fd = f"ground field (g = {f.g:g} m/s²)"
+    else:
+        s = f.suspended if f.suspended is not None else tuple(range(arm.n))
+        links = ("no link suspended" if not s else
+                 f"link{'s' if len(s) > 1 else ''} {', '.join(str(k + 1) for k in s)} suspended")
+        extra = ", vertical added mass" if f.added_mass_model == "vertical" else ""
+        fd = f"offload field (δ = {f.unloading_error * 100:.4g} %, {links}{extra})"
+    span = float(sc.t[-1] - sc.t[0])
+    rig = ""
+    if sc.rig is not None:
+        links = ", ".join(str(s.link + 1) for s in sc.rig.suspensions)
+        many = "s" if len(sc.rig.suspensions) > 1 else ""
+        rig = f", on the suspension rig (cable{many} to link{many} {links})"
+    return f"{sc.name} — {a}, {fd}{rig}, {sc.kind or 'trajectory'} over {span:g} s, {sc.t.size} samples"
+
+
+def preflight(sc: Scenario, *, crosscheck: bool | None = None) -> None:
+    """Checks that need an engine, done before anything is computed: MuJoCo must accept the arm.
+
+    Raises
+    ------
+    ScenarioError
+        At ``run.crosscheck`` when the cross-check is on and MuJoCo cannot
+        model the arm (an inertia it refuses, the 'vertical' added mass).
+    """
+    crosscheck = sc.crosscheck if crosscheck is None else crosscheck
+    if not crosscheck:
+        return
+    from ..crosscheck import mujoco as zm
+
+    try:
+        zm.build(sc.arm, sc.field)
+    except ZerogError as e:
+        r = _Reader(sc.source, sc.lines)
+        given = "run" in sc.lines and "run.crosscheck" in sc.lines
+        head = "run.crosscheck = true" if given else "run.crosscheck (on by default)"
+        raise r.make(f"{r.where('run.crosscheck')}{head}: MuJoCo cannot model this scenario: {e}; expected an arm "
+                     "MuJoCo accepts, or run.crosscheck = false (or --no-crosscheck) to run without it",
+                     "run.crosscheck") from None

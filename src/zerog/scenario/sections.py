@@ -1,0 +1,293 @@
+"""The [arm] and [field] sections, and joint vectors with degrees at the edge."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from ..arm import WAIVABLE_CHECKS, Arm, Link
+from ..arms import CATALOGUE, PAPER_DEFAULTS, get_arm, paper_arm
+from ..errors import ZerogError
+from ..fields import Field, Ground, Offload, Orbit
+from .reader import BOUNDS, DEG, _choices_text, _number_text, _Reader, _type_hint, _vector_text
+from .text import show_value
+
+
+# ---------------------------------------------------------------------------
+# joint vectors (degrees at the edge)
+# ---------------------------------------------------------------------------
+
+_JOINT_UNITS = {"pos": ("rad", "degrees", "m"), "vel": ("rad/s", "°/s", "m/s"), "acc": ("rad/s²", "°/s²", "m/s²")}
+_RATE_SUFFIX = {"pos": "", "vel": "_s", "acc": "_s2"}
+
+
+def _joint_unit(arm: Arm, kind: str, deg: bool) -> str:
+    si, dg, pr = _JOINT_UNITS[kind]
+    rev = dg if deg else si
+    if all(arm.revolute):
+        return rev
+    if not any(arm.revolute):
+        return pr
+    return f"{rev} ({pr} for prismatic joints)"
+
+
+def _joint_key(sec: dict, base: str, kind: str) -> str:
+    """Which of ``base`` / ``base_deg...`` the section uses (the SI name if neither)."""
+    deg_key = f"{base}_deg{_RATE_SUFFIX[kind]}"
+    return deg_key if deg_key in sec else base
+
+
+def _joint_vector(r: _Reader, sec: dict, prefix: str, base: str, arm: Arm, kind: str, *, default=None,
+                  positive: bool = False) -> np.ndarray:
+    """Read ``base`` (SI) or ``base_deg`` (degrees for revolute joints, SI for prismatic), not both."""
+    deg_key = f"{base}_deg{_RATE_SUFFIX[kind]}"
+    si, dg = base in sec, deg_key in sec
+    if si and dg:
+        raise r.err(f"{prefix}.{base}", f"is given twice, as {base} and as {deg_key}; expected only one of them")
+    lo = 0.0 if positive else None
+    per = "(one per joint)"
+    if dg:
+        v = r.vector(sec, f"{prefix}.{deg_key}", arm.n, unit=_joint_unit(arm, kind, True), lo=lo, lo_open=positive,
+                     bound=BOUNDS[f"{kind}_deg"], per=per)
+        return np.where(arm.revolute, v * DEG, v)
+    if default is not None and not si:
+        return np.asarray(default, dtype=float)
+    if not si:
+        raise r.missing(f"{prefix}.{deg_key}", f"{_vector_text(arm.n, _joint_unit(arm, kind, True), per)} "
+                                               f"(or {base} in {_joint_unit(arm, kind, False)})")
+    return r.vector(sec, f"{prefix}.{base}", arm.n, unit=_joint_unit(arm, kind, False), lo=lo, lo_open=positive,
+                    bound=BOUNDS[kind], per=per)
+
+
+# ---------------------------------------------------------------------------
+# sections
+# ---------------------------------------------------------------------------
+
+_TOP_KEYS = {"name", "description", "arm", "field", "trajectory", "run", "rig"}
+_ARM_KEYS = {"catalogue", "parameters", "convention", "links", "name"}
+_LINK_KEYS = {"a", "alpha", "alpha_deg", "d", "theta", "theta_deg", "joint", "mass", "com", "inertia", "limits",
+              "limits_deg", "name", "waive"}
+_ANGLE_RAD_MAX = 2 * math.pi
+
+
+def _strip_who(msg: str, name: str) -> str:
+    for who in (f"link ({name!r}): ", "link (unnamed): "):
+        if msg.startswith(who):
+            msg = msg[len(who):]
+    return (msg.replace("waive={'triangle'}", 'waive = ["triangle"]')
+               .replace("waive={'massless-inertia'}", 'waive = ["massless-inertia"]'))
+
+
+def _arm(r: _Reader, data: dict) -> Arm:
+    sec = r.table(data, "arm", what='an [arm] table with catalogue = NAME or [[arm.links]] tables')
+    r.unknown(sec, "arm", _ARM_KEYS)
+    if "catalogue" in sec and "links" in sec:
+        raise r.err("arm", "has both catalogue and [[arm.links]]; expected one of them: a catalogue arm, "
+                           "or links of your own")
+    if "catalogue" in sec:
+        return _catalogue_arm(r, sec)
+    if "links" not in sec:
+        raise r.err("arm", 'has neither catalogue nor links; expected arm.catalogue = NAME (one of '
+                           f'{_choices_text(CATALOGUE)}) or [[arm.links]] tables')
+    if "parameters" in sec:
+        raise r.err("arm.parameters", "applies to a catalogue arm only; expected no [arm.parameters] with [[arm.links]]")
+    links_data = sec["links"]
+    if not isinstance(links_data, list) or not links_data:
+        raise r.bad("arm.links", links_data, "one or more [[arm.links]] tables, one per link from the base")
+    for k, x in enumerate(links_data, start=1):
+        if not isinstance(x, dict):
+            raise r.bad(f"arm.links[{k}]", x, "a table of the link's D-H row and mass ([[arm.links]])")
+    convention = r.string(sec, "arm.convention", default="standard", choices={"standard", "modified"})
+    links = []
+    for i, ld in enumerate(links_data, start=1):
+        links.append(_link(r, ld, i))
+    name = r.string(sec, "arm.name", default="custom")
+    try:
+        return Arm(links, convention=convention, name=name)
+    except ZerogError as e:
+        raise r.err("arm", str(e)) from None
+
+
+def _catalogue_arm(r: _Reader, sec: dict) -> Arm:
+    name = r.string(sec, "arm.catalogue", choices=set(CATALOGUE))
+    if "convention" in sec:
+        hint = ' (for the PUMA 560 in modified D-H: catalogue = "puma560-mdh")' if name.startswith("puma") else ""
+        raise r.err("arm.convention", f"applies to [[arm.links]] only: the catalogue arm {name!r} comes with its own "
+                                      f"convention; expected no arm.convention here{hint}")
+    params = r.table(sec, "arm.parameters", required=False)
+    if params and name != "paper":
+        raise r.err("arm.parameters", f"overrides apply to the 'paper' arm only; expected no [arm.parameters] for {name!r}")
+    if name == "paper":
+        r.unknown(params, "arm.parameters", set(PAPER_DEFAULTS))
+        kw = {}
+        for k in PAPER_DEFAULTS:
+            if k not in params:
+                continue
+            key = f"arm.parameters.{k}"
+            if k == "d3":
+                kw[k] = r.number(params, key, unit="m", bound=BOUNDS["m"])
+            elif k[0] in "lR":
+                kw[k] = r.number(params, key, lo=0.0, lo_open=True, unit="m", bound=BOUNDS["m"])
+            else:
+                kw[k] = r.number(params, key, lo=0.0, unit="kg", bound=BOUNDS["kg"])
+        try:
+            arm = paper_arm(**kw)
+        except ZerogError as e:
+            raise r.err("arm.parameters", str(e)) from None
+    else:
+        arm = get_arm(name)
+    if "name" in sec:
+        arm = replace(arm, name=r.string(sec, "arm.name"))
+    return arm
+
+
+def _link(r: _Reader, ld: dict, i: int) -> Link:
+    p = f"arm.links[{i}]"
+    r.unknown(ld, p, _LINK_KEYS)
+    joint = r.string(ld, f"{p}.joint", default="revolute", choices={"revolute", "prismatic"})
+    name = r.string(ld, f"{p}.name", default=f"link {i}")
+    kw: dict[str, Any] = {"joint": joint, "name": name}
+    for k in ("a", "d"):
+        kw[k] = r.number(ld, f"{p}.{k}", default=0.0, unit="m", bound=BOUNDS["m"])
+    for k in ("alpha", "theta"):
+        if k in ld and f"{k}_deg" in ld:
+            raise r.err(f"{p}.{k}", f"is given twice, as {k} and as {k}_deg; expected only one of them")
+        if f"{k}_deg" in ld:
+            key = f"{p}.{k}_deg"
+            x = r.number(ld, key, unit="degrees", bound=360.0)
+            for rad, shown in ((math.pi / 2, "π/2"), (math.pi, "π"), (math.pi / 4, "π/4")):
+                if abs(abs(x) - rad) < 1e-3:
+                    r.note(key, f"{x:g}° looks like {'-' if x < 0 else ''}{shown} in radians; if you meant "
+                                f"{'-' if x < 0 else ''}{shown} rad, write {k} = {x:g} (or {k}_deg = {math.degrees(x):g})")
+            kw[k] = x * DEG
+        elif k in ld:
+            v = ld[k]
+            key = f"{p}.{k}"
+            if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and abs(v) > _ANGLE_RAD_MAX:
+                raise r.bad(key, v, _number_text(None, None, False, False, "rad", _ANGLE_RAD_MAX),
+                            hint=f"{v:g} looks like degrees: write {k}_deg = {v:g}")
+            kw[k] = r.number(ld, key, unit="rad", bound=_ANGLE_RAD_MAX)
+        else:
+            kw[k] = 0.0
+    kw["mass"] = r.number(ld, f"{p}.mass", default=0.0, lo=0.0, unit="kg", bound=BOUNDS["kg"])
+    kw["com"] = tuple(r.vector(ld, f"{p}.com", 3, unit="m", default=(0.0, 0.0, 0.0), bound=BOUNDS["m"],
+                               per="(x, y, z in link frame i)"))
+    if "inertia" in ld:
+        iv = ld["inertia"]
+        key = f"{p}.inertia"
+        what = "a 3×3 matrix, 6 numbers (Ixx, Iyy, Izz, Ixy, Iyz, Ixz) or 3 (Ixx, Iyy, Izz), in kg·m²"
+        if isinstance(iv, list) and any(isinstance(row, list) for row in iv):  # a matrix, row by row
+            if len(iv) != 3:
+                raise r.bad(key, iv, what, hint=f"found {len(iv)} rows")
+            kw["inertia"] = np.array([r.vector_value(row, f"{key}[{k + 1}]", 3, unit="kg·m²", bound=BOUNDS["kg·m²"])
+                                      for k, row in enumerate(iv)])
+        else:
+            if not isinstance(iv, list) or len(iv) not in (3, 6):
+                raise r.bad(key, iv, what)
+            kw["inertia"] = r.vector_value(iv, key, None, unit="kg·m²", bound=BOUNDS["kg·m²"])
+    lim_key = None
+    if "limits" in ld and "limits_deg" in ld:
+        raise r.err(f"{p}.limits", "is given twice, as limits and as limits_deg; expected only one of them")
+    if "limits_deg" in ld or "limits" in ld:
+        deg = "limits_deg" in ld
+        lim_key = f"{p}.limits_deg" if deg else f"{p}.limits"
+        unit = ("degrees" if deg else "rad") if joint == "revolute" else "m"
+        raw = ld["limits_deg" if deg else "limits"]
+        if isinstance(raw, list) and any(isinstance(x, float) and math.isinf(x) for x in raw):
+            raise r.bad(lim_key, raw, f"[lower, upper], two finite numbers in {unit}",
+                        hint="leave the limits out for a joint without limits")
+        lim = r.vector_value(raw, lim_key, 2, unit=unit, bound=BOUNDS["pos_deg" if deg else "pos"],
+                             per="[lower, upper]")
+        if not lim[0] < lim[1]:
+            raise r.bad(lim_key, raw, f"[lower, upper] with lower < upper, in {unit}",
+                        hint="swap them" if lim[0] > lim[1] else "a joint that does not move is not a joint")
+        kw["limits"] = tuple(lim * DEG) if (deg and joint == "revolute") else tuple(lim)
+        r.limit_keys[i - 1] = lim_key
+    if "waive" in ld:
+        w = ld["waive"]
+        key = f"{p}.waive"
+        if not isinstance(w, list):
+            raise r.bad(key, w, f"a list of check names from {_choices_text(WAIVABLE_CHECKS)}")
+        for k, x in enumerate(w, start=1):
+            r.string_value(x, f"{key}[{k}]", choices=WAIVABLE_CHECKS)
+        kw["waive"] = frozenset(w)
+    try:
+        return Link(**kw)
+    except ZerogError as e:
+        fname = getattr(e, "field", "") or ""
+        src = {"alpha": "alpha_deg" if "alpha_deg" in ld else "alpha",
+               "theta": "theta_deg" if "theta_deg" in ld else "theta",
+               "limits": (lim_key or f"{p}.limits").rsplit(".", 1)[-1]}.get(fname, fname)
+        key = f"{p}.{src}" if src else p
+        msg = _strip_who(str(e), name)
+        if "but mass = 0" in msg:  # a consistency error: name the other key too
+            msg = msg.replace("but mass = 0", f"but {p}.mass = 0" if "mass" in ld else f"but {p}.mass is 0 (not given)")
+        if src and src in ld:
+            raise r.make(f"{r.where(key)}{key} = {show_value(ld[src])}: {msg}", key) from None
+        raise r.err(key, msg) from None
+
+
+_FIELD_KEYS = {
+    "orbit": {"type"},
+    "ground": {"type", "g"},
+    "offload": {"type", "g", "unloading_error", "added_mass", "suspended_links", "added_mass_model"},
+}
+
+
+def _field(r: _Reader, data: dict, arm: Arm) -> Field:
+    sec = r.table(data, "field", what='a [field] table with type = "orbit", "ground" or "offload"')
+    kind = r.string(sec, "field.type", choices=set(_FIELD_KEYS))
+    elsewhere = {k: (f"{'an' if kind == 'orbit' else 'a'} {kind} field has no {k} (only an offload field does)" if k != "g" else
+                     "an orbit field has no g (there is no gravity in orbit)")
+                 for k in _FIELD_KEYS["offload"] - _FIELD_KEYS[kind]}
+    r.unknown(sec, "field", _FIELD_KEYS[kind], elsewhere=elsewhere)
+    if kind == "orbit":
+        return Orbit()
+    g = r.number(sec, "field.g", default=9.81, lo=0.0, unit="m/s²", bound=BOUNDS["m/s²"])
+    if kind == "ground":
+        return Ground(g)
+    raw = sec.get("unloading_error")
+    if (isinstance(raw, (int, float)) and not isinstance(raw, bool) and math.isfinite(raw)
+            and 1 <= abs(raw) < 100):
+        raise r.bad("field.unloading_error", raw, "a number > -1 and < 1",
+                    hint=f"δ is a fraction, not a percentage: for {raw:g} % write {raw / 100:g}")
+    delta = r.number(sec, "field.unloading_error", lo=-1.0, hi=1.0, lo_open=True, hi_open=True)
+    if abs(delta) >= 0.1:
+        r.note("field.unloading_error", f"δ = {delta:g} means {delta * 100:g} % (a fraction, not a percentage); "
+                                        f"for {delta:g} % write {delta / 100:g}")
+    key = "field.suspended_links"
+    if key.split(".")[1] in sec:
+        s = sec["suspended_links"]
+        expected = f"a list of distinct link numbers from 1 to {arm.n}"
+        if not isinstance(s, list):
+            raise r.bad(key, s, expected, hint="1-based link numbers, e.g. [2, 3]")
+        for k, x in enumerate(s, start=1):
+            if isinstance(x, bool) or not isinstance(x, int) or not 1 <= x <= arm.n:
+                raise r.bad(f"{key}[{k}]", x, f"a link number from 1 to {arm.n}",
+                            hint=_type_hint(x, "suspended_links", "integer") or r.joints_text)
+        if len(set(s)) != len(s):
+            dup = next(x for x in s if s.count(x) > 1)
+            raise r.bad(key, s, expected, hint=f"link {dup} is listed twice")
+        suspended = tuple(k - 1 for k in s)
+    else:
+        suspended = tuple(range(arm.n))
+    am = sec.get("added_mass", "match")
+    if am == "match":
+        M = tuple(arm.links[i].mass if i in suspended else 0.0 for i in range(arm.n))
+    elif isinstance(am, list):
+        M = tuple(r.vector(sec, "field.added_mass", arm.n, unit="kg", lo=0.0, bound=BOUNDS["kg"],
+                           per="(one per link)"))
+        for i, m in enumerate(M):
+            if m > 0 and i not in suspended:
+                raise r.bad(f"field.added_mass[{i + 1}]", am[i], "0: link {} is not in suspended_links".format(i + 1),
+                            hint="add the link to field.suspended_links or set its added mass to 0")
+    else:
+        raise r.bad("field.added_mass", am, f'"match" or a list of {arm.n} masses in kg')
+    model = r.string(sec, "field.added_mass_model", default="comoving", choices={"comoving", "vertical"})
+    try:
+        return Offload(added_mass=M, unloading_error=delta, g=g, suspended=suspended, added_mass_model=model)
+    except ZerogError as e:  # pragma: no cover - every value is checked above
+        raise r.err("field", str(e)) from None
