@@ -40,7 +40,21 @@ from ..arm import Arm
 from ..fields import Loads
 from ..kinematics import as_joint_array
 
-__all__ = ["rnea", "rnea_mass_matrix", "rnea_forward", "ExternalWrench", "Packed", "pack"]
+__all__ = ["rnea", "rnea_mass_matrix", "rnea_forward", "ExternalWrench", "Packed", "pack", "frame_kinematics"]
+
+
+def __getattr__(name: str):
+    """``frame_kinematics``: the numba kernel of every frame and joint axis at one sample, for other kernels.
+
+    ``frame_kinematics(Q, b, dh, trig, rev, modified, base, R, P, Z, O)`` fills R (n+1, 3, 3), P (n+1, 3)
+    (frames 0..n) and Z, O (n, 3) (joint axes and their points) at sample ``Q[b]``, world axes; the array
+    arguments are those of :class:`Packed`. Loaded on first access (importing zerog must not load numba).
+    """
+    if name == "frame_kinematics":
+        from ._rnea_kernels import _kin
+
+        return _kin
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass(frozen=True)
