@@ -330,9 +330,9 @@ def test_field_errors():
         zerog.inverse_dynamics(arm, Offload(added_mass=(1.0, 2.0)), [0, 0, 0], [0, 0, 0], [0, 0, 0])
     with pytest.raises(zerog.FieldError, match=r"unloading_error δ = 1.5; expected a finite number > -1 and < 1"):
         Offload(added_mass=(0, 0, 0), unloading_error=1.5)
-    with pytest.raises(zerog.FieldError, match=r"Offload added_mass\[1\] = -2.0 kg; expected a finite number ≥ 0 kg"):
+    with pytest.raises(zerog.FieldError, match=r"Offload added_mass of link 2 = -2.0 kg; expected a finite number ≥ 0 kg"):
         Offload(added_mass=(0, -2.0, 0))
-    with pytest.raises(zerog.FieldError, match=r"added_mass\[0\] = 1 kg but link 0 is not suspended"):
+    with pytest.raises(zerog.FieldError, match=r"added_mass of link 1 = 1 kg but link 1 is not suspended"):
         zerog.loads(arm, Offload(added_mass=(1.0, 0, 0), suspended=(1, 2)))
     with pytest.raises(zerog.FieldError, match="expected 'comoving'"):
         Offload(added_mass=(0, 0, 0), added_mass_model="beam")

@@ -47,7 +47,7 @@ def test_published_puma_is_refused_with_a_pointer():
 
 def test_vertical_model_is_refused():
     arm = zerog.paper_arm()
-    with pytest.raises(zm.CrosscheckError, match="supports the 'comoving' added-mass model only"):
+    with pytest.raises(zm.CrosscheckError, match="supports added masses that move with their link"):
         zm.build(arm, Offload(added_mass=(0, 3, 2), added_mass_model="vertical"))
 
 

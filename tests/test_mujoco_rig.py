@@ -36,7 +36,7 @@ def lagging_rig():
 @pytest.fixture(scope="module")
 def lagging():
     rig = lagging_rig()
-    return rig, simulate_rig(ARM, rig, TRAJ, T), zmr.run_rig(ARM, rig, TRAJ, T)
+    return rig, simulate_rig(ARM, rig, TRAJ, T, g=G), zmr.run_rig(ARM, rig, TRAJ, T, g=G)
 
 
 def _diff(r, o):
@@ -60,8 +60,8 @@ def test_near_ideal_rig_agrees():
     1e-11 rad here: the cables hang almost vertically), zerog's solve_ivp (rtol 1e-10: 4e-12 rad, 1e-12 N·m).
     Tolerances: 1e-9 rad, 1e-8 of peak τ, 1e-10 rad of q (≥ 30× the measurement)."""
     rig = near_ideal_rig()
-    r = simulate_rig(ARM, rig, TRAJ, T)
-    o = zmr.run_rig(ARM, rig, TRAJ, T)
+    r = simulate_rig(ARM, rig, TRAJ, T, g=G)
+    o = zmr.run_rig(ARM, rig, TRAJ, T, g=G)
     d = _diff(r, o)
     assert np.max(r.cable_angle) > 3e-5  # the cables do tilt: there is something to compare
     assert d["angle"] < 1e-9, d
@@ -99,7 +99,7 @@ def test_straight_lever_departs_from_zerogs_beam_beyond_small_angles(lagging):
     sin in the MuJoCo equality. MuJoCo's lever run less its drum run follows that to 1 % (ṡ, s̈ by finite
     differences at 0.1 s), and the difference, 6.6e-5 N after 3 s (6.7e-4 of peak τ), is what zerog leaves out."""
     rig, r, drum = lagging
-    lever = zmr.run_rig(ARM, rig, TRAJ, T, beam="lever")
+    lever = zmr.run_rig(ARM, rig, TRAJ, T, g=G, beam="lever")
     a = np.array([s.unloader.cable_arm for s in rig.suspensions])
     Mr = np.array([s.unloader.reflected_mass for s in rig.suspensions])
     Ts = np.array([s.unloader.static_force(G) for s in rig.suspensions])
@@ -121,7 +121,7 @@ def test_arm_at_rest_on_the_mujoco_rig():
     rig = Rig.paper(ARM)
     hold = zerog.UniformAcceleration(q0=TRAJ.q0, qdd=np.zeros(3), duration=2.0)
     t = np.linspace(0.0, 0.5, 6)
-    o = zmr.run_rig(ARM, rig, hold, t)
+    o = zmr.run_rig(ARM, rig, hold, t, g=G)
     Ts = [s.unloader.static_force(G) for s in rig.suspensions]
     assert np.allclose(o["tension"], Ts, rtol=1e-9, atol=0)
     assert np.max(o["cable_angle"]) < 1e-9 and np.max(np.abs(o["q"] - TRAJ.q0)) < 1e-10
@@ -135,7 +135,7 @@ def test_servo_gains_and_start_posture():
     import mujoco
 
     rig = Rig.paper(ARM, rotation=Servo(2.0, 0.9), linear=Servo(3.0, 0.6, a_max=0.5))
-    mj = zmr.build_rig(ARM, rig, q0=TRAJ.q0)
+    mj = zmr.build_rig(ARM, rig, g=G, q0=TRAJ.q0)
     m = mj.model
     for act, I, servo in zip([mj.boom_actuator, *mj.carriage_actuators], mj.servo_inertia,
                              [rig.rotation] + [rig.linear] * 2):
@@ -147,7 +147,7 @@ def test_servo_gains_and_start_posture():
                                                                       mj.servo_inertia[1] * 0.5]] * 2)
     assert mj.lateral[1] == pytest.approx(-0.1, abs=1e-12) and mj.lateral[0] == pytest.approx(0.0, abs=1e-12)
     d = mujoco.MjData(m)
-    psi0, r0 = mj.control_model.commands(TRAJ.q0)
+    psi0, r0 = mj.geometry.commands(TRAJ.q0)
     d.qpos[mj.arm_qpos], d.qpos[mj.boom_qpos], d.qpos[mj.carriage_qpos] = TRAJ.q0, psi0, r0
     mujoco.mj_kinematics(m, d)
     gap = d.site_xpos[mj.carriage_sites] - d.site_xpos[mj.point_sites]
@@ -159,18 +159,18 @@ def test_servo_gains_and_start_posture():
 def test_what_the_mujoco_rig_refuses():
     sus = (Suspension(1, ConstantForce(30.0)),)
     with pytest.raises(CrosscheckError, match="ideal=True"):
-        zmr.build_rig(ARM, Rig(sus, ideal=True), q0=TRAJ.q0)
+        zmr.build_rig(ARM, Rig(sus, ideal=True), g=G, q0=TRAJ.q0)
     with pytest.raises(CrosscheckError, match="continuous measurement only"):
-        zmr.build_rig(ARM, Rig(sus, measurement=Measurement(rate_hz=100.0)), q0=TRAJ.q0)
+        zmr.build_rig(ARM, Rig(sus, measurement=Measurement(rate_hz=100.0)), g=G, q0=TRAJ.q0)
     with pytest.raises(CrosscheckError, match="v_max = 0.5"):
-        zmr.build_rig(ARM, Rig(sus, linear=Servo(v_max=0.5)), q0=TRAJ.q0)
+        zmr.build_rig(ARM, Rig(sus, linear=Servo(v_max=0.5)), g=G, q0=TRAJ.q0)
     with pytest.raises(CrosscheckError, match="Coulomb friction"):
-        zmr.build_rig(ARM.with_link(1, coulomb=0.1), Rig(sus), q0=TRAJ.q0)
+        zmr.build_rig(ARM.with_link(1, coulomb=0.1), Rig(sus), g=G, q0=TRAJ.q0)
     shifted = zerog.Arm(ARM.links, base=((1, 0, 0, 0.5), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1)))
     with pytest.raises(CrosscheckError, match="base that is the identity"):
-        zmr.build_rig(shifted, Rig(sus), q0=TRAJ.q0)
+        zmr.build_rig(shifted, Rig(sus), g=G, q0=TRAJ.q0)
     with pytest.raises(CrosscheckError, match="beam = 'rope'"):
-        zmr.build_rig(ARM, Rig((Suspension(1, BalanceBeam(10.0, 0.5, 0.3)),)), q0=TRAJ.q0, beam="rope")
+        zmr.build_rig(ARM, Rig((Suspension(1, BalanceBeam(10.0, 0.5, 0.3)),)), g=G, q0=TRAJ.q0, beam="rope")
     with pytest.raises(CrosscheckError, match="built for another"):
-        mj = zmr.build_rig(ARM, Rig(sus), q0=TRAJ.q0)
-        zmr.run_rig(ARM, Rig(sus), TRAJ, T[:2], mj=mj)
+        mj = zmr.build_rig(ARM, Rig(sus), g=G, q0=TRAJ.q0)
+        zmr.run_rig(ARM, Rig(sus), TRAJ, T[:2], g=G, mj=mj)

@@ -63,7 +63,7 @@ def test_balance_beam_by_hand():
 def test_arm_at_rest_on_the_rig_feels_the_static_tensions():
     rig = Rig.paper(ARM)
     hold = zerog.UniformAcceleration(q0=TRAJ.q0, qdd=np.zeros(3), duration=2.0)
-    r = simulate_rig(ARM, rig, hold, np.linspace(0, 1, 11), rtol=1e-13, atol=1e-13)
+    r = simulate_rig(ARM, rig, hold, np.linspace(0, 1, 11), rtol=1e-13, atol=1e-13, g=G)
     Ts = [s.unloader.static_force(G) for s in rig.suspensions]
     assert np.allclose(r.tension, Ts, rtol=1e-12)
     assert np.max(np.degrees(r.cable_angle)) < 1e-9
@@ -75,7 +75,7 @@ def test_arm_at_rest_on_the_rig_feels_the_static_tensions():
 def test_ideal_rig_equals_orbit():
     """Infinitely fast servos, unloaders exactly carrying each link (δ = 0), no device mass, no friction."""
     rig = Rig((Suspension(1, ConstantForce(3.0 * G)), Suspension(2, ConstantForce(2.0 * G))), ideal=True)
-    r = simulate_rig(ARM, rig, TRAJ, T_SHORT, rtol=1e-12, atol=1e-12)
+    r = simulate_rig(ARM, rig, TRAJ, T_SHORT, rtol=1e-12, atol=1e-12, g=G)
     assert np.max(np.abs(r.tau - r.tau_orbit)) < 1e-9
     assert np.max(np.abs(r.q - r.q_ref)) < 1e-10
 
@@ -96,7 +96,7 @@ def test_paper_ideal_force_model_is_the_fast_servo_limit():
     for bw in (4.0, 8.0):
         servo = Servo(bandwidth_hz=bw, damping=0.9)
         rig = Rig(sus, rotation=servo, linear=servo)
-        r = simulate_rig(ARM, rig, TRAJ, T_SHORT)
+        r = simulate_rig(ARM, rig, TRAJ, T_SHORT, g=G)
         err = np.max(np.abs(r.tau - ref))
         w = servo.omega
         bound = 0.0
@@ -112,7 +112,7 @@ def test_paper_ideal_force_model_is_the_fast_servo_limit():
 
 def test_small_lag_pulls_sideways_by_F_e_over_L():
     rig = Rig.paper(ARM, rotation=Servo(bandwidth_hz=1.0, damping=0.7), linear=Servo(bandwidth_hz=1.0, damping=0.7))
-    r = simulate_rig(ARM, rig, TRAJ, np.linspace(0, 10, 51))
+    r = simulate_rig(ARM, rig, TRAJ, np.linspace(0, 10, 51), g=G)
     drop = rig.boom_height - np.array([zerog.kinematics.point_motion(ARM, r.q, r.qd, r.qdd, link=s.link,
                                                                      point=ARM.links[s.link].com)[0][:, 2]
                                        for s in rig.suspensions]).T
@@ -126,23 +126,23 @@ def test_small_lag_pulls_sideways_by_F_e_over_L():
 def test_budget_closes_with_sampled_measurement_and_friction():
     arm = ARM.with_link(1, viscous=0.05, coulomb=0.02)
     rig = Rig.paper(arm, measurement=Measurement(rate_hz=50.0, latency_s=0.01, noise_rad=1e-4, seed=1))
-    r = simulate_rig(arm, rig, TRAJ, np.linspace(0, 2.0, 41))
+    r = simulate_rig(arm, rig, TRAJ, np.linspace(0, 2.0, 41), g=G)
     assert r.budget.closure_error <= 1e-9
     parts = r.budget.parts
     assert set(parts) == {"residual_gravity", "added_inertia", "cable_angle", "friction", "remainder"}
     assert np.max(np.abs(parts["friction"][:, 1])) > 0.01  # the friction part is there
     assert np.max(np.abs(parts["cable_angle"])) > 0  # lag from sampling and latency tilts the cables
     # reproducible: the noise is seeded
-    r2 = simulate_rig(arm, rig, TRAJ, np.linspace(0, 2.0, 41))
+    r2 = simulate_rig(arm, rig, TRAJ, np.linspace(0, 2.0, 41), g=G)
     assert np.array_equal(r.tau, r2.tau)
 
 
 def test_rig_errors():
     with pytest.raises(RigError, match=r"Servo bandwidth_hz \(Hz\) = -1.0; expected a finite number > 0"):
         Servo(bandwidth_hz=-1.0)
-    with pytest.raises(RigError, match="hang links \\[1, 1\\]"):
+    with pytest.raises(RigError, match="hang links \\[2, 2\\]"):
         Rig((Suspension(1, ConstantForce(1.0)), Suspension(1, ConstantForce(1.0))))
-    with pytest.raises(RigError, match="the arm has links 0..2"):
+    with pytest.raises(RigError, match=r"hangs link 6 \(index 5\); the arm has links 1..3"):
         Rig((Suspension(5, ConstantForce(1.0)),)).check(ARM)
     with pytest.raises(RigError, match="need a sample rate"):
         Measurement(latency_s=0.01)
@@ -154,16 +154,16 @@ def test_sizing_keeps_cables_within_the_angle_and_delta_bound():
     from zerog.rig.sizing import size_rig
 
     t = np.linspace(0, 6, 121)
-    s = size_rig(ARM, Rig.paper(ARM), TRAJ, t, max_cable_angle_deg=0.05, torque_fraction=0.01)
+    s = size_rig(ARM, Rig.paper(ARM), TRAJ, t, max_cable_angle_deg=0.05, torque_fraction=0.01, g=G)
     assert s.bandwidth_hz > 1.0 and [n.name for n in s.servos] == ["rotation", "linear 2", "linear 3"]
     assert s.servos[0].max_speed == pytest.approx(math.radians(0.5) * 6, rel=1e-6)  # q̇1 peaks at 3°/s
     servo = Servo(bandwidth_hz=s.bandwidth_hz, damping=s.damping)
     t_run = np.linspace(0, 6, 31)
-    r = simulate_rig(ARM, Rig.paper(ARM, rotation=servo, linear=servo), TRAJ, t_run, rtol=1e-8, atol=1e-10)
+    r = simulate_rig(ARM, Rig.paper(ARM, rotation=servo, linear=servo), TRAJ, t_run, rtol=1e-8, atol=1e-10, g=G)
     assert np.degrees(r.cable_angle).max() <= 0.05
     # a bandwidth half as high breaks the limit: the estimate is not wildly conservative
     slow = Servo(bandwidth_hz=s.bandwidth_hz / 2, damping=s.damping)
-    r2 = simulate_rig(ARM, Rig.paper(ARM, rotation=slow, linear=slow), TRAJ, t_run, rtol=1e-8, atol=1e-10)
+    r2 = simulate_rig(ARM, Rig.paper(ARM, rotation=slow, linear=slow), TRAJ, t_run, rtol=1e-8, atol=1e-10, g=G)
     assert np.degrees(r2.cable_angle).max() > 0.05
     j = s.limiting_joint
     field = zerog.Offload(added_mass=(0.0, 0.0, 0.0), unloading_error=-s.max_abs_delta)
@@ -181,8 +181,8 @@ def test_rig_follows_a_moved_and_turned_base():
     moved = zerog.Arm(ARM.links, convention=ARM.convention, base=base, name="moved")
     servo = Servo(bandwidth_hz=20.0, damping=0.9)
     t = np.linspace(0, 2, 11)
-    a = simulate_rig(ARM, Rig.paper(ARM, rotation=servo, linear=servo), TRAJ, t)
-    b = simulate_rig(moved, Rig.paper(moved, rotation=servo, linear=servo), TRAJ, t)
+    a = simulate_rig(ARM, Rig.paper(ARM, rotation=servo, linear=servo), TRAJ, t, g=G)
+    b = simulate_rig(moved, Rig.paper(moved, rotation=servo, linear=servo), TRAJ, t, g=G)
     assert np.allclose(a.tau, b.tau, atol=1e-9) and np.allclose(a.cable_angle, b.cable_angle, atol=1e-10)
     down = zerog.Arm(ARM.links, base=np.diag([1.0, -1.0, -1.0, 1.0]))
     with pytest.raises(RigError, match=r"joint 1's axis points along \[0.0, 0.0, -1.0\], expected \(0, 0, 1\)"):

@@ -492,8 +492,7 @@ def size(
 
         sc = load(scenario)
         rig = getattr(sc, "rig", None) or Rig.paper(sc.arm)
-        g = getattr(sc.field, "g", 9.81) or 9.81
-        s = size_rig(sc.arm, rig, sc.trajectory, sc.t, max_cable_angle_deg=max_cable_angle_deg, g=g,
+        s = size_rig(sc.arm, rig, sc.trajectory, sc.t, max_cable_angle_deg=max_cable_angle_deg, g=sc.field.g,
                      torque_fraction=torque_fraction)
     except ZerogError as err:
         _fail(err, debug)

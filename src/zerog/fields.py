@@ -24,6 +24,13 @@ In both, M_i's weight acts at the suspension point and the unloading force
 carries it. The unloading force is conservative (constant, vertical), so it
 belongs to the potential energy: P_lift = −(1 + δ)(m_i + M_i)·g·z_p.
 
+A real rig (:meth:`zerog.rig.Rig.field`) has both kinds at once: a hook that
+moves with the link and weighs (``added_mass``, comoving), and a balance
+beam's counterweight whose inertia is reflected along the cable but whose
+weight the beam's pivot carries, not the cable (``reflected_mass``: kinetic
+energy ½·R_i·ż_p², no weight, no part of the lift). δ may differ link by link
+(``unloading_error`` as one value per link): each beam is set on its own.
+
 SI units: kg, m, m/s².
 """
 
@@ -98,8 +105,9 @@ class Offload:
     added_mass : sequence of float, one per link
         M_i, kg, of the unloading device's moving parts on link i (0 for a
         link that carries none). Must be 0 on links that are not suspended.
-    unloading_error : float
-        δ, in (−1, 1): the cable pulls with (1 + δ)·(m_i + M_i)·g.
+    unloading_error : float, or one float per link
+        δ, in (−1, 1): the cable pulls with (1 + δ)·(m_i + M_i)·g. One value
+        per link (entries of unsuspended links unused) when the devices differ.
     g : float
         m/s².
     suspended : sequence of int, optional
@@ -110,6 +118,11 @@ class Offload:
         Suspension point of each link in its link frame, m; ``None`` (or a
         ``None`` entry) means the link's centre of mass.
     added_mass_model : {"comoving", "vertical"}
+        How ``added_mass`` moves (see the module docstring); it always weighs.
+    reflected_mass : sequence of float, one per link, optional
+        R_i, kg: inertia felt only along the vertical at the suspension point
+        and carrying no weight (a balance beam's counterweight reflected
+        through its lever). Must be 0 on links that are not suspended.
 
     >>> Offload(added_mass=(0.0, 3.0, 2.0), unloading_error=-0.005, suspended=(1, 2)).unloading_error
     -0.005
@@ -121,24 +134,36 @@ class Offload:
     suspended: tuple[int, ...] | None = None
     points: tuple[tuple[float, float, float] | None, ...] | None = None
     added_mass_model: Literal["comoving", "vertical"] = "comoving"
+    reflected_mass: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         try:
             M = tuple(self.added_mass)
         except TypeError:
             raise FieldError(f"Offload added_mass = {self.added_mass!r}; expected one mass in kg per link") from None
-        M = tuple(_number(m, f"Offload added_mass[{i}]", "kg", lo=0.0) for i, m in enumerate(M))
+        M = tuple(_number(m, f"Offload added_mass of link {i + 1}", "kg", lo=0.0) for i, m in enumerate(M))
         object.__setattr__(self, "added_mass", M)
-        object.__setattr__(
-            self, "unloading_error",
-            _number(self.unloading_error, "Offload unloading_error δ", lo=-1.0, lo_open=True, hi=1.0, hi_open=True),
-        )
+        d = self.unloading_error
+        if isinstance(d, (list, tuple, np.ndarray)):
+            d = tuple(_number(x, f"Offload unloading_error δ of link {i + 1}", lo=-1.0, lo_open=True, hi=1.0, hi_open=True)
+                      for i, x in enumerate(d))
+        else:
+            d = _number(d, "Offload unloading_error δ", lo=-1.0, lo_open=True, hi=1.0, hi_open=True)
+        object.__setattr__(self, "unloading_error", d)
+        if self.reflected_mass is not None:
+            try:
+                R = tuple(self.reflected_mass)
+            except TypeError:
+                raise FieldError(f"Offload reflected_mass = {self.reflected_mass!r}; expected one mass in kg per link "
+                                 "or None") from None
+            object.__setattr__(self, "reflected_mass",
+                               tuple(_number(r, f"Offload reflected_mass of link {i + 1}", "kg", lo=0.0) for i, r in enumerate(R)))
         object.__setattr__(self, "g", _number(self.g, "Offload g", "m/s²", lo=0.0))
         if self.suspended is not None:
             s = tuple(self.suspended)
             for k in s:
                 if isinstance(k, bool) or not isinstance(k, (int, np.integer)):
-                    raise FieldError(f"Offload suspended holds {k!r}; expected 0-based link indices (integers)")
+                    raise FieldError(f"Offload suspended holds {k!r}; expected 0-based link indices (integers: 0 is link 1)")
             if len(set(s)) != len(s):
                 raise FieldError(f"Offload suspended = {s!r} names a link twice; expected distinct link indices")
             object.__setattr__(self, "suspended", tuple(int(k) for k in s))
@@ -151,15 +176,32 @@ class Offload:
                 try:
                     v = tuple(float(c) for c in p)
                 except (TypeError, ValueError):
-                    raise FieldError(f"Offload points[{i}] = {p!r}; expected 3 numbers (x, y, z) in m or None") from None
+                    raise FieldError(f"Offload point of link {i + 1} = {p!r}; expected 3 numbers (x, y, z) in m or None") from None
                 if len(v) != 3 or not all(math.isfinite(c) for c in v):
-                    raise FieldError(f"Offload points[{i}] = {p!r}; expected 3 finite numbers (x, y, z) in m or None")
+                    raise FieldError(f"Offload point of link {i + 1} = {p!r}; expected 3 finite numbers (x, y, z) in m or None")
                 pts.append(v)
             object.__setattr__(self, "points", tuple(pts))
         if self.added_mass_model not in ("comoving", "vertical"):
             raise FieldError(
                 f"Offload added_mass_model = {self.added_mass_model!r}; expected 'comoving' (the paper's) or 'vertical' (balance beam)"
             )
+
+    def link_errors(self, n: int) -> tuple[float, ...]:
+        """δ of each of ``n`` links: the one δ repeated, or the per-link values (checked for length n)."""
+        d = self.unloading_error
+        if isinstance(d, tuple):
+            if len(d) != n:
+                raise FieldError(f"Offload unloading_error has {len(d)} value(s); expected one δ per link ({n}) or one δ")
+            return d
+        return (d,) * n
+
+    @property
+    def is_paper_form(self) -> bool:
+        """True when the field is the paper's form: one δ, no reflected (weightless) mass.
+
+        The compiled Lagrange generator and some exports handle this form only.
+        """
+        return not isinstance(self.unloading_error, tuple) and not any(self.reflected_mass or ())
 
     @classmethod
     def paper(cls, arm: Arm, unloading_error: float = -0.005, g: float = G_STANDARD, **kw) -> "Offload":
@@ -191,11 +233,14 @@ class Loads:
     inertia : (n, 3, 3) kg·m²
         Its inertia about ``com``, link frame i axes.
     vmass : (n,) kg
-        Vertical-only added mass of each link (the "vertical" model), at ``vpoint``.
+        Vertical-only added mass of each link (the "vertical" model, and any
+        reflected mass), at ``vpoint``; the engines give all of it weight.
     vpoint : (n, 3) m
         Where that mass hangs, link frame i.
     lift : (n,) N
-        Constant upward force on each link (the unloading force), at ``lpoint``.
+        Constant upward force on each link (the unloading force), at ``lpoint``;
+        it includes R·g for a reflected mass R, cancelling the weight the
+        engines give that part of ``vmass`` (a reflected mass weighs nothing).
     lpoint : (n, 3) m
         Its point of application, link frame i.
     """
@@ -235,12 +280,24 @@ def loads(arm: Arm, field: Field) -> Loads:
     suspended = tuple(range(n)) if field.suspended is None else field.suspended
     for k in suspended:
         if not 0 <= k < n:
-            raise FieldError(f"Offload suspended holds link index {k}; expected indices in 0..{n - 1} for this {n}-joint arm")
+            raise FieldError(f"Offload suspended holds link index {k} (link {k + 1}); expected indices in 0..{n - 1} "
+                             f"(links 1..{n}) for this {n}-joint arm")
     for i, M in enumerate(field.added_mass):
         if M > 0 and i not in suspended:
             raise FieldError(
-                f"Offload added_mass[{i}] = {M:g} kg but link {i} is not suspended; expected 0 there or link {i} in suspended"
+                f"Offload added_mass of link {i + 1} = {M:g} kg but link {i + 1} is not suspended; expected 0 there or link "
+                f"{i + 1} (index {i}) in suspended"
             )
+    R = np.zeros(n)
+    if field.reflected_mass is not None:
+        if len(field.reflected_mass) != n:
+            raise FieldError(f"Offload reflected_mass has {len(field.reflected_mass)} value(s); expected one per link ({n})")
+        R = np.array(field.reflected_mass, dtype=float)
+        for i, r in enumerate(field.reflected_mass):
+            if r > 0 and i not in suspended:
+                raise FieldError(f"Offload reflected_mass of link {i + 1} = {r:g} kg but link {i + 1} is not suspended; "
+                                 f"expected 0 there or link {i + 1} (index {i}) in suspended")
+    deltas = field.link_errors(n)
     if field.points is not None and len(field.points) != n:
         raise FieldError(f"Offload points has {len(field.points)} entries; expected one per link ({n}), None for the centre of mass")
     pts = com.copy()
@@ -252,9 +309,11 @@ def loads(arm: Arm, field: Field) -> Loads:
     M = np.array(field.added_mass)
     lift = np.zeros(n)
     for k in suspended:
-        lift[k] = (1.0 + field.unloading_error) * (mass[k] + M[k]) * field.g
+        # the unloading force, plus R·g: the engines give every vertical mass its weight, which a reflected mass
+        # does not have (the beam's pivot carries it), so the lift carries it back out
+        lift[k] = (1.0 + deltas[k]) * (mass[k] + M[k]) * field.g + R[k] * field.g
     if field.added_mass_model == "vertical":
-        return Loads(field.g, mass, com, inertia, M, pts, lift, pts.copy())
+        return Loads(field.g, mass, com, inertia, M + R, pts, lift, pts.copy())
 
     # comoving: merge the point mass M at pts into each rigid body
     total = mass + M
@@ -266,7 +325,7 @@ def loads(arm: Arm, field: Field) -> Loads:
         c = (mass[i] * com[i] + M[i] * pts[i]) / total[i]
         new_com[i] = c
         new_inertia[i] = inertia[i] + _parallel(mass[i], com[i] - c) + _parallel(M[i], pts[i] - c)
-    return Loads(field.g, total, new_com, new_inertia, zeros_n, zeros_n3.copy(), lift, pts.copy())
+    return Loads(field.g, total, new_com, new_inertia, R, pts.copy() if np.any(R) else zeros_n3.copy(), lift, pts.copy())
 
 
 def _parallel(m: float, r: np.ndarray) -> np.ndarray:

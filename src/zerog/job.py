@@ -88,8 +88,7 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
 
         say("arm and rig together (coupled run, error budget)")
         t1 = time.perf_counter()
-        g = getattr(sc.field, "g", 9.81) or 9.81
-        rig_result = simulate_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=g)
+        rig_result = simulate_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=sc.field.g)
         timings["rig"] = time.perf_counter() - t1
     timings["total"] = time.perf_counter() - t0
     return JobResult(sc, test, mj_tau, comps, fw_mj, fw_model, timings, version, rig_result)

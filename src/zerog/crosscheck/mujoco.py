@@ -141,6 +141,8 @@ def unloading_forces(arm: Arm, field: Field) -> list[tuple[int, tuple[float, flo
     suspended = range(arm.n) if field.suspended is None else field.suspended
     out = []
     for k in sorted(suspended):
+        if isinstance(field.unloading_error, tuple):  # one δ per link (e.g. a rig's beams set one by one)
+            delta = field.unloading_error[k]
         m_k = arm.links[k].mass
         M_k = field.added_mass[k]
         given = None if field.points is None else field.points[k]
@@ -164,10 +166,12 @@ def build(arm: Arm, field: Field, *, timestep: float = 1e-3) -> MujocoArm:
     # Only to validate the field against the arm (same messages as the model); none of its numbers is used here.
     loads(arm, field)
     devices = unloading_forces(arm, field)
-    if isinstance(field, Offload) and field.added_mass_model == "vertical" and any(M > 0 for _, _, M, _ in devices):
+    if isinstance(field, Offload) and ((field.added_mass_model == "vertical" and any(M > 0 for _, _, M, _ in devices))
+                                       or any(R > 0 for R in (field.reflected_mass or ()))):
         raise CrosscheckError(
-            "the MuJoCo cross-check supports the 'comoving' added-mass model only; the 'vertical' model "
-            "(a balance beam reflecting inertia along the cable) is cross-checked with the rig"
+            "the MuJoCo cross-check supports added masses that move with their link ('comoving') only; a vertical-only "
+            "inertia (the 'vertical' model, or a balance beam's reflected mass in a rig's field) has no rigid-body "
+            "equivalent: it is cross-checked with the rig (zerog.crosscheck.mujoco_rig)"
         )
     spec = mujoco.MjSpec()
     spec.modelname = arm.name or "arm"

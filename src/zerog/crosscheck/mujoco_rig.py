@@ -94,10 +94,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..arm import Arm
-from ..dynamics.rnea import rnea
+from ..dynamics.rnea import pack, rnea
+from ..fields import loads
 from ..kinematics import as_joint_array
+from ..rig.geometry import RigGeometry
 from ..rig.parts import BalanceBeam, ConstantForce, Rig
-from ..rig.sim import _Model, _point_positions
 from .mujoco import POINT_INERTIA, CrosscheckError, add_arm
 
 __all__ = ["MujocoRig", "build_rig", "run_rig", "DRIVE_INERTIA", "BOOM_INERTIA", "CARRIAGE_MASS",
@@ -124,7 +125,8 @@ class MujocoRig:
     arm: Arm
     rig: Rig
     g: float
-    control_model: _Model  # zerog's controller model and servo-command law (the same control as simulate_rig)
+    geometry: RigGeometry  # zerog's servo-command law and carriage tracks (the same as simulate_rig's)
+    control_loads: object  # zerog.dynamics.rnea.Packed: the joint controller's model, the rig's ideal field
     q0: np.ndarray  # (n,) start posture the rig was set up for
     arm_qpos: np.ndarray  # (n,) qpos addresses of the arm's joints
     arm_dof: np.ndarray  # (n,) dof addresses
@@ -174,7 +176,7 @@ def _refuse(arm: Arm, rig: Rig) -> None:
                               "expected a0 = 0 and alpha0 = 0")
 
 
-def build_rig(arm: Arm, rig: Rig, g: float = 9.81, *, q0, timestep: float = 5e-4,
+def build_rig(arm: Arm, rig: Rig, *, g: float, q0, timestep: float = 5e-4,
               drive_inertia: float = DRIVE_INERTIA, beam: str = "drum", solref=CABLE_SOLREF,
               solimp=CABLE_SOLIMP) -> MujocoRig:
     """Build and compile the arm on ``rig`` in MuJoCo with ``MjSpec``, set up for the start posture ``q0``.
@@ -185,7 +187,7 @@ def build_rig(arm: Arm, rig: Rig, g: float = 9.81, *, q0, timestep: float = 5e-4
 
     Parameters
     ----------
-    g : gravity, m/s²
+    g : gravity, m/s² (no default: the scenario field's g)
     q0 : (n,) start posture, rad/m
     timestep : the RK4 step, s (a run may shorten it to land on its output times)
     drive_inertia : armature of each servo axis (kg·m² boom, kg carriage); see the module docstring
@@ -199,14 +201,10 @@ def build_rig(arm: Arm, rig: Rig, g: float = 9.81, *, q0, timestep: float = 5e-4
     if not (isinstance(g, (int, float)) and math.isfinite(g) and g > 0):
         raise CrosscheckError(f"g = {g!r}; expected a finite number > 0 in m/s² (the rig carries weight)")
     g = float(g)
-    zm = _Model(arm, rig, g)
     q0 = as_joint_array(arm, q0, "q0").astype(float)
-    psi0, r0 = zm.commands(q0)
-    P0 = _point_positions(arm, q0, zm.links, zm.points)
-    f0 = np.array([-math.sin(psi0), math.cos(psi0)])
-    lateral = np.array([P0[i, :2] @ f0 if s.lateral_offset is None else float(s.lateral_offset)
-                        for i, s in enumerate(rig.suspensions)])
-    zm.lateral = lateral
+    geo = RigGeometry(arm, rig, q0)
+    psi0, r0 = geo.commands(q0)
+    lateral = geo.lateral
     H = rig.boom_height
     m_c = len(rig.suspensions)
 
@@ -219,7 +217,7 @@ def build_rig(arm: Arm, rig: Rig, g: float = 9.81, *, q0, timestep: float = 5e-4
     links = add_arm(spec, arm, joint_damping=True)
 
     # suspension points (and hooks: comoving point masses welded at the point)
-    for i, (s, p) in enumerate(zip(rig.suspensions, zm.points)):
+    for i, (s, p) in enumerate(zip(rig.suspensions, geo.points)):
         holder = links[s.link]
         if s.hook_mass > 0:
             hook = holder.add_body(name=f"hook{i}", pos=p)
@@ -338,7 +336,8 @@ def build_rig(arm: Arm, rig: Rig, g: float = 9.81, *, q0, timestep: float = 5e-4
     arms_a = np.array([s.unloader.cable_arm if isinstance(s.unloader, BalanceBeam) else math.nan
                        for s in rig.suspensions])
     return MujocoRig(
-        model=model, spec=spec, arm=arm, rig=rig, g=g, control_model=zm, q0=q0,
+        model=model, spec=spec, arm=arm, rig=rig, g=g, geometry=geo,
+        control_loads=pack(arm, loads(arm, rig.field(arm, g))), q0=q0,
         arm_qpos=np.array([qadr(j) for j in arm_j]), arm_dof=np.array([vadr(j) for j in arm_j]),
         boom_qpos=qadr(boom_j), boom_dof=vadr(boom_j),
         carriage_qpos=np.array([qadr(j) for j in car_j]), carriage_dof=np.array([vadr(j) for j in car_j]),
@@ -370,7 +369,7 @@ def _rows(d, eq_ids) -> np.ndarray:
     return rows
 
 
-def run_rig(arm: Arm, rig: Rig, trajectory, t, g: float = 9.81, *, kp=400.0, kd=40.0, timestep: float = 5e-4,
+def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, timestep: float = 5e-4,
             mj: MujocoRig | None = None, **build_kw) -> dict:
     """Run ``arm`` on ``rig`` along ``trajectory`` in MuJoCo (RK4), sampled at times ``t``.
 
@@ -399,22 +398,22 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, g: float = 9.81, *, kp=400.0, kd=
     q0 = as_joint_array(arm, q0, "q0").astype(float)
     qd0 = np.broadcast_to(np.asarray(qd0, dtype=float), (n,))
     if mj is None:
-        mj = build_rig(arm, rig, g, q0=q0, timestep=timestep, **build_kw)
+        mj = build_rig(arm, rig, g=g, q0=q0, timestep=timestep, **build_kw)
     elif build_kw:
         raise CrosscheckError(f"run_rig(mj=...) takes no build options; got {sorted(build_kw)}")
     elif mj.arm is not arm or mj.rig is not rig or mj.g != g or not np.allclose(mj.q0, q0, rtol=0, atol=1e-12):
         raise CrosscheckError("run_rig(mj=...): the model was built for another arm, rig, g or start posture")
-    model, zm = mj.model, mj.control_model
+    model, geo = mj.model, mj.geometry
     kp = np.broadcast_to(np.asarray(kp, dtype=float), (n,))
     kd = np.broadcast_to(np.asarray(kd, dtype=float), (n,))
-    ctrl_loads = zm.ctrl
-    psi_offset = zm.psi_offset
+    ctrl_loads = mj.control_loads
+    psi_offset = geo.psi_offset
     beams = mj.beam_equalities >= 0
     const = ~beams
 
     d = mujoco.MjData(model)
     d.time = t[0]
-    psi0, r0 = zm.commands(q0)
+    psi0, r0 = geo.commands(q0)
     d.qpos[mj.arm_qpos] = q0
     d.qpos[mj.boom_qpos] = psi0
     d.qpos[mj.carriage_qpos] = r0
@@ -447,9 +446,9 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, g: float = 9.81, *, kp=400.0, kd=
             tau = rnea(arm, ctrl_loads, q, qd, v)
             data.qfrc_applied[:] = 0.0
             data.qfrc_applied[mj.arm_dof] = tau
-            # zerog's command law (sim._Model.commands), on MuJoCo's own kinematics of the points
+            # zerog's command law (RigGeometry.commands), on MuJoCo's own kinematics of the points
             psi_cmd = q[0] + psi_offset
-            r_cmd = (data.site_xpos[mj.point_sites, :2] - zm.pivot) @ np.array([math.cos(psi_cmd), math.sin(psi_cmd)])
+            r_cmd = (data.site_xpos[mj.point_sites, :2] - geo.pivot) @ np.array([math.cos(psi_cmd), math.sin(psi_cmd)])
             data.ctrl[mj.boom_actuator] = psi_cmd
             data.ctrl[mj.carriage_actuators] = r_cmd
             if np.any(const):

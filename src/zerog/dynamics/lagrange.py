@@ -163,6 +163,12 @@ def _structure(arm: Arm, field) -> _Structure:
     if kind != "orbit":
         put("g", field.g, keep=True)
     if kind == "offload":
+        if not field.is_paper_form:
+            raise FieldError(
+                "the compiled Lagrange dynamics take the paper's compound field only (one δ, added masses that weigh); "
+                f"this field has {'one δ per link' if isinstance(field.unloading_error, tuple) else 'a reflected mass'} "
+                "(e.g. a rig's field, zerog.rig.Rig.field): use method='rnea'"
+            )
         model = field.added_mass_model
         suspended = tuple(sorted(range(n) if field.suspended is None else field.suspended))
         put("delta", field.unloading_error, keep=True)

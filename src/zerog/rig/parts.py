@@ -19,8 +19,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from typing import TYPE_CHECKING
+
 from ..arm import Arm
 from ..errors import RigError
+
+if TYPE_CHECKING:
+    from ..fields import Offload
 
 __all__ = ["RigError", "Servo", "BalanceBeam", "ConstantForce", "Suspension", "Measurement", "Rig"]
 
@@ -175,7 +180,7 @@ class Suspension:
 
     def __post_init__(self) -> None:
         if isinstance(self.link, bool) or not isinstance(self.link, (int, np.integer)) or self.link < 0:
-            raise RigError(f"Suspension link = {self.link!r}; expected a 0-based link index")
+            raise RigError(f"Suspension link = {self.link!r}; expected a 0-based link index (0 is link 1)")
         if not isinstance(self.unloader, (BalanceBeam, ConstantForce)):
             raise RigError(f"Suspension unloader = {self.unloader!r}; expected a BalanceBeam or ConstantForce")
         object.__setattr__(self, "hook_mass", _pos(self.hook_mass, "Suspension hook_mass (kg)", allow_zero=True))
@@ -241,7 +246,7 @@ class Rig:
             raise RigError("Rig suspensions: expected one or more Suspension(...)")
         links = [x.link for x in s]
         if len(set(links)) != len(links):
-            raise RigError(f"Rig suspensions hang links {links} (0-based); expected each link at most once")
+            raise RigError(f"Rig suspensions hang links {[k + 1 for k in links]}; expected each link at most once")
         object.__setattr__(self, "suspensions", s)
         object.__setattr__(self, "boom_height", _pos(self.boom_height, "Rig boom_height (m)"))
 
@@ -249,7 +254,7 @@ class Rig:
         """Raise RigError unless the rig fits ``arm`` (joint 1 vertical, links exist, boom above the arm)."""
         for sp in self.suspensions:
             if sp.link >= arm.n:
-                raise RigError(f"a suspension hangs link index {sp.link}; the arm has links 0..{arm.n - 1}")
+                raise RigError(f"a suspension hangs link {sp.link + 1} (index {sp.link}); the arm has links 1..{arm.n}")
         if not arm.links[0].revolute:
             raise RigError("the rig's boom follows joint 1, which must be revolute about the vertical")
         from ..kinematics import joint_axes
@@ -259,10 +264,60 @@ class Rig:
             raise RigError(f"the rig's boom turns about the upward vertical; joint 1's axis points along "
                            f"{np.round(z0, 6).tolist()}, expected (0, 0, 1) (tilt the base back upright)")
 
-    def unloading_errors(self, arm: Arm, g: float) -> tuple[float, ...]:
-        """δ of each suspension: T_s / ((m_link + hook_mass)·g) − 1."""
-        return tuple(sp.unloader.static_force(g) / ((arm.links[sp.link].mass + sp.hook_mass) * g) - 1.0
-                     for sp in self.suspensions)
+    def field(self, arm: Arm, g: float) -> "Offload":
+        """The compound field this rig realises in its ideal limit, as a :class:`zerog.Offload`.
+
+        Ideal limit: infinitely fast servos and continuous measurement, so
+        every cable hangs vertically above its point at every instant. Then,
+        per suspended link k (mass m, hook h, unloader static force T_s and
+        reflected mass M_r, suspension point p):
+
+        - the hook moves with the link and weighs: a comoving added mass h at p;
+        - the cable pulls up with T = T_s − M_r·z̈_p: a lift T_s at p and a
+          vertical-only inertia M_r that weighs nothing (the beam's pivot
+          carries the counterweight): ``reflected_mass`` M_r;
+        - δ_k = T_s / ((m + h)·g) − 1, so T_s = (1 + δ_k)(m + h)·g, the paper's
+          form with added mass h. The net static load on the link is then
+          δ_k·(m + h)·g (residual gravity −δ_k × its 1 g holding torque).
+
+        ``unloading_error`` is one δ when all suspensions share it (to 1e-12),
+        else one per link (0 on links no cable holds). g: m/s² (> 0; the
+        field's gravity, and the g the unloaders' static forces are taken at).
+
+        >>> import zerog
+        >>> arm = zerog.paper_arm()
+        >>> f = Rig.paper(arm, unloading_error=-0.005).field(arm, 9.81)
+        >>> round(f.unloading_error, 12), f.reflected_mass, f.suspended
+        (-0.005, (0.0, 3.0, 2.0), (1, 2))
+        """
+        from ..fields import Offload
+
+        self.check(arm)
+        if isinstance(g, bool) or not isinstance(g, (int, float, np.integer, np.floating)) or not (
+                math.isfinite(float(g)) and float(g) > 0):
+            raise RigError(f"Rig.field g = {g!r}; expected a finite number > 0 in m/s² (a rig carries weight)")
+        g = float(g)
+        n = arm.n
+        hooks, refl, deltas = [0.0] * n, [0.0] * n, [0.0] * n
+        pts: list = [None] * n
+        for sp in self.suspensions:
+            k = sp.link
+            load = arm.links[k].mass + sp.hook_mass
+            if not load > 0:
+                raise RigError(f"link {k + 1} is suspended but it and its hook weigh nothing (mass 0 kg); "
+                               "expected a link or hook with mass under each cable")
+            ts = sp.unloader.static_force(g)
+            d = ts / (load * g) - 1.0
+            if not -1.0 < d < 1.0:
+                raise RigError(f"the unloader of link {k + 1} carries {ts:.6g} N, (1 + δ)·(m + hook)·g with δ = {d:.6g} "
+                               f"for m + hook = {load:.6g} kg at g = {g:g} m/s²; expected δ in (−1, 1)")
+            hooks[k], refl[k], deltas[k], pts[k] = sp.hook_mass, sp.unloader.reflected_mass, d, sp.point
+        susp = tuple(sorted(sp.link for sp in self.suspensions))
+        ds = [deltas[k] for k in susp]
+        delta = ds[0] if max(ds) - min(ds) <= 1e-12 else tuple(deltas)
+        return Offload(added_mass=tuple(hooks), unloading_error=delta, g=g, suspended=susp,
+                       points=None if all(p is None for p in pts) else tuple(pts), added_mass_model="comoving",
+                       reflected_mass=tuple(refl))
 
     @classmethod
     def paper(cls, arm: Arm, *, unloading_error: float = -0.005, hook_fraction: float = 0.0, **kw) -> "Rig":

@@ -62,13 +62,12 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
-from numba import njit
 
 from ..arm import Arm, friction_torque
-from ..dynamics._rnea_kernels import _kin
 from ..dynamics.rnea import pack, rnea, rnea_mass_matrix
 from ..fields import Offload, Orbit, loads
-from ..kinematics import as_joint_array, frames, joint_axes
+from ..kinematics import as_joint_array
+from .geometry import RigGeometry
 from .parts import Rig, RigError, Servo
 
 __all__ = ["RigResult", "Budget", "simulate_rig", "servo_acceleration", "BUDGET_PARTS"]
@@ -130,148 +129,29 @@ class RigResult:
     g: float
 
 
-@njit(cache=True)
-def _points_kernel(Q, qd, dh, trig, rev, modified, base, links, points, R, Pf, Z, O, P, V, A, J):
-    """Positions, velocities, J̇q̇ and Jacobians of points fixed on links (see points_kin)."""
-    n = qd.shape[0]
-    _kin(Q, 0, dh, trig, rev, modified, base, R, Pf, Z, O)
-    W = np.zeros((n, 3))
-    AL = np.zeros((n, 3))
-    VO = np.zeros((n, 3))
-    AO = np.zeros((n, 3))
-    w0 = w1 = w2 = 0.0
-    l0 = l1 = l2 = 0.0
-    v0 = v1 = v2 = 0.0
-    a0 = a1 = a2 = 0.0
-    p0 = p1 = p2 = 0.0
-    for k in range(n):
-        r0, r1, r2 = O[k, 0] - p0, O[k, 1] - p1, O[k, 2] - p2
-        c0, c1, c2 = w1 * r2 - w2 * r1, w2 * r0 - w0 * r2, w0 * r1 - w1 * r0
-        v0, v1, v2 = v0 + c0, v1 + c1, v2 + c2
-        d0, d1, d2 = l1 * r2 - l2 * r1, l2 * r0 - l0 * r2, l0 * r1 - l1 * r0
-        e0, e1, e2 = w1 * c2 - w2 * c1, w2 * c0 - w0 * c2, w0 * c1 - w1 * c0
-        a0, a1, a2 = a0 + d0 + e0, a1 + d1 + e1, a2 + d2 + e2
-        z0, z1, z2 = Z[k, 0] * qd[k], Z[k, 1] * qd[k], Z[k, 2] * qd[k]
-        x0, x1, x2 = w1 * z2 - w2 * z1, w2 * z0 - w0 * z2, w0 * z1 - w1 * z0
-        if rev[k]:
-            l0, l1, l2 = l0 + x0, l1 + x1, l2 + x2
-            w0, w1, w2 = w0 + z0, w1 + z1, w2 + z2
-        else:
-            a0, a1, a2 = a0 + 2.0 * x0, a1 + 2.0 * x1, a2 + 2.0 * x2
-            v0, v1, v2 = v0 + z0, v1 + z1, v2 + z2
-        W[k, 0], W[k, 1], W[k, 2] = w0, w1, w2
-        AL[k, 0], AL[k, 1], AL[k, 2] = l0, l1, l2
-        VO[k, 0], VO[k, 1], VO[k, 2] = v0, v1, v2
-        AO[k, 0], AO[k, 1], AO[k, 2] = a0, a1, a2
-        p0, p1, p2 = O[k, 0], O[k, 1], O[k, 2]
-    for i in range(links.shape[0]):
-        k = links[i]
-        pt = points[i]
-        for c in range(3):
-            P[i, c] = R[k + 1, c, 0] * pt[0] + R[k + 1, c, 1] * pt[1] + R[k + 1, c, 2] * pt[2] + Pf[k + 1, c]
-        r0, r1, r2 = P[i, 0] - O[k, 0], P[i, 1] - O[k, 1], P[i, 2] - O[k, 2]
-        w0, w1, w2 = W[k, 0], W[k, 1], W[k, 2]
-        l0, l1, l2 = AL[k, 0], AL[k, 1], AL[k, 2]
-        c0, c1, c2 = w1 * r2 - w2 * r1, w2 * r0 - w0 * r2, w0 * r1 - w1 * r0
-        V[i, 0], V[i, 1], V[i, 2] = VO[k, 0] + c0, VO[k, 1] + c1, VO[k, 2] + c2
-        d0, d1, d2 = l1 * r2 - l2 * r1, l2 * r0 - l0 * r2, l0 * r1 - l1 * r0
-        e0, e1, e2 = w1 * c2 - w2 * c1, w2 * c0 - w0 * c2, w0 * c1 - w1 * c0
-        A[i, 0], A[i, 1], A[i, 2] = AO[k, 0] + d0 + e0, AO[k, 1] + d1 + e1, AO[k, 2] + d2 + e2
-        for j in range(k + 1):
-            if rev[j]:
-                s0, s1, s2 = P[i, 0] - O[j, 0], P[i, 1] - O[j, 1], P[i, 2] - O[j, 2]
-                J[i, 0, j] = Z[j, 1] * s2 - Z[j, 2] * s1
-                J[i, 1, j] = Z[j, 2] * s0 - Z[j, 0] * s2
-                J[i, 2, j] = Z[j, 0] * s1 - Z[j, 1] * s0
-            else:
-                J[i, 0, j], J[i, 1, j], J[i, 2, j] = Z[j, 0], Z[j, 1], Z[j, 2]
-
-
 class _Model:
-    """Everything the right-hand side needs, precomputed once per run."""
+    """Everything the right-hand side needs, precomputed once per run: the geometry and the dynamics models."""
 
-    def __init__(self, arm: Arm, rig: Rig, g: float, controller_loads=None):
-        rig.check(arm)
+    def __init__(self, arm: Arm, rig: Rig, g: float, q0, controller_loads=None):
+        self.geo = RigGeometry(arm, rig, q0)
         self.arm, self.rig, self.g = arm, rig, g
         n = arm.n
         sus = rig.suspensions
         self.links = [s.link for s in sus]
-        self.points = np.array([arm.links[s.link].com if s.point is None else s.point for s in sus], dtype=float)
         self.Ts = np.array([s.unloader.static_force(g) for s in sus])
         self.Mr = np.array([s.unloader.reflected_mass for s in sus])
         hooks = [0.0] * n
         pts: list = [None] * n
-        for s, p in zip(sus, self.points):
+        for s, p in zip(sus, self.geo.points):
             hooks[s.link] = s.hook_mass
             pts[s.link] = tuple(p)
         self.hook_field = Offload(added_mass=tuple(hooks), unloading_error=0.0, g=g,
                                   suspended=tuple(self.links), points=tuple(pts))
-        plant_ld = loads(arm, self.hook_field)  # arm + comoving hooks; its lift is never used
-        self.plant = pack(arm, plant_ld)
+        self.plant = pack(arm, loads(arm, self.hook_field))  # arm + comoving hooks; its lift is never used
         self.bare = pack(arm, loads(arm, Orbit()))
-        if controller_loads is None:  # the ideal rig: hooks, reflected masses, static tensions, vertical cables
-            vm = np.zeros(n)
-            lift = np.zeros(n)
-            vp = np.zeros((n, 3))
-            for k, p, Ts, Mr in zip(self.links, self.points, self.Ts, self.Mr):
-                # a Loads vertical mass also weighs M·g; a reflected inertia does not: lift that weight back out
-                vm[k], lift[k], vp[k] = Mr, Ts + Mr * g, p
-            controller_loads = replace(plant_ld, vmass=vm, vpoint=vp, lift=lift, lpoint=vp.copy())
+        if controller_loads is None:  # the ideal rig: the rig's own field (hooks, reflected masses, static tensions)
+            controller_loads = loads(arm, rig.field(arm, g))
         self.ctrl = pack(arm, controller_loads)
-        self.rev = arm.revolute
-        self._R = np.empty((n + 1, 3, 3))
-        self._P = np.empty((n + 1, 3))
-        self._Z = np.empty((n, 3))
-        self._O = np.empty((n, 3))
-        self._links = np.array(self.links, dtype=np.int64)
-        # the boom turns about joint 1's axis: its pivot, and the azimuth of frame 1's x axis at q1 = 0
-        zeros = np.zeros(n)
-        _, o_axes = joint_axes(arm, zeros)
-        self.pivot = o_axes[0, :2].copy()
-        x1 = frames(arm, zeros)[1, :3, 0]
-        self.psi_offset = math.atan2(x1[1], x1[0])
-        self.top = float(np.array(arm.base)[2, 3]) + rig.boom_height  # world height of the carriage pulleys
-        self.lateral = None  # set by the run from the start posture
-
-    def points_kin(self, q, qd):
-        """Suspension points: p, v, a_bias (= J̇q̇) (m, 3) and Jacobians (m, 3, n), world axes."""
-        pk = self.plant
-        m = len(self.links)
-        P = np.empty((m, 3))
-        V = np.empty((m, 3))
-        A = np.empty((m, 3))
-        J = np.zeros((m, 3, self.arm.n))
-        _points_kernel(np.ascontiguousarray(q, dtype=float).reshape(1, -1), np.ascontiguousarray(qd, dtype=float),
-                       pk.dh, pk.trig, pk.rev, pk.modified, pk.base, self._links, self.points,
-                       self._R, self._P, self._Z, self._O, P, V, A, J)
-        return P, V, A, J
-
-    def commands(self, q_meas, points=None):
-        """Servo commands from a (measured) posture: boom angle, carriage radii (m,).
-
-        ``points``: the suspension points at ``q_meas`` (m, 3) when already known.
-        """
-        psi = q_meas[0] + self.psi_offset
-        P = _point_positions(self.arm, q_meas, self.links, self.points) if points is None else points
-        e = np.array([math.cos(psi), math.sin(psi)])
-        return psi, (P[:, :2] - self.pivot) @ e
-
-    def carriages(self, psi, psid, psidd, r, rd, rdd):
-        """World position, velocity, acceleration of each carriage, (m, 3)."""
-        c, s = math.cos(psi), math.sin(psi)
-        e = np.array([c, s, 0.0])
-        f = np.array([-s, c, 0.0])
-        y = self.lateral
-        pos = r[:, None] * e + y[:, None] * f + np.array([self.pivot[0], self.pivot[1], self.top])
-        vel = rd[:, None] * e + (r * psid)[:, None] * f - (y * psid)[:, None] * e
-        acc = (rdd[:, None] * e + (2 * rd * psid + r * psidd)[:, None] * f - (r * psid**2)[:, None] * e
-               - (y * psidd)[:, None] * e - (y * psid**2)[:, None] * f)
-        return pos, vel, acc
-
-
-def _point_positions(arm, q, links, points):
-    F = frames(arm, q)
-    return np.array([F[k + 1, :3, :3] @ p + F[k + 1, :3, 3] for k, p in zip(links, points)])
 
 
 def _dynamics(model: _Model, ref, kp, kd, t, y, cmd):
@@ -281,21 +161,22 @@ def _dynamics(model: _Model, ref, kp, kd, t, y, cmd):
     q, qd = y[:n], y[n:2 * n]
     psi, psid = y[2 * n], y[2 * n + 1]
     r, rd = y[2 * n + 2:2 * n + 2 + m], y[2 * n + 2 + m:]
-    P, V, Abias, J = model.points_kin(q, qd)
+    geo = model.geo
+    P, V, Abias, J = geo.points_kin(q, qd)
     if cmd is None:  # continuous measurement: the true posture, whose points are at hand
-        cmd = model.commands(q, points=P)
+        cmd = geo.commands(q, points=P)
     psi_cmd, r_cmd = cmd
     psidd = float(servo_acceleration(rig.rotation, psi, psid, psi_cmd))
     rdd = servo_acceleration(rig.linear, r, rd, r_cmd)
     if rig.ideal:
         C = np.zeros((m, 3, n))
         C[:, :2, :] = J[:, :2, :]
-        c = np.column_stack([P[:, :2], np.full(m, model.top)])
+        c = np.column_stack([P[:, :2], np.full(m, geo.top)])
         cd = np.column_stack([V[:, :2], np.zeros(m)])
         cdd0 = np.column_stack([Abias[:, :2], np.zeros(m)])
     else:
         C = np.zeros((m, 3, n))
-        c, cd, cdd0 = model.carriages(psi, psid, psidd, r, rd, rdd)
+        c, cd, cdd0 = geo.carriages(psi, psid, psidd, r, rd, rdd)
     d = c - P
     L = np.linalg.norm(d, axis=1)
     u = d / L[:, None]
@@ -322,7 +203,7 @@ def _dynamics(model: _Model, ref, kp, kd, t, y, cmd):
                 T=T, u=u, L=L, J=J, c=c, P=P, Ju=Ju)
 
 
-def simulate_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float = 9.81, kp=400.0, kd=40.0,
+def simulate_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0,
                  controller_loads=None, rtol: float = 1e-10, atol: float = 1e-10) -> RigResult:
     """Run ``arm`` on ``rig`` along ``trajectory`` (computed torque + PD), sampled at times t.
 
@@ -330,10 +211,10 @@ def simulate_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float = 9.81, kp=400.0
     ----------
     trajectory : a :mod:`zerog.trajectory` profile, the reference motion
     t : (K,) output times, s (the run spans t[0]..t[-1])
-    g : gravity, m/s²
+    g : gravity, m/s² (no default: pass the scenario field's g, or ``zerog.fields.G_STANDARD``)
     kp, kd : PD gains of the joint controller, 1/s² and 1/s (scalars or (n,))
     controller_loads : the joint controller's model (a :class:`zerog.fields.Loads`);
-        default: the ideal rig (see the module docstring).
+        default: the ideal rig, ``loads(arm, rig.field(arm, g))`` (see the module docstring).
 
     Returns
     -------
@@ -344,17 +225,13 @@ def simulate_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float = 9.81, kp=400.0
     t = np.asarray(t, dtype=float)
     if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
         raise RigError("t: expected at least two strictly increasing output times in s")
-    model = _Model(arm, rig, g, controller_loads)
+    q0, qd0, _ = trajectory(t[0])
+    q0 = as_joint_array(arm, q0, "q0")
+    model = _Model(arm, rig, g, q0, controller_loads)
     n, m = arm.n, len(model.links)
     kp = np.broadcast_to(np.asarray(kp, dtype=float), (n,))
     kd = np.broadcast_to(np.asarray(kd, dtype=float), (n,))
-    q0, qd0, _ = trajectory(t[0])
-    q0 = as_joint_array(arm, q0, "q0")
-    psi0, r0 = model.commands(q0)
-    P0 = _point_positions(arm, q0, model.links, model.points)
-    f0 = np.array([-math.sin(psi0), math.cos(psi0)])
-    model.lateral = np.array([(P0[i, :2] - model.pivot) @ f0 if s.lateral_offset is None else float(s.lateral_offset)
-                              for i, s in enumerate(rig.suspensions)])
+    psi0, r0 = model.geo.commands(q0)
     y0 = np.concatenate([q0, qd0, [psi0, 0.0], r0, np.zeros(m)])
 
     def rhs(tt, y, cmd):
@@ -395,7 +272,7 @@ def simulate_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float = 9.81, kp=400.0
             if tb - ta <= 1e-12:
                 continue
             q_meas = q_at(ta - meas.latency_s) + (rng.normal(0.0, meas.noise_rad, n) if meas.noise_rad else 0.0)
-            cmd = model.commands(q_meas)
+            cmd = model.geo.commands(q_meas)
             sel = np.flatnonzero((t >= ta) & ((t < tb) | (i == edges.size - 2)))
             y_start = y
             t_out = np.append(t[sel], tb) if sel.size == 0 or t[sel][-1] < tb else t[sel]

@@ -34,8 +34,8 @@ from ..arm import Arm
 from ..dynamics import inverse_dynamics
 from ..fields import Orbit
 from ..kinematics import com_jacobians
+from .geometry import RigGeometry
 from .parts import Rig, RigError
-from .sim import _Model, _point_positions
 
 __all__ = ["ServoNeed", "Sizing", "size_rig"]
 
@@ -65,13 +65,14 @@ def _derivs(x: np.ndarray, t: np.ndarray):
     return v, a
 
 
-def size_rig(arm: Arm, rig: Rig, trajectory, t, *, max_cable_angle_deg: float, g: float = 9.81,
+def size_rig(arm: Arm, rig: Rig, trajectory, t, *, max_cable_angle_deg: float, g: float,
              torque_fraction: float = 0.01, damping: float | None = None) -> Sizing:
     """Servo bandwidth, speed and acceleration, and unloading accuracy, for ``trajectory`` at times t.
 
     Parameters
     ----------
     max_cable_angle_deg : the largest cable angle from vertical allowed, degrees (> 0, < 90)
+    g : gravity, m/s² (no default: the scenario field's g)
     torque_fraction : residual gravity allowed, as a fraction of each joint's orbit peak torque
     damping : ζ of the servo loops (default: the rig's rotation servo's)
     """
@@ -83,18 +84,16 @@ def size_rig(arm: Arm, rig: Rig, trajectory, t, *, max_cable_angle_deg: float, g
     if t.size < 5:
         raise RigError("sizing needs at least 5 samples of the motion")
     zeta = rig.rotation.damping if damping is None else float(damping)
-    model = _Model(arm, rig, g)
     q, qd, qdd = trajectory(t)
-    cmds = [model.commands(qi) for qi in q]
+    geo = RigGeometry(arm, rig, q[0])
+    cmds = [geo.commands(qi) for qi in q]
     psi = np.array([c[0] for c in cmds])
     r = np.array([c[1] for c in cmds])  # (K, m)
     psid, psidd = _derivs(psi, t)
     rd, rdd = _derivs(r, t)
-    pts = np.array([_point_positions(arm, qi, model.links, model.points) for qi in q])  # (K, m, 3)
-    f0 = np.array([-math.sin(psi[0]), math.cos(psi[0])])
-    lateral = np.array([(pts[0, i, :2] - model.pivot) @ f0 if s.lateral_offset is None else float(s.lateral_offset)
-                        for i, s in enumerate(rig.suspensions)])
-    drop = model.top - pts[:, :, 2]
+    pts = np.array([geo.point_positions(qi) for qi in q])  # (K, m, 3)
+    lateral = geo.lateral
+    drop = geo.top - pts[:, :, 2]
     if np.any(drop <= 0):
         raise RigError(f"a suspension point rises to the boom (height {rig.boom_height} m); raise boom_height")
     limit = math.tan(math.radians(max_cable_angle_deg))
