@@ -287,8 +287,8 @@ class Rig:
         >>> import zerog
         >>> arm = zerog.paper_arm()
         >>> f = Rig.paper(arm, unloading_error=-0.005).field(arm, 9.81)
-        >>> round(f.unloading_error, 12), f.reflected_mass, f.suspended
-        (-0.005, (0.0, 3.0, 2.0), (1, 2))
+        >>> round(f.unloading_error, 12), [round(x, 12) for x in f.reflected_mass], f.suspended
+        (-0.005, [0.0, 3.0, 2.0], (1, 2))
         """
         from ..fields import Offload
 
