@@ -777,3 +777,90 @@ def test_from_data_accepts_numpy_scalars_and_tuples_and_refuses_other_objects():
         from_data(data)
     with pytest.raises(ScenarioError, match="expected a table of scenario keys"):
         from_data([1, 2])
+
+
+# ---------------------------------------------------------------------------
+# bounded input (issue #10 items 5 and 7)
+# ---------------------------------------------------------------------------
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="no named pipes here")
+def test_a_fifo_is_refused_without_hanging(tmp_path):
+    """A named pipe nobody writes to would block a plain read forever: `zerog check` exits 2 at once."""
+    import subprocess
+    import sys
+
+    fifo = tmp_path / "fifo.toml"
+    os.mkfifo(fifo)
+    with pytest.raises(ScenarioError) as e:
+        load(fifo)
+    assert str(e.value) == f"{fifo}: is a named pipe (FIFO), not a regular file; expected a scenario .toml file"
+    res = subprocess.run([sys.executable, "-m", "zerog.cli", "check", str(fifo)], capture_output=True, text=True,
+                         timeout=120, cwd=tmp_path)
+    assert res.returncode == 2, res.stderr
+    assert res.stderr.startswith("error: ") and "named pipe" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_a_device_is_refused_unread(tmp_path):
+    """The zero device reports size 0 and never ends: it is refused as a device, through a symlink too."""
+    if not os.path.exists("/dev/zero"):
+        pytest.skip("no /dev/zero here")
+    link = tmp_path / "zero.toml"
+    link.symlink_to("/dev/zero")
+    for p in (Path("/dev/zero"), link):
+        with pytest.raises(ScenarioError, match=r": is a character device, not a regular file; expected a scenario"):
+            load(p)
+    with pytest.raises(ScenarioError, match=r"is a folder; expected a scenario .toml file"):
+        load(tmp_path)
+
+
+def test_the_read_is_bounded_whatever_size_is_reported(tmp_path, monkeypatch):
+    """A file that grows past the cap after its size was taken is still read at most cap + 1 bytes."""
+    import importlib
+
+    load_mod = importlib.import_module("zerog.scenario.loading")
+
+    f = tmp_path / "grow.toml"
+    f.write_bytes(b"# " + b"x" * 5000)
+    monkeypatch.setattr(load_mod, "MAX_FILE_BYTES", 1000)
+    with pytest.raises(ScenarioError, match=r"grow.toml: is 0.0 MB, too large|grow.toml: holds more than"):
+        load(f)
+    real_stat = os.stat
+
+    class Small:  # the size a growing file reported a moment earlier
+        def __init__(self, st):
+            self.st_mode, self.st_size = st.st_mode, 10
+
+    monkeypatch.setattr(load_mod.os, "stat", lambda p: Small(real_stat(p)))
+    with pytest.raises(ScenarioError) as e:
+        load(f)
+    assert str(e.value) == f"{f}: holds more than 0 MB, too large for a scenario; expected a TOML file of at most 0 MB"
+
+
+def test_the_structure_is_bounded_before_parsing():
+    """50,000 dotted parts in 100 KB made tomllib take 5.9 GB; the bounds refuse it with a line number, cheaply."""
+    import tracemalloc
+
+    from zerog.scenario.text import MAX_KEY_PARTS, MAX_LINE_CHARS, MAX_NESTING
+
+    key = ".".join(["a"] * 50_000)  # ~100 KB
+    tracemalloc.start()
+    with pytest.raises(ScenarioError) as e:
+        loads_text(f"name = 'x'\n{key} = 1\n", file="k.toml")
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert str(e.value) == (f"k.toml:2: a line of {len(key) + 4} characters; expected lines of at most "
+                            f"{MAX_LINE_CHARS} characters (a scenario needs far fewer)")
+    assert peak < 20e6, peak  # a few copies of the text, not gigabytes
+    with pytest.raises(ScenarioError) as e:
+        loads_text("[arm]\ncatalogue = 'paper'\n" + ".".join(["a"] * 40) + " = 1\n", file="k.toml")
+    assert str(e.value) == (f"k.toml:3: a dotted key of more than {MAX_KEY_PARTS} parts; expected keys of at most "
+                            f"{MAX_KEY_PARTS} parts (a scenario's have at most 4, e.g. rig.rotation.bandwidth_hz)")
+    assert e.value.line == 3
+    with pytest.raises(ScenarioError, match=rf"^k.toml:2: brackets nested more than {MAX_NESTING} deep"):
+        loads_text("name = 'x'\nx = " + "[" * 40 + "]" * 40, file="k.toml")
+    # what the bounds allow still parses: dots in strings, comments, numbers and dates are not key parts
+    ok = ('description = "' + "." * 100 + '"  # ' + "." * 100 + "\n" + "t = 1979-05-27T07:32:00.999\n"
+          + "x = [" + ", ".join(["1.5"] * 1000) + "]\nm = '''\n" + "a.b." * 100 + "\n'''\n")
+    with pytest.raises(ScenarioError, match=r"^k.toml:2: t: unknown key"):
+        loads_text(ok, file="k.toml")

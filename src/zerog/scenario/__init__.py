@@ -29,13 +29,13 @@ The package, one concept a module: :mod:`.text` (TOML text: values shown as
 written, the line of each key, parse errors), :mod:`.reader` (typed readers
 and the wording of every message), :mod:`.sections` ([arm], [field]),
 :mod:`.motion` ([trajectory], [run], checks along the motion) and
-:mod:`.load` (files in, :class:`Scenario` out).
+:mod:`.loading` (files in, :class:`Scenario` out).
 """
 
 from __future__ import annotations
 
 from ..errors import ScenarioError
-from .load import (MAX_DEPTH, Scenario, builtin_path, builtin_scenarios, describe, from_data, load, loads_text,
+from .loading import (MAX_DEPTH, Scenario, builtin_path, builtin_scenarios, describe, from_data, load, loads_text,
                    preflight)
 from .reader import BOUNDS, MAX_FILE_BYTES, MAX_SAMPLES
 from .text import key_lines, show_value

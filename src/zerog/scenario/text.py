@@ -300,3 +300,73 @@ def _toml_error(text: str, file: str, e: tomllib.TOMLDecodeError) -> ScenarioErr
         return ScenarioError(f"{file}: invalid TOML: {body} at the end of the file (is a bracket or quote not "
                              "closed?)", file=file)
     return ScenarioError(f"{file}: invalid TOML: {body}", file=file)  # pragma: no cover
+
+
+# ---------------------------------------------------------------------------
+# bounds on the text before it is parsed
+# ---------------------------------------------------------------------------
+
+#: Longest line a scenario may hold (characters); a waypoint table of 2000 postures fits on one.
+MAX_LINE_CHARS = 65536
+#: Most parts of a dotted key (``rig.rotation.bandwidth_hz`` has 3; a scenario needs at most 4).
+MAX_KEY_PARTS = 16
+#: Deepest nesting of brackets and braces (``[[arm.links]]`` is 2, a waypoint list 2).
+MAX_NESTING = 32
+
+# the tokens that matter outside strings and comments
+_TOKENS = re.compile(r'"""|\'\'\'|["\'#\[\]{}=,.\n]')
+_STRING_END = {
+    '"': re.compile(r'(?:[^"\\\n]|\\.)*"'),
+    "'": re.compile(r"[^'\n]*'"),
+    '"""': re.compile(r'(?:[^"\\]|\\.|"(?!""))*""""{0,2}', re.S),
+    "'''": re.compile(r"(?:[^']|'(?!''))*''''{0,2}", re.S),
+}
+
+
+def check_structure(text: str, file: str) -> None:
+    """Refuse text whose shape would make the TOML parser work without bound, before it is parsed.
+
+    Bounds (each a clean :class:`~zerog.errors.ScenarioError`, ``FILE:LINE: ...``):
+    line length :data:`MAX_LINE_CHARS`, dotted-key length :data:`MAX_KEY_PARTS`
+    and bracket nesting :data:`MAX_NESTING`. A 100 KB key of 50,000 dotted parts
+    would otherwise make :mod:`tomllib` take gigabytes. The scan is linear and
+    never rejects a scenario the bounds allow; anything it does not follow
+    (an unclosed string) is left to the parser, which reports it.
+    """
+    for ln, line in enumerate(text.split("\n"), start=1):
+        if len(line) > MAX_LINE_CHARS:
+            raise ScenarioError(f"{file}:{ln}: a line of {len(line)} characters; expected lines of at most "
+                                f"{MAX_LINE_CHARS} characters (a scenario needs far fewer)", file=file, line=ln)
+    i, n, ln, dots, depth = 0, len(text), 1, 0, 0
+    while True:
+        m = _TOKENS.search(text, i)
+        if m is None:
+            return
+        tok, i = m.group(), m.end()
+        if tok in _STRING_END:
+            e = _STRING_END[tok].match(text, i)
+            if e is None:
+                return  # an unclosed string: the parser says where
+            ln += text.count("\n", i, e.end())
+            i = e.end()
+        elif tok == "#":
+            j = text.find("\n", i)
+            i = n if j < 0 else j
+        elif tok == ".":
+            dots += 1
+            if dots >= MAX_KEY_PARTS:
+                raise ScenarioError(f"{file}:{ln}: a dotted key of more than {MAX_KEY_PARTS} parts; expected keys "
+                                    f"of at most {MAX_KEY_PARTS} parts (a scenario's have at most 4, e.g. "
+                                    "rig.rotation.bandwidth_hz)", file=file, line=ln)
+        else:
+            dots = 0
+            if tok == "\n":
+                ln += 1
+            elif tok in "[{":
+                depth += 1
+                if depth > MAX_NESTING:
+                    raise ScenarioError(f"{file}:{ln}: brackets nested more than {MAX_NESTING} deep; expected "
+                                        f"tables and lists nested at most {MAX_NESTING} deep (a scenario needs 2)",
+                                        file=file, line=ln)
+            elif tok in "]}":
+                depth = max(depth - 1, 0)

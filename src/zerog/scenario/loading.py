@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import datetime
 import difflib
+import os
+import stat
 import tomllib
 from dataclasses import dataclass, field as dc_field
 from importlib import resources
@@ -18,7 +20,7 @@ from ..fields import Field, Ground, Offload, Orbit
 from .motion import _check_mass_matrix, _run_section, _trajectory
 from .reader import MAX_FILE_BYTES, _Reader
 from .sections import _TOP_KEYS, _arm, _field
-from .text import _toml_error, key_lines
+from .text import _toml_error, check_structure, key_lines
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,6 +73,7 @@ def loads_text(text: str, *, file: str = "<text>", base: str | Path | None = Non
     if "\x00" in text:
         raise ScenarioError(f"{file}: holds binary data (NUL bytes), not TOML text; expected a TOML scenario file",
                             file=file)
+    check_structure(text, file)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
@@ -173,6 +176,55 @@ def builtin_scenarios() -> list[str]:
     return sorted(p.name[:-5] for p in resources.files("zerog").joinpath("scenarios").iterdir() if p.name.endswith(".toml"))
 
 
+_KINDS = ((stat.S_ISFIFO, "a named pipe (FIFO)"), (stat.S_ISCHR, "a character device"),
+          (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+
+
+def _not_regular(p: Path, mode: int) -> ScenarioError | None:
+    if stat.S_ISREG(mode):
+        return None
+    if stat.S_ISDIR(mode):
+        return ScenarioError(f"{p}: is a folder; expected a scenario .toml file", file=str(p))
+    kind = next((k for test, k in _KINDS if test(mode)), "not a regular file")
+    return ScenarioError(f"{p}: is {kind}, not a regular file; expected a scenario .toml file", file=str(p))
+
+
+def _too_large(p: Path, size: float | None) -> ScenarioError:
+    cap = f"{MAX_FILE_BYTES // (1024 * 1024)} MB"
+    what = f"is {size / 1e6:.1f} MB" if size is not None else f"holds more than {cap}"
+    return ScenarioError(f"{p}: {what}, too large for a scenario; expected a TOML file of at most {cap}", file=str(p))
+
+
+def read_bounded(p: Path) -> bytes:
+    """The bytes of the regular file ``p``, at most :data:`MAX_FILE_BYTES` of them.
+
+    Anything but a regular file (a FIFO, which would block; a device such as
+    the zero device, which never ends) is refused before it is read, and the
+    read itself stops past the cap whatever size the file reported.
+    """
+    err = _not_regular(p, os.stat(p).st_mode)  # follows a symlink to what it points at
+    if err is None and os.stat(p).st_size > MAX_FILE_BYTES:
+        err = _too_large(p, os.stat(p).st_size)
+    if err is not None:
+        raise err
+    fd = os.open(p, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0))
+    try:
+        err = _not_regular(p, os.fstat(fd).st_mode)  # swapped for something else since the stat
+        if err is not None:
+            raise err
+        chunks, total = [], 0
+        while True:
+            b = os.read(fd, min(1 << 20, MAX_FILE_BYTES + 1 - total))
+            if not b:
+                return b"".join(chunks)
+            chunks.append(b)
+            total += len(b)
+            if total > MAX_FILE_BYTES:
+                raise _too_large(p, None)
+    finally:
+        os.close(fd)
+
+
 def load(path_or_name: str | Path) -> Scenario:
     """Load a scenario file, or a packaged scenario by name (``"paper"``).
 
@@ -189,13 +241,7 @@ def load(path_or_name: str | Path) -> Scenario:
         text = builtin_path(str(path_or_name)).read_text(encoding="utf-8")
         return loads_text(text, file=f"builtin:{path_or_name}")
     try:
-        if p.is_dir():
-            raise ScenarioError(f"{p}: is a folder; expected a scenario .toml file", file=str(p))
-        size = p.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise ScenarioError(f"{p}: is {size / 1e6:.1f} MB, too large for a scenario; expected a TOML file of at "
-                                f"most {MAX_FILE_BYTES // (1024 * 1024)} MB", file=str(p))
-        raw = p.read_bytes()
+        raw = read_bounded(p)
     except FileNotFoundError:
         names = builtin_scenarios()
         close = difflib.get_close_matches(p.stem, names, n=1)
