@@ -9,12 +9,7 @@ def rng():
     return np.random.default_rng(20261214)
 
 
-def random_q(arm, rng, shape=()):
-    """Joint values drawn uniformly inside the limits (±π where a joint has none)."""
-    lim = arm.qlim
-    lo = np.where(np.isfinite(lim[:, 0]), lim[:, 0], -np.pi)
-    hi = np.where(np.isfinite(lim[:, 1]), lim[:, 1], np.pi)
-    return rng.uniform(lo, hi, size=tuple(shape) + (arm.n,))
+from helpers import random_q  # noqa: E402,F401  (kept importable from conftest)
 
 
 CATALOGUE_ARMS = sorted(zerog.CATALOGUE)

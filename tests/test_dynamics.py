@@ -1,8 +1,9 @@
 """Newton–Euler dynamics under the compound force field, against independent references.
 
-References: the paper's Eq. 7–12 as printed (worked by hand in
-``zerog.arms.paper.paper_torques``), a numeric Lagrangian built here from the
-centre-of-mass Jacobians, energy conservation, and hand derivations below.
+References: the paper's Eq. 7–12 as printed (the energies retyped in
+``tests/helpers.py`` and put through sympy's Euler–Lagrange there), the numeric
+Lagrangian of ``tests/helpers.py`` (centre-of-mass Jacobians and the field's own
+parameters), energy conservation, and hand derivations below.
 """
 
 import math
@@ -13,7 +14,10 @@ from scipy.integrate import solve_ivp
 
 import zerog
 from zerog import Arm, Ground, Link, Offload, Orbit
-from zerog.arms import PAPER_DEFAULTS, paper_torques
+from zerog.arms import PAPER_DEFAULTS
+from zerog.arms.paper import paper_torques
+
+from helpers import holding_torque, numeric_lagrangian_tau, paper_printed_torques, potential_energy, random_arm
 
 G = 9.81
 P = PAPER_DEFAULTS
@@ -32,9 +36,7 @@ def paper_fields(arm):
 
 
 def printed(q_dh, qd, qdd, M2, M3, a, **over):
-    p = {**P, **over}
-    return paper_torques(zerog.paper_angles(q_dh), qd, qdd, l1=p["l1"], l2=p["l2"], l3=p["l3"], R1=p["R1"],
-                         m1=p["m1"], m2=p["m2"], m3=p["m3"], M2=M2, M3=M3, a=a)
+    return paper_printed_torques(q_dh, qd, qdd, M2=M2, M3=M3, a=a, **over)
 
 
 def paper_trajectory(t):
@@ -62,6 +64,17 @@ def test_rnea_equals_printed_equations(field_name, rng):
     ref = printed(q, qd, qdd, M2, M3, a)
     for j in range(3):  # per joint, relative to that joint's peak
         assert np.max(np.abs(tau[:, j] - ref[:, j])) <= 1e-10 * np.max(np.abs(ref[:, j]))
+
+
+def test_paper_torques_is_the_printed_euler_lagrange(rng):
+    """zerog.arms.paper.paper_torques (Eq. 10–12 worked by hand in the package) equals sympy's
+    Euler–Lagrange of the printed Eq. 7–8 (tests/helpers.py), other lengths and masses too."""
+    over = dict(l1=0.7, l2=1.3, l3=0.6, R1=0.08, m1=4.0, m2=2.5, m3=1.5)
+    q, qd, qdd = rng.uniform(-np.pi, np.pi, (3, 500, 3))
+    for M2, M3, a in ((0.0, 0.0, G), (2.5, 1.5, 0.005 * G), (1.0, 3.0, 0.0)):
+        got = paper_torques(zerog.paper_angles(q), qd, qdd, M2=M2, M3=M3, a=a,
+                            **{k: v for k, v in over.items() if k != "l1"})  # l1 only shifts P by a constant
+        assert rel_err(got, printed(q, qd, qdd, M2, M3, a, **over)) < 1e-12
 
 
 def test_d3_coupling_term(rng):
@@ -98,58 +111,6 @@ def test_d3_coupling_term(rng):
         assert np.max(np.abs(delta)) > 1e-2  # the term is really there
 
 
-def numeric_lagrange(arm, field, q, qd, qdd, h=1e-6):
-    """τ from energies: M = Σ m·JvᵀJv + JωᵀI_wJω (+ device point masses), G = ∂P/∂q
-    by central differences, C·q̇ from ∂M/∂q by central differences. Independent of RNEA."""
-    ld = zerog.loads(arm, field)
-
-    def Mmat(qq):
-        F = zerog.frames(arm, qq)
-        Jc = zerog.com_jacobians(arm, qq)
-        n = arm.n
-        M = np.zeros((n, n))
-        for k in range(n):
-            R = F[k + 1, :3, :3]
-            Jv = zerog.jacobian(arm, qq, link=k, point=ld.com[k])[:3]
-            Jw = Jc[k, 3:]
-            M += ld.mass[k] * Jv.T @ Jv + Jw.T @ (R @ ld.inertia[k] @ R.T) @ Jw
-            if ld.vmass[k]:
-                Jp = zerog.jacobian(arm, qq, link=k, point=ld.vpoint[k])[2:3]
-                M += ld.vmass[k] * Jp.T @ Jp
-        return M
-
-    def Pot(qq):
-        F = zerog.frames(arm, qq)
-        z = lambda k, x: (F[k + 1, :3, :3] @ x + F[k + 1, :3, 3])[2]  # noqa: E731
-        return sum(ld.mass[k] * ld.g * z(k, ld.com[k]) + ld.vmass[k] * ld.g * z(k, ld.vpoint[k])
-                   - ld.lift[k] * z(k, ld.lpoint[k]) for k in range(arm.n))
-
-    n = arm.n
-    dM = np.zeros((n, n, n))  # dM[i] = ∂M/∂q_i
-    Gv = np.zeros(n)
-    for i in range(n):
-        e = np.zeros(n)
-        e[i] = h
-        dM[i] = (Mmat(q + e) - Mmat(q - e)) / (2 * h)
-        Gv[i] = (Pot(q + e) - Pot(q - e)) / (2 * h)
-    Cqd = np.einsum("ikj,i,j->k", dM, qd, qd) - 0.5 * np.einsum("kij,i,j->k", dM, qd, qd)
-    return Mmat(q) @ qdd + Cqd + Gv
-
-
-def random_arm(rng, n, convention):
-    links = []
-    for i in range(n):
-        prismatic = i == n // 2
-        A = rng.normal(size=(3, 3))
-        links.append(Link(
-            a=rng.uniform(-0.6, 0.6), alpha=rng.uniform(-np.pi, np.pi), d=rng.uniform(-0.4, 0.4),
-            theta=rng.uniform(-1, 1), joint="prismatic" if prismatic else "revolute",
-            mass=rng.uniform(0.5, 4.0), com=tuple(rng.uniform(-0.3, 0.3, 3)),
-            inertia=0.05 * (A @ A.T + np.trace(A @ A.T) * np.eye(3)),  # SPD, triangle-safe
-            limits=(-1.0, 1.0) if prismatic else (-np.pi, np.pi), name=f"r{i}"))
-    return Arm(links, convention=convention)
-
-
 def random_fields(rng, arm):
     n = arm.n
     M = tuple(rng.uniform(0, 2, n))
@@ -169,7 +130,7 @@ def test_rnea_equals_numeric_lagrangian_on_random_arms(n, convention, rng):
         for _ in range(3):
             q, qd, qdd = rng.uniform(-1, 1, (3, n))
             tau = zerog.inverse_dynamics(arm, field, q, qd, qdd)
-            ref = numeric_lagrange(arm, field, q, qd, qdd)
+            ref = numeric_lagrangian_tau(arm, field, q, qd, qdd)
             assert np.max(np.abs(tau - ref)) < 1e-6 * max(1.0, np.max(np.abs(ref))), name
 
 
@@ -201,23 +162,6 @@ def test_forward_inverse_round_trip(rng):
         assert np.max(np.abs(zerog.inverse_dynamics(arm, field, q, qd, qdd) - tau)) < 1e-10
 
 
-def potential(arm, field, q):
-    """K + P's P, from the centre-of-mass positions (kinematics only):
-    Σ m·g·z_c + M·g·z_p − (1 + δ)(m + M)·g·z_p over the suspended links."""
-    g = field.g
-    zc = zerog.com_positions(arm, q)[..., 2]
-    P = np.sum(arm.masses * g * zc, axis=-1)
-    if isinstance(field, Offload):
-        sus = range(arm.n) if field.suspended is None else field.suspended
-        F = zerog.frames(arm, q)
-        for k in sus:
-            pt = np.array(arm.links[k].com if field.points is None or field.points[k] is None else field.points[k])
-            zp = (F[..., k + 1, :3, :3] @ pt + F[..., k + 1, :3, 3])[..., 2]
-            Mk = field.added_mass[k]
-            P = P + Mk * g * zp - (1 + field.unloading_error) * (arm.links[k].mass + Mk) * g * zp
-    return P
-
-
 @pytest.mark.parametrize("field_name", ["orbit", "ground", "comoving", "vertical"])
 def test_energy_conserved_with_zero_torque(field_name):
     arm = zerog.puma560()
@@ -238,7 +182,7 @@ def test_energy_conserved_with_zero_torque(field_name):
 
     def energy(y):
         q, qd = y[:n], y[n:]
-        return 0.5 * qd @ zerog.mass_matrix(arm, field, q) @ qd + potential(arm, field, q)
+        return 0.5 * qd @ zerog.mass_matrix(arm, field, q) @ qd + potential_energy(arm, field, q)
 
     sol = solve_ivp(rhs, (0, 10), np.concatenate([q0, qd0]), method="DOP853", rtol=1e-12, atol=1e-12, dense_output=False)
     assert sol.success
@@ -246,13 +190,6 @@ def test_energy_conserved_with_zero_torque(field_name):
     scale = max(abs(E[0]), 0.5 * qd0 @ zerog.mass_matrix(arm, field, q0) @ qd0)
     assert np.max(np.abs(E - E[0])) < 1e-8 * scale
     assert np.ptp(sol.y[1]) > 0.1  # it really moved
-
-
-def holding_torque(arm, masses, q):
-    """1 g torque holding point masses at each link's centre of mass: Σ_k m_k·g·∂z_ck/∂q
-    (from the centre-of-mass Jacobians), plus nothing from inertia about the com."""
-    Jc = zerog.com_jacobians(arm, q)  # (..., n, 6, n)
-    return np.einsum("k,...kj->...j", masses * G, Jc[..., :, 2, :])
 
 
 def test_delta_zero_at_rest_gives_zero_torque(rng):
@@ -333,7 +270,7 @@ def test_field_errors():
     with pytest.raises(zerog.FieldError, match=r"Offload added_mass of link 2 = -2.0 kg; expected a finite number ≥ 0 kg"):
         Offload(added_mass=(0, -2.0, 0))
     with pytest.raises(zerog.FieldError, match=r"added_mass of link 1 = 1 kg but link 1 is not suspended"):
-        zerog.loads(arm, Offload(added_mass=(1.0, 0, 0), suspended=(1, 2)))
+        zerog.fields.loads(arm, Offload(added_mass=(1.0, 0, 0), suspended=(1, 2)))
     with pytest.raises(zerog.FieldError, match="expected 'comoving'"):
         Offload(added_mass=(0, 0, 0), added_mass_model="beam")
     with pytest.raises(ValueError, match="method = 'kane'"):

@@ -3,6 +3,7 @@
 import math
 import xml.etree.ElementTree as ET
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -11,8 +12,6 @@ from conftest import random_q
 from zerog import Ground, Link, Offload, Orbit
 from zerog.crosscheck import mujoco as zm
 from zerog.export import FORMATS, ExportError, export, matrix_to_rpy, rpy_to_matrix, to_mjcf, to_urdf
-
-mujoco = pytest.importorskip("mujoco")
 
 
 def _rot(axis, angle):

@@ -63,13 +63,13 @@ def test_massless_distal_chain_api():
     assert np.all(np.isfinite(zerog.inverse_dynamics(arm, zerog.Ground(), q, np.ones(3), np.ones(3))))
 
 
-def test_massless_distal_chain_scenario_and_cli():
+def test_massless_distal_chain_stops_zerog_run_before_writing():
+    """(The loader's message, file, line and key are pinned by the corpus in test_validation.py.)"""
     path = HERE / "bad_scenarios" / "massless_distal.toml"
     with pytest.raises(SingularMassMatrixError) as info:
         load(path)
     err = info.value
     assert isinstance(err, errors.DynamicsError) and isinstance(err, ZerogError)
-    assert (err.file, err.line, err.key) == (str(path), 6, "arm.parameters.m3")
     res = CliRunner().invoke(app, ["run", str(path), "--out", str(HERE / "never-written")])
     assert res.exit_code == 2 and res.stderr == f"error: {err}\n"
     assert not (HERE / "never-written").exists()

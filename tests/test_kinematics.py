@@ -9,7 +9,8 @@ import pytest
 import zerog
 from zerog import Arm, Link, ShapeError, UnreachableError
 
-from conftest import CATALOGUE_ARMS, random_q
+from conftest import CATALOGUE_ARMS
+from helpers import random_arm, random_q
 
 
 def test_puma_standard_equals_modified(rng):
@@ -44,17 +45,6 @@ def test_conversion_round_trip(rng):
         assert np.allclose(a.inertia, b.inertia, atol=1e-15) and np.allclose(a.com, b.com, atol=1e-15)
 
 
-def _random_arm(rng, n, convention):
-    links = []
-    for i in range(n):
-        prismatic = i == n // 2
-        links.append(Link(a=rng.uniform(-0.5, 0.5), alpha=rng.uniform(-np.pi, np.pi), d=rng.uniform(-0.5, 0.5),
-                          theta=rng.uniform(-1, 1), joint="prismatic" if prismatic else "revolute",
-                          mass=1.0, com=tuple(rng.uniform(-0.2, 0.2, 3)), inertia=(0.1, 0.1, 0.1),
-                          limits=(-0.5, 0.5) if prismatic else (-np.pi, np.pi)))
-    return Arm(links, convention=convention)
-
-
 def _fd_jacobian(arm, q, link, point, h=1e-6):
     """Central differences of the point's position and of the link's orientation."""
     n = arm.n
@@ -74,7 +64,7 @@ def _fd_jacobian(arm, q, link, point, h=1e-6):
 @pytest.mark.parametrize("name", CATALOGUE_ARMS + ["random-std", "random-mdh"])
 def test_jacobian_against_finite_differences(name, rng):
     if name.startswith("random"):
-        arm = _random_arm(rng, 5, "standard" if name.endswith("std") else "modified")
+        arm = random_arm(rng, 5, "standard" if name.endswith("std") else "modified")
     else:
         arm = zerog.get_arm(name)
     for _ in range(5):

@@ -3,16 +3,16 @@
 References here never come from the code under test:
 
 - the paper arm: torques from the paper's *printed* energies, Eq. 7 (K_a) and
-  Eq. 8 (P_a), retyped below and put through a small sympy Euler–Lagrange of
-  this file's own (θ_paper from ``zerog.paper_angles``, Eq. 8's undefined ``a``
-  = the residual acceleration −δ·g);
-- random arms: a numeric Lagrangian built here from ``zerog.frames``,
-  ``zerog.com_jacobians`` and ``zerog.jacobian`` (M = Σ m JᵀJ + …, P from the
-  world heights), differentiated by central differences;
+  Eq. 8 (P_a), retyped in ``tests/helpers.py`` and put through a small sympy
+  Euler–Lagrange there (Eq. 8's undefined ``a`` = the residual acceleration −δ·g);
+- random arms: the numeric Lagrangian of ``tests/helpers.py``, built from
+  ``zerog.frames``, ``zerog.com_jacobians`` and ``zerog.jacobian`` and the
+  field's own parameters (M = Σ m JᵀJ + …, P from the world heights),
+  differentiated by central differences;
 - ∂τ/∂δ: the holding torque of the paper arm worked out by hand
   (:func:`test_symbolic_dtau_ddelta`);
 - energy: K + P conserved by forward integration with solve_ivp, with P
-  computed here from ``zerog.com_positions`` / ``zerog.frames``.
+  from ``zerog.com_positions`` / ``zerog.frames`` (``helpers.potential_energy``).
 
 Every structure is derived and JIT-compiled once per session (the compiled
 modules go to a temporary ZEROG_CACHE_DIR; later uses hit the in-memory cache).
@@ -20,6 +20,7 @@ modules go to a temporary ZEROG_CACHE_DIR; later uses hit the in-memory cache).
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -34,10 +35,10 @@ import pytest
 import zerog
 from zerog.fields import Ground, Offload, Orbit
 
-sp = pytest.importorskip("sympy")
-pytest.importorskip("numba")
+import sympy as sp
+from helpers import numeric_lagrangian_tau, paper_printed_torques, potential_energy, random_arm
 
-from zerog.dynamics.lagrange import (  # noqa: E402
+from zerog.dynamics.lagrange import (
     StructureMismatchError,
     compile_dynamics,
     derive,
@@ -69,52 +70,6 @@ def _rel_err(a, b):
 # ---------------------------------------------------------------------------
 
 P = zerog.arms.PAPER_DEFAULTS  # l1, l2, l3, R1, m1, m2, m3 (d3 is set to 0 below)
-
-
-def _paper_reference(M2: float, M3: float, a: float, *, l2=None, m2=None):
-    """τ(θ_paper, θ̇, θ̈) from the printed Eq. 7 and Eq. 8 by Euler–Lagrange (numpy function).
-
-    Eq. 7: K_a = ¼ m1 R1² θ̇1² + ⅛ (m2+M2) l2² sin²θ2 θ̇1² + ⅛ (m2+M2) l2² θ̇2²
-                 + ½ (m3+M3) [l2 sinθ2 + ½ l3 sin(θ2+θ3)]² θ̇1² + ½ (m3+M3) l2² θ̇2²
-                 + ⅛ (m3+M3) l3² (θ̇2+θ̇3)² + ½ (m3+M3) l2 l3 cosθ3 (θ̇2² + θ̇2 θ̇3)
-    Eq. 8: P_a = ½ m1 a l1 + (m2+M2) a (l1 − ½ l2 cosθ2) + (m3+M3) a l1
-                 − (m3+M3) a l2 cosθ2 − ½ (m3+M3) a l3 cos(θ2+θ3)
-    τ_i = d/dt ∂L/∂θ̇_i − ∂L/∂θ_i with L = K_a − P_a (Eq. 9–12).
-    """
-    l1, l3, R1, m1, m3 = P["l1"], P["l3"], P["R1"], P["m1"], P["m3"]
-    l2 = P["l2"] if l2 is None else l2
-    m2 = P["m2"] if m2 is None else m2
-    th = sp.symbols("th1:4")
-    thd = sp.symbols("thd1:4")
-    thdd = sp.symbols("thdd1:4")
-    t1, t2, t3 = th
-    d1, d2, d3 = thd
-    K = (sp.Rational(1, 4) * m1 * R1**2 * d1**2
-         + sp.Rational(1, 8) * (m2 + M2) * l2**2 * sp.sin(t2) ** 2 * d1**2
-         + sp.Rational(1, 8) * (m2 + M2) * l2**2 * d2**2
-         + sp.Rational(1, 2) * (m3 + M3) * (l2 * sp.sin(t2) + sp.Rational(1, 2) * l3 * sp.sin(t2 + t3)) ** 2 * d1**2
-         + sp.Rational(1, 2) * (m3 + M3) * l2**2 * d2**2
-         + sp.Rational(1, 8) * (m3 + M3) * l3**2 * (d2 + d3) ** 2
-         + sp.Rational(1, 2) * (m3 + M3) * l2 * l3 * sp.cos(t3) * (d2**2 + d2 * d3))
-    Pa = (sp.Rational(1, 2) * m1 * a * l1
-          + (m2 + M2) * a * (l1 - sp.Rational(1, 2) * l2 * sp.cos(t2))
-          + (m3 + M3) * a * l1
-          - (m3 + M3) * a * l2 * sp.cos(t2)
-          - sp.Rational(1, 2) * (m3 + M3) * a * l3 * sp.cos(t2 + t3))
-    L = K - Pa
-    tau = []
-    for i in range(3):
-        p_i = sp.diff(L, thd[i])
-        ddt = sum(sp.diff(p_i, thd[j]) * thdd[j] + sp.diff(p_i, th[j]) * thd[j] for j in range(3))
-        tau.append(ddt - sp.diff(L, th[i]))
-    f = sp.lambdify([th, thd, thdd], tau, "numpy")
-
-    def ref(qp, qd, qdd):
-        qp, qd, qdd = np.broadcast_arrays(qp, qd, qdd)
-        out = f(qp.T, qd.T, qdd.T)
-        return np.stack([np.broadcast_to(np.asarray(o, dtype=float), qp.shape[:-1]) for o in out], axis=-1)
-
-    return ref
 
 
 def _paper_cases():
@@ -149,14 +104,14 @@ def test_paper_arm_matches_printed_eq7_eq8(case):
     """τ of the general model = τ from the printed K_a, P_a, at random states and along the paper's motion."""
     arm, cases = _paper_cases()
     field, M2, M3, a = cases[case]
-    ref = _paper_reference(M2, M3, a)
+    ref = functools.partial(paper_printed_torques, M2=M2, M3=M3, a=a)
     dyn = compile_dynamics(arm, field)
     rng = np.random.default_rng(7)
     q, qd, qdd = _states(rng, 3, 400)
-    assert _rel_err(dyn.inverse(q, qd, qdd), ref(zerog.paper_angles(q), qd, qdd)) < 1e-10
+    assert _rel_err(dyn.inverse(q, qd, qdd), ref(q, qd, qdd)) < 1e-10
     q, qd, qdd = _uniform_acceleration(np.array([0.2, -0.6, 0.9]))
     tau = dyn.inverse(q, qd, qdd)
-    assert _rel_err(tau, ref(zerog.paper_angles(q), qd, qdd)) < 1e-10
+    assert _rel_err(tau, ref(q, qd, qdd)) < 1e-10
     # at rest in orbit only M q̈ is left; on the ground gravity dominates
     if case == "orbit":
         assert np.all(np.abs(tau[0]) > 0)
@@ -171,18 +126,18 @@ def test_paper_parameters_as_inputs_shared_and_batched():
     # a shared parameter vector: δ = 0 through the δ = −0.005 code
     p0 = dyn.params(arm, cases["delta0"][0])
     assert p0[dyn.param_index("delta")] == 0.0
-    ref0 = _paper_reference(arm.links[1].mass, arm.links[2].mass, 0.0)
-    assert _rel_err(dyn.inverse(q, qd, qdd, p0), ref0(zerog.paper_angles(q), qd, qdd)) < 1e-10
+    ref0 = paper_printed_torques(q, qd, qdd, M2=arm.links[1].mass, M3=arm.links[2].mass, a=0.0)
+    assert _rel_err(dyn.inverse(q, qd, qdd, p0), ref0) < 1e-10
     # per-sample parameters: the paper's arm and a longer, heavier arm 1, one row each
     arm_b = zerog.paper_arm(d3=0.0, l2=1.3, m2=4.5)
     field_b = Offload.paper(arm_b, unloading_error=-0.02)
     pb = np.stack([dyn.params(arm, cases["paper"][0]), dyn.params(arm_b, field_b)])  # (2, P)
     tau = dyn.inverse(q[:, None, :], qd[:, None, :], qdd[:, None, :], pb)  # (50, 2, 3)
     assert tau.shape == (50, 2, 3)
-    ref_a = _paper_reference(arm.links[1].mass, arm.links[2].mass, 0.005 * 9.81)
-    ref_b = _paper_reference(4.5, arm.links[2].mass, 0.02 * 9.81, l2=1.3, m2=4.5)
-    assert _rel_err(tau[:, 0], ref_a(zerog.paper_angles(q), qd, qdd)) < 1e-10
-    assert _rel_err(tau[:, 1], ref_b(zerog.paper_angles(q), qd, qdd)) < 1e-10
+    ref_a = paper_printed_torques(q, qd, qdd, M2=arm.links[1].mass, M3=arm.links[2].mass, a=0.005 * 9.81)
+    ref_b = paper_printed_torques(q, qd, qdd, M2=4.5, M3=arm.links[2].mass, a=0.02 * 9.81, l2=1.3, m2=4.5)
+    assert _rel_err(tau[:, 0], ref_a) < 1e-10
+    assert _rel_err(tau[:, 1], ref_b) < 1e-10
     # the same through the shared kernel
     assert _rel_err(dyn.inverse(q, qd, qdd, pb[1]), tau[:, 1]) < 1e-14
 
@@ -338,57 +293,13 @@ def test_symbolic_dtau_ddelta():
 # ---------------------------------------------------------------------------
 
 
-def _rotation(rng):
-    Q, R = np.linalg.qr(rng.normal(size=(3, 3)))
-    Q = Q * np.sign(np.diag(R))
-    if np.linalg.det(Q) < 0:
-        Q[:, 0] = -Q[:, 0]
-    return Q
-
-
-def _inertia(rng, dense):
-    principal = rng.uniform(1.0, 2.0, size=3) * rng.uniform(0.01, 0.1)
-    if not dense:
-        return tuple(principal)
-    R = _rotation(rng)
-    return R @ np.diag(principal) @ R.T
-
-
-def _random_arm(seed, n, convention, prismatic, *, dense=True, tilt=False, alphas=None, full_inertia=True):
-    """A random arm. dense: generic twists, θ offsets and centres of mass; else the zero pattern of
-    catalogue arms (twists 0 or ±90°, few offsets). ``alphas`` fixes the twists."""
-    rng = np.random.default_rng(seed)
-    links = []
-    for i in range(n):
-        joint = "prismatic" if i in prismatic else "revolute"
-        if dense:
-            alpha = float(rng.choice([0.0, math.pi / 2, -math.pi / 2, rng.uniform(-2, 2)]))
-            com = tuple(rng.uniform(-0.2, 0.2, size=3))
-            theta, d = float(rng.uniform(-1, 1)), float(rng.uniform(-0.3, 0.3))
-        else:  # the zero pattern of catalogue arms: twists of 0 or ±90°, few offsets
-            alpha = float(rng.choice([0.0, math.pi / 2, -math.pi / 2]))
-            com = (float(rng.uniform(-0.2, 0.2)), 0.0, float(rng.choice([0.0, 0.05])))
-            theta, d = 0.0, float(rng.choice([0.0, 0.15]))
-        if alphas is not None:
-            alpha = alphas[i]
-        links.append(zerog.Link(a=float(rng.uniform(0.1, 0.5)), alpha=alpha, d=d, theta=theta, joint=joint,
-                                mass=float(rng.uniform(0.5, 4.0)), com=com,
-                                inertia=_inertia(rng, dense and full_inertia),
-                                limits=(-1.0, 1.0) if joint == "prismatic" else (-math.pi, math.pi)))
-    base = np.eye(4)
-    if tilt:
-        base[:3, :3] = _rotation(rng)
-        base[:3, 3] = rng.uniform(-1, 1, size=3)
-    return zerog.Arm(links, convention=convention, base=base)
-
-
 def _random_arm_cases():
     h = math.pi / 2
-    a2 = _random_arm(21, 2, "modified", {1}, tilt=True, alphas=(0.7, -h))
-    a3 = _random_arm(22, 3, "standard", {0}, tilt=True, alphas=(-h, 1.1, 0.0))
-    a4 = _random_arm(23, 4, "modified", set(), alphas=(h, 0.0, 0.0, h), full_inertia=False)
-    a5 = _random_arm(24, 5, "standard", {2}, dense=False, alphas=(0.0, h, 0.0, 0.0, h))
-    a6 = _random_arm(25, 6, "modified", {2}, dense=False, alphas=(h, 0.0, 0.0, -h, h, 0.0))
+    a2 = random_arm(21, 2, "modified", prismatic={1}, tilt=True, alphas=(0.7, -h))
+    a3 = random_arm(22, 3, "standard", prismatic={0}, tilt=True, alphas=(-h, 1.1, 0.0))
+    a4 = random_arm(23, 4, "modified", prismatic=set(), alphas=(h, 0.0, 0.0, h), full_inertia=False)
+    a5 = random_arm(24, 5, "standard", prismatic={2}, dense=False, alphas=(0.0, h, 0.0, 0.0, h))
+    a6 = random_arm(25, 6, "modified", prismatic={2}, dense=False, alphas=(h, 0.0, 0.0, -h, h, 0.0))
     return {
         "n2-modified-prismatic": (a2, Offload(added_mass=(0.7, 1.1), unloading_error=0.03, g=9.7,
                                               points=(None, (0.05, -0.1, 0.02)), added_mass_model="vertical")),
@@ -401,51 +312,6 @@ def _random_arm_cases():
     }
 
 
-def _numeric_M_P(arm, field, q):
-    """M(q) and P(q) at one posture from zerog's frames and Jacobians (world axes, base applied)."""
-    n = arm.n
-    F = zerog.frames(arm, q)
-    J = zerog.com_jacobians(arm, q)
-    g = 0.0 if isinstance(field, Orbit) else field.g
-    M = np.zeros((n, n))
-    Pot = 0.0
-    for k, lk in enumerate(arm.links):
-        R = F[k + 1, :3, :3]
-        Jv, Jw = J[k, :3], J[k, 3:]
-        M += lk.mass * Jv.T @ Jv + Jw.T @ (R @ lk.I @ R.T) @ Jw
-        Pot += lk.mass * g * (F[k + 1] @ np.append(lk.com, 1.0))[2]
-    if isinstance(field, Offload):
-        susp = range(n) if field.suspended is None else field.suspended
-        for k in susp:
-            lk = arm.links[k]
-            pt = lk.com if field.points is None or field.points[k] is None else field.points[k]
-            Jp = zerog.jacobian(arm, q, link=k, point=pt)[:3]
-            zp = (F[k + 1] @ np.append(pt, 1.0))[2]
-            Mk = field.added_mass[k]
-            M += Mk * (Jp.T @ Jp if field.added_mass_model == "comoving" else np.outer(Jp[2], Jp[2]))
-            Pot += Mk * g * zp - (1 + field.unloading_error) * (lk.mass + Mk) * g * zp
-    return M, Pot
-
-
-def _numeric_tau(arm, field, q, qd, qdd, eps=1e-5):
-    """τ = M q̈ + Ṁ q̇ − ½ ∂(q̇ᵀ M q̇)/∂q + ∂P/∂q, the derivatives by central differences."""
-    n = arm.n
-    M, _ = _numeric_M_P(arm, field, q)
-    Mp, _ = _numeric_M_P(arm, field, q + eps * qd)
-    Mm, _ = _numeric_M_P(arm, field, q - eps * qd)
-    Mdot = (Mp - Mm) / (2 * eps)
-    dK = np.zeros(n)
-    G = np.zeros(n)
-    for i in range(n):
-        e = np.zeros(n)
-        e[i] = eps
-        Mi_p, Pp = _numeric_M_P(arm, field, q + e)
-        Mi_m, Pm = _numeric_M_P(arm, field, q - e)
-        dK[i] = qd @ (Mi_p - Mi_m) @ qd / (2 * eps)
-        G[i] = (Pp - Pm) / (2 * eps)
-    return M @ qdd + Mdot @ qd - 0.5 * dK + G
-
-
 @pytest.mark.parametrize("name", list(_random_arm_cases()))
 def test_random_arm_against_numeric_lagrangian(name):
     arm, field = _random_arm_cases()[name]
@@ -455,14 +321,14 @@ def test_random_arm_against_numeric_lagrangian(name):
     lo, hi = arm.qlim[:, 0], arm.qlim[:, 1]
     q = np.clip(q, lo, hi)
     tau = dyn.inverse(q, qd, qdd)
-    ref = np.array([_numeric_tau(arm, field, *s) for s in zip(q, qd, qdd)])
+    ref = np.array([numeric_lagrangian_tau(arm, field, *s) for s in zip(q, qd, qdd)])
     assert _rel_err(tau, ref) < 1e-7
     # gravity alone, velocity alone
     z = np.zeros(arm.n)
-    ref_g = _numeric_tau(arm, field, q[0], z, z)
+    ref_g = numeric_lagrangian_tau(arm, field, q[0], z, z)
     if np.any(ref_g):
         assert _rel_err(dyn.inverse(q[0], z, z), ref_g) < 1e-7
-    ref_v = _numeric_tau(arm, field, q[1], qd[1], z) - _numeric_tau(arm, field, q[1], z, z)
+    ref_v = numeric_lagrangian_tau(arm, field, q[1], qd[1], z) - numeric_lagrangian_tau(arm, field, q[1], z, z)
     assert _rel_err(dyn.inverse(q[1], qd[1], z) - dyn.inverse(q[1], z, z), ref_v) < 1e-7
 
 
@@ -481,23 +347,6 @@ def test_structure_key_ignores_values_but_not_zero_pattern():
 # ---------------------------------------------------------------------------
 # Energy conservation with τ = 0
 # ---------------------------------------------------------------------------
-
-
-def _potential(arm, field, q):
-    """P(q) from zerog.com_positions / zerog.frames (independent of the compiled code)."""
-    g = 0.0 if isinstance(field, Orbit) else field.g
-    z = zerog.com_positions(arm, q)[..., 2]
-    Pot = g * np.sum(arm.masses * z, axis=-1)
-    if isinstance(field, Offload):
-        F = zerog.frames(arm, q)
-        susp = range(arm.n) if field.suspended is None else field.suspended
-        for k in susp:
-            lk = arm.links[k]
-            pt = lk.com if field.points is None or field.points[k] is None else field.points[k]
-            zp = (F[..., k + 1, :, :] @ np.append(pt, 1.0))[..., 2]
-            Mk = field.added_mass[k]
-            Pot = Pot + Mk * g * zp - (1 + field.unloading_error) * (lk.mass + Mk) * g * zp
-    return Pot
 
 
 @pytest.mark.parametrize("case", ["orbit", "ground", "offload-comoving", "offload-vertical"])
@@ -537,7 +386,7 @@ def test_energy_conserved_without_torque(case):
     assert sol.success
     q, qd = sol.y[:n].T, sol.y[n:].T
     K = np.array([0.5 * v @ parts(x, v)[0] @ v for x, v in zip(q, qd)])
-    Pot = _potential(arm, field, q)
+    Pot = potential_energy(arm, field, q)
     E = K + Pot
     scale = np.max(K) + np.max(np.abs(Pot))
     assert np.max(np.abs(E - E[0])) < 1e-8 * scale

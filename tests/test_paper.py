@@ -1,7 +1,11 @@
-"""The paper's arm: Eq. 1–5 as printed, the angle mapping, closed-form IK."""
+"""The paper's arm: the angle mapping, its defaults, closed-form IK.
+
+Eq. 1–5 as printed are checked against the general kinematics in test_paper_text.py, with the
+equations retyped there (zerog.arms.paper.paper_eq1_3 / paper_eq5 are checked against the same
+retyped text there too).
+"""
 
 import math
-import warnings
 
 import numpy as np
 import pytest
@@ -10,27 +14,7 @@ import zerog
 from zerog import SingularTargetError, UnreachableError
 from zerog.arms.paper import BRANCHES
 
-from conftest import random_q
-
 LENGTHS = [dict(l1=0.5, l2=1.0, l3=0.8, d3=0.1), dict(l1=1.2, l2=0.4, l3=0.9, d3=-0.25), dict(l1=0.3, l2=0.7, l3=0.7, d3=0.0)]
-
-
-@pytest.mark.parametrize("dims", LENGTHS)
-def test_fk_equals_eq5_as_printed(dims, rng):
-    arm = zerog.paper_arm(**dims)
-    q = rng.uniform(-np.pi, np.pi, size=(2000, 3))
-    assert np.max(np.abs(zerog.fk(arm, q) - zerog.paper_eq5(q, **dims))) < 1e-12
-
-
-@pytest.mark.parametrize("dims", LENGTHS)
-def test_link_transforms_are_eq1_to_3(dims, rng):
-    arm = zerog.paper_arm(**dims)
-    q = rng.uniform(-np.pi, np.pi, size=(500, 3))
-    A = zerog.link_transforms(arm, q)
-    for k, T in enumerate(zerog.paper_eq1_3(q, **dims)):
-        assert np.max(np.abs(A[:, k] - T)) < 1e-15
-    T01, T12, T23 = zerog.paper_eq1_3(q, **dims)
-    assert np.max(np.abs(T01 @ T12 @ T23 - zerog.fk(arm, q))) < 1e-12  # Eq. 4
 
 
 def test_angle_mapping():

@@ -11,7 +11,9 @@ def test_readme_python_example_runs():
     assert blocks, "README has no python example"
     namespace: dict = {}
     exec(compile(blocks[0], str(README), "exec"), namespace)  # the README's own code, not data  # noqa: S102
-    assert namespace["tau"].shape == (2, 3) and namespace["run"].budget.closure_error <= 1e-9
+    # what the example shows, not the physics (checked in the tests of each part): the shapes it promises
+    assert namespace["T"].shape == (2, 4, 4) and namespace["tau"].shape == (2, 3) and namespace["tau_l"].shape == (2, 3)
+    assert namespace["run"].budget.parts["cable_angle"].shape == (51, 3)
 
 
 def test_readme_names_the_two_setup_commands():

@@ -2,10 +2,8 @@
 
 import csv
 import json
-import math
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,7 +11,7 @@ import pytest
 import zerog
 from zerog import job
 from zerog.report import figures as F
-from zerog.scenario import ScenarioError, load, loads_text
+from zerog.scenario import load, loads_text
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -64,27 +62,32 @@ def test_summary_keys_and_acceptance(paper_run):
 
 
 def test_csv_torques_match_an_independent_evaluation(paper_run):
-    """The CSV holds the paper's motion; its orbit column re-evaluated here through the public API;
-    its model column against its MuJoCo column (computed independently in the run); its parts add up."""
+    """The CSV holds the paper's motion, and torques an independent engine confirms: its orbit and 1 g
+    columns against MuJoCo built here for those fields, its model column against MuJoCo for the compound
+    field (the run's own MuJoCo column is compared too, but that is a check of the file: the same
+    engine). That the parts add up to the model column is a check of the file's bookkeeping only."""
+    from zerog.crosscheck import mujoco as zm
+
     out, _ = paper_run
     with open(out / "timeseries.csv", newline="") as fh:
         rows = list(csv.reader(fh))
     h = rows[0]
     body = np.array(rows[1:], dtype=float)
     col = lambda name: body[:, h.index(name)]  # noqa: E731
-    q = np.stack([col(f"q{j}_rad") for j in (1, 2, 3)], -1)
-    qd = np.stack([col(f"qd{j}_rad_s") for j in (1, 2, 3)], -1)
-    qdd = np.stack([col(f"qdd{j}_rad_s2") for j in (1, 2, 3)], -1)
+    cols = lambda fmt: np.stack([col(fmt.format(j)) for j in (1, 2, 3)], -1)  # noqa: E731
+    q, qd, qdd = cols("q{}_rad"), cols("qd{}_rad_s"), cols("qdd{}_rad_s2")
     # the paper's motion: (0.5, -0.5, 1) °/s² from rest
     assert np.allclose(qdd, np.radians([0.5, -0.5, 1.0]), rtol=0, atol=1e-15)
     assert np.allclose(q[-1] - q[0], np.radians([100.0, -100.0, 200.0]), atol=1e-12)
-    orbit = zerog.inverse_dynamics(zerog.paper_arm(), zerog.Orbit(), q, qd, qdd)
-    assert np.allclose(orbit, np.stack([col(f"tau{j}_orbit_model_Nm") for j in (1, 2, 3)], -1), rtol=0, atol=1e-14)
-    model = np.stack([col(f"tau{j}_offload_model_Nm") for j in (1, 2, 3)], -1)
-    mj = np.stack([col(f"tau{j}_offload_mujoco_Nm") for j in (1, 2, 3)], -1)
+    arm = zerog.paper_arm()
+    every = slice(None, None, 20)  # 101 of the 2001 samples: MuJoCo's loop is per sample
+    for key, field in (("orbit", zerog.Orbit()), ("ground", zerog.Ground()), ("offload", zerog.Offload.paper(arm))):
+        ref = zm.inverse(zm.build(arm, field), q[every], qd[every], qdd[every])
+        got = cols(f"tau{{}}_{key}_model_Nm")[every]
+        assert np.all(np.max(np.abs(got - ref), axis=0) <= 1e-10 * np.max(np.abs(ref), axis=0)), key
+    model, mj = cols("tau{}_offload_model_Nm"), cols("tau{}_offload_mujoco_Nm")
     assert np.max(np.abs(model - mj)) < 1e-12
-    parts = sum(np.stack([col(f"tau{j}_offload_{p}_Nm") for j in (1, 2, 3)], -1)
-                for p in ("inertial", "coriolis", "gravity", "external"))
+    parts = sum(cols(f"tau{{}}_offload_{p}_Nm") for p in ("inertial", "coriolis", "gravity", "external"))
     assert np.max(np.abs(parts - model)) < 1e-15
 
 
@@ -96,7 +99,7 @@ def test_figures_have_the_expected_axes():
     assert len(fig.axes) == 2
     assert fig.axes[0].get_ylabel() == "joint 1 torque [N·m]" and fig.axes[1].get_xlabel() == "time [s]"
     assert [t.get_text() for t in fig.axes[0].get_legend().get_texts()] == ["zerog model", "MuJoCo"]
-    fig = F.test_vs_orbit_figure(t, a, 0.5 * a, names=["a", "b", "c"], revolute=[True, True, False], test_label="test")
+    fig = F.ground_vs_orbit_figure(t, a, 0.5 * a, names=["a", "b", "c"], revolute=[True, True, False], test_label="test")
     assert len(fig.axes) == 3 and fig.axes[2].get_ylabel() == "joint 3 [N]"
     assert F.png_bytes(fig)[:8] == PNG_MAGIC
 
@@ -136,22 +139,6 @@ def test_builtin_scenario_loads_from_anywhere():
     assert sc.source == "builtin:paper" and sc.arm.n == 3 and sc.t[-1] == 20.0
     assert isinstance(sc.field, zerog.Offload) and sc.field.suspended == (1, 2)
     assert sc.field.added_mass == (0.0, 3.0, 2.0) and sc.field.unloading_error == -0.005
-
-
-@pytest.mark.parametrize("text,message", [
-    ("name = 'x'\n[arm]\ncatalogue = 'puma'\n",
-     r'x.toml:3: arm.catalogue = "puma": expected one of "paper", .* \(did you mean "puma560"\?\)'),
-    ("[arm]\ncatalogue = 'paper'\n[field]\ntype = 'offload'\nunloading_error = 1.5\n",
-     r"x.toml:5: field.unloading_error = 1.5: expected a number > -1 and < 1"),
-    ("[arm]\ncatalogue = 'paper'\n[field]\ntype = 'orbit'\n[trajectory]\ntype = 'uniform-acceleration'\n"
-     "q0_deg = [0, 0, 170]\nqdd_deg_s2 = [0, 0, 1]\nduration = 20.0\n",
-     r"x.toml:5: trajectory: joint 3 \('arm 2'\) leaves its limits at t = 4.47214 s"),
-    ("[arm]\ncatalogue = 'paper'\ncolour = 'red'\n", r"x.toml:3: arm.colour: unknown key; expected one of"),
-    ("[arm\n", r"x.toml:1:5: invalid TOML"),
-])
-def test_scenario_errors_name_file_and_key(text, message):
-    with pytest.raises(ScenarioError, match=message):
-        loads_text(text, file="x.toml")
 
 
 def test_cli_error_exit_status(tmp_path):

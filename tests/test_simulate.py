@@ -14,10 +14,21 @@ TRAJ = zerog.UniformAcceleration(q0=np.radians([-50.0, 40.0, -100.0]), qdd=np.ra
 
 
 def test_inverse_result():
+    """The Result holds the trajectory's samples and torques that MuJoCo (mj_inverse, an independent
+    engine) confirms to 1e-10 of each joint's peak; its four parts add up to MuJoCo's torques too; the
+    Lagrange engine (derived separately, by sympy) gives the same Result."""
+    from zerog.crosscheck import mujoco as zm
+
     t = np.linspace(0, 20, 201)
     r = inverse(ARM, FIELD, TRAJ, t)
     assert r.kind == "inverse" and r.completed and r.tau.shape == (201, 3)
-    assert np.max(np.abs(r.parts.total - r.tau)) < 1e-15
+    q, qd, qdd = TRAJ(t)
+    assert np.array_equal(r.t, t) and np.array_equal(r.q, q) and np.array_equal(r.qd, qd) and np.array_equal(r.qdd, qdd)
+    ref = zm.inverse(zm.build(ARM, FIELD), q, qd, qdd)
+    peak = np.max(np.abs(ref), axis=0)
+    assert np.all(np.max(np.abs(r.tau - ref), axis=0) <= 1e-10 * peak)
+    parts = r.parts.inertial + r.parts.coriolis + r.parts.gravity + r.parts.external
+    assert np.all(np.max(np.abs(parts - ref), axis=0) <= 1e-10 * peak)
     lag = inverse(ARM, FIELD, TRAJ, t, method="lagrange")
     assert np.max(np.abs(lag.tau - r.tau)) < 1e-12 * np.max(np.abs(r.tau))
 

@@ -206,6 +206,9 @@ TRAJ = ("[trajectory]\ntype = 'uniform-acceleration'\nq0_deg = [-50, 40, -100]\n
 
 
 @pytest.mark.parametrize("text,message", [
+    ("name = 'x'\n[arm]\ncatalogue = 'puma'\n",
+     'x.toml:3: arm.catalogue = "puma": expected one of "paper", "puma560", "puma560-consistent", "puma560-mdh" or '
+     '"ur5" (did you mean "puma560"?)'),
     (ARM + FIELD + TRAJ.replace("20.0", "inf"),
      "x.toml:11: trajectory.duration = inf: expected a number > 0 and ≤ 1000000, in s (the length of the motion in s, "
      "e.g. 20.0)"),
