@@ -6,10 +6,10 @@ Eq. 7 (kinetic energy) and Eq. 8 (potential energy).
 
 Every reference value in this file is retyped by hand from the paper, or
 derived by hand in a docstring below. Nothing is taken from zerog's own
-transcriptions of the paper (``paper_eq1_3`` / ``paper_eq5`` are deliberately
-not imported). The package side is always the *general* code: ``paper_arm``
-(an ``Arm`` built from Table 1), ``link_transforms``, ``frames``, ``fk``,
-``com_positions`` and ``com_jacobians``.
+transcriptions of the paper: ``zerog.arms.paper.paper_eq1_3`` / ``paper_eq5``
+are code under test here (the last test), never a reference. The package side
+is otherwise the *general* code: ``paper_arm`` (an ``Arm`` built from Table 1),
+``link_transforms``, ``frames``, ``fk``, ``com_positions`` and ``com_jacobians``.
 
 Angle conventions
 -----------------
@@ -701,3 +701,23 @@ def test_com_jacobians_against_paper_geometry(idx):
         for j in range(3):
             np.testing.assert_allclose(J[:, k, 3:, j], expected_w[k][j], rtol=0, atol=POSE_TOL,
                                        err_msg=f"angular row of link {k + 1}, joint {j + 1}")
+
+
+# ===========================================================================
+# zerog's own transcriptions of Eq. 1-5 (public in zerog.arms.paper)
+# ===========================================================================
+
+
+@pytest.mark.parametrize("idx", range(len(LENGTHS)), ids=LENGTH_IDS)
+def test_package_transcriptions_equal_the_retyped_text(idx):
+    """paper_eq1_3 and paper_eq5 (the package's transcriptions, for users who want the printed
+    form) equal this file's retyping of Eq. 1-3 and Eq. 5, entry by entry."""
+    from zerog.arms.paper import paper_eq1_3, paper_eq5
+
+    l1, l2, l3, d3 = LENGTHS[idx]
+    q = _postures(1500 + idx)
+    T01, T12, T23 = paper_eq1_3(q, l1=l1, l2=l2, l3=l3, d3=d3)
+    np.testing.assert_allclose(T01, eq1(q, l1), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(T12, eq2(q, l2), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(T23, eq3(q, l3, d3), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(paper_eq5(q, l1=l1, l2=l2, l3=l3, d3=d3), eq5(q, l1, l2, l3, d3), rtol=0, atol=1e-15)

@@ -7,11 +7,14 @@ The public API, re-exported from the modules that hold each concept::
     T = zerog.fk(arm, [0.1, 0.2, 0.3])    # (4, 4) end-effector pose, frame 0
 
 All quantities are SI (m, rad, kg, s, N·m); joint arrays have shape (..., n).
-Importing zerog loads only numpy.
+Importing zerog loads only numpy. ``zerog.simulate`` holds ``inverse`` and
+``forward`` (one :class:`Result`); the paper's equations as printed are in
+``zerog.arms.paper`` (``paper_eq1_3``, ``paper_eq5``, ``paper_torques``) and a
+field resolved against an arm in ``zerog.fields.loads``.
 """
 
 from .arm import WAIVABLE_CHECKS, Arm, Link, arm_from_rows
-from .arms import CATALOGUE, get_arm, paper_angles, dh_angles, paper_arm, paper_eq1_3, paper_eq5, paper_ik, puma560, ur5
+from .arms import CATALOGUE, get_arm, paper_angles, dh_angles, paper_arm, paper_ik, puma560, ur5
 from .errors import (
     ArgumentError,
     ArmError,
@@ -48,9 +51,12 @@ from .dynamics import (
     inverse_dynamics,
     mass_matrix,
 )
-from .fields import FieldError, Ground, Offload, Orbit, loads
+from .fields import FieldError, Ground, Offload, Orbit
 from .trajectory import Cubic, MinimumJerk, Quintic, Trajectory, Trapezoidal, UniformAcceleration
-from .kinematics import IKResult, com_jacobians, com_positions, fk, frames, ik, jacobian, joint_axes, link_transforms
+from .kinematics import (IKResult, com_jacobians, com_positions, fk, frames, ik, jacobian, joint_axes, link_transforms,
+                         point_motion)
+from . import simulate
+from .simulate import Result
 
 __version__ = "0.1.0"
 
@@ -64,8 +70,6 @@ __all__ = [
     "paper_arm",
     "paper_angles",
     "dh_angles",
-    "paper_eq1_3",
-    "paper_eq5",
     "paper_ik",
     "puma560",
     "ur5",
@@ -74,6 +78,7 @@ __all__ = [
     "link_transforms",
     "com_positions",
     "joint_axes",
+    "point_motion",
     "jacobian",
     "com_jacobians",
     "ik",
@@ -81,13 +86,14 @@ __all__ = [
     "Orbit",
     "Ground",
     "Offload",
-    "loads",
     "inverse_dynamics",
     "forward_dynamics",
     "mass_matrix",
     "bias_torque",
     "gravity_torque",
     "decompose",
+    "simulate",
+    "Result",
     "TorqueParts",
     "ExternalWrench",
     "Trajectory",

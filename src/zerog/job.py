@@ -216,7 +216,7 @@ def write(jr: JobResult, out_dir: str | Path) -> list[Path]:
                                              revolute=bool(rev[j]), field_label=FIELD_LABELS[key])))
     if "orbit" in jr.compare:
         figs.append(("ground_test_vs_orbit.png",
-                     F.test_vs_orbit_figure(test.t, test.tau, jr.compare["orbit"].tau, names=names, revolute=rev,
+                     F.ground_vs_orbit_figure(test.t, test.tau, jr.compare["orbit"].tau, names=names, revolute=rev,
                                             test_label=f"ground test ({FIELD_LABELS[key]})")))
     taus = {f"ground test ({FIELD_LABELS[key]})" if key == "offload" else key: test.tau}
     taus.update({("orbit (0 g)" if k == "orbit" else "plain 1 g"): r.tau for k, r in jr.compare.items() if r is not test})

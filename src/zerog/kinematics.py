@@ -138,7 +138,7 @@ def com_positions(arm: Arm, q) -> np.ndarray:
     return np.einsum("...ij,...j->...i", F[..., :3, :3], com) + F[..., :3, 3]
 
 
-def joint_axes(arm: Arm, q, _frames: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def joint_axes(arm: Arm, q) -> tuple[np.ndarray, np.ndarray]:
     """Direction and one point of every joint axis in the world.
 
     Under standard D-H joint i acts along z(i-1) through the origin of frame
@@ -148,7 +148,11 @@ def joint_axes(arm: Arm, q, _frames: np.ndarray | None = None) -> tuple[np.ndarr
     -------
     z, o : (..., n, 3) arrays (unit vectors; points in m)
     """
-    F = frames(arm, q) if _frames is None else _frames
+    return _axes(arm, frames(arm, q))
+
+
+def _axes(arm: Arm, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`joint_axes` from frames already computed, F = frames(arm, q)."""
     sel = F[..., :-1, :, :] if arm.convention == "standard" else F[..., 1:, :, :]
     return sel[..., :3, 2], sel[..., :3, 3]
 
@@ -184,7 +188,7 @@ def jacobian(arm: Arm, q, *, link: int | None = None, point=None) -> np.ndarray:
     (..., 6, n) array
     """
     F = frames(arm, q)
-    z, o = joint_axes(arm, q, _frames=F)
+    z, o = _axes(arm, F)
     if link is None:
         k = arm.n - 1
         T = F[..., -1, :, :] @ np.array(arm.tool)
@@ -210,7 +214,7 @@ def com_jacobians(arm: Arm, q) -> np.ndarray:
     centre of mass (linear rows) and of link k's angular velocity.
     """
     F = frames(arm, q)
-    z, o = joint_axes(arm, q, _frames=F)
+    z, o = _axes(arm, F)
     com = np.array([lk.com for lk in arm.links])
     Fl = F[..., 1:, :, :]
     p = np.einsum("...kij,kj->...ki", Fl[..., :3, :3], com) + Fl[..., :3, 3]
@@ -239,7 +243,7 @@ def point_motion(arm: Arm, q, qd, qdd, *, link: int, point) -> tuple[np.ndarray,
     qd = as_joint_array(arm, qd, "qd")
     qdd = as_joint_array(arm, qdd, "qdd")
     F = frames(arm, q)
-    z, o = joint_axes(arm, q, _frames=F)
+    z, o = _axes(arm, F)
     shape = np.broadcast_shapes(q.shape, qd.shape, qdd.shape)[:-1] + (3,)
     w = np.zeros(shape)
     al = np.zeros(shape)

@@ -18,8 +18,6 @@ from .paper import (
     paper_eq1_3,
     paper_eq5,
     paper_ik,
-    paper_kinetic_energy,
-    paper_potential_energy,
     paper_torques,
 )
 from .puma560 import PUMA560_POSTURES, puma560
@@ -35,8 +33,6 @@ __all__ = [
     "paper_eq5",
     "paper_ik",
     "PAPER_DEFAULTS",
-    "paper_kinetic_energy",
-    "paper_potential_energy",
     "paper_torques",
     "puma560",
     "PUMA560_POSTURES",

@@ -45,8 +45,6 @@ __all__ = [
     "paper_eq5",
     "paper_ik",
     "PaperIK",
-    "paper_kinetic_energy",
-    "paper_potential_energy",
     "paper_torques",
 ]
 
@@ -129,13 +127,6 @@ def dh_angles(q_paper) -> np.ndarray:
         raise ShapeError(f"q has shape {q.shape}; expected (..., 3) joint angles of the paper arm")
     q[..., 1] -= math.pi / 2
     return q
-
-
-def _params(arm: Arm | None, kw: dict) -> tuple[float, float, float, float]:
-    if arm is not None:
-        return arm.links[0].d, arm.links[1].a, arm.links[2].a, arm.links[2].d
-    p = {**PAPER_DEFAULTS, **kw}
-    return p["l1"], p["l2"], p["l3"], p["d3"]
 
 
 def paper_eq1_3(q, *, l1: float, l2: float, l3: float, d3: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -281,7 +272,7 @@ def paper_ik(arm: Arm, position, *, tol: float = 1e-9) -> PaperIK:
     ((4, 3), 'front/up')
     """
     _check_paper_structure(arm)
-    l1, l2, l3, d3 = _params(arm, {})
+    l1, l2, l3, d3 = arm.links[0].d, arm.links[1].a, arm.links[2].a, arm.links[2].d
     p = np.asarray(position, dtype=float)
     if p.shape[-1:] != (3,):
         raise ShapeError(f"position has shape {p.shape}; expected (..., 3) in m")
@@ -359,60 +350,17 @@ def paper_ik(arm: Arm, position, *, tol: float = 1e-9) -> PaperIK:
 
 
 # ---------------------------------------------------------------------------
-# The paper's dynamics as printed: Eq. 7 (K_a), Eq. 8 (P_a), Eq. 10–12 (T_a)
+# The paper's dynamics: Eq. 10–12 (T_a) of the printed Eq. 7 (K_a) and Eq. 8 (P_a), worked by hand
 # ---------------------------------------------------------------------------
 
 
-def _paper_dyn_args(q, qd, R1, m1, m2, m3, M2, M3, l2, l3):
-    q = np.asarray(q, dtype=float)
-    qd = np.asarray(qd, dtype=float)
-    A, B = m2 + M2, m3 + M3
-    s2, c2 = np.sin(q[..., 1]), np.cos(q[..., 1])
-    s3, c3 = np.sin(q[..., 2]), np.cos(q[..., 2])
-    s23, c23 = np.sin(q[..., 1] + q[..., 2]), np.cos(q[..., 1] + q[..., 2])
-    return q, qd, A, B, s2, c2, s3, c3, s23, c23
-
-
-def paper_kinetic_energy(q, qd, *, l2: float, l3: float, R1: float, m1: float, m2: float, m3: float,
-                         M2: float = 0.0, M3: float = 0.0) -> np.ndarray:
-    """K_a of Eq. 7 as printed, J. Angles in the *paper's* convention (see :func:`paper_angles`).
-
-    q, qd : (..., 3) paper angles (rad) and rates (rad/s).
-    """
-    q, qd, A, B, s2, c2, s3, c3, s23, c23 = _paper_dyn_args(q, qd, R1, m1, m2, m3, M2, M3, l2, l3)
-    t1, t2, t3 = qd[..., 0], qd[..., 1], qd[..., 2]
-    return (
-        0.25 * m1 * R1**2 * t1**2
-        + 0.125 * A * l2**2 * s2**2 * t1**2
-        + 0.125 * A * l2**2 * t2**2
-        + 0.5 * B * (l2 * s2 + 0.5 * l3 * s23) ** 2 * t1**2
-        + 0.5 * B * l2**2 * t2**2
-        + 0.125 * B * l3**2 * (t2 + t3) ** 2
-        + 0.5 * B * l2 * l3 * c3 * (t2**2 + t2 * t3)
-    )
-
-
-def paper_potential_energy(q, *, l1: float, l2: float, l3: float, m1: float, m2: float, m3: float,
-                           M2: float = 0.0, M3: float = 0.0, a: float) -> np.ndarray:
-    """P_a of Eq. 8 as printed, J, paper angles.
-
-    ``a`` is never defined in the paper; in the compound field it is the
-    residual acceleration a = −δ·g (the weight of m + M less the unloading
-    force (1 + δ)(m + M)·g, per unit mass). a = g on the ground, 0 in orbit.
-    """
-    q = np.asarray(q, dtype=float)
-    A, B = m2 + M2, m3 + M3
-    c2, c23 = np.cos(q[..., 1]), np.cos(q[..., 1] + q[..., 2])
-    return (0.5 * m1 * a * l1 + A * a * (l1 - 0.5 * l2 * c2) + B * a * l1
-            - B * a * l2 * c2 - 0.5 * B * a * l3 * c23)
-
-
-def paper_torques(q, qd, qdd, *, l1: float, l2: float, l3: float, R1: float, m1: float, m2: float, m3: float,
+def paper_torques(q, qd, qdd, *, l2: float, l3: float, R1: float, m1: float, m2: float, m3: float,
                   M2: float = 0.0, M3: float = 0.0, a: float) -> np.ndarray:
     """T_a1, T_a2, T_a3 of Eq. 10–12: the Euler–Lagrange torques of Eq. 7–8, worked by hand.
 
     Paper angles q (θ2 from the downward vertical), rates and accelerations,
-    each (..., 3); returns (..., 3) in N·m. With A = m2 + M2, B = m3 + M3,
+    each (..., 3); returns (..., 3) in N·m. The upright's height l1 does not
+    enter (it shifts P_a by a constant). With A = m2 + M2, B = m3 + M3,
     ρ = l2·s2 + ½·l3·s23 (the horizontal reach of arm 2's centre of mass),
     Eq. 7 is K = ½·q̇ᵀ·M·q̇ with
 
@@ -429,8 +377,11 @@ def paper_torques(q, qd, qdd, *, l1: float, l2: float, l3: float, R1: float, m1:
       − ½·θ̇1²·(½·A·l2²·s2·c2 + 2·B·ρ·(l2·c2 + ½·l3·c23)) + ∂P/∂θ2;
     - T3 = M23·θ̈2 + M33·θ̈3 + ½·B·l2·l3·s3·θ̇2² − ½·θ̇1²·B·ρ·l3·c23 + ∂P/∂θ3.
     """
-    q, qd, A, B, s2, c2, s3, c3, s23, c23 = _paper_dyn_args(q, qd, R1, m1, m2, m3, M2, M3, l2, l3)
-    qdd = np.asarray(qdd, dtype=float)
+    q, qd, qdd = (np.asarray(x, dtype=float) for x in (q, qd, qdd))
+    A, B = m2 + M2, m3 + M3
+    s2, c2 = np.sin(q[..., 1]), np.cos(q[..., 1])
+    s3, c3 = np.sin(q[..., 2]), np.cos(q[..., 2])
+    s23, c23 = np.sin(q[..., 1] + q[..., 2]), np.cos(q[..., 1] + q[..., 2])
     t1, t2, t3 = qd[..., 0], qd[..., 1], qd[..., 2]
     a1, a2, a3 = qdd[..., 0], qdd[..., 1], qdd[..., 2]
     rho = l2 * s2 + 0.5 * l3 * s23

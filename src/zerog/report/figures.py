@@ -2,7 +2,7 @@
 
 - :func:`crosscheck_figure`: one joint, model and the independent engine
   overlaid, their difference on a second axis below (after the paper's Fig. 4–6).
-- :func:`test_vs_orbit_figure`: every joint, the ground-test torque beside
+- :func:`ground_vs_orbit_figure`: every joint, the ground-test torque beside
   the orbit torque, and their difference.
 - :func:`fields_figure`: every joint under each field (test, orbit, 1 g).
 """
@@ -13,7 +13,7 @@ import io
 
 import numpy as np
 
-__all__ = ["crosscheck_figure", "test_vs_orbit_figure", "fields_figure", "png_bytes"]
+__all__ = ["crosscheck_figure", "ground_vs_orbit_figure", "fields_figure", "png_bytes"]
 
 
 def _plt():
@@ -60,7 +60,7 @@ def crosscheck_figure(t, tau_model, tau_ref, *, joint: int, name: str, revolute:
     return fig
 
 
-def test_vs_orbit_figure(t, tau_test, tau_orbit, *, names, revolute, test_label: str):
+def ground_vs_orbit_figure(t, tau_test, tau_orbit, *, names, revolute, test_label: str):
     """One row per joint: the ground-test and orbit torques and their difference, on one axis."""
     plt = _plt()
     n = tau_test.shape[1]
