@@ -436,13 +436,30 @@ def export(
     arm: str = typer.Argument(..., help="catalogue arm (see `zerog arms`)"),
     format: str = typer.Option("urdf", "--format", help="urdf or mjcf"),
     out: Optional[str] = typer.Option(None, "--out", help="file to write (default: print to the terminal)"),
+    field: Optional[str] = typer.Option(
+        None, "--field",
+        help="mjcf only, the model's gravity: orbit (default, no gravity), ground (1 g) or offload (the paper's "
+             "compound field: 1 g, links 2..n suspended with an added mass equal to their own, unloading error -0.5%)"),
     debug: bool = typer.Option(False, "--debug", help="show the traceback of an error"),
 ) -> None:
-    """Write a catalogue arm as URDF or MJCF (link frames are its D-H frames)."""
+    """Write a catalogue arm as URDF or MJCF (link frames are its D-H frames; MJCF with visual geometry)."""
     from .errors import ZerogError
     from .export import export as do_export
 
     model = _arm_or_exit(arm)
+    options = {}
+    if field is not None:
+        if format.lower() != "mjcf":
+            err_console.print(f"[red]error:[/red] --field {escape(field)} applies to --format mjcf only; URDF carries "
+                              "no gravity (leave --field out, or use --format mjcf)")
+            raise typer.Exit(2)
+        from .fields import Ground, Offload, Orbit
+
+        fields = {"orbit": lambda: Orbit(), "ground": lambda: Ground(), "offload": lambda: Offload.paper(model)}
+        if field.lower() not in fields:
+            err_console.print(f"[red]error:[/red] --field {escape(repr(field))}; expected orbit, ground or offload")
+            raise typer.Exit(2)
+        options["field"] = fields[field.lower()]()
     if out is not None:
         if Path(out).is_dir():
             err_console.print(f"[red]error:[/red] --out {escape(out)} is a folder; expected a file name, "
@@ -450,7 +467,7 @@ def export(
             raise typer.Exit(2)
         _check_out(Path(out).parent, True, debug)
     try:
-        text = do_export(model, format)
+        text = do_export(model, format, **options)
     except ZerogError as err:
         _fail(err, debug, 2)
     if out is None:
