@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import zerog
@@ -506,31 +506,87 @@ def test_shapes(name):
 
 
 # ---------------------------------------------------------------------------
-# property: splines pass through their waypoints
+# property: the splines are scipy's splines, over wide ranges
 # ---------------------------------------------------------------------------
 
 
 @st.composite
 def waypoint_sets(draw):
-    K = draw(st.integers(2, 8))
+    """2–10 waypoints of 1–3 joints: start time anywhere in ±1e4 s, gaps from 1 ms to 1000 s (neighbours
+    up to 1e6 apart), values up to ±1e3, end velocities up to ±1e2."""
+    K = draw(st.integers(2, 10))
     n = draw(st.integers(1, 3))
-    t0 = draw(st.floats(-100.0, 100.0))
-    gaps = draw(st.lists(st.floats(0.01, 5.0), min_size=K - 1, max_size=K - 1))
+    t0 = draw(st.floats(-1e4, 1e4))
+    gaps = 10.0 ** np.array(draw(st.lists(st.floats(-3.0, 3.0), min_size=K - 1, max_size=K - 1)))
     times = t0 + np.concatenate([[0.0], np.cumsum(gaps)])
-    vals = draw(st.lists(st.floats(-10.0, 10.0), min_size=K * n, max_size=K * n))
-    return times, np.array(vals).reshape(K, n)
+    assume(np.all(np.diff(times) > 0))  # a 1 ms gap on top of 1e4 s is still resolved, but say so
+    vals = np.array(draw(st.lists(st.floats(-1e3, 1e3), min_size=K * n, max_size=K * n))).reshape(K, n)
+    ends = np.array(draw(st.lists(st.floats(-1e2, 1e2), min_size=2 * n, max_size=2 * n))).reshape(2, n)
+    rates = np.array(draw(st.lists(st.floats(-1e2, 1e2), min_size=2 * K * n, max_size=2 * K * n))).reshape(2, K, n)
+    u = np.array(draw(st.lists(st.floats(0.001, 0.999), min_size=4, max_size=4)))
+    return times, vals, ends, rates, u
 
 
-@settings(max_examples=150, deadline=None)
-@given(waypoint_sets(), st.floats(-2.0, 2.0), st.floats(-2.0, 2.0))
-def test_splines_pass_through_waypoints(data, v0, v1):
-    times, w = data
-    scale = 1.0 + np.max(np.abs(w))
-    for tr in (Cubic(times, w, qd_start=v0, qd_end=v1), Quintic(times, w)):
-        q = tr(times)[0]
-        assert np.max(np.abs(q - w)) <= 1e-9 * scale, type(tr).__name__
-    # Quintic also meets its velocities and accelerations at every waypoint
-    tr = Quintic(times, w)
-    _, qd, qdd = tr(times)
-    assert np.allclose(qd, tr.qd, rtol=1e-8, atol=1e-8 * scale)
-    assert np.allclose(qdd, tr.qdd, rtol=1e-7, atol=1e-7 * scale)
+def _per_segment_error(tr, refs, times, u):
+    """max over segments, joints and q, q̇, q̈ of |zerog − reference| / (that segment's max |reference|),
+    inside the segments (at fractions u of each) and at the knots (scaled by both neighbours)."""
+    h = np.diff(times)
+    inside = times[:-1, None] + h[:, None] * u[None, :]  # (K-1, S)
+    grid = times[:-1, None] + h[:, None] * np.linspace(0.0, 1.0, 11)[None, :]  # for each segment's scale
+    got_in, got_knot = tr(inside), tr(times)
+    errs = []
+    for j, ref in enumerate(refs):
+        for k in range(3):
+            r_in = ref(inside, k)
+            scale = np.maximum(np.max(np.abs(r_in), axis=1), np.max(np.abs(ref(grid, k)), axis=1)) + 1e-300
+            errs.append(np.max(np.max(np.abs(got_in[k][..., j] - r_in), axis=1) / scale))
+            around = np.maximum(np.concatenate([[0.0], scale]), np.concatenate([scale, [0.0]]))
+            errs.append(np.max(np.abs(got_knot[k][:, j] - ref.knot(k)[:, j]) / around))
+    return max(errs)
+
+
+class _Ref:
+    """One joint of a scipy piecewise polynomial, and the knot values it must meet."""
+
+    def __init__(self, pp, knots):
+        self.pp, self.knots = pp, knots
+
+    def __call__(self, t, k):
+        return self.pp(t, k)
+
+    def knot(self, k):
+        return self.knots[k]
+
+
+@settings(max_examples=150, deadline=None, derandomize=True, database=None)
+@given(waypoint_sets())
+def test_cubic_is_scipys_clamped_cubic_spline(data):
+    """Cubic(times, w, qd_start, qd_end) is scipy.interpolate.CubicSpline(times, w, bc_type=((1, qd_start),
+    (1, qd_end))), in q, q̇ and q̈. Both solve the same tridiagonal system, by different code: with gaps
+    1e6 apart, measured agreement 1.5e-10 of each segment's own scale (3000 random draws); tolerance 1e-8.
+    At the knots q equals the waypoints and q̇, q̈ scipy's (the end velocities, the given ones)."""
+    from scipy.interpolate import CubicSpline
+
+    times, w, (v0, v1), _, u = data
+    tr = Cubic(times, w, qd_start=v0, qd_end=v1)
+    ref = CubicSpline(times, w, bc_type=((1, v0), (1, v1)))
+    knot_qd = ref(times, 1)
+    knot_qd[[0, -1]] = v0, v1
+    refs = [_Ref(lambda t, k, j=j: ref(t, k)[..., j], [w, knot_qd, ref(times, 2)]) for j in range(w.shape[1])]
+    assert _per_segment_error(tr, refs, times, u) < 1e-8
+
+
+@settings(max_examples=150, deadline=None, derandomize=True, database=None)
+@given(waypoint_sets())
+def test_quintic_is_scipys_hermite_quintic(data):
+    """Quintic(times, w, qd, qdd) is scipy.interpolate.BPoly.from_derivatives(times, [[q, q̇, q̈] at each
+    knot]) (Bernstein form, independent code), with given rates and with the default rule's, in q, q̇, q̈;
+    at the knots it meets q, q̇, q̈ exactly as given. Measured 4e-13 of each segment's scale; tolerance 1e-10."""
+    from scipy.interpolate import BPoly
+
+    times, w, _, (qd, qdd), u = data
+    for tr in (Quintic(times, w, qd=qd, qdd=qdd), Quintic(times, w)):
+        knots = [w, tr.qd, tr.qdd]
+        refs = [_Ref(BPoly.from_derivatives(times, np.stack([w[:, j], tr.qd[:, j], tr.qdd[:, j]], axis=-1)), knots)
+                for j in range(w.shape[1])]
+        assert _per_segment_error(tr, refs, times, u) < 1e-10
