@@ -7,6 +7,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import zerog
+from helpers import holding_torque
 from zerog.rig import (BalanceBeam, ConstantForce, Measurement, Rig, RigError, Servo, Suspension,
                        servo_acceleration, simulate_rig)
 
@@ -148,6 +149,41 @@ def test_rig_errors():
         Measurement(latency_s=0.01)
 
 
+def _bandwidth_from_the_error_series(rig, t, max_angle_deg):
+    """The servo bandwidth (Hz) at which the loop's error series, e ≈ 2ζ|ẋ|/ω + |1 − 4ζ²|·|ẍ|/ω², just keeps
+    the steepest cable at the angle, for the paper arm on TRAJ, written out by hand with exact derivatives.
+
+    The boom follows θ1 (e_ψ from θ̇1, θ̈1); carriage k rides at the in-plane reach ρ_k of its arm's centre of
+    mass (D-H angles): ρ2 = ½ l2 c2, ρ3 = l2 c2 + ½ l3 c23, at the lateral offsets 0 and −d3, below the boom
+    by H − z_k, z2 = l1 + ½ l2 s2, z3 = l1 + l2 s2 + ½ l3 s23. A boom lag e_ψ moves carriage k by |y_k|·e_ψ
+    along the boom and |ρ_k|·e_ψ across it: tan(angle) = hypot(e_ρ + |y|·e_ψ, |ρ|·e_ψ)/(H − z). ω by brentq.
+    (size_rig differentiates the commands numerically on t: it agrees to ~2e-5 here.)"""
+    from scipy.optimize import brentq
+
+    p = zerog.arms.PAPER_DEFAULTS
+    l1, l2, l3, d3 = p["l1"], p["l2"], p["l3"], p["d3"]
+    q, qd, qdd = TRAJ(t)
+    c2, s2 = np.cos(q[:, 1]), np.sin(q[:, 1])
+    c23, s23 = np.cos(q[:, 1] + q[:, 2]), np.sin(q[:, 1] + q[:, 2])
+    w2, a2, w23, a23 = qd[:, 1], qdd[:, 1], qd[:, 1] + qd[:, 2], qdd[:, 1] + qdd[:, 2]
+    rho = np.stack([0.5 * l2 * c2, l2 * c2 + 0.5 * l3 * c23], -1)
+    rho_d = np.stack([-0.5 * l2 * s2 * w2, -l2 * s2 * w2 - 0.5 * l3 * s23 * w23], -1)
+    rho_dd = np.stack([-0.5 * l2 * (c2 * w2**2 + s2 * a2),
+                       -l2 * (c2 * w2**2 + s2 * a2) - 0.5 * l3 * (c23 * w23**2 + s23 * a23)], -1)
+    drop = rig.boom_height - np.stack([l1 + 0.5 * l2 * s2, l1 + l2 * s2 + 0.5 * l3 * s23], -1)
+    lateral = np.array([0.0, d3])
+    zeta = rig.rotation.damping
+
+    def tan_angle(w):
+        k = abs(1 - 4 * zeta**2)
+        e_psi = (2 * zeta * np.abs(qd[:, 0]) / w + k * np.abs(qdd[:, 0]) / w**2)[:, None]
+        e_rho = 2 * zeta * np.abs(rho_d) / w + k * np.abs(rho_dd) / w**2
+        return np.max(np.hypot(e_rho + lateral * e_psi, np.abs(rho) * e_psi) / drop)
+
+    w = brentq(lambda w: tan_angle(w) - math.tan(math.radians(max_angle_deg)), 1e-2, 1e4, xtol=1e-12, rtol=1e-14)
+    return w / (2 * math.pi)
+
+
 def test_sizing_keeps_cables_within_the_angle_and_delta_bound():
     """The sized bandwidth, checked by the coupled run; the |δ| bound, checked with the field:
     at δ = the bound, the residual gravity equals the fraction of the orbit peak on the limiting joint."""
@@ -155,7 +191,8 @@ def test_sizing_keeps_cables_within_the_angle_and_delta_bound():
 
     t = np.linspace(0, 6, 121)
     s = size_rig(ARM, Rig.paper(ARM), TRAJ, t, max_cable_angle_deg=0.05, torque_fraction=0.01, g=G)
-    assert s.bandwidth_hz > 1.0 and [n.name for n in s.servos] == ["rotation", "linear 2", "linear 3"]
+    assert s.bandwidth_hz == pytest.approx(_bandwidth_from_the_error_series(Rig.paper(ARM), t, 0.05), rel=1e-4)
+    assert [n.name for n in s.servos] == ["rotation", "linear 2", "linear 3"]
     assert s.servos[0].max_speed == pytest.approx(math.radians(0.5) * 6, rel=1e-6)  # q̇1 peaks at 3°/s
     servo = Servo(bandwidth_hz=s.bandwidth_hz, damping=s.damping)
     t_run = np.linspace(0, 6, 31)
@@ -211,8 +248,14 @@ def test_paper_rig_scenario_end_to_end(tmp_path):
     assert len(rig["max_cable_angle_deg"]) == 2 and len(rig["max_servo_speed"]) == 3 and len(rig["max_servo_accel"]) == 3
     # the servos respect the scenario's limits: 30 °/s on the boom, 0.5 m/s on the carriages
     assert rig["max_servo_speed"][0] <= math.radians(30) * (1 + 1e-9) and max(rig["max_servo_speed"][1:]) <= 0.5
-    # residual gravity of arm 1 ≈ −δ × its 1 g holding torque (0.5 % of ≈ 42 N·m)
-    assert 0.15 < b["parts"]["residual_gravity"][1] < 0.25
+    # residual gravity = −δ × the 1 g holding torque of link and hook along the rig's own motion, δ = −0.5 %
+    # (the scenario's beams carry (1 + δ)(m + hook)·g; cables from the centres of mass): exact, not a band
+    carried = np.zeros(ARM.n)  # m + hook on each suspended link
+    for sus in sc.rig.suspensions:
+        carried[sus.link] = ARM.links[sus.link].mass + sus.hook_mass
+    hold = holding_torque(ARM, carried, jr.rig.q, g=G)
+    assert b["parts"]["residual_gravity"] == pytest.approx(np.max(np.abs(0.005 * hold), axis=0), rel=1e-9, abs=1e-12)
+    assert b["parts"]["residual_gravity"][1] > 0.1  # and it is there: 0.5 % of ≈ 42 N·m
 
 
 def test_cli_rig_size():
