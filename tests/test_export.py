@@ -6,6 +6,8 @@ compared with :func:`zerog.fk`/:func:`zerog.frames`, torques with zerog's
 inverse dynamics (itself checked against MuJoCo and the paper's printed
 equations in ``test_dynamics.py``) and, for the paper arm, directly with the
 Euler–Lagrange torques of the printed energies (Eq. 7–8, ``helpers.paper_printed_torques``).
+yourdfpy's reading of a URDF also gives static torques (M(q)·q̈ + ∂P/∂q from its
+link poses and inertials, by finite differences), compared with both.
 """
 
 import io
@@ -210,8 +212,8 @@ def test_xml_name():
 
 def test_urdf_refuses_limits_it_cannot_write():
     free_slider = zerog.Arm([Link(a=0.3, mass=1.0), Link(joint="prismatic", mass=1.0, name="slider")])
-    with pytest.raises(ExportError, match=r"link 1 \('slider'\): prismatic joint limits \(-inf, inf\) m cannot be written"
-                                          r".*arm.with_link\(1, limits=\(lo, hi\)\)"):
+    with pytest.raises(ExportError, match=r"link 2 \('slider'\): prismatic joint limits \(-inf, inf\) m cannot be written"
+                                          r".*arm.with_link\(1, limits=\(lo, hi\)\) \(0-based index\)"):
         to_urdf(free_slider)
     one_sided = zerog.Arm([Link(a=0.3, mass=1.0, limits=(0.0, math.inf))])
     with pytest.raises(ValueError, match="revolute joint limits \\(0.0, inf\\) rad"):
@@ -253,6 +255,58 @@ def test_urdf_effort_and_velocity_sources_are_said():
     # the comments are well-formed XML comments, and yourdfpy reads the same numbers
     u = yourdfpy.URDF.load(io.StringIO(ur5))
     assert [u.joint_map[f"joint{k + 1}"].limit.effort for k in range(6)] == [150, 150, 150, 28, 28, 28]
+
+
+def _yourdfpy_static_torques(u, links, q, qdd, g, h=1e-6):
+    """τ = M(q)·q̈ + ∂P/∂q at q̇ = 0 from what yourdfpy read: its link poses, masses, centres of mass, inertias.
+
+    P = Σ m·g·z_com; M = Σ m·Jvᵀ·Jv + Jωᵀ·(R·I·Rᵀ)·Jω, with the centre-of-mass Jacobian Jv and the angular
+    Jacobian Jω (column j: the axial vector of R(q + h·e_j)·R(q − h·e_j)ᵀ over 2h) by central differences
+    of yourdfpy's forward kinematics. Nothing of zerog is used.
+    """
+    names = u.actuated_joint_names
+
+    def poses(qv):
+        u.update_cfg(dict(zip(names, qv)))
+        out = []
+        for lname in links:
+            T, inertial = u.get_transform(lname, "world"), u.link_map[lname].inertial
+            out.append((T[:3, :3], T[:3, :3] @ inertial.origin[:3, 3] + T[:3, 3]))
+        return out
+
+    n = len(q)
+    plus, minus = [], []
+    for j in range(n):
+        e = np.zeros(n)
+        e[j] = h
+        plus.append(poses(q + e))
+        minus.append(poses(q - e))
+    at = poses(q)
+    M, dP = np.zeros((n, n)), np.zeros(n)
+    for i, lname in enumerate(links):
+        inertial = u.link_map[lname].inertial
+        m, R = inertial.mass, at[i][0]
+        Jv = np.column_stack([(plus[j][i][1] - minus[j][i][1]) / (2 * h) for j in range(n)])
+        W = [plus[j][i][0] @ minus[j][i][0].T for j in range(n)]
+        Jw = np.column_stack([np.array([w[2, 1] - w[1, 2], w[0, 2] - w[2, 0], w[1, 0] - w[0, 1]]) / (4 * h) for w in W])
+        M += m * Jv.T @ Jv + Jw.T @ (R @ inertial.inertia @ R.T) @ Jw
+        dP += m * g * Jv[2]
+    return M @ qdd + dP
+
+
+@pytest.mark.parametrize("name", MAIN)
+def test_urdf_as_yourdfpy_reads_it_gives_the_torques(name, rng):
+    """Static torques (q̇ = 0) from yourdfpy's reading of the URDF equal zerog's and MuJoCo's on the same file."""
+    arm = ARMS[name]
+    urdf = to_urdf(arm)
+    u = yourdfpy.URDF.load(io.StringIO(urdf))
+    m = mujoco.MjModel.from_xml_string(urdf)
+    m.opt.gravity[:] = (0.0, 0.0, -9.81)
+    links = _massive_links(urdf, arm)
+    q, _, qdd = _states(arm, rng, 4)
+    ours = np.array([_yourdfpy_static_torques(u, links, qi, ai, 9.81) for qi, ai in zip(q, qdd)])
+    _close(ours, zerog.inverse_dynamics(arm, Ground(), q, 0 * q, qdd), rel=1e-8)  # measured ~1.5e-10
+    _close(ours, _mj_inverse(m, q, 0 * q, qdd), rel=1e-8)
 
 
 def test_urdf_in_yourdfpy(rng):
@@ -359,6 +413,8 @@ def test_mjcf_paper_arm_gives_the_printed_equations(rng):
     for field, (M2, M3, a) in ((Ground(), (0.0, 0.0, 9.81)), (Offload.paper(arm), (m2, m3, 0.005 * 9.81))):
         printed = paper_printed_torques(q, qd, qdd, M2=M2, M3=M3, a=a)
         _close(_mj_inverse(mujoco.MjModel.from_xml_string(to_mjcf(arm, field)), q, qd, qdd), printed, rel=1e-10)
+    _, m = _load_urdf(arm)  # the URDF in MuJoCo at 9.81 m/s²: the printed ground torques too
+    _close(_mj_inverse(m, q, qd, qdd), paper_printed_torques(q, qd, qdd, M2=0.0, M3=0.0, a=9.81), rel=1e-10)
 
 
 @pytest.mark.parametrize("name", sorted(ARMS))

@@ -360,10 +360,10 @@ def to_urdf(
         if not unlimited_revolute and (math.isinf(lo) or math.isinf(hi)):
             unit = "rad" if lk.revolute else "m"
             raise ExportError(
-                f"link {k} ({lk.name!r}): {lk.joint} joint limits ({lo!r}, {hi!r}) {unit} cannot be written to URDF, "
+                f"link {k + 1} ({lk.name!r}): {lk.joint} joint limits ({lo!r}, {hi!r}) {unit} cannot be written to URDF, "
                 "which needs finite lower and upper limits for a prismatic joint or a limited revolute one "
                 f"(a revolute joint with no limits at all becomes 'continuous'); give finite limits with "
-                f"arm.with_link({k}, limits=(lo, hi))"
+                f"arm.with_link({k}, limits=(lo, hi)) (0-based index)"
             )
 
     used = {"world", "base_link", "tool"}
@@ -515,7 +515,8 @@ def to_mjcf(arm: Arm, field=None, *, radius: float | None = None) -> str:
             unit = "rad" if lk.revolute else "m"
             raise ExportError(
                 f"link {k + 1} ({lk.name!r}): joint limits ({lo!r}, {hi!r}) {unit} have one infinite end, which an MJCF "
-                f"range cannot hold; expected both finite or both infinite; give them with arm.with_link({k}, limits=(lo, hi))"
+                f"range cannot hold; expected both finite or both infinite; give them with arm.with_link({k}, limits=(lo, hi)) "
+                "(0-based index)"
             )
     field = Orbit() if field is None else field
     r = _radius(arm, radius)
