@@ -37,7 +37,7 @@ from __future__ import annotations
 from ..errors import ScenarioError
 from .loading import (MAX_DEPTH, Scenario, builtin_path, builtin_scenarios, describe, from_data, load, loads_text,
                    preflight)
-from .reader import BOUNDS, MAX_FILE_BYTES, MAX_SAMPLES
+from .reader import MAX_FILE_BYTES, MAX_SAMPLES
 from .text import key_lines, show_value
 
 __all__ = [
@@ -52,7 +52,6 @@ __all__ = [
     "preflight",
     "key_lines",
     "show_value",
-    "BOUNDS",
     "MAX_DEPTH",
     "MAX_FILE_BYTES",
     "MAX_SAMPLES",

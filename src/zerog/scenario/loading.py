@@ -19,7 +19,8 @@ from ..errors import ScenarioError, ZerogError
 from ..fields import Field, Ground, Offload, Orbit
 from .motion import _check_mass_matrix, _run_section, _trajectory
 from .reader import MAX_FILE_BYTES, _Reader
-from .sections import _TOP_KEYS, _arm, _field
+from .rigfield import rig_field
+from .sections import _arm, _field
 from .text import _toml_error, check_structure, key_lines
 
 
@@ -138,7 +139,7 @@ def from_data(data: dict, *, file: str = "<data>", base: str | Path | None = Non
         where = builtin_path("paper")
         raise ScenarioError(f"{file}: holds no settings; expected a scenario with [arm], [field] and [trajectory] "
                             f"tables (an example: {where})", file=file)
-    r.unknown(data, "", _TOP_KEYS)
+    r.unknown(data, "", r.allowed(""))
     if file.startswith("builtin:"):
         default_name = file.split(":", 1)[1]
     else:
@@ -147,20 +148,23 @@ def from_data(data: dict, *, file: str = "<data>", base: str | Path | None = Non
     if (not name.strip() or any(c in name for c in "/\\:") or name in (".", "..") or len(name) > 100
             or any(ord(c) < 32 for c in name)):
         raise r.bad("name", name, "a plain name of at most 100 characters, without / \\ : or control characters")
-    description = r.string(data, "description", default="")
+    description = r.string(data, "description")
     arm = _arm(r, data)
     if isinstance(data["arm"], dict) and "links" in data["arm"]:
         r.joints_text = f"arm.links gives {arm.n} link{'s' if arm.n != 1 else ''}"
     else:
         r.joints_text = f"the {arm.name} arm has {arm.n} joint{'s' if arm.n != 1 else ''}"
-    field = _field(r, data, arm)
     rig = None
-    if "rig" in data:  # the suspension rig's own reader, with this reader's messages
-        from ..rig.config import parse_rig
-
-        rig = parse_rig(r, data, arm, getattr(field, "g", 9.81) or 9.81)
+    if "rig" in data:  # one ground test, one field: the rig's (its reader uses this reader's messages)
+        field, rig = rig_field(r, data, arm)
+    else:
+        field = _field(r, data, arm)
     traj, t, kind = _trajectory(r, data, arm)
     method, compare, crosscheck, out = _run_section(r, data, Path(base) if base is not None else None)
+    if rig is not None:
+        from ..rig.config import check_rig_along
+
+        check_rig_along(r, rig, arm, traj(t)[0], t, getattr(field, "g", 9.81) or 9.81)
     _check_mass_matrix(r, arm, field, traj, t, data)
     return Scenario(name, description, arm, field, traj, t, method, compare, crosscheck, file, out,
                     tuple(r.notes), kind, r.lines, rig)
@@ -283,7 +287,19 @@ def describe(sc: Scenario) -> str:
         links = ("no link suspended" if not s else
                  f"link{'s' if len(s) > 1 else ''} {', '.join(str(k + 1) for k in s)} suspended")
         extra = ", vertical added mass" if f.added_mass_model == "vertical" else ""
-        fd = f"offload field (δ = {f.unloading_error * 100:.4g} %, {links}{extra})"
+        d = f.unloading_error
+        if isinstance(d, float):
+            ds = f"δ = {d * 100:.4g} %"
+        else:  # one δ per suspended link
+            ds = "δ = " + ", ".join(f"{d[k] * 100:.4g} % (link {k + 1})" for k in s)
+        if sc.rig is not None:  # one δ per suspension, with what it hangs
+            dl = [d] * arm.n if isinstance(d, float) else list(d)
+            refl = f.reflected_mass or (0.0,) * arm.n
+            per = "; ".join(f"link {k + 1}: δ = {dl[k] * 100:.4g} %, hook {f.added_mass[k]:.4g} kg, reflected mass "
+                            f"{refl[k]:.4g} kg" for k in s)
+            fd = f"offload field derived from the rig ({per})"
+        else:
+            fd = f"offload field ({ds}, {links}{extra})"
     span = float(sc.t[-1] - sc.t[0])
     rig = ""
     if sc.rig is not None:

@@ -10,36 +10,31 @@ import numpy as np
 from ..arm import Arm
 from ..errors import JointLimitError, ScenarioError, SingularMassMatrixError, ZerogError
 from ..fields import Field
-from .reader import BOUNDS, DEG, MAX_SAMPLES, _and, _choices_text, _Reader
+from .reader import DEG, _and, _choices_text, _Reader
+from .schema import allowed as schema_allowed, variants
 from .sections import _joint_key, _joint_unit, _joint_vector
 from .text import show_value
-
-
-_TRAJ_KEYS = {
-    "uniform-acceleration": {"q0", "q0_deg", "qd0", "qd0_deg_s", "qdd", "qdd_deg_s2", "duration"},
-    "trapezoidal": {"q0", "q0_deg", "q1", "q1_deg", "v_max", "v_max_deg_s", "a_max", "a_max_deg_s2", "duration"},
-    "minimum-jerk": {"q0", "q0_deg", "q1", "q1_deg", "duration"},
-    "cubic": {"times", "waypoints", "waypoints_deg"},
-    "quintic": {"times", "waypoints", "waypoints_deg"},
-}
 
 
 def _trajectory(r: _Reader, data: dict, arm: Arm):
     from .. import trajectory as T
 
-    sec = r.table(data, "trajectory", what=f"a [trajectory] table with type = {_choices_text(_TRAJ_KEYS)}")
-    kind = r.string(sec, "trajectory.type", choices=set(_TRAJ_KEYS))
-    allowed = _TRAJ_KEYS[kind] | {"type", "samples"}
+    kinds = variants("trajectory")
+    sec = r.table(data, "trajectory", what=f"a [trajectory] table with type = {_choices_text(kinds)}")
+    kind = r.string(sec, "trajectory.type", choices=set(kinds))
+    r.variants["trajectory"] = kind
+    allowed = r.allowed("trajectory")
     elsewhere = {}
-    for other, keys in _TRAJ_KEYS.items():
+    for other in kinds:
+        keys = schema_allowed("trajectory", other)
         for k in keys - allowed:
             elsewhere.setdefault(k, []).append(other)
     elsewhere = {k: f"a {kind} trajectory has no {k} (only {_and(v)} ones do)" for k, v in elsewhere.items()}
     r.unknown(sec, "trajectory", allowed, elsewhere=elsewhere)
     n = arm.n
-    samples = r.integer(sec, "trajectory.samples", default=2001, lo=2, hi=MAX_SAMPLES)
+    samples = r.integer(sec, "trajectory.samples")
     if kind in ("cubic", "quintic"):
-        times = r.vector(sec, "trajectory.times", None, unit="s", bound=BOUNDS["s"], per="(one per waypoint)")
+        times = r.vector(sec, "trajectory.times", None, per="(one per waypoint)")
         for k in range(1, len(times)):
             if not times[k] > times[k - 1]:
                 raise r.bad(f"trajectory.times[{k + 1}]", sec["times"][k],
@@ -56,7 +51,7 @@ def _trajectory(r: _Reader, data: dict, arm: Arm):
         if not isinstance(wp, list) or len(wp) < 2:
             raise r.bad(f"trajectory.{wkey}", wp, expected)
         W = np.array([r.vector_value(w, f"trajectory.{wkey}[{i + 1}]", n, unit=_joint_unit(arm, "pos", deg),
-                                     bound=BOUNDS["pos_deg" if deg else "pos"], per="(one per joint)")
+                                     per="(one per joint)", **r.item_bounds(f"trajectory.{wkey}"))
                       for i, w in enumerate(wp)])
         if deg:
             W = np.where(arm.revolute, W * DEG, W)
@@ -79,11 +74,10 @@ def _trajectory(r: _Reader, data: dict, arm: Arm):
                 traj = T.Trapezoidal(q0=q0, q1=q1, v_max=v, a_max=a)
             except ZerogError as e:  # pragma: no cover - every value is checked above
                 raise r.err("trajectory", str(e)) from None
-            duration = r.number(sec, "trajectory.duration", default=max(traj.t_end, 1e-3), lo=0.0, lo_open=True,
-                                unit="s", bound=BOUNDS["s"])
+            duration = r.number(sec, "trajectory.duration", default=max(traj.t_end, 1e-3))
             t0, t_end = 0.0, max(duration, traj.t_end)
         else:
-            duration = r.number(sec, "trajectory.duration", lo=0.0, lo_open=True, unit="s", bound=BOUNDS["s"])
+            duration = r.number(sec, "trajectory.duration")
             t0, t_end = 0.0, duration
             try:
                 if kind == "uniform-acceleration":
@@ -138,16 +132,16 @@ def _limit_error(r: _Reader, sec: dict, kind: str, arm: Arm, e: JointLimitError)
 
 def _run_section(r: _Reader, data: dict, base: Path | None):
     run = r.table(data, "run", required=False)
-    r.unknown(run, "run", {"method", "compare", "crosscheck", "out"})
-    method = r.string(run, "run.method", default="rnea", choices={"rnea", "lagrange"})
-    compare = run.get("compare", ["orbit", "ground"])
+    r.unknown(run, "run", r.allowed("run"))
+    method = r.string(run, "run.method")
+    compare = run.get("compare", r.declared("run.compare").default)
     if not isinstance(compare, list):
         raise r.bad("run.compare", compare, 'a list drawn from "ground" and "orbit", e.g. ["orbit", "ground"]')
     for k, c in enumerate(compare, start=1):
-        r.string_value(c, f"run.compare[{k}]", choices={"orbit", "ground"})
+        r.string_value(c, f"run.compare[{k}]", choices=r.declared("run.compare").choices)
     if len(set(compare)) != len(compare):
         raise r.bad("run.compare", compare, "each field at most once")
-    crosscheck = r.boolean(run, "run.crosscheck", default=True)
+    crosscheck = r.boolean(run, "run.crosscheck")
     out = None
     if "out" in run:
         o = r.string(run, "run.out")

@@ -17,14 +17,8 @@ DEG = math.pi / 180.0
 
 #: A scenario file larger than this is refused unread (bytes).
 MAX_FILE_BYTES = 4 * 1024 * 1024
-#: Most sample times a scenario may ask for.
+#: Most sample times a scenario may ask for (declared in :mod:`.schema`).
 MAX_SAMPLES = 1_000_001
-#: Plausibility bounds, |value| ≤ bound in the key's own unit: beyond them a value is taken for a
-#: typo (and would overflow the arithmetic), not for an arm zerog should model.
-BOUNDS = {
-    "m": 1e3, "kg": 1e6, "kg·m²": 1e6, "s": 1e6, "m/s²": 1e3,
-    "pos": 1e3, "pos_deg": 1e5, "vel": 1e3, "vel_deg": 1e5, "acc": 1e4, "acc_deg": 1e6,
-}
 
 
 class _Required:
@@ -145,6 +139,7 @@ class _Reader:
         self.notes: list[str] = []
         self.limit_keys: dict[int, str] = {}  # 0-based joint -> the key its limits come from
         self.joints_text = ""  # where the joint count comes from, for per-joint length errors
+        self.variants: dict[str, str] = {}  # table -> its variant ("field" -> "offload"), for the declaration
 
     # -- messages -----------------------------------------------------------------
     def line_of(self, key: str) -> int | None:
@@ -216,8 +211,54 @@ class _Reader:
             hint = f" (did you mean {close}?)" if close else ""
             raise self.err(key, f"unknown key{hint}; expected one of: {listing}")
 
-    def number(self, data: dict, key: str, *, default=_REQUIRED, lo=None, hi=None, lo_open=False, hi_open=False,
-               unit: str = "", bound: float | None = None) -> float:
+    # -- the declaration (zerog.scenario.schema) --------------------------------------
+    def declared(self, key: str):
+        """The declared :class:`~zerog.scenario.schema.KeySpec` of ``key``, in the variant its table has."""
+        from .schema import spec
+
+        g = _generic(key)
+        return spec(g, self.variants.get(g.split(".", 1)[0], ""))
+
+    def allowed(self, table: str) -> set[str]:
+        """The keys declared for ``table`` (``field``, ``arm.links[]``) in the variant it has."""
+        from .schema import allowed
+
+        return allowed(table, self.variants.get(table.split(".", 1)[0], ""))
+
+    @staticmethod
+    def _range(lo, hi, lo_open, hi_open) -> dict:
+        """Declared bounds as the readers take them: a symmetric closed range is a ``bound``."""
+        if lo is not None and hi is not None and lo == -hi and not lo_open and not hi_open:
+            return {"lo": None, "hi": None, "lo_open": False, "hi_open": False, "bound": hi}
+        return {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open, "bound": None}
+
+    def _fill(self, key: str, kw: dict, *, item: bool = False) -> dict:
+        """``kw`` with what it leaves out taken from the declaration of ``key``."""
+        s = self.declared(key)
+        out = {"default": _REQUIRED if s.required or s.default is None else s.default, "unit": s.unit}
+        if item:
+            out.update(self.item_bounds(key))
+        else:
+            out.update(self._range(s.lo, s.hi, s.lo_open, s.hi_open))
+        out.update(kw)
+        return out
+
+    def item_bounds(self, key: str) -> dict:
+        """``lo``, ``lo_open`` and ``bound`` of each number in the declared list ``key``."""
+        item = self.declared(key).item
+        if item is None:
+            return {"lo": None, "lo_open": False, "bound": None}
+        lo, hi, lo_open, _ = item
+        symmetric = lo is not None and hi is not None and lo == -hi and not lo_open
+        return {"lo": None if symmetric else lo, "lo_open": lo_open, "bound": hi}
+
+    def number(self, data: dict, key: str, **kw) -> float:
+        """A number; bounds, unit and default as declared for ``key`` unless given."""
+        kw = self._fill(key, kw)
+        return self._number(data, key, **kw)
+
+    def _number(self, data: dict, key: str, *, default=_REQUIRED, lo=None, hi=None, lo_open=False, hi_open=False,
+                unit: str = "", bound: float | None = None) -> float:
         leaf = _leaf(key)
         if leaf not in data:
             if default is _REQUIRED:
@@ -246,7 +287,15 @@ class _Reader:
             raise self.bad(key, v, expected)
         return x
 
-    def integer(self, data: dict, key: str, *, default=_REQUIRED, lo: int | None = None, hi: int | None = None) -> int:
+    def integer(self, data: dict, key: str, **kw) -> int:
+        """A whole number; bounds and default as declared for ``key`` unless given."""
+        s = self.declared(key)
+        full = {"default": _REQUIRED if s.required or s.default is None else s.default, "lo": s.lo, "hi": s.hi}
+        full.update(kw)
+        return self._integer(data, key, **full)
+
+    def _integer(self, data: dict, key: str, *, default=_REQUIRED, lo: int | None = None,
+                 hi: int | None = None) -> int:
         leaf = _leaf(key)
         rng = " and ".join(s for s in (f"≥ {lo}" if lo is not None else "", f"≤ {hi}" if hi is not None else "") if s)
         expected = f"a whole number{(' ' + rng) if rng else ''}"
@@ -261,7 +310,14 @@ class _Reader:
             raise self.bad(key, v, expected)
         return v
 
-    def string(self, data: dict, key: str, *, default=_REQUIRED, choices: Iterable[str] | None = None) -> str:
+    def string(self, data: dict, key: str, **kw) -> str:
+        """A text; choices and default as declared for ``key`` unless given."""
+        s = self.declared(key)
+        full = {"default": _REQUIRED if s.required or s.default is None else s.default, "choices": s.choices}
+        full.update(kw)
+        return self._string(data, key, **full)
+
+    def _string(self, data: dict, key: str, *, default=_REQUIRED, choices: Iterable[str] | None = None) -> str:
         leaf = _leaf(key)
         expected = _choices_text(choices) if choices is not None else "a text in quotes"
         if leaf not in data:
@@ -283,15 +339,22 @@ class _Reader:
             raise self.bad(key, v, expected, hint=hint)
         return v
 
-    def boolean(self, data: dict, key: str, *, default: bool) -> bool:
+    def boolean(self, data: dict, key: str, *, default: bool | None = None) -> bool:
+        """true or false; the default as declared for ``key`` unless given."""
+        default = self.declared(key).default if default is None else default
         leaf = _leaf(key)
         v = data.get(leaf, default)
         if not isinstance(v, bool):
             raise self.bad(key, v, "true or false", hint=_type_hint(v, leaf, "boolean"))
         return v
 
-    def vector(self, data: dict, key: str, n: int | None, *, unit: str = "", default=_REQUIRED, lo=None,
-               lo_open=False, bound: float | None = None, per: str = "") -> np.ndarray:
+    def vector(self, data: dict, key: str, n: int | None, **kw) -> np.ndarray:
+        """A list of ``n`` numbers; item bounds, unit and default as declared for ``key`` unless given."""
+        kw = self._fill(key, kw, item=True)
+        return self._vector(data, key, n, **kw)
+
+    def _vector(self, data: dict, key: str, n: int | None, *, unit: str = "", default=_REQUIRED, lo=None,
+                lo_open=False, bound: float | None = None, per: str = "") -> np.ndarray:
         leaf = _leaf(key)
         if leaf not in data:
             if default is _REQUIRED:

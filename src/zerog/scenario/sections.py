@@ -8,11 +8,12 @@ from typing import Any
 
 import numpy as np
 
-from ..arm import WAIVABLE_CHECKS, Arm, Link
-from ..arms import CATALOGUE, PAPER_DEFAULTS, get_arm, paper_arm
+from ..arm import Arm, Link
+from ..arms import CATALOGUE, get_arm, paper_arm
 from ..errors import ZerogError
 from ..fields import Field, Ground, Offload, Orbit
-from .reader import BOUNDS, DEG, _choices_text, _number_text, _Reader, _type_hint, _vector_text
+from .reader import DEG, _choices_text, _number_text, _Reader, _type_hint, _vector_text
+from .schema import allowed, variants
 from .text import show_value
 
 
@@ -47,30 +48,22 @@ def _joint_vector(r: _Reader, sec: dict, prefix: str, base: str, arm: Arm, kind:
     si, dg = base in sec, deg_key in sec
     if si and dg:
         raise r.err(f"{prefix}.{base}", f"is given twice, as {base} and as {deg_key}; expected only one of them")
-    lo = 0.0 if positive else None
     per = "(one per joint)"
-    if dg:
-        v = r.vector(sec, f"{prefix}.{deg_key}", arm.n, unit=_joint_unit(arm, kind, True), lo=lo, lo_open=positive,
-                     bound=BOUNDS[f"{kind}_deg"], per=per)
+    if dg:  # bounds as declared; "positive" ones are declared > 0
+        v = r.vector(sec, f"{prefix}.{deg_key}", arm.n, unit=_joint_unit(arm, kind, True), per=per)
         return np.where(arm.revolute, v * DEG, v)
     if default is not None and not si:
         return np.asarray(default, dtype=float)
     if not si:
         raise r.missing(f"{prefix}.{deg_key}", f"{_vector_text(arm.n, _joint_unit(arm, kind, True), per)} "
                                                f"(or {base} in {_joint_unit(arm, kind, False)})")
-    return r.vector(sec, f"{prefix}.{base}", arm.n, unit=_joint_unit(arm, kind, False), lo=lo, lo_open=positive,
-                    bound=BOUNDS[kind], per=per)
+    return r.vector(sec, f"{prefix}.{base}", arm.n, unit=_joint_unit(arm, kind, False), per=per)
 
 
 # ---------------------------------------------------------------------------
 # sections
 # ---------------------------------------------------------------------------
 
-_TOP_KEYS = {"name", "description", "arm", "field", "trajectory", "run", "rig"}
-_ARM_KEYS = {"catalogue", "parameters", "convention", "links", "name"}
-_LINK_KEYS = {"a", "alpha", "alpha_deg", "d", "theta", "theta_deg", "joint", "mass", "com", "inertia", "limits",
-              "limits_deg", "name", "waive"}
-_ANGLE_RAD_MAX = 2 * math.pi
 
 
 def _strip_who(msg: str, name: str) -> str:
@@ -83,7 +76,7 @@ def _strip_who(msg: str, name: str) -> str:
 
 def _arm(r: _Reader, data: dict) -> Arm:
     sec = r.table(data, "arm", what='an [arm] table with catalogue = NAME or [[arm.links]] tables')
-    r.unknown(sec, "arm", _ARM_KEYS)
+    r.unknown(sec, "arm", r.allowed("arm"))
     if "catalogue" in sec and "links" in sec:
         raise r.err("arm", "has both catalogue and [[arm.links]]; expected one of them: a catalogue arm, "
                            "or links of your own")
@@ -100,7 +93,7 @@ def _arm(r: _Reader, data: dict) -> Arm:
     for k, x in enumerate(links_data, start=1):
         if not isinstance(x, dict):
             raise r.bad(f"arm.links[{k}]", x, "a table of the link's D-H row and mass ([[arm.links]])")
-    convention = r.string(sec, "arm.convention", default="standard", choices={"standard", "modified"})
+    convention = r.string(sec, "arm.convention")
     links = []
     for i, ld in enumerate(links_data, start=1):
         links.append(_link(r, ld, i))
@@ -112,7 +105,7 @@ def _arm(r: _Reader, data: dict) -> Arm:
 
 
 def _catalogue_arm(r: _Reader, sec: dict) -> Arm:
-    name = r.string(sec, "arm.catalogue", choices=set(CATALOGUE))
+    name = r.string(sec, "arm.catalogue")
     if "convention" in sec:
         hint = ' (for the PUMA 560 in modified D-H: catalogue = "puma560-mdh")' if name.startswith("puma") else ""
         raise r.err("arm.convention", f"applies to [[arm.links]] only: the catalogue arm {name!r} comes with its own "
@@ -121,18 +114,12 @@ def _catalogue_arm(r: _Reader, sec: dict) -> Arm:
     if params and name != "paper":
         raise r.err("arm.parameters", f"overrides apply to the 'paper' arm only; expected no [arm.parameters] for {name!r}")
     if name == "paper":
-        r.unknown(params, "arm.parameters", set(PAPER_DEFAULTS))
+        r.unknown(params, "arm.parameters", r.allowed("arm.parameters"))
         kw = {}
-        for k in PAPER_DEFAULTS:
+        for k in r.allowed("arm.parameters"):
             if k not in params:
                 continue
-            key = f"arm.parameters.{k}"
-            if k == "d3":
-                kw[k] = r.number(params, key, unit="m", bound=BOUNDS["m"])
-            elif k[0] in "lR":
-                kw[k] = r.number(params, key, lo=0.0, lo_open=True, unit="m", bound=BOUNDS["m"])
-            else:
-                kw[k] = r.number(params, key, lo=0.0, unit="kg", bound=BOUNDS["kg"])
+            kw[k] = r.number(params, f"arm.parameters.{k}")
         try:
             arm = paper_arm(**kw)
         except ZerogError as e:
@@ -146,18 +133,18 @@ def _catalogue_arm(r: _Reader, sec: dict) -> Arm:
 
 def _link(r: _Reader, ld: dict, i: int) -> Link:
     p = f"arm.links[{i}]"
-    r.unknown(ld, p, _LINK_KEYS)
-    joint = r.string(ld, f"{p}.joint", default="revolute", choices={"revolute", "prismatic"})
+    r.unknown(ld, p, r.allowed("arm.links[]"))
+    joint = r.string(ld, f"{p}.joint")
     name = r.string(ld, f"{p}.name", default=f"link {i}")
     kw: dict[str, Any] = {"joint": joint, "name": name}
     for k in ("a", "d"):
-        kw[k] = r.number(ld, f"{p}.{k}", default=0.0, unit="m", bound=BOUNDS["m"])
+        kw[k] = r.number(ld, f"{p}.{k}")
     for k in ("alpha", "theta"):
         if k in ld and f"{k}_deg" in ld:
             raise r.err(f"{p}.{k}", f"is given twice, as {k} and as {k}_deg; expected only one of them")
         if f"{k}_deg" in ld:
             key = f"{p}.{k}_deg"
-            x = r.number(ld, key, unit="degrees", bound=360.0)
+            x = r.number(ld, key)
             for rad, shown in ((math.pi / 2, "π/2"), (math.pi, "π"), (math.pi / 4, "π/4")):
                 if abs(abs(x) - rad) < 1e-3:
                     r.note(key, f"{x:g}° looks like {'-' if x < 0 else ''}{shown} in radians; if you meant "
@@ -166,28 +153,29 @@ def _link(r: _Reader, ld: dict, i: int) -> Link:
         elif k in ld:
             v = ld[k]
             key = f"{p}.{k}"
-            if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and abs(v) > _ANGLE_RAD_MAX:
-                raise r.bad(key, v, _number_text(None, None, False, False, "rad", _ANGLE_RAD_MAX),
+            top = r.declared(key).hi
+            if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and abs(v) > top:
+                raise r.bad(key, v, _number_text(None, None, False, False, "rad", top),
                             hint=f"{v:g} looks like degrees: write {k}_deg = {v:g}")
-            kw[k] = r.number(ld, key, unit="rad", bound=_ANGLE_RAD_MAX)
+            kw[k] = r.number(ld, key)
         else:
             kw[k] = 0.0
-    kw["mass"] = r.number(ld, f"{p}.mass", default=0.0, lo=0.0, unit="kg", bound=BOUNDS["kg"])
-    kw["com"] = tuple(r.vector(ld, f"{p}.com", 3, unit="m", default=(0.0, 0.0, 0.0), bound=BOUNDS["m"],
-                               per="(x, y, z in link frame i)"))
+    kw["mass"] = r.number(ld, f"{p}.mass")
+    kw["com"] = tuple(r.vector(ld, f"{p}.com", 3, per="(x, y, z in link frame i)"))
     if "inertia" in ld:
         iv = ld["inertia"]
         key = f"{p}.inertia"
         what = "a 3×3 matrix, 6 numbers (Ixx, Iyy, Izz, Ixy, Iyz, Ixz) or 3 (Ixx, Iyy, Izz), in kg·m²"
+        ib = r.item_bounds(key)
         if isinstance(iv, list) and any(isinstance(row, list) for row in iv):  # a matrix, row by row
             if len(iv) != 3:
                 raise r.bad(key, iv, what, hint=f"found {len(iv)} rows")
-            kw["inertia"] = np.array([r.vector_value(row, f"{key}[{k + 1}]", 3, unit="kg·m²", bound=BOUNDS["kg·m²"])
+            kw["inertia"] = np.array([r.vector_value(row, f"{key}[{k + 1}]", 3, unit="kg·m²", **ib)
                                       for k, row in enumerate(iv)])
         else:
             if not isinstance(iv, list) or len(iv) not in (3, 6):
                 raise r.bad(key, iv, what)
-            kw["inertia"] = r.vector_value(iv, key, None, unit="kg·m²", bound=BOUNDS["kg·m²"])
+            kw["inertia"] = r.vector_value(iv, key, None, unit="kg·m²", **ib)
     lim_key = None
     if "limits" in ld and "limits_deg" in ld:
         raise r.err(f"{p}.limits", "is given twice, as limits and as limits_deg; expected only one of them")
@@ -199,8 +187,7 @@ def _link(r: _Reader, ld: dict, i: int) -> Link:
         if isinstance(raw, list) and any(isinstance(x, float) and math.isinf(x) for x in raw):
             raise r.bad(lim_key, raw, f"[lower, upper], two finite numbers in {unit}",
                         hint="leave the limits out for a joint without limits")
-        lim = r.vector_value(raw, lim_key, 2, unit=unit, bound=BOUNDS["pos_deg" if deg else "pos"],
-                             per="[lower, upper]")
+        lim = r.vector_value(raw, lim_key, 2, unit=unit, per="[lower, upper]", **r.item_bounds(lim_key))
         if not lim[0] < lim[1]:
             raise r.bad(lim_key, raw, f"[lower, upper] with lower < upper, in {unit}",
                         hint="swap them" if lim[0] > lim[1] else "a joint that does not move is not a joint")
@@ -209,10 +196,11 @@ def _link(r: _Reader, ld: dict, i: int) -> Link:
     if "waive" in ld:
         w = ld["waive"]
         key = f"{p}.waive"
+        names = r.declared(key).choices
         if not isinstance(w, list):
-            raise r.bad(key, w, f"a list of check names from {_choices_text(WAIVABLE_CHECKS)}")
+            raise r.bad(key, w, f"a list of check names from {_choices_text(names)}")
         for k, x in enumerate(w, start=1):
-            r.string_value(x, f"{key}[{k}]", choices=WAIVABLE_CHECKS)
+            r.string_value(x, f"{key}[{k}]", choices=names)
         kw["waive"] = frozenset(w)
     try:
         return Link(**kw)
@@ -230,23 +218,19 @@ def _link(r: _Reader, ld: dict, i: int) -> Link:
         raise r.err(key, msg) from None
 
 
-_FIELD_KEYS = {
-    "orbit": {"type"},
-    "ground": {"type", "g"},
-    "offload": {"type", "g", "unloading_error", "added_mass", "suspended_links", "added_mass_model"},
-}
-
-
 def _field(r: _Reader, data: dict, arm: Arm) -> Field:
     sec = r.table(data, "field", what='a [field] table with type = "orbit", "ground" or "offload"')
-    kind = r.string(sec, "field.type", choices=set(_FIELD_KEYS))
+    kinds = variants("field")
+    kind = r.string(sec, "field.type", choices=set(kinds))
+    r.variants["field"] = kind
+    keys = {k: allowed("field", k) for k in kinds}
     elsewhere = {k: (f"{'an' if kind == 'orbit' else 'a'} {kind} field has no {k} (only an offload field does)" if k != "g" else
                      "an orbit field has no g (there is no gravity in orbit)")
-                 for k in _FIELD_KEYS["offload"] - _FIELD_KEYS[kind]}
-    r.unknown(sec, "field", _FIELD_KEYS[kind], elsewhere=elsewhere)
+                 for k in keys["offload"] - keys[kind]}
+    r.unknown(sec, "field", keys[kind], elsewhere=elsewhere)
     if kind == "orbit":
         return Orbit()
-    g = r.number(sec, "field.g", default=9.81, lo=0.0, unit="m/s²", bound=BOUNDS["m/s²"])
+    g = r.number(sec, "field.g")
     if kind == "ground":
         return Ground(g)
     raw = sec.get("unloading_error")
@@ -254,7 +238,7 @@ def _field(r: _Reader, data: dict, arm: Arm) -> Field:
             and 1 <= abs(raw) < 100):
         raise r.bad("field.unloading_error", raw, "a number > -1 and < 1",
                     hint=f"δ is a fraction, not a percentage: for {raw:g} % write {raw / 100:g}")
-    delta = r.number(sec, "field.unloading_error", lo=-1.0, hi=1.0, lo_open=True, hi_open=True)
+    delta = r.number(sec, "field.unloading_error")
     if abs(delta) >= 0.1:
         r.note("field.unloading_error", f"δ = {delta:g} means {delta * 100:g} % (a fraction, not a percentage); "
                                         f"for {delta:g} % write {delta / 100:g}")
@@ -278,15 +262,14 @@ def _field(r: _Reader, data: dict, arm: Arm) -> Field:
     if am == "match":
         M = tuple(arm.links[i].mass if i in suspended else 0.0 for i in range(arm.n))
     elif isinstance(am, list):
-        M = tuple(r.vector(sec, "field.added_mass", arm.n, unit="kg", lo=0.0, bound=BOUNDS["kg"],
-                           per="(one per link)"))
+        M = tuple(r.vector(sec, "field.added_mass", arm.n, per="(one per link)"))
         for i, m in enumerate(M):
             if m > 0 and i not in suspended:
                 raise r.bad(f"field.added_mass[{i + 1}]", am[i], "0: link {} is not in suspended_links".format(i + 1),
                             hint="add the link to field.suspended_links or set its added mass to 0")
     else:
         raise r.bad("field.added_mass", am, f'"match" or a list of {arm.n} masses in kg')
-    model = r.string(sec, "field.added_mass_model", default="comoving", choices={"comoving", "vertical"})
+    model = r.string(sec, "field.added_mass_model")
     try:
         return Offload(added_mass=M, unloading_error=delta, g=g, suspended=suspended, added_mass_model=model)
     except ZerogError as e:  # pragma: no cover - every value is checked above
