@@ -306,21 +306,32 @@ def _run(scenario: str, out: Optional[str], crosscheck: Optional[bool], debug: b
 
 def _print_run(sc, summ: dict, folder, written, elapsed: float) -> None:
     key = summ["scenario"]["field"]
+    rig = "ground_test" in summ  # a rig run: the ground test is the rig in the loop
     console.print(f"[bold]{escape(sc.name)}[/bold]" + (f": {escape(sc.description)}" if sc.description else ""))
     t = Table(title=escape(f"joint torques over {summ['scenario']['t_end_s'] - summ['scenario']['t_start_s']:g} s "
                            f"({summ['scenario']['samples']} samples), peak |τ| [N·m]"))
     t.add_column("joint", justify="left")
-    t.add_column(escape(f"ground test ({key})"), justify="right")
+    if rig:
+        t.add_column(escape(f"ground test ({summ['ground_test']['is']})"), justify="right")
+        t.add_column(escape(summ["paper_model"]["is"]), justify="right")
+    else:
+        t.add_column(escape(f"ground test ({key})"), justify="right")
     if "crosscheck" in summ:
-        t.add_column("MuJoCo rel. error", justify="right")
+        t.add_column("MuJoCo rel. error" + (" (rig run)" if rig else ""), justify="right")
     if "orbit" in summ:
         t.add_column("orbit", justify="right")
     if "ground" in summ and key != "ground":
         t.add_column("plain 1 g", justify="right")
     if "ground_vs_orbit" in summ:
         t.add_column("test − orbit, max", justify="right")
+        if rig:
+            t.add_column("model − orbit, max", justify="right")
     for j, lk in enumerate(sc.arm.links):
-        row = [f"{j + 1} {lk.name}", f"{summ[key]['peak_torque_Nm'][j]:.4g}"]
+        if rig:
+            row = [f"{j + 1} {lk.name}", f"{summ['ground_test']['peak_torque_Nm'][j]:.4g}",
+                   f"{summ['paper_model']['peak_torque_Nm'][j]:.4g}"]
+        else:
+            row = [f"{j + 1} {lk.name}", f"{summ[key]['peak_torque_Nm'][j]:.4g}"]
         if "crosscheck" in summ:
             row.append(f"{summ['crosscheck']['max_rel_error'][j]:.1e}")
         if "orbit" in summ:
@@ -329,32 +340,59 @@ def _print_run(sc, summ: dict, folder, written, elapsed: float) -> None:
             row.append(f"{summ['ground']['peak_torque_Nm'][j]:.4g}")
         if "ground_vs_orbit" in summ:
             row.append(f"{summ['ground_vs_orbit']['max_abs_diff_Nm'][j]:.4g}")
+            if rig:
+                row.append(f"{summ['ground_vs_orbit']['paper_model_max_abs_diff_Nm'][j]:.4g}")
         t.add_row(*row)
     console.print(t)
+    if "crosscheck" in summ:
+        cc = summ["crosscheck"]
+        if "relative_to" in cc:
+            console.print(escape(f"MuJoCo rel. error: max |difference| / {cc['relative_to']}."))
+        if "max_cable_angle_diff_rad" in cc:
+            console.print(escape(f"MuJoCo rig run: max cable-angle difference {max(cc['max_cable_angle_diff_rad']):.1e} rad "
+                                 f"(tolerance {cc['tolerance']['cable_angle_rad']:g} rad), torques within "
+                                 f"{max(cc['max_rel_error']):.1e} of peak (tolerance {cc['tolerance']['torque_rel']:g}): "
+                                 + ("within tolerance" if cc.get("passed") else "BEYOND TOLERANCE")))
     if "crosscheck" in summ and "forward_max_angle_error_rad" in summ["crosscheck"]:
         fe = max(summ["crosscheck"]["forward_max_angle_error_rad"])
         console.print(f"MuJoCo forward run (RK4) under the model torques stays within {fe:.1e} rad of the motion.")
+    if rig:
+        console.print(escape(f"ground test = {summ['ground_test']['what']}; {summ['paper_model']['is']} = "
+                             f"{summ['paper_model']['what']}."))
     if "budget" in summ:
         _print_budget(sc, summ)
     console.print(f"wrote {len(written)} files to {escape(str(folder))}/ in {elapsed:.1f} s")
 
 
 def _print_budget(sc, summ: dict) -> None:
-    """The rig run: ground test − orbit per joint, split by cause (peak |part|), and the cable angles."""
-    short = {"residual_gravity": "residual g (δ)", "added_inertia": "added mass", "cable_angle": "cable angle",
+    """The rig run: ground test − orbit per joint, split by cause (peak |part|), for the rig in the loop, the
+    paper's model of this rig, and their difference part by part; and the cable angles."""
+    short = {"residual_gravity": "resid. g", "added_inertia": "added M", "cable_angle": "cable",
              "friction": "friction", "remainder": "tracking"}
     b = summ["budget"]
-    t = Table(title=escape("on the rig: ground test − orbit, peak |part| per cause [N·m]"))
+    t = Table(title=escape("ground test − orbit, peak |part| per cause [N·m]: rig in the loop, the paper's model "
+                           "of this rig, and rig − model part by part"))
     t.add_column("joint", justify="left")
+    t.add_column("", justify="left")
     for key in b["parts"]:
         t.add_column(escape(short.get(key, key)), justify="right")
     t.add_column("total", justify="right")
+    sets = [("rig", "parts", "total_peak_Nm")]
+    if "model_parts" in b:
+        sets += [("model", "model_parts", "model_total_peak_Nm"), ("rig − model", "difference_parts",
+                                                                    "difference_total_peak_Nm")]
     for j, lk in enumerate(sc.arm.links):
-        t.add_row(f"{j + 1} {lk.name}", *(f"{v[j]:.3g}" for v in b["parts"].values()), f"{b['total_peak_Nm'][j]:.3g}")
+        for i, (label, pk, tk) in enumerate(sets):
+            t.add_row(f"{j + 1} {lk.name}" if i == 0 else "", label, *(f"{v[j]:.3g}" for v in b[pk].values()),
+                      f"{b[tk][j]:.3g}", end_section=i == len(sets) - 1)
     console.print(t)
     rig = summ["rig"]
     angles = ", ".join(f"{c} {a:.3g}°" for c, a in zip(rig["cables"], rig["max_cable_angle_deg"]))
-    console.print(f"max cable angle: {angles}; the parts add up to the total within {b['closure_error_Nm']:.1e} N·m.")
+    console.print(escape(f"max cable angle: {angles}; the parts add up to the total within {b['closure_error_Nm']:.1e} N·m "
+                         f"(model: {b.get('model_closure_error_Nm', 0.0):.1e} N·m)."))
+    noisy = [short.get(p, p) for p, flags in b.get("noise_driven", {}).items() if any(flags)]
+    if noisy:
+        console.print(escape(f"driven by the measurement noise (through the servo commands): {', '.join(noisy)}."))
 
 
 @app.command()

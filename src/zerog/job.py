@@ -113,6 +113,7 @@ def summary(jr: JobResult) -> dict:
         cc = {
             "engine": f"mujoco {jr.mujoco_version}",
             "max_rel_error": _lst(compare.max_rel_diff(test.tau, jr.mujoco_tau)),
+            "relative_to": f"max(peak |tau_mujoco|, {compare.TORQUE_FLOOR:g} N·m) per joint",
             "max_abs_error_Nm": _lst(compare.max_abs_diff(test.tau, jr.mujoco_tau)),
         }
         if jr.forward_mujoco is not None:
@@ -129,43 +130,12 @@ def summary(jr: JobResult) -> dict:
     if "orbit" in fields:
         out["ground_vs_orbit"] = {"test_field": key,
                                   "max_abs_diff_Nm": _lst(compare.max_abs_diff(test.tau, fields["orbit"].tau))}
-    if jr.rig is not None:
-        out.update(_rig_summary(jr.rig))
+    if jr.rig is not None:  # the ground test is the rig in the loop (zerog.rig.report)
+        from .rig import report as rig_report
+
+        out.update(rig_report.summary(jr.rig))
     out["timings_s"] = {k: round(v, 4) for k, v in jr.timings.items()}
     return out
-
-
-def _servo_rows(rr):
-    """(name, unit, position, command, speed, accel, v_max) per servo of a RigResult."""
-    rows = [("rotation", "rad", rr.boom, rr.boom_cmd, rr.boom_rate, rr.boom_acc, rr.rig.rotation.v_max)]
-    for i, s in enumerate(rr.rig.suspensions):
-        rows.append((f"linear {s.link + 1}", "m", rr.carriage[:, i], rr.carriage_cmd[:, i], rr.carriage_rate[:, i],
-                     rr.carriage_acc[:, i], rr.rig.linear.v_max))
-    return rows
-
-
-def _rig_summary(rr) -> dict:
-    b = rr.budget
-    cables = [f"link {s.link + 1}" for s in rr.rig.suspensions]
-    rows = _servo_rows(rr)
-    return {
-        "budget": {
-            "parts": {k: _lst(compare.peak(v)) for k, v in b.parts.items()},
-            "total_peak_Nm": _lst(compare.peak(b.total)),
-            "closure_error_Nm": float(b.closure_error),
-            "definition": "total = tau_ground_test(t) - tau_orbit(t) of the reference motion; parts add up to it",
-        },
-        "rig": {
-            "cables": cables,
-            "max_cable_angle_deg": _lst(np.degrees(np.max(rr.cable_angle, axis=0))),
-            "min_tension_N": _lst(np.min(rr.tension, axis=0)),
-            "servos": [r[0] for r in rows],
-            "max_servo_speed": [float(np.max(np.abs(r[4]))) for r in rows],
-            "max_servo_accel": [float(np.max(np.abs(r[5]))) for r in rows],
-            "servo_units": [r[1] for r in rows],
-            "max_tracking_error_rad": _lst(np.max(np.abs(rr.q - rr.q_ref), axis=0)),
-        },
-    }
 
 
 def _csv(jr: JobResult):
@@ -192,6 +162,12 @@ def _csv(jr: JobResult):
     for k, res in jr.compare.items():
         header += [f"tau{j + 1}_{k}_model_{tu[j]}" for j in range(n)]
         cols.append(res.tau)
+    if jr.rig is not None:  # every rig series (zerog.rig.report.csv_columns)
+        from .rig import report as rig_report
+
+        h, c = rig_report.csv_columns(jr.rig)
+        header += h
+        cols.append(c)
     return header, np.hstack(cols)
 
 
@@ -214,21 +190,20 @@ def write(jr: JobResult, out_dir: str | Path) -> list[Path]:
             figs.append((f"joint{j + 1}_crosscheck.png",
                          F.crosscheck_figure(test.t, test.tau[:, j], jr.mujoco_tau[:, j], joint=j, name=names[j],
                                              revolute=bool(rev[j]), field_label=FIELD_LABELS[key])))
-    if "orbit" in jr.compare:
-        figs.append(("ground_test_vs_orbit.png",
-                     F.ground_vs_orbit_figure(test.t, test.tau, jr.compare["orbit"].tau, names=names, revolute=rev,
-                                            test_label=f"ground test ({FIELD_LABELS[key]})")))
-    taus = {f"ground test ({FIELD_LABELS[key]})" if key == "offload" else key: test.tau}
-    taus.update({("orbit (0 g)" if k == "orbit" else "plain 1 g"): r.tau for k, r in jr.compare.items() if r is not test})
-    figs.append(("fields.png", F.fields_figure(test.t, taus, names=names, revolute=rev)))
-    if jr.rig is not None:
-        rr = jr.rig
-        for j in range(sc.arm.n):
-            figs.append((f"budget_joint{j + 1}.png", F.budget_figure(rr.t, rr.budget.total, rr.budget.parts, joint=j,
-                                                                     name=names[j], revolute=bool(rev[j]))))
-        figs.append(("cable_angles.png", F.cable_figure(rr.t, np.degrees(rr.cable_angle),
-                                                        labels=[f"cable to link {s.link + 1}" for s in rr.rig.suspensions])))
-        figs.append(("servos.png", F.servo_figure(rr.t, [(r[0], r[1], r[2], r[3], r[4], r[6]) for r in _servo_rows(rr)])))
+    if jr.rig is not None:  # the ground test is the rig in the loop, the paper's model of the rig beside it
+        from .rig import report as rig_report
+
+        plain = jr.compare["ground"].tau if "ground" in jr.compare else None
+        figs += rig_report.figures(jr.rig, names=names, revolute=rev, plain_tau=plain)
+    else:
+        if "orbit" in jr.compare:
+            figs.append(("ground_test_vs_orbit.png",
+                         F.ground_vs_orbit_figure(test.t, test.tau, jr.compare["orbit"].tau, names=names, revolute=rev,
+                                                test_label=f"ground test ({FIELD_LABELS[key]})")))
+        taus = {f"ground test ({FIELD_LABELS[key]})" if key == "offload" else key: test.tau}
+        taus.update({("orbit (0 g)" if k == "orbit" else "plain 1 g"): r.tau for k, r in jr.compare.items()
+                     if r is not test})
+        figs.append(("fields.png", F.fields_figure(test.t, taus, names=names, revolute=rev)))
 
     written = []
     header, table = _csv(jr)

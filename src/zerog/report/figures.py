@@ -53,15 +53,22 @@ def crosscheck_figure(t, tau_model, tau_ref, *, joint: int, name: str, revolute:
     ax2.ticklabel_format(axis="y", style="sci", scilimits=(-3, 3), useOffset=False)
     ax2.grid(alpha=0.3)
     ax2.set_xlabel("time [s]")
-    peak = max(np.max(np.abs(tau_ref)), 1e-300)
+    from ..compare import TORQUE_FLOOR
+
+    peak = max(float(np.max(np.abs(tau_ref))), TORQUE_FLOOR)  # relative to max(peak, the stated floor)
     ax.set_title(f"Joint {joint + 1} ({name}) in the {field_label}: max |difference| = "
                  f"{np.max(np.abs(diff)):.2g} {u} ({np.max(np.abs(diff)) / peak:.1e} of peak)", fontsize=10)
     fig.tight_layout()
     return fig
 
 
-def ground_vs_orbit_figure(t, tau_test, tau_orbit, *, names, revolute, test_label: str):
-    """One row per joint: the ground-test and orbit torques and their difference, on one axis."""
+def ground_vs_orbit_figure(t, tau_test, tau_orbit, *, names, revolute, test_label: str, model_tau=None,
+                           model_label: str = ""):
+    """One row per joint: the ground-test and orbit torques and their difference, on one axis.
+
+    ``model_tau`` (K, n): a model of the ground test drawn beside it (in a rig run, the paper's model of
+    the rig), labelled ``model_label``, with its own difference from orbit.
+    """
     plt = _plt()
     n = tau_test.shape[1]
     fig, axes = plt.subplots(n, 1, figsize=(7.5, 2.5 * n), sharex=True, squeeze=False)
@@ -72,13 +79,18 @@ def ground_vs_orbit_figure(t, tau_test, tau_orbit, *, names, revolute, test_labe
         ax.plot(t, tau_orbit[:, j], color="C2", lw=2.0, label="orbit (0 g)")
         ax.plot(t, tau_test[:, j], color="C0", lw=1.4, ls="--", label=test_label)
         ax.plot(t, d, color="C3", lw=1.0, ls=":", label="ground test − orbit")
+        title = f"joint {j + 1} ({names[j]}): ground test departs from orbit by up to {np.max(np.abs(d)):.3g} {u}"
+        if model_tau is not None:
+            dm = model_tau[:, j] - tau_orbit[:, j]
+            ax.plot(t, model_tau[:, j], color="C1", lw=1.0, ls="-.", label=model_label)
+            ax.plot(t, dm, color="C4", lw=0.9, ls=(0, (1, 2)), label=f"{model_label} − orbit")
+            title += f"; the model by {np.max(np.abs(dm)):.3g} {u}"
         ax.axhline(0.0, color="0.6", lw=0.6)
         ax.set_ylabel(f"joint {j + 1} [{u}]")
         ax.grid(alpha=0.3)
-        ax.set_title(f"joint {j + 1} ({names[j]}): ground test departs from orbit by up to "
-                     f"{np.max(np.abs(d)):.3g} {u}", fontsize=9)
+        ax.set_title(title, fontsize=8 if model_tau is not None else 9)
         if j == 0:
-            ax.legend(loc="best", fontsize=8)
+            ax.legend(loc="best", fontsize=7 if model_tau is not None else 8)
     axes[-1, 0].set_xlabel("time [s]")
     fig.tight_layout()
     return fig
@@ -113,28 +125,78 @@ BUDGET_LABELS = {
 }
 
 
-def budget_figure(t, total, parts: dict, *, joint: int, name: str, revolute: bool):
-    """Joint ``joint``: each budget part and the total over time (left), each part's peak |value| stacked (right)."""
+def _band(x: np.ndarray, w: int = 5):
+    """Running min, max and mean of x over w samples (edges: shorter windows)."""
+    K = x.size
+    lo, hi, mean = np.empty(K), np.empty(K), np.empty(K)
+    h = w // 2
+    for k in range(K):
+        seg = x[max(0, k - h):k + h + 1]
+        lo[k], hi[k], mean[k] = seg.min(), seg.max(), seg.mean()
+    return lo, hi, mean
+
+
+def budget_figure(t, total, parts: dict, *, joint: int, name: str, revolute: bool, model_total=None,
+                  noisy: dict | None = None, noise_note: str | None = None):
+    """Joint ``joint`` (0-based): the budget over time (left) and, at the instant of peak |total|, the signed
+    parts as a waterfall that ends on the total (right): the bars add up to what is shown.
+
+    ``model_total``: the paper's model's total (drawn dashed on the left, marked on the right);
+    ``noisy``: part (or "total") -> True to draw that curve as a band (its running range over 5 samples) with its
+    running mean, for parts driven by the measurement noise (``noise_note`` says so on the figure).
+    """
     plt = _plt()
     u = _unit(revolute)
-    fig, (ax, axb) = plt.subplots(1, 2, figsize=(10.0, 4.8), width_ratios=(3, 1))
+    noisy = noisy or {}
+    fig, (ax, axb) = plt.subplots(1, 2, figsize=(13.0, 5.2), width_ratios=(2.3, 1.7))
     for k, (key, arr) in enumerate(parts.items()):
-        ax.plot(t, arr[:, joint], lw=1.3, color=f"C{k}", label=BUDGET_LABELS.get(key, key))
-    ax.plot(t, total[:, joint], lw=2.2, color="k", label="total: ground test − orbit")
+        x = arr[:, joint]
+        label = BUDGET_LABELS.get(key, key)
+        if noisy.get(key):
+            lo, hi, mean = _band(x)
+            ax.fill_between(t, lo, hi, color=f"C{k}", alpha=0.25, lw=0)
+            ax.plot(t, mean, lw=1.3, color=f"C{k}", label=f"{label} (band: noise)")
+        else:
+            ax.plot(t, x, lw=1.3, color=f"C{k}", label=label)
+    if noisy.get("total"):
+        lo, hi, mean = _band(total[:, joint])
+        ax.fill_between(t, lo, hi, color="k", alpha=0.25, lw=0)
+        ax.plot(t, mean, lw=2.2, color="k", label="total: ground test − orbit (band: noise)")
+    else:
+        ax.plot(t, total[:, joint], lw=2.2, color="k", label="total: ground test − orbit")
+    if model_total is not None:
+        ax.plot(t, model_total[:, joint], lw=1.2, color="0.45", ls="--", label="paper's model of this rig − orbit")
     ax.axhline(0.0, color="0.6", lw=0.6)
     ax.set_xlabel("time [s]")
     ax.set_ylabel(f"joint {joint + 1} torque difference [{u}]")
     ax.grid(alpha=0.3)
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3, fontsize=8, frameon=False)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=3, fontsize=7.5, frameon=False)
     ax.set_title(f"Joint {joint + 1} ({name}): where the ground test departs from orbit", fontsize=10)
-    bottom = 0.0
+    if noise_note:
+        ax.text(0.01, 0.01, noise_note, transform=ax.transAxes, fontsize=6.5, va="bottom", color="0.3")
+    # waterfall at the instant of peak |total|: each part a bar from the running sum, the total from 0
+    k_star = int(np.argmax(np.abs(total[:, joint])))
+    level = 0.0
+    labels = []
     for k, (key, arr) in enumerate(parts.items()):
-        h = float(np.max(np.abs(arr[:, joint])))
-        axb.bar([0], [h], bottom=bottom, color=f"C{k}", width=0.6)
-        bottom += h
-    axb.set_xticks([])
-    axb.set_ylabel(f"peak |part| [{u}], stacked")
-    axb.set_title(f"peak |total| {np.max(np.abs(total[:, joint])):.3g} {u}", fontsize=9)
+        v = float(arr[k_star, joint])
+        axb.bar([k], [v], bottom=[level], color=f"C{k}", width=0.7, edgecolor=f"C{k}", linewidth=0.8)
+        axb.plot([k + 0.35, k + 0.65], [level + v, level + v], color="0.5", lw=0.6)
+        level += v
+        labels.append(f"{BUDGET_LABELS.get(key, key).split(' (')[0]}\n{v:+.3g}")
+    tot = float(total[k_star, joint])
+    m = len(parts)
+    axb.bar([m], [tot], color="k", width=0.7)
+    labels.append(f"total\n{tot:+.3g}")
+    if model_total is not None:
+        mv = float(model_total[k_star, joint])
+        axb.plot([m - 0.45, m + 0.45], [mv, mv], color="0.45", ls="--", lw=1.2)
+        labels[-1] += f"\n(model {mv:+.3g},\ndashed)"
+    axb.axhline(0.0, color="0.6", lw=0.6)
+    axb.set_xticks(range(m + 1))
+    axb.set_xticklabels(labels, rotation=0, fontsize=6.5)
+    axb.set_ylabel(f"signed part at t = {t[k_star]:.3g} s [{u}]")
+    axb.set_title(f"at peak |total|, t = {t[k_star]:.3g} s:\nthe parts add up to the total {tot:.3g} {u}", fontsize=9)
     axb.grid(alpha=0.3, axis="y")
     fig.tight_layout()
     return fig

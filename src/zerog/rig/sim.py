@@ -54,6 +54,18 @@ same reference motion needs in orbit, splits into parts that add up to Δτ:
 
 Their sum differs from Δτ only by how well the equation of motion holds at
 the reported samples: the closure error, reported, ~1e-12 N·m.
+
+The paper's model of this rig and this rig in the loop
+------------------------------------------------------
+The paper's model of this rig is its ideal limit, :meth:`Rig.field`, along the
+reference motion: τ_model = ID(arm, rig.field(arm, g), q_ref, q̇_ref, q̈_ref).
+The same parts split τ_model − τ_orbit (``Budget.model_parts``): residual
+gravity G_field(q_ref) (= G(q_ref) − Σ J_zᵀ·T_s) and added inertia
+τ_model − G_field(q_ref) − τ_orbit (hooks plus −Σ J_zᵀ·M_r·z̈_p); cable angle,
+friction and tracking are 0 there. So part by part, rig − model is what the
+rig in the loop adds to the paper's model (servo lag, carriage dynamics in
+the unloader tension, friction, tracking), and those differences add up to
+τ_rig − τ_model exactly (to the closure errors of the two sums).
 """
 
 from __future__ import annotations
@@ -92,11 +104,24 @@ def servo_acceleration(servo: Servo, x, xd, cmd):
 
 @dataclass(frozen=True, eq=False)
 class Budget:
-    """Δτ = τ_test − τ_orbit split by cause; each array (K, n), N·m."""
+    """Δτ = τ_test − τ_orbit split by cause; each array (K, n), N·m.
+
+    ``total``, ``parts``: this rig in the loop; ``model_total``, ``model_parts``:
+    the paper's model of this rig (its :meth:`Rig.field` along the reference
+    motion), same keys (see the module docstring).
+    """
 
     total: np.ndarray
     parts: dict
     closure_error: float  # max |Σ parts − total|, N·m
+    model_total: np.ndarray | None = None
+    model_parts: dict | None = None
+    model_closure_error: float = 0.0  # max |Σ model_parts − model_total|, N·m
+
+    @property
+    def difference(self) -> dict:
+        """Part by part, rig in the loop − paper's model (K, n): they add up to total − model_total."""
+        return {k: self.parts[k] - self.model_parts[k] for k in self.parts}
 
 
 @dataclass(frozen=True, eq=False)
@@ -110,6 +135,7 @@ class RigResult:
     q_ref: np.ndarray
     tau: np.ndarray  # applied joint torques, (K, n)
     tau_orbit: np.ndarray  # the reference motion in orbit, (K, n)
+    tau_model: np.ndarray  # the paper's model of this rig (Rig.field) along the reference motion, (K, n)
     boom: np.ndarray  # (K,) rad
     boom_cmd: np.ndarray
     boom_rate: np.ndarray
@@ -152,6 +178,7 @@ class _Model:
         if controller_loads is None:  # the ideal rig: the rig's own field (hooks, reflected masses, static tensions)
             controller_loads = loads(arm, rig.field(arm, g))
         self.ctrl = pack(arm, controller_loads)
+        self.field_model = pack(arm, loads(arm, rig.field(arm, g)))  # the paper's model of this rig
 
 
 def _dynamics(model: _Model, ref, kp, kd, t, y, cmd):
@@ -319,14 +346,21 @@ def simulate_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40
                  remainder=remainder)
     total = tau - tau_orbit
     closure = float(np.max(np.abs(sum(parts.values()) - total)))
-    budget = Budget(total=total, parts=parts, closure_error=closure)
+    tau_model = rnea(arm, model.field_model, q_ref, qd_ref, qdd_ref)
+    zeros = np.zeros_like(q)
+    g_model = rnea(arm, model.field_model, q_ref, zeros, zeros)
+    model_parts = dict(residual_gravity=g_model, added_inertia=tau_model - g_model - tau_orbit, cable_angle=zeros,
+                       friction=zeros.copy(), remainder=zeros.copy())
+    model_total = tau_model - tau_orbit
+    budget = Budget(total=total, parts=parts, closure_error=closure, model_total=model_total, model_parts=model_parts,
+                    model_closure_error=float(np.max(np.abs(sum(model_parts.values()) - model_total))))
 
     horiz = np.linalg.norm(c[:, :, :2] - P[:, :, :2], axis=-1)
     angle = np.arccos(np.clip(u[:, :, 2], -1.0, 1.0))
     hforce = T * np.linalg.norm(u[:, :, :2], axis=-1)
     boom = ys[:, 2 * n]
     return RigResult(
-        t=t, q=q, qd=qd, qdd=qdd, q_ref=q_ref, tau=tau, tau_orbit=tau_orbit,
+        t=t, q=q, qd=qd, qdd=qdd, q_ref=q_ref, tau=tau, tau_orbit=tau_orbit, tau_model=tau_model,
         boom=boom, boom_cmd=np.array([x["psi_cmd"] for x in rec]), boom_rate=ys[:, 2 * n + 1],
         boom_acc=np.array([x["psidd"] for x in rec]),
         carriage=ys[:, 2 * n + 2:2 * n + 2 + m], carriage_cmd=np.array([x["r_cmd"] for x in rec]),

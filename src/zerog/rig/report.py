@@ -1,0 +1,187 @@
+"""What a rig run computes and shows: its summary.json sections, timeseries.csv columns and figures.
+
+In a run with a rig, **the ground test is the rig in the loop** (:func:`zerog.rig.simulate_rig`:
+sampled measurement, servos, cables, unloaders). Beside it stands **the paper's model of this
+rig**: the compound field the rig realises in its ideal limit (:meth:`zerog.rig.Rig.field`,
+infinitely fast servos, continuous measurement) along the reference motion. The budget splits
+both against orbit by the same parts, so part by part the difference is what the rig in the loop
+adds to the paper's model (see :mod:`zerog.rig.sim`).
+
+:mod:`zerog.job` decides how files are written; this module decides what a rig run puts in them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import compare
+from .sim import BUDGET_PARTS, RigResult
+
+__all__ = ["GROUND_TEST", "PAPER_MODEL", "summary", "csv_columns", "figures", "servo_rows", "noise_driven"]
+
+#: What "ground test" means in a rig run, and what the paper-model curve is (labels of the table, summary, figures).
+GROUND_TEST = "rig in the loop"
+PAPER_MODEL = "paper's model of this rig"
+
+_WHAT_TEST = ("the arm on its rig in the loop (zerog.rig.simulate_rig): sampled measurement, servo dynamics and "
+              "limits, cable angles, unloader dynamics, joint friction, tracking")
+_WHAT_MODEL = ("the paper's compound field of this rig, Rig.field (its ideal limit: infinitely fast servos, continuous "
+               "measurement, vertical cables), along the reference motion")
+
+
+def _lst(a) -> list[float]:
+    return [float(x) for x in np.asarray(a).ravel()]
+
+
+def servo_rows(rr: RigResult):
+    """(name, unit, position, command, speed, accel, v_max) per servo of a RigResult (link numbers 1-based)."""
+    rows = [("rotation", "rad", rr.boom, rr.boom_cmd, rr.boom_rate, rr.boom_acc, rr.rig.rotation.v_max)]
+    for i, s in enumerate(rr.rig.suspensions):
+        rows.append((f"linear {s.link + 1}", "m", rr.carriage[:, i], rr.carriage_cmd[:, i], rr.carriage_rate[:, i],
+                     rr.carriage_acc[:, i], rr.rig.linear.v_max))
+    return rows
+
+
+def noise_driven(rr: RigResult, part: np.ndarray, *, share: float = 0.002) -> np.ndarray:
+    """Per joint, whether a budget curve (K, n) is driven by the measurement noise.
+
+    True where the measurement is noisy and the curve's sample-to-sample jitter (RMS of its
+    deviation from a 5-sample moving mean) exceeds ``share`` of the joint's largest budget
+    value (the largest |part| or |total|): jitter one can see at the budget figure's scale.
+    """
+    n = part.shape[1]
+    if rr.rig.measurement.noise_rad == 0 or part.shape[0] < 10:
+        return np.zeros(n, dtype=bool)
+    b = rr.budget
+    scale = np.max(np.abs(np.stack([b.total, *b.parts.values()])), axis=(0, 1))  # (n,)
+    kernel = np.ones(5) / 5.0
+    out = np.zeros(n, dtype=bool)
+    for j in range(n):
+        x = part[:, j]
+        smooth = np.convolve(x, kernel, mode="same")
+        jitter = np.sqrt(np.mean((x[2:-2] - smooth[2:-2]) ** 2))
+        out[j] = jitter > share * max(float(scale[j]), 1e-300)
+    return out
+
+
+def summary(rr: RigResult) -> dict:
+    """summary.json sections of a rig run: ``ground_test``, ``paper_model``, ``ground_vs_orbit``, ``budget``, ``rig``.
+
+    All per joint (1-based in every label); torques N·m (N for prismatic joints).
+    """
+    b = rr.budget
+    field = rr.rig.field(rr.arm, rr.g)
+    rows = servo_rows(rr)
+    at = np.argmax(np.abs(b.total), axis=0)  # (n,) sample of each joint's peak |total|
+    n = rr.arm.n
+    diff = b.difference
+    rms_total = compare.rms(b.total)
+    noisy = {p: noise_driven(rr, v).tolist() for p, v in {**b.parts, "total": b.total}.items()}
+    return {
+        "ground_test": {"is": GROUND_TEST, "what": _WHAT_TEST,
+                        "peak_torque_Nm": _lst(compare.peak(rr.tau)), "rms_torque_Nm": _lst(compare.rms(rr.tau))},
+        "paper_model": {"is": PAPER_MODEL, "what": _WHAT_MODEL, "field_repr": repr(field),
+                        "unloading_error": (list(field.unloading_error) if isinstance(field.unloading_error, tuple)
+                                            else field.unloading_error),
+                        "suspended_links": [s + 1 for s in field.suspended],
+                        "peak_torque_Nm": _lst(compare.peak(rr.tau_model)),
+                        "rms_torque_Nm": _lst(compare.rms(rr.tau_model)),
+                        "rig_minus_model_max_abs_Nm": _lst(compare.max_abs_diff(rr.tau, rr.tau_model))},
+        "ground_vs_orbit": {"test_field": "rig", "ground_test": GROUND_TEST,
+                            "max_abs_diff_Nm": _lst(compare.max_abs_diff(rr.tau, rr.tau_orbit)),
+                            "paper_model_max_abs_diff_Nm": _lst(compare.max_abs_diff(rr.tau_model, rr.tau_orbit))},
+        "budget": {
+            "definition": ("total = tau_ground_test(t) - tau_orbit(t) of the reference motion, ground test = rig in "
+                           "the loop; model_* the same split of the paper's model of this rig (Rig.field); "
+                           "difference_* = rig - model part by part; each set adds up to its total"),
+            "parts": {p: _lst(compare.peak(v)) for p, v in b.parts.items()},
+            "total_peak_Nm": _lst(compare.peak(b.total)),
+            "closure_error_Nm": float(b.closure_error),
+            "model_parts": {p: _lst(compare.peak(v)) for p, v in b.model_parts.items()},
+            "model_total_peak_Nm": _lst(compare.peak(b.model_total)),
+            "model_closure_error_Nm": float(b.model_closure_error),
+            "difference_parts": {p: _lst(compare.peak(v)) for p, v in diff.items()},
+            "difference_total_peak_Nm": _lst(compare.peak(b.total - b.model_total)),
+            "at_peak": {"t_s": _lst(rr.t[at]),
+                        "parts_Nm": {p: [float(v[at[j], j]) for j in range(n)] for p, v in b.parts.items()},
+                        "total_Nm": [float(b.total[at[j], j]) for j in range(n)],
+                        "model_total_Nm": [float(b.model_total[at[j], j]) for j in range(n)]},
+            "rms_Nm": {p: _lst(compare.rms(v)) for p, v in b.parts.items()},
+            "rms_total_Nm": _lst(rms_total),
+            "noise_driven": noisy,
+        },
+        "rig": {
+            "cables": [f"link {s.link + 1}" for s in rr.rig.suspensions],
+            "suspended_links": [s.link + 1 for s in rr.rig.suspensions],
+            "max_cable_angle_deg": _lst(np.degrees(np.max(rr.cable_angle, axis=0))),
+            "min_tension_N": _lst(np.min(rr.tension, axis=0)),
+            "max_tension_N": _lst(np.max(rr.tension, axis=0)),
+            "servos": [r[0] for r in rows],
+            "max_servo_speed": [float(np.max(np.abs(r[4]))) for r in rows],
+            "max_servo_accel": [float(np.max(np.abs(r[5]))) for r in rows],
+            "servo_units": [r[1] for r in rows],
+            "max_tracking_error_rad": _lst(np.max(np.abs(rr.q - rr.q_ref), axis=0)),
+        },
+    }
+
+
+def csv_columns(rr: RigResult) -> tuple[list[str], np.ndarray]:
+    """Every rig series, one row per sample, units in the names (link and joint numbers 1-based).
+
+    Per joint j: ``tau{j}_rig_{unit}`` (the ground test), ``tau{j}_paper_model_{unit}``,
+    ``budget{j}_{part}_{unit}`` for each part and ``budget{j}_total_{unit}`` (rig − orbit);
+    per cable to link k: ``cable{k}_angle_deg``, ``cable{k}_tension_N``; per servo (``boom``,
+    ``carriage{k}``): ``_pos``, ``_cmd``, ``_rate``, ``_acc`` in rad, rad/s, rad/s² (boom) or m, m/s, m/s².
+    """
+    n = rr.arm.n
+    tu = ["Nm" if r else "N" for r in rr.arm.revolute]
+    header: list[str] = []
+    cols: list[np.ndarray] = []
+    header += [f"tau{j + 1}_rig_{tu[j]}" for j in range(n)]
+    cols.append(rr.tau)
+    header += [f"tau{j + 1}_paper_model_{tu[j]}" for j in range(n)]
+    cols.append(rr.tau_model)
+    for p in BUDGET_PARTS:
+        header += [f"budget{j + 1}_{p}_{tu[j]}" for j in range(n)]
+        cols.append(rr.budget.parts[p])
+    header += [f"budget{j + 1}_total_{tu[j]}" for j in range(n)]
+    cols.append(rr.budget.total)
+    for i, s in enumerate(rr.rig.suspensions):
+        header += [f"cable{s.link + 1}_angle_deg", f"cable{s.link + 1}_tension_N"]
+        cols += [np.degrees(rr.cable_angle[:, i:i + 1]), rr.tension[:, i:i + 1]]
+    for name, unit, pos, cmd, rate, acc, _ in servo_rows(rr):
+        tag = "boom" if name == "rotation" else f"carriage{name.split()[1]}"
+        header += [f"{tag}_pos_{unit}", f"{tag}_cmd_{unit}", f"{tag}_rate_{unit}_s", f"{tag}_acc_{unit}_s2"]
+        cols += [np.asarray(x, dtype=float).reshape(-1, 1) for x in (pos, cmd, rate, acc)]
+    return header, np.hstack(cols)
+
+
+def figures(rr: RigResult, *, names, revolute, plain_tau=None) -> list[tuple[str, object]]:
+    """The rig run's figures: (file name, matplotlib Figure) pairs."""
+    from ..report import figures as F
+
+    rev = revolute
+    out = [("ground_test_vs_orbit.png",
+            F.ground_vs_orbit_figure(rr.t, rr.tau, rr.tau_orbit, names=names, revolute=rev,
+                                   test_label=f"ground test ({GROUND_TEST})", model_tau=rr.tau_model,
+                                   model_label=f"{PAPER_MODEL} (Rig.field)"))]
+    taus = {f"ground test ({GROUND_TEST})": rr.tau, f"{PAPER_MODEL} (Rig.field)": rr.tau_model,
+            "orbit (0 g)": rr.tau_orbit}
+    if plain_tau is not None:
+        taus["plain 1 g"] = plain_tau
+    out.append(("fields.png", F.fields_figure(rr.t, taus, names=names, revolute=rev)))
+    m = rr.rig.measurement
+    note = None
+    if m.noise_rad > 0 and m.rate_hz:
+        note = (f"bands: curves driven by the measurement noise (σ = {np.degrees(m.noise_rad):.3g}° at "
+                f"{m.rate_hz:g} Hz, through the servo commands);\nband = their range over 5 samples, line = its mean")
+    for j in range(rr.arm.n):
+        noisy = {p: bool(noise_driven(rr, v)[j]) for p, v in {**rr.budget.parts, "total": rr.budget.total}.items()}
+        out.append((f"budget_joint{j + 1}.png",
+                    F.budget_figure(rr.t, rr.budget.total, rr.budget.parts, joint=j, name=names[j],
+                                    revolute=bool(rev[j]), model_total=rr.budget.model_total, noisy=noisy,
+                                    noise_note=note)))
+    out.append(("cable_angles.png", F.cable_figure(rr.t, np.degrees(rr.cable_angle),
+                                                   labels=[f"cable to link {s.link + 1}" for s in rr.rig.suspensions])))
+    out.append(("servos.png", F.servo_figure(rr.t, [(r[0], r[1], r[2], r[3], r[4], r[6]) for r in servo_rows(rr)])))
+    return out
