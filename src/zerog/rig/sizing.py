@@ -18,9 +18,20 @@ smallest common bandwidth that keeps every cable within the allowed angle is
 found by bisection on that estimate (verify with :func:`zerog.rig.simulate_rig`).
 
 Unloading accuracy: with vertical cables the residual gravity torque is
-−δ × the 1 g holding torque of link and hook; keeping it under a fraction f of
-the orbit peak torque of every joint the motion loads by gravity needs
-|δ| ≤ min_j f·peak|τ_orbit,j| / max_t |τ_hold,j(t)|.
+−δ × the 1 g holding torque of the suspended links and their hooks; keeping it
+under a fraction f of the orbit peak torque of every joint the motion loads by
+gravity needs |δ| ≤ min_j f·peak|τ_orbit,j| / max_t |τ_hold,j(t)|. A link no
+cable holds keeps its full weight: the gravity torque it puts on a joint is not
+scaled by any δ, so it is reported (:attr:`Sizing.unloaded`) and the joints it
+loads beyond the fraction are left out of the δ bound (no δ fixes them).
+
+Measurement noise: the sizing works from the noise-free commands. A noisy
+sampled measurement (σ per sample) makes each command jump at every sample by
+the difference of two draws; a second-order servo answers a step Δ with an
+initial acceleration ω²·Δ, so the run's servo accelerations reach about
+ω²·3·√2·σ_cmd (3σ; σ_cmd = σ·|∂cmd/∂q| at the start), up to a_max
+(:attr:`ServoNeed.noise_accel`): far above the motion's own for a fine sample
+rate, and not something a slower servo would have to follow.
 """
 
 from __future__ import annotations
@@ -37,15 +48,26 @@ from ..kinematics import com_jacobians
 from .geometry import RigGeometry
 from .parts import Rig, RigError
 
-__all__ = ["ServoNeed", "Sizing", "size_rig"]
+__all__ = ["ServoNeed", "Sizing", "Unloaded", "size_rig"]
 
 
 @dataclass(frozen=True)
 class ServoNeed:
-    name: str  # "rotation" or "linear k"
+    name: str  # "rotation" or "linear k" (k: the 1-based link number)
     unit: str  # "rad" or "m"
     max_speed: float
-    max_accel: float
+    max_accel: float  # of the noise-free commands
+    noise_accel: float = 0.0  # about what the measurement noise adds (ω²·3√2·σ_cmd, up to a_max); 0 without noise
+
+
+@dataclass(frozen=True)
+class Unloaded:
+    """Gravity a link that no cable holds puts on a joint: no δ scales it."""
+
+    joint: int  # 0-based joint
+    link: int  # 0-based link
+    peak_torque: float  # max_t |m·g·∂z_c/∂q_j|, N·m (N)
+    fraction_of_orbit_peak: float  # peak_torque / the joint's orbit peak torque (inf for a joint idle in orbit)
 
 
 @dataclass(frozen=True)
@@ -56,7 +78,22 @@ class Sizing:
     servos: tuple[ServoNeed, ...]
     max_abs_delta: float  # unloading accuracy |δ| that keeps residual gravity under the fraction
     torque_fraction: float
-    limiting_joint: int  # 0-based joint that sets |δ|
+    limiting_joint: int  # 0-based joint that sets |δ| (−1: no joint carries suspended weight)
+    unloaded: tuple[Unloaded, ...] = ()  # gravity of unsuspended links, per (joint, link) that carries any
+    unfixable_joints: tuple[int, ...] = ()  # 0-based joints whose unloaded gravity alone passes the fraction
+
+    def messages(self, arm: Arm) -> list[str]:
+        """Sentences for the engineer (1-based joint and link numbers)."""
+        out = []
+        for u in self.unloaded:
+            lk = arm.links[u.link]
+            bad = u.joint in self.unfixable_joints
+            out.append(f"joint {u.joint + 1} carries up to {u.peak_torque:.3g} N·m of gravity from link {u.link + 1}"
+                       f"{f' ({lk.name})' if lk.name else ''}, which no cable holds"
+                       + (f" ({u.fraction_of_orbit_peak:.3g}× its orbit peak torque, above the "
+                          f"{self.torque_fraction:g} allowed): no unloading accuracy δ fixes that; suspend link "
+                          f"{u.link + 1}" if bad else ""))
+        return out
 
 
 def _derivs(x: np.ndarray, t: np.ndarray):
@@ -118,23 +155,61 @@ def size_rig(arm: Arm, rig: Rig, trajectory, t, *, max_cable_angle_deg: float, g
             lo = mid
         else:
             hi = mid
-    needs = [ServoNeed("rotation", "rad", float(np.max(np.abs(psid))), float(np.max(np.abs(psidd))))]
+    meas = rig.measurement
+    sigma = meas.noise_rad if meas.rate_hz is not None else 0.0
+    # noise of each command per sample: σ·|∂cmd/∂q| at the start (finite differences of the command law)
+    dcmd = np.zeros((1 + len(rig.suspensions), arm.n))
+    if sigma > 0:
+        base = np.concatenate([[psi[0]], r[0]])
+        for j in range(arm.n):
+            dq = np.zeros(arm.n)
+            dq[j] = 1e-6
+            p1, r1 = geo.commands(q[0] + dq)
+            dcmd[:, j] = (np.concatenate([[p1], r1]) - base) / 1e-6
+    sig_cmd = sigma * np.linalg.norm(dcmd, axis=1)
+    servos = [rig.rotation] + [rig.linear] * len(rig.suspensions)
+    noise_acc = [min(sv.omega**2 * 3.0 * math.sqrt(2.0) * sc, sv.a_max) for sv, sc in zip(servos, sig_cmd)]
+    needs = [ServoNeed("rotation", "rad", float(np.max(np.abs(psid))), float(np.max(np.abs(psidd))), noise_acc[0])]
     for i, s in enumerate(rig.suspensions):
-        needs.append(ServoNeed(f"linear {s.link + 1}", "m", float(np.max(np.abs(rd[:, i]))), float(np.max(np.abs(rdd[:, i])))))
+        needs.append(ServoNeed(f"linear {s.link + 1}", "m", float(np.max(np.abs(rd[:, i]))),
+                               float(np.max(np.abs(rdd[:, i]))), noise_acc[1 + i]))
 
-    # unloading accuracy
+    # unloading accuracy: the suspended links (and hooks) hold under δ; the others keep their whole weight
     tau_orbit = inverse_dynamics(arm, Orbit(), q, qd, qdd)
-    masses = arm.masses.copy()
+    peak_orbit = np.max(np.abs(tau_orbit), axis=0)
+    suspended = {s.link for s in rig.suspensions}
+    Jz = com_jacobians(arm, q)[..., :, 2, :]  # (K, n links, n joints): d z_ck / dq
+    masses = np.zeros(arm.n)
+    free = arm.masses.astype(float).copy()
     for s in rig.suspensions:
-        masses[s.link] += s.hook_mass
-    Jz = com_jacobians(arm, q)[..., :, 2, :]  # (K, n, n): d z_ck / dq
+        masses[s.link] = arm.links[s.link].mass + s.hook_mass
+        free[s.link] = 0.0
     hold = np.einsum("k,tkj->tj", masses * g, Jz)
+    per_link = np.abs(free[None, :, None] * g * Jz).max(axis=0)  # (n links, n joints)
+    scale = max(1.0, float(np.max(np.abs(np.einsum("k,tkj->tj", arm.masses * g, Jz)))))
+    unloaded, unfixable = [], set()
+    for k in range(arm.n):
+        if k in suspended:
+            continue
+        for j in range(arm.n):
+            pk = float(per_link[k, j])
+            if pk <= 1e-12 * scale:
+                continue
+            frac = pk / peak_orbit[j] if peak_orbit[j] > 0 else math.inf
+            unloaded.append(Unloaded(j, k, pk, frac))
+    free_hold = np.einsum("k,tkj->tj", free * g, Jz)
+    for j in range(arm.n):
+        if np.max(np.abs(free_hold[:, j])) > torque_fraction * peak_orbit[j] + 1e-12 * scale:
+            unfixable.add(j)
     best, joint = math.inf, -1
     for j in range(arm.n):
+        if j in unfixable:
+            continue
         h = np.max(np.abs(hold[:, j]))
         if h <= 1e-12 * max(1.0, np.max(np.abs(hold))):
             continue
-        d = torque_fraction * np.max(np.abs(tau_orbit[:, j])) / h
+        d = torque_fraction * peak_orbit[j] / h
         if d < best:
             best, joint = d, j
-    return Sizing(max_cable_angle_deg, zeta, hi / (2 * math.pi), tuple(needs), best, torque_fraction, joint)
+    return Sizing(max_cable_angle_deg, zeta, hi / (2 * math.pi), tuple(needs), best, torque_fraction, joint,
+                  tuple(unloaded), tuple(sorted(unfixable)))
