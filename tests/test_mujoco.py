@@ -38,11 +38,16 @@ def test_rnea_agrees_with_mj_inverse(name, rng):
 
 
 def test_published_puma_is_refused_with_a_pointer():
-    with pytest.raises(zm.CrosscheckError, match=r"link 0 \('link 1'\): inertia .* is singular but not zero.*puma560\(as_published=False\)"):
+    with pytest.raises(zm.CrosscheckError, match=r"link 1 \('link 1'\): inertia .* is singular but not zero.*puma560\(as_published=False\)"):
         zm.build(zerog.puma560(), Ground())
     link3_only = zerog.puma560().with_link(0, mass=1.0, inertia=(0.2, 0.35, 0.2), waive=frozenset())
-    with pytest.raises(zm.CrosscheckError, match=r"link 2 \('link 3'\): its inertia breaks the triangle inequality.*puma560\(as_published=False\)"):
+    with pytest.raises(zm.CrosscheckError, match=r"link 3 \('link 3'\): its inertia breaks the triangle inequality.*puma560\(as_published=False\)"):
         zm.build(link3_only, Ground())
+    # the same numbers in a user's own arm: 1-based link numbers, and no hint about the catalogue's PUMA 560
+    own = zerog.Arm(zerog.puma560().links, name="my arm")
+    with pytest.raises(zm.CrosscheckError, match=r"link 1 \('link 1'\): inertia .* is singular but not zero") as err:
+        zm.build(own, Ground())
+    assert "PUMA" not in str(err.value) and "puma560" not in str(err.value)
 
 
 def test_vertical_model_is_refused():

@@ -160,17 +160,41 @@ def test_what_the_mujoco_rig_refuses():
     sus = (Suspension(1, ConstantForce(30.0)),)
     with pytest.raises(CrosscheckError, match="ideal=True"):
         zmr.build_rig(ARM, Rig(sus, ideal=True), g=G, q0=TRAJ.q0)
-    with pytest.raises(CrosscheckError, match="continuous measurement only"):
-        zmr.build_rig(ARM, Rig(sus, measurement=Measurement(rate_hz=100.0)), g=G, q0=TRAJ.q0)
-    with pytest.raises(CrosscheckError, match="v_max = 0.5"):
-        zmr.build_rig(ARM, Rig(sus, linear=Servo(v_max=0.5)), g=G, q0=TRAJ.q0)
-    with pytest.raises(CrosscheckError, match="Coulomb friction"):
-        zmr.build_rig(ARM.with_link(1, coulomb=0.1), Rig(sus), g=G, q0=TRAJ.q0)
-    shifted = zerog.Arm(ARM.links, base=((1, 0, 0, 0.5), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1)))
-    with pytest.raises(CrosscheckError, match="base that is the identity"):
-        zmr.build_rig(shifted, Rig(sus), g=G, q0=TRAJ.q0)
     with pytest.raises(CrosscheckError, match="beam = 'rope'"):
         zmr.build_rig(ARM, Rig((Suspension(1, BalanceBeam(10.0, 0.5, 0.3)),)), g=G, q0=TRAJ.q0, beam="rope")
     with pytest.raises(CrosscheckError, match="built for another"):
         mj = zmr.build_rig(ARM, Rig(sus), g=G, q0=TRAJ.q0)
         zmr.run_rig(ARM, Rig(sus), TRAJ, T[:2], g=G, mj=mj)
+
+
+def test_realistic_rig_agrees_sampled_speed_limited_with_friction_on_a_moved_base():
+    """What a real rig has, all at once: sampled measurement (50 Hz, 10 ms latency, 1e-4 rad noise), a rotation
+    servo whose speed limit engages (0.8 °/s; the boom follows joint 1 at up to 1.5 °/s here), acceleration
+    limits, viscous and Coulomb joint friction, and a base moved by (0.5, −0.2, 0.3) m and turned by 90° about the
+    vertical. MuJoCo gets the same sample instants and noise draws (zerog.rig.sim.measurement_schedule); its
+    speed-limited servo is a motor driven by the servo law from MuJoCo's state at every RK4 stage.
+
+    The remaining modelling difference: the servo drive's finite inertia (the cable load moves a servo by
+    load/I, I = 1e6: zerog's servo rejects it entirely) and MuJoCo's soft cable constraint. Measured: Δτ/peak
+    ≤ (1.0e-8, 3.0e-7, 1.6e-7), Δ cable angle 6.3e-11 rad, boom 1.4e-10 rad, commands 1.4e-12 rad; neither
+    10× the drive inertia nor half the RK4 step moves Δτ (it is the beams' soft constraints); allowed: 2e-6
+    of peak and 1e-8 rad."""
+    c, s = 0.0, 1.0
+    base = np.array([[c, -s, 0, 0.5], [s, c, 0, -0.2], [0, 0, 1, 0.3], [0, 0, 0, 1.0]])
+    arm = zerog.Arm([ARM.links[0], ARM.links[1], ARM.links[2]], convention=ARM.convention, base=base,
+                    name="moved").with_link(1, viscous=0.05, coulomb=0.02).with_link(2, coulomb=0.01)
+    meas = Measurement(rate_hz=50.0, latency_s=0.01, noise_rad=1e-4, seed=7)
+    rot = Servo(bandwidth_hz=2.0, damping=0.9, v_max=np.radians(0.8), a_max=np.radians(60.0))
+    lin = Servo(bandwidth_hz=3.0, damping=0.9, v_max=0.5, a_max=2.0)
+    rig = Rig.paper(arm, rotation=rot, linear=lin, measurement=meas)
+    t = np.linspace(0.0, 3.0, 31)
+    r = simulate_rig(arm, rig, TRAJ, t, g=G)
+    o = zmr.run_rig(arm, rig, TRAJ, t, g=G)
+    assert np.max(np.abs(r.boom_rate)) >= rot.v_max * (1 - 1e-3)  # the speed limit is reached ...
+    assert np.max(np.abs(r.boom_rate)) <= rot.v_max * (1 + 1e-3)  # ... and holds
+    assert np.max(np.abs(r.budget.parts["friction"])) > 0.01  # friction is there
+    d = _diff(r, o)
+    assert np.all(d["tau"] < 2e-6), d
+    assert d["angle"] < 1e-8 and d["boom"] < 1e-8, d
+    np.testing.assert_array_equal(r.boom_cmd[1:] != r.boom_cmd[:-1], True)  # a new noisy command every sample
+    assert np.max(np.abs(r.boom_cmd - o["boom_cmd"])) < 1e-8  # the same samples, the same noise

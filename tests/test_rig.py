@@ -227,19 +227,26 @@ def test_rig_follows_a_moved_and_turned_base():
 
 
 def test_paper_rig_scenario_end_to_end(tmp_path):
-    """Issue 5's acceptance on the shipped paper-rig scenario: the budget closes to ≤ 1e-9 N·m,
-    summary.json carries the budget and rig keys, the rig figures are written."""
+    """`zerog run paper-rig` as shipped, its MuJoCo cross-check on: the budget closes to ≤ 1e-9 N·m, the rig run
+    agrees with the same rig in MuJoCo within the stated tolerances (1e-5 of peak torque, 1e-6 rad of cable angle;
+    zerog.crosscheck.mujoco_rig.TOLERANCES), summary.json carries the budget, rig and crosscheck keys, the rig
+    figures are written."""
     import json
+    import subprocess
+    import sys
 
-    from zerog import job
     from zerog.scenario import load
 
     sc = load("paper-rig")
-    assert sc.rig is not None and len(sc.rig.suspensions) == 2
-    jr = job.compute(sc)
-    files = {p.name for p in job.write(jr, tmp_path / "out")}
-    assert {"budget_joint1.png", "budget_joint2.png", "budget_joint3.png", "cable_angles.png", "servos.png"} <= files
-    s = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert sc.rig is not None and len(sc.rig.suspensions) == 2 and sc.crosscheck
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "zerog.cli", "run", "paper-rig", "--out", str(out)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    files = {p.name for p in out.iterdir()}
+    assert {"budget_joint1.png", "budget_joint2.png", "budget_joint3.png", "cable_angles.png", "servos.png",
+            "joint1_crosscheck.png", "ground_test_vs_orbit.png", "fields.png"} <= files
+    s = json.loads((out / "summary.json").read_text())
     b = s["budget"]
     assert b["closure_error_Nm"] <= 1e-9
     assert set(b["parts"]) == {"residual_gravity", "added_inertia", "cable_angle", "friction", "remainder"}
@@ -250,12 +257,22 @@ def test_paper_rig_scenario_end_to_end(tmp_path):
     assert rig["max_servo_speed"][0] <= math.radians(30) * (1 + 1e-9) and max(rig["max_servo_speed"][1:]) <= 0.5
     # residual gravity = −δ × the 1 g holding torque of link and hook along the rig's own motion, δ = −0.5 %
     # (the scenario's beams carry (1 + δ)(m + hook)·g; cables from the centres of mass): exact, not a band
+    import csv
+
+    with open(out / "timeseries.csv", newline="") as fh:
+        rows = list(csv.reader(fh))
+    col = {h: np.array([float(r[i]) for r in rows[1:]]) for i, h in enumerate(rows[0])}
+    q_rig = np.column_stack([col[f"q{j + 1}_rig_rad"] for j in range(3)])
     carried = np.zeros(ARM.n)  # m + hook on each suspended link
     for sus in sc.rig.suspensions:
         carried[sus.link] = ARM.links[sus.link].mass + sus.hook_mass
-    hold = holding_torque(ARM, carried, jr.rig.q, g=G)
+    hold = holding_torque(ARM, carried, q_rig, g=G)
     assert b["parts"]["residual_gravity"] == pytest.approx(np.max(np.abs(0.005 * hold), axis=0), rel=1e-9, abs=1e-12)
     assert b["parts"]["residual_gravity"][1] > 0.1  # and it is there: 0.5 % of ≈ 42 N·m
+    cc = s["crosscheck"]
+    assert cc["passed"] and cc["tolerance"] == {"torque_rel": 1e-5, "cable_angle_rad": 1e-6}
+    assert max(cc["max_torque_rel_diff"]) <= 1e-5 and max(cc["max_cable_angle_diff_rad"]) <= 1e-6
+    assert "within tolerance" in " ".join(proc.stdout.split())
 
 
 def test_cli_rig_size():

@@ -43,7 +43,7 @@ def test_csv_holds_every_rig_series(run):
     sc, jr, out, s, header, table = run
     expected = []
     for j in (1, 2, 3):
-        expected += [f"tau{j}_rig_Nm", f"tau{j}_paper_model_Nm", f"budget{j}_total_Nm"]
+        expected += [f"q{j}_rig_rad", f"tau{j}_rig_Nm", f"tau{j}_paper_model_Nm", f"budget{j}_total_Nm"]
         expected += [f"budget{j}_{p}_Nm" for p in ("residual_gravity", "added_inertia", "cable_angle", "friction",
                                                    "remainder")]
     for k in (2, 3):
@@ -75,6 +75,10 @@ def test_the_ground_test_is_the_rig_run_and_the_paper_model_stands_beside_it(run
         assert s["ground_vs_orbit"]["max_abs_diff_Nm"][j] == pytest.approx(d, rel=1e-12)
         assert s["ground_test"]["peak_torque_Nm"][j] == pytest.approx(np.max(np.abs(col[f"tau{j + 1}_rig_Nm"])))
     assert s["paper_model"]["suspended_links"] == [2, 3] and s["rig"]["suspended_links"] == [2, 3]
+    assert s["scenario"]["field_description"]["suspended_links"] == [2, 3]  # 1-based, as everywhere
+    assert s["paper_model"]["field"]["suspended_links"] == [2, 3]
+    text = (out / "summary.json").read_text()
+    assert "suspended=(" not in text and "link 0" not in text
     assert s["paper_model"]["unloading_error"] == pytest.approx(-0.005, abs=1e-12)
     # the paper's model's residual gravity by hand: −δ·(m + hook)·g·∂z_c/∂q at the reference posture
     q_ref = sc.trajectory(sc.t)[0]

@@ -333,7 +333,7 @@ def _print_run(sc, summ: dict, folder, written, elapsed: float) -> None:
         else:
             row = [f"{j + 1} {lk.name}", f"{summ[key]['peak_torque_Nm'][j]:.4g}"]
         if "crosscheck" in summ:
-            row.append(f"{summ['crosscheck']['max_rel_error'][j]:.1e}")
+            row.append(f"{summ['crosscheck']['max_torque_rel_diff' if rig else 'max_rel_error'][j]:.1e}")
         if "orbit" in summ:
             row.append(f"{summ['orbit']['peak_torque_Nm'][j]:.4g}")
         if "ground" in summ and key != "ground":
@@ -351,7 +351,7 @@ def _print_run(sc, summ: dict, folder, written, elapsed: float) -> None:
         if "max_cable_angle_diff_rad" in cc:
             console.print(escape(f"MuJoCo rig run: max cable-angle difference {max(cc['max_cable_angle_diff_rad']):.1e} rad "
                                  f"(tolerance {cc['tolerance']['cable_angle_rad']:g} rad), torques within "
-                                 f"{max(cc['max_rel_error']):.1e} of peak (tolerance {cc['tolerance']['torque_rel']:g}): "
+                                 f"{max(cc['max_torque_rel_diff']):.1e} of peak (tolerance {cc['tolerance']['torque_rel']:g}): "
                                  + ("within tolerance" if cc.get("passed") else "BEYOND TOLERANCE")))
     if "crosscheck" in summ and "forward_max_angle_error_rad" in summ["crosscheck"]:
         fe = max(summ["crosscheck"]["forward_max_angle_error_rad"])
@@ -527,7 +527,7 @@ app.add_typer(rig_app, name="rig")
 
 @rig_app.command("size")
 def size(
-    scenario: str = typer.Argument("paper-rig", help="scenario file (.toml) or built-in name; its [rig] is the starting point"),
+    scenario: str = typer.Argument("paper-rig", help="scenario file (.toml) or built-in name; its \\[rig] is the starting point"),
     max_cable_angle_deg: float = typer.Option(..., "--max-cable-angle-deg", help="largest cable angle from vertical allowed, degrees"),
     torque_fraction: float = typer.Option(0.01, "--torque-fraction",
                                           help="residual gravity allowed, as a fraction of each joint's orbit peak torque"),
@@ -535,7 +535,7 @@ def size(
 ) -> None:
     """What each servo must do to keep every cable within an angle, and the unloading accuracy |δ| needed.
 
-    Works from the scenario's trajectory; with no [rig] in the scenario, the
+    Works from the scenario's trajectory; with no \\[rig] in the scenario, the
     paper's rig (links 2..n on balance beams) on its arm is assumed.
     """
     from .errors import ZerogError
@@ -553,19 +553,33 @@ def size(
         _fail(err, debug)
     t = Table(title=escape(f"{sc.name}: servos to keep every cable within {max_cable_angle_deg:g}° "
                            f"(second-order loops, ζ = {s.damping:g})"))
-    for col in ("servo", "bandwidth [Hz]", "max speed", "max accel"):
-        t.add_column(col, justify="right")
+    noisy = any(need.noise_accel > 0 for need in s.servos)
+    cols = ["servo", "bandwidth [Hz]", "max speed", "max accel (motion)"] + (["accel from noise, about"] if noisy else [])
+    for col in cols:
+        t.add_column(escape(col), justify="right")
     for need in s.servos:
         if need.unit == "rad":
-            sp, ac = f"{math.degrees(need.max_speed):.4g} °/s", f"{math.degrees(need.max_accel):.4g} °/s²"
+            sp, ac, an = (f"{math.degrees(need.max_speed):.4g} °/s", f"{math.degrees(need.max_accel):.4g} °/s²",
+                          f"{math.degrees(need.noise_accel):.4g} °/s²")
         else:
-            sp, ac = f"{need.max_speed:.4g} m/s", f"{need.max_accel:.4g} m/s²"
-        t.add_row(need.name, f"≥ {s.bandwidth_hz:.3g}", sp, ac)
+            sp, ac, an = f"{need.max_speed:.4g} m/s", f"{need.max_accel:.4g} m/s²", f"{need.noise_accel:.4g} m/s²"
+        t.add_row(escape(need.name), f"≥ {s.bandwidth_hz:.3g}", sp, ac, *([an] if noisy else []))
     console.print(t)
-    lk = sc.arm.links[s.limiting_joint]
-    console.print(f"unloading accuracy: |δ| ≤ {s.max_abs_delta:.3g} keeps residual gravity under "
-                  f"{100 * torque_fraction:g} % of the orbit peak torque on every joint "
-                  f"(joint {s.limiting_joint + 1}, {escape(lk.name)!s}, sets it)")
+    if noisy:
+        console.print(escape("the motion's own accelerations are those of the noise-free commands; the sampled, noisy "
+                             "measurement makes each command jump at every sample, so a run (zerog run) shows servo "
+                             "accelerations of about the last column (ω²·3√2·σ of the command, up to a_max)"))
+    for msg in s.messages(sc.arm):
+        console.print(f"[yellow]warning:[/yellow] {escape(msg)}")
+    if s.limiting_joint >= 0:
+        lk = sc.arm.links[s.limiting_joint]
+        left_out = (f" (joints {', '.join(str(j + 1) for j in s.unfixable_joints)} left out: unloaded gravity)"
+                    if s.unfixable_joints else "")
+        console.print(escape(f"unloading accuracy: |δ| ≤ {s.max_abs_delta:.3g} keeps residual gravity under "
+                             f"{100 * torque_fraction:g} % of the orbit peak torque on every joint the cables load"
+                             f"{left_out} (joint {s.limiting_joint + 1}, {lk.name}, sets it)"))
+    else:
+        console.print(escape("unloading accuracy: no joint carries the weight of a suspended link; δ does not matter"))
     console.print("(estimate from the loops' error series; check it with `zerog run` on a scenario with those servos)")
 
 

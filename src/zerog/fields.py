@@ -45,7 +45,7 @@ import numpy as np
 from .arm import Arm
 from .errors import FieldError
 
-__all__ = ["Orbit", "Ground", "Offload", "Field", "Loads", "loads", "FieldError", "G_STANDARD"]
+__all__ = ["Orbit", "Ground", "Offload", "Field", "Loads", "loads", "FieldError", "G_STANDARD", "describe"]
 
 #: Standard gravity used when none is given, m/s² (DESIGN.md: g = 9.81 unless set).
 G_STANDARD = 9.81
@@ -216,6 +216,32 @@ class Offload:
 
 
 Field = Orbit | Ground | Offload
+
+
+def describe(field: Field) -> dict:
+    """A field as plain data with 1-based link numbers, for reports (``summary.json``); SI units.
+
+    >>> describe(Offload(added_mass=(0.0, 3.0, 2.0), unloading_error=-0.005, suspended=(1, 2)))["suspended_links"]
+    [2, 3]
+    """
+    if isinstance(field, Orbit):
+        return {"type": "orbit", "g": 0.0}
+    if isinstance(field, Ground):
+        return {"type": "ground", "g": field.g}
+    if not isinstance(field, Offload):
+        raise FieldError(f"field = {field!r}; expected zerog.Orbit(), zerog.Ground() or zerog.Offload(...)")
+    n = len(field.added_mass)
+    sus = list(range(n)) if field.suspended is None else sorted(field.suspended)
+    d = field.unloading_error
+    out = {"type": "offload", "g": field.g,
+           "unloading_error": list(d) if isinstance(d, tuple) else d,
+           "suspended_links": [k + 1 for k in sus],
+           "added_mass_kg": list(field.added_mass), "added_mass_model": field.added_mass_model,
+           "reflected_mass_kg": list(field.reflected_mass) if field.reflected_mass is not None else [0.0] * n,
+           "links": "lists hold one value per link, link 1 first"}
+    if field.points is not None:
+        out["points_m"] = [None if p is None else list(p) for p in field.points]
+    return out
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from . import compare
-from .fields import Ground, Offload, Orbit
+from .fields import Ground, Offload, Orbit, describe
 from .scenario import Scenario
 from .simulate import Feedforward, Result, forward, inverse
 
@@ -34,6 +34,7 @@ class JobResult:
     timings: dict = dc_field(default_factory=dict)
     mujoco_version: str = ""
     rig: object = None  # zerog.rig.RigResult when the scenario has a [rig]
+    rig_mujoco: dict | None = None  # the same rig run in MuJoCo (zerog.crosscheck.mujoco_rig.run_rig)
 
 
 def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool = True,
@@ -55,7 +56,8 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
             comps[key] = inverse(sc.arm, fld, sc.trajectory, sc.t, method=sc.method)
     mj_tau = fw_mj = fw_model = None
     version = ""
-    if crosscheck:
+    has_rig = getattr(sc, "rig", None) is not None
+    if crosscheck and not has_rig:  # with a rig, MuJoCo checks the ground test: the rig run (below)
         import mujoco
 
         from .crosscheck import mujoco as zm
@@ -82,16 +84,26 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
         fw_model = forward(sc.arm, sc.field, q0, qd0, (sc.t[0], sc.t[-1]), Feedforward(sc.arm, sc.field, sc.trajectory),
                            t_eval=sc.t, rtol=1e-12, atol=1e-12, stop_at_limits=False)
         timings["model_forward"] = time.perf_counter() - t1
-    rig_result = None
-    if getattr(sc, "rig", None) is not None:
+    rig_result = rig_mj = None
+    if has_rig:
         from .rig import simulate_rig
 
         say("arm and rig together (coupled run, error budget)")
         t1 = time.perf_counter()
         rig_result = simulate_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=sc.field.g)
         timings["rig"] = time.perf_counter() - t1
+        if crosscheck:
+            import mujoco
+
+            from .crosscheck import mujoco_rig as zmr
+
+            version = mujoco.__version__
+            say("the rig run in MuJoCo (cross-check)")
+            t1 = time.perf_counter()
+            rig_mj = zmr.run_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=sc.field.g)
+            timings["mujoco_rig"] = time.perf_counter() - t1
     timings["total"] = time.perf_counter() - t0
-    return JobResult(sc, test, mj_tau, comps, fw_mj, fw_model, timings, version, rig_result)
+    return JobResult(sc, test, mj_tau, comps, fw_mj, fw_model, timings, version, rig_result, rig_mj)
 
 
 def _lst(a) -> list[float]:
@@ -104,7 +116,7 @@ def summary(jr: JobResult) -> dict:
     key = FIELD_KEYS[type(sc.field)]
     out: dict = {
         "scenario": {"name": sc.name, "description": sc.description, "source": sc.source, "arm": sc.arm.name,
-                     "joints": sc.arm.n, "field": key, "field_repr": repr(sc.field),
+                     "joints": sc.arm.n, "field": key, "field_description": describe(sc.field),
                      "samples": int(sc.t.size), "t_start_s": float(sc.t[0]), "t_end_s": float(sc.t[-1]),
                      "method": sc.method},
         "units": "torques in N·m (N for prismatic joints), angles in rad",
@@ -133,7 +145,7 @@ def summary(jr: JobResult) -> dict:
     if jr.rig is not None:  # the ground test is the rig in the loop (zerog.rig.report)
         from .rig import report as rig_report
 
-        out.update(rig_report.summary(jr.rig))
+        out.update(rig_report.summary(jr.rig, mujoco=jr.rig_mujoco, engine=f"mujoco {jr.mujoco_version}"))
     out["timings_s"] = {k: round(v, 4) for k, v in jr.timings.items()}
     return out
 
@@ -165,7 +177,7 @@ def _csv(jr: JobResult):
     if jr.rig is not None:  # every rig series (zerog.rig.report.csv_columns)
         from .rig import report as rig_report
 
-        h, c = rig_report.csv_columns(jr.rig)
+        h, c = rig_report.csv_columns(jr.rig, jr.rig_mujoco)
         header += h
         cols.append(c)
     return header, np.hstack(cols)
@@ -194,7 +206,7 @@ def write(jr: JobResult, out_dir: str | Path) -> list[Path]:
         from .rig import report as rig_report
 
         plain = jr.compare["ground"].tau if "ground" in jr.compare else None
-        figs += rig_report.figures(jr.rig, names=names, revolute=rev, plain_tau=plain)
+        figs += rig_report.figures(jr.rig, names=names, revolute=rev, plain_tau=plain, mujoco=jr.rig_mujoco)
     else:
         if "orbit" in jr.compare:
             figs.append(("ground_test_vs_orbit.png",

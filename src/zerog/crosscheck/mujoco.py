@@ -73,7 +73,7 @@ def _dh_matrix(convention: str, a: float, alpha: float, d: float, theta: float) 
     return np.array([[ct, -st, 0, a], [st * ca, ct * ca, -sa, -sa * d], [st * sa, ct * sa, ca, ca * d], [0, 0, 0, 1.0]])
 
 
-def _inertia_for_mujoco(I: np.ndarray, what: str) -> list[float]:
+def _inertia_for_mujoco(I: np.ndarray, what: str, hint: str = "") -> list[float]:
     I = 0.5 * (I + I.T)
     ev = np.linalg.eigvalsh(I)
     if np.all(ev <= 0.0):
@@ -81,15 +81,14 @@ def _inertia_for_mujoco(I: np.ndarray, what: str) -> list[float]:
     elif ev[0] <= POINT_INERTIA:
         raise CrosscheckError(
             f"{what}: inertia {np.round(I, 12).tolist()} is singular but not zero; MuJoCo needs a positive-definite "
-            "inertia (give every principal moment a value > 0; for the PUMA 560: zerog.puma560(as_published=False))"
+            f"inertia (give every principal moment a value > 0{hint})"
         )
     ev = np.linalg.eigvalsh(I)
     for k in range(3):
         if ev[k] > ev.sum() - ev[k] + 1e-12 * ev.max():
             raise CrosscheckError(
                 f"{what}: its inertia breaks the triangle inequality (principal moments {ev.round(9).tolist()} kg·m²), "
-                "which MuJoCo refuses; cross-check a physically consistent variant of the arm "
-                "(for the PUMA 560: zerog.puma560(as_published=False))"
+                f"which MuJoCo refuses; cross-check a physically consistent variant of the arm{hint}"
             )
     return [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
 
@@ -110,7 +109,9 @@ def add_arm(spec, arm: Arm, *, joint_damping: bool = False) -> list:
         body.explicitinertial = True
         body.mass = lk.mass if lk.mass > 0 else POINT_INERTIA
         body.ipos = list(lk.com)
-        body.fullinertia = _inertia_for_mujoco(np.array(lk.inertia), f"link {k} ({lk.name!r})")
+        # a catalogue-specific hint only for the catalogue's own arm
+        hint = "; for the PUMA 560: zerog.puma560(as_published=False)" if arm.name == "puma560" else ""
+        body.fullinertia = _inertia_for_mujoco(np.array(lk.inertia), f"link {k + 1} ({lk.name!r})", hint)
         if arm.convention == "standard":  # parent z through the parent's origin, in this body's frame
             Rt = A0[:3, :3].T
             axis, pos = Rt @ np.array([0.0, 0.0, 1.0]), -Rt @ A0[:3, 3]

@@ -16,9 +16,11 @@ The model
 - Arm: bodies and joints as :func:`zerog.crosscheck.mujoco.build` makes them,
   gravity (0, 0, −g), viscous joint friction as MuJoCo joint damping. A hook
   (``Suspension.hook_mass``) is a point mass welded at its suspension point.
-- Boom: a body on the world at the origin, hinge about world z (gravity does
-  nothing to it), inertia :data:`BOOM_INERTIA`; each carriage a body on the boom
-  at (0, y_k, H), a slide along the boom's x, mass :data:`CARRIAGE_MASS`.
+- Boom: a body on the world on joint 1's axis at the base's height (the base
+  may stand anywhere and be turned about the vertical: :class:`zerog.rig.geometry.RigGeometry`),
+  hinge about world z (gravity does nothing to it), inertia :data:`BOOM_INERTIA`;
+  each carriage a body on the boom at (0, y_k, H), a slide along the boom's x,
+  mass :data:`CARRIAGE_MASS`.
 - Servos: a position actuator on each of those joints with kp = I·ω²,
   kv = 2·I·ζ·ω, I the joint's diagonal of MuJoCo's mass matrix at the start, so
   that ẍ = ω²·(x_cmd − x) − 2ζω·ẋ + (cable load + boom/carriage coupling)/I.
@@ -29,10 +31,22 @@ The model
   run below: the cable-angle, boom and carriage differences drop exactly 10×
   per 10× drive inertia (10⁴ → 10⁵ → 10⁶ → 10⁷: Δangle 9.0e-8, 9.0e-9,
   9.0e-10, 9.0e-11 rad). ``Servo.a_max`` is the actuator's force range ±I·a_max,
-  which is zerog's clip exactly; ``Servo.v_max`` (zerog's 1 ms relaxation) has
-  no actuator equivalent and is refused, as are sampled measurement and
-  ``Rig(ideal=True)`` (carriages moving with the points cannot be a servo: use a
-  fast real one).
+  which is zerog's clip exactly. A servo with a speed limit ``Servo.v_max``
+  (zerog's 1 ms relaxation, a state-dependent clip no MuJoCo actuator gain/bias
+  expresses) is instead a motor on the same drive, commanded at every RK4 stage
+  with I·ẍ of the servo law written out here (second-order loop, ±a_max clip,
+  speed clip) from MuJoCo's own state; the remaining difference is again the
+  load term /I. ``Rig(ideal=True)`` is refused (carriages moving with the
+  points cannot be a servo: use a fast real one).
+- Measurement: continuous, the command law on MuJoCo's own site positions at
+  every stage; sampled (``Measurement.rate_hz``), the run steps to land exactly
+  on every sample instant t_i and every measurement instant t_i − latency,
+  reads MuJoCo's joint angles there, adds the same noise draws as zerog
+  (:func:`zerog.rig.sim.measurement_schedule`), computes the command with
+  MuJoCo's kinematics of the points (a scratch state) and holds it until t_(i+1).
+- Joint friction: viscous as joint damping; Coulomb as zerog's smoothed law
+  −τc·tanh(q̇/ε) (ε = ``zerog.arm.COULOMB_SMOOTHING``), written out and
+  applied at every stage (MuJoCo's own frictionloss is a different law).
 - Cable k: a spatial tendon from a site at the point to a site at the
   carriage; its pay-out is the change of |c − p| alone (zerog's assumption:
   reeving such that carriage travel does not reel cable, as on a gantry crane).
@@ -80,6 +94,21 @@ Measured: max |Δ cable angle| 9.0e-10 rad; max |Δτ|/peak (1.8e-7, 1.6e-8,
 Sum ≈ 2.5e-7 of peak τ and 1e-9 rad; the tests allow 2e-6 and 1e-8 rad (8–10×
 for platform and BLAS differences).
 
+*Realistic rig* (``test_realistic_rig_agrees_…``): sampled at 50 Hz with 10 ms
+latency and 1e-4 rad noise, the boom's speed limit engaged, acceleration limits,
+viscous and Coulomb friction, a moved and turned base: Δτ/peak ≤ 3.0e-7,
+Δ cable angle 6.3e-11 rad, commands 1.4e-12 rad; allowed 2e-6 and 1e-8 rad.
+
+*The shipped paper-rig* (20 s, 2001 samples, ``zerog run paper-rig``):
+Δτ/peak (1.0e-7, 3.2e-6, 1.6e-6), Δ cable angle (5.8e-10, 1.0e-9) rad, ΔT
+5.5e-6 N, Δq 1.9e-11 rad (MuJoCo 4.0.1). The torque difference grows with the
+motion's speed (3.9e-7 at 8 s, with or without the measurement noise) and
+comes from the beams' soft cable constraints: it does not move with 10× the
+drive inertia or half the RK4 step, and scales as tc^1.2 (tc 1 ms with a
+0.25 ms step: 1.4e-6 at twice the run time). So the 1e-6 target holds for the
+cable angles (:data:`TOLERANCES`: 1e-6 rad) but not for the torques late in
+the run; their stated tolerance is 1e-5 of peak.
+
 *Near-ideal rig*: 50 Hz, ζ = 0.7 servos, ConstantForce (1 + δ)(m + hook)·g
 with hooks of 0.2·m; angles ≤ 7.6e-5 rad. Measured: Δangle 1.9e-11 rad,
 Δτ/peak ≤ 2.7e-10, tension identical; halving dt moves Δτ/peak by 2e-10.
@@ -93,16 +122,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..arm import Arm
-from ..dynamics.rnea import pack, rnea
+from ..arm import COULOMB_SMOOTHING, Arm
+from ..dynamics.rnea import pack
 from ..fields import loads
 from ..kinematics import as_joint_array
 from ..rig.geometry import RigGeometry
 from ..rig.parts import BalanceBeam, ConstantForce, Rig
+from ..rig.sim import SPEED_LIMIT_TAU, measurement_schedule
 from .mujoco import POINT_INERTIA, CrosscheckError, add_arm
 
-__all__ = ["MujocoRig", "build_rig", "run_rig", "DRIVE_INERTIA", "BOOM_INERTIA", "CARRIAGE_MASS",
+__all__ = ["MujocoRig", "build_rig", "run_rig", "check_rig", "TOLERANCES", "DRIVE_INERTIA", "BOOM_INERTIA", "CARRIAGE_MASS",
            "CABLE_SOLREF", "CABLE_SOLIMP"]
+
+#: Stated agreement of a rig run with MuJoCo's: the largest torque difference relative to each joint's peak
+#: torque, and the largest cable-angle difference (rad). Beyond either, the cross-check fails.
+#: Measured on the shipped paper-rig (20 s, 2001 samples; sampled, noisy, speed-limited): Δτ/peak (1.0e-7,
+#: 3.2e-6, 1.6e-6), Δ cable angle (5.8e-10, 1.0e-9) rad. The cable angles meet the 1e-6 rad target by 1000×;
+#: the torques miss the 1e-6 target late in the run (see the module docstring: the beams' soft constraints),
+#: so their tolerance is 1e-5, 3× the measurement.
+TOLERANCES = {"torque_rel": 1e-5, "cable_angle_rad": 1e-6}
 
 #: Reflected inertia of each servo drive (kg·m² on the boom hinge, kg on a carriage slide), as joint armature.
 DRIVE_INERTIA = 1.0e6
@@ -152,28 +190,18 @@ class MujocoRig:
     lateral: np.ndarray  # (m,) carriage track offsets, m
 
 
-def _refuse(arm: Arm, rig: Rig) -> None:
+def check_rig(arm: Arm, rig: Rig) -> None:
+    """Raise CrosscheckError (or RigError) unless the MuJoCo rig can model ``arm`` on ``rig`` identically.
+
+    Refused: ``Rig(ideal=True)`` (carriages moving with the points are no servo). Everything else of a
+    realistic rig is modelled: sampled measurement with latency and noise, servo speed and acceleration
+    limits, viscous and Coulomb joint friction, a base moved and turned about the vertical (see the module
+    docstring for how, and what remains different).
+    """
     rig.check(arm)
     if rig.ideal:
         raise CrosscheckError("Rig(ideal=True) moves the carriages with the points, which no servo in MuJoCo can do; "
                               "cross-check a fast real servo instead (e.g. Servo(bandwidth_hz=20))")
-    if rig.measurement.rate_hz is not None:
-        raise CrosscheckError("the MuJoCo rig supports continuous measurement only (Measurement(rate_hz=None))")
-    for name, s in (("rotation", rig.rotation), ("linear", rig.linear)):
-        if math.isfinite(s.v_max):
-            raise CrosscheckError(f"Rig {name} servo v_max = {s.v_max!r}: zerog's speed limit (a 1 ms relaxation) "
-                                  "has no MuJoCo actuator equivalent; expected v_max = inf in the cross-check")
-    for k, lk in enumerate(arm.links):
-        if lk.coulomb:
-            raise CrosscheckError(f"link {k} ({lk.name!r}) has Coulomb friction {lk.coulomb!r}: zerog's tanh-smoothed "
-                                  "law is not MuJoCo's frictionloss; expected coulomb = 0 in the cross-check")
-    base = np.array(arm.base)
-    if not (np.allclose(base[:3, :3], np.eye(3), atol=1e-12) and np.allclose(base[:2, 3], 0.0, atol=1e-12)):
-        raise CrosscheckError("zerog's rig turns its boom about the world z axis through the origin with ψ = q1 + θ1; "
-                              "expected an arm base that is the identity (a z offset at most)")
-    if arm.convention == "modified" and (abs(arm.links[0].a) > 1e-12 or math.cos(arm.links[0].alpha) < 0):
-        raise CrosscheckError("joint 1's axis must be world +z through the origin (the boom's pivot, ψ = q1 + θ1); "
-                              "expected a0 = 0 and alpha0 = 0")
 
 
 def build_rig(arm: Arm, rig: Rig, *, g: float, q0, timestep: float = 5e-4,
@@ -195,7 +223,7 @@ def build_rig(arm: Arm, rig: Rig, *, g: float, q0, timestep: float = 5e-4,
     """
     import mujoco
 
-    _refuse(arm, rig)
+    check_rig(arm, rig)
     if beam not in ("drum", "lever"):
         raise CrosscheckError(f"beam = {beam!r}; expected 'drum' (zerog's balance beam) or 'lever' (a straight steelyard)")
     if not (isinstance(g, (int, float)) and math.isfinite(g) and g > 0):
@@ -229,8 +257,8 @@ def build_rig(arm: Arm, rig: Rig, *, g: float, q0, timestep: float = 5e-4,
         else:
             holder.add_site(name=f"point{i}", pos=p)
 
-    # boom on the world at the origin, turning about z; carriages on it
-    boom = spec.worldbody.add_body(name="boom", pos=[0.0, 0.0, 0.0])
+    # boom on the world on joint 1's axis at the base's height, turning about z; carriages on it
+    boom = spec.worldbody.add_body(name="boom", pos=[float(geo.pivot[0]), float(geo.pivot[1]), geo.top - H])
     boom.explicitinertial = True
     boom.mass = 10.0
     boom.ipos = [0.0, 0.0, 0.0]
@@ -288,10 +316,14 @@ def build_rig(arm: Arm, rig: Rig, *, g: float, q0, timestep: float = 5e-4,
             eq.solref = list(solref)
             eq.solimp = list(solimp)
 
-    # servo actuators (gains set below from the compiled mass matrix)
-    for name in ["boom"] + [f"carriage{i}" for i in range(m_c)]:
+    # servo actuators (gains set below from the compiled mass matrix): a position actuator with its force range
+    # (MuJoCo's own terms) when the servo has no speed limit, else a motor driven by the servo law (see above)
+    for name, servo in zip(["boom"] + [f"carriage{i}" for i in range(m_c)], [rig.rotation] + [rig.linear] * m_c):
         act = spec.add_actuator(name=f"servo_{name}", target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        act.set_to_position(kp=1.0, kv=0.0)
+        if math.isfinite(servo.v_max):
+            act.set_to_motor()
+        else:
+            act.set_to_position(kp=1.0, kv=0.0)
 
     model = spec.compile()
     ids = lambda kind, name: mujoco.mj_name2id(model, kind, name)  # noqa: E731
@@ -323,6 +355,8 @@ def build_rig(arm: Arm, rig: Rig, *, g: float, q0, timestep: float = 5e-4,
     servo_dof = [vadr(boom_j)] + [vadr(j) for j in car_j]
     inertia = np.array([M[v, v] for v in servo_dof])
     for act, I, servo in zip(servo_act, inertia, [rig.rotation] + [rig.linear] * m_c):
+        if math.isfinite(servo.v_max):
+            continue  # a motor: the callback applies I·ẍ of the servo law
         w, z = servo.omega, servo.damping
         kp, kv = I * w * w, 2.0 * I * z * w
         model.actuator_gainprm[act, 0] = kp
@@ -390,6 +424,8 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
     """
     import mujoco
 
+    from ..dynamics.rnea import rnea_batch_kernel
+
     t = np.asarray(t, dtype=float)
     if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
         raise CrosscheckError("t: expected at least two strictly increasing output times in s")
@@ -426,32 +462,77 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
     grid = {"t0": t[0], "half": 1.0, "ref": trajectory(np.array([t[0]]))}
 
     def reference(tt):
-        # the RK4 stages fall on a half-step grid: the reference there is evaluated once per output interval
+        # the RK4 stages fall on a half-step grid: the reference there is evaluated once per stepped segment
         x = (tt - grid["t0"]) / grid["half"]
         j = int(round(x))
         if abs(x - j) < 1e-6 and 0 <= j < grid["ref"][0].shape[0]:
             return grid["ref"][0][j], grid["ref"][1][j], grid["ref"][2][j]
         return trajectory(tt)
 
+    servos = [rig.rotation] + [rig.linear] * m_c
+    servo_act = np.array([mj.boom_actuator, *mj.carriage_actuators])
+    servo_qpos = np.array([mj.boom_qpos, *mj.carriage_qpos])
+    servo_dof = np.array([mj.boom_dof, *mj.carriage_dof])
+    limited = np.array([math.isfinite(sv.v_max) for sv in servos])
+    coulomb = np.array([lk.coulomb for lk in arm.links], dtype=float)
+    sampled = rig.measurement.rate_hz is not None
+    held: dict = {}
+    scratch = mujoco.MjData(model)
+
+    def servo_force(k, x, xd, cmd):
+        """The servo law (zerog.rig.Servo, written out): I·clip(clip(ω²(x_cmd − x) − 2ζωẋ, ±a_max),
+        (±v_max − ẋ)/τ_v), I the drive's inertia the gains were set with."""
+        sv = servos[k]
+        w, z = sv.omega, sv.damping
+        a = min(max(w * w * (cmd - x) - 2.0 * z * w * xd, -sv.a_max), sv.a_max)
+        a = min(max(a, (-sv.v_max - xd) / SPEED_LIMIT_TAU), (sv.v_max - xd) / SPEED_LIMIT_TAU)
+        return mj.servo_inertia[k] * a
+
+    def commands_of(q_meas):
+        """zerog's command law on a measured posture, with MuJoCo's kinematics of the points (a scratch state)."""
+        scratch.qpos[mj.arm_qpos] = q_meas
+        mujoco.mj_kinematics(model, scratch)
+        psi_cmd = q_meas[0] + psi_offset
+        e = np.array([math.cos(psi_cmd), math.sin(psi_cmd)])
+        return psi_cmd, (scratch.site_xpos[mj.point_sites, :2] - geo.pivot) @ e
+
     last: dict = {}
     failures: list = []
 
+    pk = ctrl_loads
+    Q, QD, V, TAU = (np.zeros((1, n)) for _ in range(4))
+    no_ext = np.zeros((1, n, 3))
+    has_coulomb = bool(np.any(coulomb))
+    any_const = bool(np.any(const))
+
+    def control_torque(q, qd, v):
+        """τ = M_c(q)·v + h_c(q, q̇) of simulate_rig, as one Newton–Euler pass (it is linear in q̈)."""
+        Q[0], QD[0], V[0] = q, qd, v
+        rnea_batch_kernel(Q, QD, V, pk.dh, pk.trig, pk.rev, pk.modified, pk.base, pk.mass, pk.com, pk.inertia,
+                          pk.vmass, pk.vpoint, pk.lift, pk.lpoint, pk.g, True, no_ext, no_ext, no_ext, False, TAU)
+        return TAU[0].copy()
+
     def control(_model, data):
         try:
-            q = data.qpos[mj.arm_qpos].copy()
-            qd = data.qvel[mj.arm_dof].copy()
+            q = data.qpos[mj.arm_qpos]
+            qd = data.qvel[mj.arm_dof]
             qr, qdr, qddr = reference(data.time)
-            v = qddr + kd * (qdr - qd) + kp * (qr - q)
-            # τ = M_c(q)·v + h_c(q, q̇) of simulate_rig, as one Newton–Euler pass (it is linear in q̈)
-            tau = rnea(arm, ctrl_loads, q, qd, v)
+            tau = control_torque(q, qd, qddr + kd * (qdr - qd) + kp * (qr - q))
             data.qfrc_applied[:] = 0.0
-            data.qfrc_applied[mj.arm_dof] = tau
-            # zerog's command law (RigGeometry.commands), on MuJoCo's own kinematics of the points
-            psi_cmd = q[0] + psi_offset
-            r_cmd = (data.site_xpos[mj.point_sites, :2] - geo.pivot) @ np.array([math.cos(psi_cmd), math.sin(psi_cmd)])
-            data.ctrl[mj.boom_actuator] = psi_cmd
-            data.ctrl[mj.carriage_actuators] = r_cmd
-            if np.any(const):
+            # Coulomb friction, zerog's smoothed law written out: −τc·tanh(q̇/ε) (viscous: MuJoCo joint damping)
+            data.qfrc_applied[mj.arm_dof] = (tau - coulomb * np.tanh(qd / COULOMB_SMOOTHING)) if has_coulomb else tau
+            q = q.copy()
+            if sampled:  # the command of the current sample, held (zero-order hold)
+                psi_cmd, r_cmd = held["psi"], held["r"]
+            else:  # zerog's command law (RigGeometry.commands), on MuJoCo's own kinematics of the points
+                psi_cmd = q[0] + psi_offset
+                r_cmd = (data.site_xpos[mj.point_sites, :2] - geo.pivot) @ np.array([math.cos(psi_cmd),
+                                                                                      math.sin(psi_cmd)])
+            for k in range(1 + m_c):
+                c = psi_cmd if k == 0 else r_cmd[k - 1]
+                data.ctrl[servo_act[k]] = (servo_force(k, data.qpos[servo_qpos[k]], data.qvel[servo_dof[k]], c)
+                                           if limited[k] else c)
+            if any_const:
                 data.ctrl[mj.cable_actuators[const]] = -mj.constant_tension[const]  # a tendon actuator pulls with −ctrl
             last.update(tau=tau, psi_cmd=psi_cmd, r_cmd=r_cmd)
         except BaseException as exc:  # noqa: BLE001 — re-raised after the step, outside MuJoCo
@@ -463,6 +544,7 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
     out.update({key: np.empty(K) for key in ("boom", "boom_cmd")})
     out.update({key: np.empty((K, m_c)) for key in ("carriage", "carriage_cmd", "tension", "cable_angle",
                                                       "cable_length", "offset", "beam")})
+    out["cable_stretch"] = np.zeros((K, m_c))
 
     def record(k):
         mujoco.mj_forward(model, d)
@@ -484,37 +566,75 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
         if np.any(const):
             T[const] = -d.actuator_force[mj.cable_actuators[const]]
         if np.any(beams):
-            T[beams] = -d.efc_force[_rows(d, mj.beam_equalities[beams])]  # row dL − a·dφ: force −T on the cable
+            rows = _rows(d, mj.beam_equalities[beams])
+            T[beams] = -d.efc_force[rows]  # row dL − a·dφ: force −T on the cable
+            out["cable_stretch"][k, beams] = d.efc_pos[rows] - (model.eq_data[mj.beam_equalities[beams], 0]
+                                                                 - mj.cable_zero[beams])
         out["tension"][k] = T
         out["beam"][k] = np.where(beams, d.ten_length[np.maximum(mj.beam_tendons, 0)], math.nan)
+
+    # the instants MuJoCo must land on: output times, and with a sampled measurement each sample instant and
+    # each measurement instant (sample − latency); events at one instant: measure, then command, then output
+    events: list = [(float(tk), 2, k) for k, tk in enumerate(t)]
+    if sampled:
+        instants, noise = measurement_schedule(rig, n, t[0], t[-1])
+        lat = rig.measurement.latency_s
+        events += [(float(ti), 1, i) for i, ti in enumerate(instants)]
+        events += [(float(ti - lat), 0, i) for i, ti in enumerate(instants) if ti - lat > t[0] + 1e-12]
+        measured = {}
+    events.sort()
+    stops: list = []  # (time, [(kind, index), ...]) with instants closer than 1e-9 s merged
+    for tt, kind, idx in events:
+        if stops and tt - stops[-1][0] < 1e-9:
+            stops[-1][1].append((kind, idx))
+        else:
+            stops.append((tt, [(kind, idx)]))
+
+    eqs = mj.beam_equalities[beams]
+
+    def recentre():
+        mujoco.mj_forward(model, d)
+        rows = _rows(d, eqs)
+        kk, bb, ii = d.efc_KBIP[rows, 0], d.efc_KBIP[rows, 1], d.efc_KBIP[rows, 2]
+        r = -(d.efc_R[rows] * d.efc_force[rows] + bb * d.efc_vel[rows]) / (kk * ii)
+        model.eq_data[eqs, 0] -= r - d.efc_pos[rows]
+
+    def at_stop(todo):
+        for kind, idx in sorted(todo):
+            if kind == 0:
+                measured[idx] = d.qpos[mj.arm_qpos].copy()
+            elif kind == 1:
+                ti = instants[idx]
+                q_raw = measured.pop(idx) if ti - lat > t[0] + 1e-12 else q0
+                held["psi"], held["r"] = commands_of(q_raw + noise[idx])
+            else:
+                record(idx)
 
     mujoco.set_mjcb_control(control)
     h0 = float(model.opt.timestep)
     try:
+        if sampled:  # the first command, before anything is evaluated
+            held["psi"], held["r"] = commands_of(q0 + noise[0])
         if np.any(beams):
             # start each cable stretched by its load: MuJoCo's soft constraint gives a1 = a_ref − R·f (a1: the
             # constraint's acceleration), so a1 = 0 (an inextensible cable) needs the violation
             # r = −(R·f + B·v)/(K·I) (a_ref = −B·v − K·I·r); three fixed-point passes converge to round-off
-            eqs = mj.beam_equalities[beams]
             for _ in range(3):
-                mujoco.mj_forward(model, d)
-                rows = _rows(d, eqs)
-                kk, bb, ii = d.efc_KBIP[rows, 0], d.efc_KBIP[rows, 1], d.efc_KBIP[rows, 2]
-                r = -(d.efc_R[rows] * d.efc_force[rows] + bb * d.efc_vel[rows]) / (kk * ii)
-                model.eq_data[eqs, 0] -= r - d.efc_pos[rows]
-        record(0)
-        for k in range(1, K):
-            span = t[k] - t[k - 1]
+                recentre()
+        at_stop(stops[0][1])
+        for (ta, _), (tb, todo) in zip(stops[:-1], stops[1:]):
+            span = tb - ta
             steps = max(1, math.ceil(span / h0 - 1e-9))
             model.opt.timestep = h = span / steps
             grid.update(t0=d.time, half=0.5 * h, ref=trajectory(d.time + 0.5 * h * np.arange(2 * steps + 1)))
             for _ in range(steps):
                 mujoco.mj_step(model, d)
+            d.time = tb  # land exactly on the instant (the steps sum to it up to rounding)
             if failures:
                 raise failures[0]
             if not np.all(np.isfinite(d.qpos)):
-                raise CrosscheckError(f"the MuJoCo rig run diverged before t = {t[k]:.6g} s")
-            record(k)
+                raise CrosscheckError(f"the MuJoCo rig run diverged before t = {tb:.6g} s")
+            at_stop(todo)
     finally:
         mujoco.set_mjcb_control(None)
         model.opt.timestep = h0

@@ -40,7 +40,8 @@ from ..arm import Arm
 from ..fields import Loads
 from ..kinematics import as_joint_array
 
-__all__ = ["rnea", "rnea_mass_matrix", "rnea_forward", "ExternalWrench", "Packed", "pack", "frame_kinematics"]
+__all__ = ["rnea", "rnea_mass_matrix", "rnea_forward", "ExternalWrench", "Packed", "pack", "frame_kinematics",
+           "rnea_batch_kernel"]
 
 
 def __getattr__(name: str):
@@ -48,12 +49,23 @@ def __getattr__(name: str):
 
     ``frame_kinematics(Q, b, dh, trig, rev, modified, base, R, P, Z, O)`` fills R (n+1, 3, 3), P (n+1, 3)
     (frames 0..n) and Z, O (n, 3) (joint axes and their points) at sample ``Q[b]``, world axes; the array
-    arguments are those of :class:`Packed`. Loaded on first access (importing zerog must not load numba).
+    arguments are those of :class:`Packed`.
+
+    ``rnea_batch_kernel(Q, QD, QDD, dh, trig, rev, modified, base, mass, com, inertia, vmass, vpoint, lift, lpoint,
+    g, use_lift, f, p, m, has_external, out)``: the kernel behind :func:`rnea` on (B, n) contiguous float arrays
+    (f, p, m: (1 or B, n, 3) external forces, points, moments), for callers that evaluate one sample many
+    times (a control callback) and cannot afford :func:`rnea`'s checks and broadcasting each time.
+
+    Both load on first access (importing zerog must not load numba).
     """
     if name == "frame_kinematics":
         from ._rnea_kernels import _kin
 
         return _kin
+    if name == "rnea_batch_kernel":
+        from ._rnea_kernels import _rnea_batch
+
+        return _rnea_batch
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 

@@ -15,9 +15,10 @@ from __future__ import annotations
 import numpy as np
 
 from .. import compare
+from ..fields import describe
 from .sim import BUDGET_PARTS, RigResult
 
-__all__ = ["GROUND_TEST", "PAPER_MODEL", "summary", "csv_columns", "figures", "servo_rows", "noise_driven"]
+__all__ = ["GROUND_TEST", "PAPER_MODEL", "summary", "crosscheck", "csv_columns", "figures", "servo_rows", "noise_driven"]
 
 #: What "ground test" means in a rig run, and what the paper-model curve is (labels of the table, summary, figures).
 GROUND_TEST = "rig in the loop"
@@ -64,8 +65,36 @@ def noise_driven(rr: RigResult, part: np.ndarray, *, share: float = 0.002) -> np
     return out
 
 
-def summary(rr: RigResult) -> dict:
-    """summary.json sections of a rig run: ``ground_test``, ``paper_model``, ``ground_vs_orbit``, ``budget``, ``rig``.
+def crosscheck(rr: RigResult, mj: dict, *, engine: str = "mujoco") -> dict:
+    """The ``crosscheck`` section of a rig run: zerog's rig run against the same rig in MuJoCo.
+
+    Per joint the largest torque difference relative to max(peak |τ_MuJoCo|, the torque floor), per
+    cable the largest cable-angle difference (rad); each against its stated tolerance
+    (:data:`zerog.crosscheck.mujoco_rig.TOLERANCES`); ``passed`` is False beyond either (or for NaN).
+    """
+    from ..crosscheck.mujoco_rig import TOLERANCES
+
+    rel = compare.max_rel_diff(rr.tau, mj["tau"])
+    dang = np.max(np.abs(rr.cable_angle - mj["cable_angle"]), axis=0)
+    ok = bool(np.all(rel <= TOLERANCES["torque_rel"]) and np.all(dang <= TOLERANCES["cable_angle_rad"]))
+    return {
+        "engine": engine, "what": "the rig run (zerog.rig.simulate_rig) against the same rig in MuJoCo "
+                                  "(zerog.crosscheck.mujoco_rig.run_rig): same controller, sample instants and noise",
+        "max_torque_rel_diff": _lst(rel),
+        "relative_to": f"max(peak |tau_mujoco|, {compare.TORQUE_FLOOR:g} N·m) per joint",
+        "max_abs_error_Nm": _lst(compare.max_abs_diff(rr.tau, mj["tau"])),
+        "max_cable_angle_diff_rad": _lst(dang),
+        "max_tension_diff_N": _lst(np.max(np.abs(rr.tension - mj["tension"]), axis=0)),
+        "max_angle_diff_rad": _lst(np.max(np.abs(rr.q - mj["q"]), axis=0)),
+        "cables": [f"link {s.link + 1}" for s in rr.rig.suspensions],
+        "tolerance": dict(TOLERANCES),
+        "passed": ok,
+    }
+
+
+def summary(rr: RigResult, *, mujoco: dict | None = None, engine: str = "mujoco") -> dict:
+    """summary.json sections of a rig run: ``ground_test``, ``paper_model``, ``ground_vs_orbit``, ``budget``, ``rig``,
+    and with ``mujoco`` (a :func:`zerog.crosscheck.mujoco_rig.run_rig` result) ``crosscheck``.
 
     All per joint (1-based in every label); torques N·m (N for prismatic joints).
     """
@@ -77,10 +106,11 @@ def summary(rr: RigResult) -> dict:
     diff = b.difference
     rms_total = compare.rms(b.total)
     noisy = {p: noise_driven(rr, v).tolist() for p, v in {**b.parts, "total": b.total}.items()}
-    return {
+    extra = {} if mujoco is None else {"crosscheck": crosscheck(rr, mujoco, engine=engine)}
+    return extra | {
         "ground_test": {"is": GROUND_TEST, "what": _WHAT_TEST,
                         "peak_torque_Nm": _lst(compare.peak(rr.tau)), "rms_torque_Nm": _lst(compare.rms(rr.tau))},
-        "paper_model": {"is": PAPER_MODEL, "what": _WHAT_MODEL, "field_repr": repr(field),
+        "paper_model": {"is": PAPER_MODEL, "what": _WHAT_MODEL, "field": describe(field),
                         "unloading_error": (list(field.unloading_error) if isinstance(field.unloading_error, tuple)
                                             else field.unloading_error),
                         "suspended_links": [s + 1 for s in field.suspended],
@@ -125,22 +155,31 @@ def summary(rr: RigResult) -> dict:
     }
 
 
-def csv_columns(rr: RigResult) -> tuple[list[str], np.ndarray]:
+def csv_columns(rr: RigResult, mujoco: dict | None = None) -> tuple[list[str], np.ndarray]:
     """Every rig series, one row per sample, units in the names (link and joint numbers 1-based).
 
-    Per joint j: ``tau{j}_rig_{unit}`` (the ground test), ``tau{j}_paper_model_{unit}``,
+    Per joint j: ``q{j}_rig_{rad|m}`` (the motion the rig run made), ``tau{j}_rig_{unit}`` (the ground test), ``tau{j}_paper_model_{unit}``,
     ``budget{j}_{part}_{unit}`` for each part and ``budget{j}_total_{unit}`` (rig − orbit);
     per cable to link k: ``cable{k}_angle_deg``, ``cable{k}_tension_N``; per servo (``boom``,
     ``carriage{k}``): ``_pos``, ``_cmd``, ``_rate``, ``_acc`` in rad, rad/s, rad/s² (boom) or m, m/s, m/s².
+    With ``mujoco`` (the cross-check's run): ``tau{j}_rig_mujoco_{unit}`` and ``cable{k}_angle_mujoco_deg``.
     """
     n = rr.arm.n
     tu = ["Nm" if r else "N" for r in rr.arm.revolute]
     header: list[str] = []
     cols: list[np.ndarray] = []
+    qu = ["rad" if r else "m" for r in rr.arm.revolute]
+    header += [f"q{j + 1}_rig_{qu[j]}" for j in range(n)]  # the motion the rig run actually made
+    cols.append(rr.q)
     header += [f"tau{j + 1}_rig_{tu[j]}" for j in range(n)]
     cols.append(rr.tau)
     header += [f"tau{j + 1}_paper_model_{tu[j]}" for j in range(n)]
     cols.append(rr.tau_model)
+    if mujoco is not None:
+        header += [f"tau{j + 1}_rig_mujoco_{tu[j]}" for j in range(n)]
+        cols.append(mujoco["tau"])
+        header += [f"cable{s.link + 1}_angle_mujoco_deg" for s in rr.rig.suspensions]
+        cols.append(np.degrees(mujoco["cable_angle"]))
     for p in BUDGET_PARTS:
         header += [f"budget{j + 1}_{p}_{tu[j]}" for j in range(n)]
         cols.append(rr.budget.parts[p])
@@ -156,12 +195,19 @@ def csv_columns(rr: RigResult) -> tuple[list[str], np.ndarray]:
     return header, np.hstack(cols)
 
 
-def figures(rr: RigResult, *, names, revolute, plain_tau=None) -> list[tuple[str, object]]:
-    """The rig run's figures: (file name, matplotlib Figure) pairs."""
+def figures(rr: RigResult, *, names, revolute, plain_tau=None, mujoco: dict | None = None) -> list[tuple[str, object]]:
+    """The rig run's figures: (file name, matplotlib Figure) pairs; with ``mujoco``, ``jointN_crosscheck.png``."""
     from ..report import figures as F
 
     rev = revolute
-    out = [("ground_test_vs_orbit.png",
+    out = []
+    if mujoco is not None:
+        for j in range(rr.arm.n):
+            out.append((f"joint{j + 1}_crosscheck.png",
+                        F.crosscheck_figure(rr.t, rr.tau[:, j], mujoco["tau"][:, j], joint=j, name=names[j],
+                                            revolute=bool(rev[j]), field_label="rig in the loop",
+                                            ref_label="MuJoCo rig")))
+    out += [("ground_test_vs_orbit.png",
             F.ground_vs_orbit_figure(rr.t, rr.tau, rr.tau_orbit, names=names, revolute=rev,
                                    test_label=f"ground test ({GROUND_TEST})", model_tau=rr.tau_model,
                                    model_label=f"{PAPER_MODEL} (Rig.field)"))]

@@ -82,10 +82,13 @@ from ..kinematics import as_joint_array
 from .geometry import RigGeometry
 from .parts import Rig, RigError, Servo
 
-__all__ = ["RigResult", "Budget", "simulate_rig", "servo_acceleration", "BUDGET_PARTS"]
+__all__ = ["RigResult", "Budget", "simulate_rig", "servo_acceleration", "BUDGET_PARTS", "SPEED_LIMIT_TAU",
+           "measurement_schedule"]
 
 BUDGET_PARTS = ("residual_gravity", "added_inertia", "cable_angle", "friction", "remainder")
-_TAU_V = 1e-3  # s, how sharply a servo's speed limit engages
+#: s, how sharply a servo's speed limit engages: near ±v_max the acceleration relaxes ẋ to the limit with this time constant.
+SPEED_LIMIT_TAU = 1e-3
+_TAU_V = SPEED_LIMIT_TAU
 
 
 def servo_acceleration(servo: Servo, x, xd, cmd):
@@ -100,6 +103,30 @@ def servo_acceleration(servo: Servo, x, xd, cmd):
     if math.isfinite(servo.v_max):
         a = np.clip(a, (-servo.v_max - xd) / _TAU_V, (servo.v_max - xd) / _TAU_V)
     return a
+
+
+def measurement_schedule(rig: Rig, n: int, t0: float, t_end: float):
+    """The sampled measurement's instants and noise over [t0, t_end]: (instants (S,), noise (S, n) rad).
+
+    Samples at t0, t0 + 1/rate, … before t_end (an instant within 1e-12 s of t_end is dropped);
+    sample i reads the joint angles at instants[i] − latency (the start posture before t0), adds
+    noise[i] and commands the servos until the next sample. The noise is drawn from
+    ``numpy.random.default_rng(seed)``, one ``normal(0, noise_rad, n)`` per sample in order (zeros
+    when noise_rad = 0): any engine that runs the same experiment uses this schedule.
+    """
+    meas = rig.measurement
+    if meas.rate_hz is None:
+        raise RigError("measurement_schedule: the rig measures continuously (Measurement.rate_hz is None)")
+    dt = 1.0 / meas.rate_hz
+    edges = np.append(np.arange(t0, t_end, dt), t_end)
+    keep = np.diff(edges) > 1e-12
+    instants = edges[:-1][keep]
+    rng = np.random.default_rng(meas.seed)
+    noise = np.zeros((instants.size, n))
+    if meas.noise_rad:
+        for i in range(instants.size):
+            noise[i] = rng.normal(0.0, meas.noise_rad, n)
+    return instants, noise
 
 
 @dataclass(frozen=True, eq=False)
@@ -274,37 +301,29 @@ def simulate_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40
             raise RigError(f"the coupled rig simulation failed at t = {sol.t[-1]:.6g} s: {sol.message}")
         ys[:] = sol.y.T
     else:
-        rng = np.random.default_rng(meas.seed)
-        dt = 1.0 / meas.rate_hz
-        edges = np.arange(t[0], t[-1], dt)
-        edges = np.append(edges, t[-1])
-        history: list = []  # (ta, ya, tb, yb) of the last intervals
+        instants, noise = measurement_schedule(rig, n, t[0], t[-1])
+        edges = np.append(instants, t[-1])
+        history: list = []  # (ta, tb, dense solution) of the last intervals
 
         def q_at(tq):
-            """q at an earlier instant: cubic Hermite from (q, q̇) at the ends of its interval (error ~h⁴)."""
+            """q at an earlier instant, from the dense output of the interval that holds it (DOP853's 7th order)."""
             if tq <= t[0]:
                 return y0[:n]
-            for ta, ya, tb, yb in reversed(history):
+            for ta, tb, dense in reversed(history):
                 if ta <= tq <= tb:
-                    h = tb - ta
-                    s_ = (tq - ta) / h
-                    h00, h10 = 2 * s_**3 - 3 * s_**2 + 1, s_**3 - 2 * s_**2 + s_
-                    h01, h11 = -2 * s_**3 + 3 * s_**2, s_**3 - s_**2
-                    return h00 * ya[:n] + h10 * h * ya[n:2 * n] + h01 * yb[:n] + h11 * h * yb[n:2 * n]
-            return history[-1][3][:n]
+                    return dense(tq)[:n]
+            return history[-1][2](history[-1][1])[:n]
 
         y = y0
-        for i in range(edges.size - 1):
+        for i in range(instants.size):
             ta, tb = edges[i], edges[i + 1]
-            if tb - ta <= 1e-12:
-                continue
-            q_meas = q_at(ta - meas.latency_s) + (rng.normal(0.0, meas.noise_rad, n) if meas.noise_rad else 0.0)
+            q_meas = q_at(ta - meas.latency_s) + noise[i]
             cmd = model.geo.commands(q_meas)
-            sel = np.flatnonzero((t >= ta) & ((t < tb) | (i == edges.size - 2)))
-            y_start = y
+            last = i == instants.size - 1
+            sel = np.flatnonzero((t >= ta) & ((t < tb) | last))
             t_out = np.append(t[sel], tb) if sel.size == 0 or t[sel][-1] < tb else t[sel]
             sol = solve_ivp(rhs, (ta, tb), y, method="DOP853", t_eval=t_out, rtol=rtol, atol=atol, args=(cmd,),
-                            first_step=tb - ta)
+                            first_step=tb - ta, dense_output=True)
             if not sol.success:
                 raise RigError(f"the coupled rig simulation failed at t = {sol.t[-1]:.6g} s: {sol.message}")
             if sel.size:
@@ -312,7 +331,7 @@ def simulate_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40
                 for k in sel:
                     cmds[k] = cmd
             y = sol.y[:, -1].copy()
-            history.append((ta, y_start, tb, y))
+            history.append((ta, tb, sol.sol))
             if len(history) > 64:
                 history.pop(0)
 

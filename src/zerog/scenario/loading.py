@@ -324,7 +324,12 @@ def preflight(sc: Scenario, *, crosscheck: bool | None = None) -> None:
     from ..crosscheck import mujoco as zm
 
     try:
-        zm.build(sc.arm, sc.field)
+        if getattr(sc, "rig", None) is not None:  # MuJoCo checks the rig run: can it model this rig?
+            from ..crosscheck import mujoco_rig as zmr
+
+            zmr.check_rig(sc.arm, sc.rig)
+        else:
+            zm.build(sc.arm, sc.field)
     except ZerogError as e:
         r = _Reader(sc.source, sc.lines)
         given = "run" in sc.lines and "run.crosscheck" in sc.lines
