@@ -45,7 +45,7 @@ def test_cli_rig_size_names_the_unloaded_link(tmp_path):
     head, rest = src.split("[[rig.suspension]]\nlink = 99", 1)
     rest = rest.split("[[rig.suspension]]", 1)[1]
     path = tmp_path / "one-cable.toml"
-    path.write_text(head + "[[rig.suspension]]" + rest)
+    path.write_text((head + "[[rig.suspension]]" + rest).replace("suspended_links = [2, 3]", "suspended_links = [3]"))
     proc = subprocess.run([sys.executable, "-m", "zerog.cli", "rig", "size", str(path), "--max-cable-angle-deg", "0.1"],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
