@@ -867,3 +867,177 @@ def test_the_structure_is_bounded_before_parsing():
           + "x = [" + ", ".join(["1.5"] * 1000) + "]\nm = '''\n" + "a.b." * 100 + "\n'''\n")
     with pytest.raises(ScenarioError, match=r"^k.toml:2: t: unknown key"):
         loads_text(ok, file="k.toml")
+
+
+# ---------------------------------------------------------------------------
+# NaN, inf and negative numbers: refused on every physical key, except where reviewed as legal
+# ---------------------------------------------------------------------------
+
+#: More seeds, so that every numeric key the schema declares appears in some seed (checked below).
+FUZZ_SEEDS = {
+    "rig-beams": """
+[arm]
+catalogue = "paper"
+[field]
+type = "offload"
+[trajectory]
+type = "uniform-acceleration"
+q0 = [-0.8, 0.7, -1.7]
+qd0 = [0.01, 0.0, -0.01]
+qdd = [0.008, -0.008, 0.017]
+duration = 2.0
+samples = 21
+[run]
+crosscheck = false
+[rig]
+boom_height = 3.0
+[rig.rotation]
+v_max = 0.5
+a_max = 1.0
+[rig.measurement]
+rate_hz = 50.0
+noise_rad = 1e-5
+[[rig.suspension]]
+link = 2
+unloader = "balance-beam"
+counterweight = 5.0
+cable_arm = 0.5
+weight_arm = 0.3
+beam_inertia = 0.1
+point = [-0.5, 0.0, 0.0]
+[[rig.suspension]]
+link = 3
+unloader = "constant-force"
+force = 19.5
+lateral_offset = 0.01
+""",
+    "links-trapezoidal": """
+[arm]
+[[arm.links]]
+a = 0.4
+d = 0.1
+theta_deg = 10.0
+mass = 2.0
+com = [-0.2, 0.0, 0.0]
+[[arm.links]]
+a = 0.3
+mass = 1.0
+com = [-0.15, 0.0, 0.0]
+[field]
+type = "ground"
+[trajectory]
+type = "trapezoidal"
+q0 = [0.0, 0.1]
+q1 = [0.5, -0.4]
+v_max = [0.5, 0.8]
+a_max_deg_s2 = [60.0, 90.0]
+samples = 51
+[run]
+crosscheck = false
+""",
+    "quintic-rad": """
+[arm]
+catalogue = "paper"
+[field]
+type = "orbit"
+[trajectory]
+type = "quintic"
+times = [0.0, 1.0, 2.5]
+waypoints = [[0.0, 0.2, -0.5], [0.3, 0.4, -0.2], [0.5, 0.1, 0.3]]
+samples = 51
+""",
+    "uniform-deg": """
+[arm]
+catalogue = "paper"
+[field]
+type = "orbit"
+[trajectory]
+type = "uniform-acceleration"
+q0_deg = [0.0, 10.0, -20.0]
+qd0_deg_s = [1.0, -1.0, 2.0]
+qdd_deg_s2 = [0.5, -0.5, 1.0]
+duration = 2.0
+samples = 21
+""",
+}
+
+#: Reviewed: the keys (generic form, list elements as []) where a negative number is a legal value.
+#: Signed quantities only: D-H lengths, offsets and angles, centres of mass and suspension points,
+#: lower joint limits, unloading errors (δ < 0 under-unloads), postures, rates, accelerations and times.
+NEGATIVE_IS_LEGAL = frozenset({
+    "arm.parameters.d3",
+    "arm.links[].a", "arm.links[].d", "arm.links[].alpha", "arm.links[].alpha_deg", "arm.links[].theta",
+    "arm.links[].theta_deg", "arm.links[].com[]", "arm.links[].limits[]", "arm.links[].limits_deg[]",
+    "field.unloading_error", "rig.suspension[].unloading_error",
+    "rig.suspension[].point[]", "rig.suspension[].lateral_offset",
+    "trajectory.q0[]", "trajectory.q0_deg[]", "trajectory.q1[]", "trajectory.q1_deg[]",
+    "trajectory.qd0[]", "trajectory.qd0_deg_s[]", "trajectory.qdd[]", "trajectory.qdd_deg_s2[]",
+    "trajectory.times[]", "trajectory.waypoints[][]", "trajectory.waypoints_deg[][]",
+})
+#: Reviewed: the keys where NaN or ±inf is a legal value. None: an unbounded joint leaves its limits out.
+NONFINITE_IS_LEGAL = frozenset()
+
+ALL_SEEDS = SEED_DATA | {name: tomllib.loads(text) for name, text in FUZZ_SEEDS.items()}
+
+
+def _generic(path) -> str:
+    """('arm', 'links', 1, 'com', 0) -> 'arm.links[].com[]'."""
+    s = ""
+    for k in path:
+        s = s + "[]" if isinstance(k, int) else (f"{s}.{k}" if s else k)
+    return s
+
+
+def _numeric_leaves():
+    for name, data in ALL_SEEDS.items():
+        for path in _paths(data):
+            v = _get(data, path)
+            if isinstance(v, (int, float)) and not isinstance(v, bool):
+                yield name, data, path, v
+
+
+def _declared_numeric_keys() -> set[str]:
+    from zerog.scenario import schema
+
+    keys = set()
+    for table, models in schema.tables().items():
+        for variant, model in models.items():
+            for field_name in model.model_fields:
+                key = f"{table}.{field_name}" if table else field_name
+                sp = schema.spec(key, variant)
+                if sp.type in ("number", "integer") or (sp.type in ("list", "text or list") and sp.item is not None):
+                    keys.add(key)
+    return keys
+
+
+def test_the_seeds_cover_every_numeric_key_and_the_reviewed_lists_are_current():
+    """Every numeric key the schema declares has a value in some seed (so the test below mutates it), and
+    every key of the reviewed lists exists there too (no stale entry)."""
+    seen = {_generic(path) for _, _, path, _ in _numeric_leaves()}
+    declared_form = {re.sub(r"(\[\])+$", "", k) for k in seen}  # 'arm.links[].com[]' -> 'arm.links[].com'
+    assert _declared_numeric_keys() <= declared_form, sorted(_declared_numeric_keys() - declared_form)
+    assert NEGATIVE_IS_LEGAL <= seen, sorted(NEGATIVE_IS_LEGAL - seen)
+    assert NONFINITE_IS_LEGAL <= seen
+    for name, text in FUZZ_SEEDS.items():
+        assert describe(loads_text(text, file=f"{name}.toml"))
+
+
+def test_nan_inf_and_negative_numbers_are_refused_naming_the_key():
+    """Each numeric value of every seed replaced, one at a time, by NaN, +inf, −inf and a negative number
+    (−|x|, or −1 for 0): unless the key is on a reviewed list above, the scenario must be refused with a
+    documented error naming that key — a removed validator fails here instead of loading silently."""
+    count = 0
+    for name, data, path, v in _numeric_leaves():
+        key = _generic(path)
+        for op, new in (("nan", math.nan), ("inf", math.inf), ("-inf", -math.inf), ("negative", -abs(v) or -1.0)):
+            mutant = copy.deepcopy(data)
+            _get(mutant, path[:-1])[path[-1]] = new
+            legal = key in (NEGATIVE_IS_LEGAL if op == "negative" else NONFINITE_IS_LEGAL)
+            if legal:
+                _check_mutant(name, mutant, [_dotted(path)])  # loads, or a documented error naming the key
+                continue
+            with pytest.raises(DOCUMENTED) as info:
+                loads_text(dump_toml(mutant), file=f"{name}.toml")
+            assert names_the_key(info.value, [_dotted(path)]), (name, key, op, str(info.value))
+            count += 1
+    assert count > 450
