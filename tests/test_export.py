@@ -309,6 +309,17 @@ def test_urdf_as_yourdfpy_reads_it_gives_the_torques(name, rng):
     _close(ours, _mj_inverse(m, q, 0 * q, qdd), rel=1e-8)
 
 
+def test_urdf_of_published_data_that_mujoco_refuses_says_so():
+    """The as-published PUMA 560 (link 1 massless with inertia, link 3 breaking the triangle inequality)."""
+    urdf = to_urdf(zerog.puma560())
+    comment = ET.fromstring(urdf, parser=ET.XMLParser(target=ET.TreeBuilder(insert_comments=True)))[1].text
+    assert "link 1 (massless-inertia, triangle); link 3 (triangle)" in comment and "balanceinertia" in comment
+    with pytest.raises(ValueError, match="inertia"):
+        mujoco.MjModel.from_xml_string(urdf)
+    assert yourdfpy.URDF.load(io.StringIO(urdf)).validate()  # still a valid URDF
+    assert "waived" not in to_urdf(zerog.puma560(as_published=False))
+
+
 def test_urdf_in_yourdfpy(rng):
     """An independent URDF reader: valid, the same tool pose as zerog.fk, the D-H frames, limits and inertials."""
     for name in MAIN + ["puma560-mdh-consistent", "prismatic-modified"]:

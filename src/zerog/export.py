@@ -381,6 +381,13 @@ def to_urdf(
         + (f". Joint limit effort and velocity: {_source_text(arm, effort_src)}." if effort_src == velocity_src else
            f". Joint limit effort: {_source_text(arm, effort_src)}; velocity: {_source_text(arm, velocity_src)}.")
     )))
+    waived = [f"link {k + 1} ({', '.join(sorted(lk.waive))})" for k, lk in enumerate(arm.links) if lk.waive]
+    if waived:
+        robot.append(ET.Comment(_comment_text(
+            "published inertias kept as they are, with physical checks waived: " + "; ".join(waived) + ". MuJoCo "
+            "refuses an inertia that breaks the triangle inequality: its compiler option balanceinertia=\"true\" "
+            "loads it with the inertia adjusted to obey it (torques then differ from zerog's); or export a "
+            "physically consistent variant of the arm.")))
     if mujoco:
         ext = ET.SubElement(robot, "mujoco")
         ET.SubElement(ext, "compiler", fusestatic="false",
