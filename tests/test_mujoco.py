@@ -123,6 +123,21 @@ def test_unloading_forces_are_the_papers_by_hand():
     assert zm.unloading_forces(arm, Ground()) == [] and zm.unloading_forces(arm, Orbit()) == []
 
 
+def test_one_delta_per_link_and_what_has_no_rigid_body_twin(rng):
+    """A field with one δ per link (as a rig's beams give): F2 = 0.98·(3 + 2)·9.81 = 48.069 N,
+    F3 = 1.03·(2 + 1)·9.81 = 30.3129 N by hand, and MuJoCo with them agrees with the model to 1e-10 of the
+    peak. A balance beam's reflected mass (inertia along the cable only) has no rigid-body twin: refused."""
+    arm = zerog.paper_arm()
+    field = Offload(added_mass=(0.0, 2.0, 1.0), unloading_error=(0.0, -0.02, 0.03), suspended=(1, 2))
+    assert [F for *_, F in zm.unloading_forces(arm, field)] == pytest.approx([48.069, 30.3129], rel=1e-12)
+    q, qd, qdd = rng.uniform(-1.5, 1.5, (3, 100, 3))
+    ref = zm.inverse(zm.build(arm, field), q, qd, qdd)
+    assert np.max(np.abs(zerog.inverse_dynamics(arm, field, q, qd, qdd) - ref)) < 1e-10 * np.max(np.abs(ref))
+    beams = Offload(added_mass=(0.0, 0.1, 0.1), unloading_error=-0.005, suspended=(1, 2), reflected_mass=(0.0, 3.0, 2.0))
+    with pytest.raises(zm.CrosscheckError, match="no rigid-body"):
+        zm.build(arm, beams)
+
+
 def _wrong_loads(monkeypatch, fault):
     """Replace zerog.fields.loads wherever the package holds it by one with a deliberate error in the lift."""
     import sys
