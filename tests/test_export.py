@@ -21,6 +21,7 @@ import pytest
 
 import yourdfpy
 import zerog
+from helpers import mj_inverse as _mj_inverse
 from helpers import paper_printed_torques, random_q
 from zerog import Ground, Link, Offload, Orbit
 from zerog.crosscheck import mujoco as zm
@@ -93,16 +94,6 @@ def _load_urdf(arm, **kw):
     m = mujoco.MjModel.from_xml_string(urdf)
     m.opt.gravity[:] = (0.0, 0.0, -9.81)
     return urdf, m
-
-
-def _mj_inverse(m, q, qd, qdd):
-    d = mujoco.MjData(m)
-    out = np.empty_like(q)
-    for i in range(q.shape[0]):
-        d.qpos[:], d.qvel[:], d.qacc[:] = q[i], qd[i], qdd[i]
-        mujoco.mj_inverse(m, d)
-        out[i] = d.qfrc_inverse
-    return out
 
 
 def _states(arm, rng, k=100):
