@@ -131,8 +131,9 @@ def unloading_forces(arm: Arm, field: Field) -> list[tuple[int, tuple[float, flo
     Returns one ``(k, point, M_k, F_k)`` per suspended link k (0-based): the
     suspension point in link frame k (m; the link's centre of mass unless the
     field gives one), the device's added mass M_k (kg) and the cable's upward
-    force F_k = (1 + δ)·(m_k + M_k)·g (N), m_k the link's own mass. Written
-    out from the paper's definition of the compound field, independently of
+    force F_k = (1 + δ_k)·(m_k + M_k)·g (N), m_k the link's own mass, δ_k the
+    field's δ (one for every link, or the link's own where the field gives one
+    per link). Written out from the paper's definition of the compound field, independently of
     :func:`zerog.fields.loads`. Empty for :class:`~zerog.Orbit` and
     :class:`~zerog.Ground`.
     """
@@ -158,9 +159,9 @@ def build(arm: Arm, field: Field, *, timestep: float = 1e-3) -> MujocoArm:
     Raises
     ------
     CrosscheckError
-        For an inertia MuJoCo refuses, or the 'vertical' added-mass model (a
-        vertical-only inertia has no rigid-body equivalent in MuJoCo; the rig
-        model cross-checks it).
+        For an inertia MuJoCo refuses, the 'vertical' added-mass model or a
+        balance beam's reflected mass (a vertical-only inertia has no rigid-body
+        equivalent in MuJoCo; the rig model cross-checks it).
     """
     import mujoco
 
