@@ -101,13 +101,19 @@ viscous and Coulomb friction, a moved and turned base: Δτ/peak ≤ 3.0e-7,
 
 *The shipped paper-rig* (20 s, 2001 samples, ``zerog run paper-rig``):
 Δτ/peak (1.0e-7, 3.2e-6, 1.6e-6), Δ cable angle (5.8e-10, 1.0e-9) rad, ΔT
-5.5e-6 N, Δq 1.9e-11 rad (MuJoCo 4.0.1). The torque difference grows with the
-motion's speed (3.9e-7 at 8 s, with or without the measurement noise) and
-comes from the beams' soft cable constraints: it does not move with 10× the
-drive inertia or half the RK4 step, and scales as tc^1.2 (tc 1 ms with a
-0.25 ms step: 1.4e-6 at twice the run time). So the 1e-6 target holds for the
-cable angles (:data:`TOLERANCES`: 1e-6 rad) but not for the torques late in
-the run; their stated tolerance is 1e-5 of peak.
+5.5e-6 N, Δq 1.9e-11 rad (MuJoCo 4.0.1). The joint-2 torque difference grows
+as the motion speeds up: 8.5e-8 at 2 s, 2.9e-7 at 8 s, 9.7e-7 at 14 s, 3.2e-6
+at 20 s (about t² late in the run, like the velocities squared), with or
+without the measurement noise. It comes from the beams' soft cable
+constraints: it does not move with 10× the drive inertia, half the RK4 step or
+zerog's rtol 1e-12, and grows with the constraint's time constant (tc 4 ms:
+2.7× at 4 s; tc 1 ms with a 0.25 ms step: 1.4e-6 at 20 s, at twice the run
+time). A likely mechanism, not proven: MuJoCo's constraint acceleration is
+J·q̈ without J̇·q̇, so the cable's velocity-product term (|L̇⊥|²/L, growing
+with the speed squared) is held only through the soft constraint's spring.
+So the 1e-6 target holds for the cable angles (:data:`TOLERANCES`: 1e-6 rad)
+but not for the torques late in the run; their stated tolerance is 1e-5 of
+peak, 3× the measurement.
 
 *Near-ideal rig*: 50 Hz, ζ = 0.7 servos, ConstantForce (1 + δ)(m + hook)·g
 with hooks of 0.2·m; angles ≤ 7.6e-5 rad. Measured: Δangle 1.9e-11 rad,
