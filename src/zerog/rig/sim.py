@@ -71,7 +71,7 @@ the unloader tension, friction, tracking), and those differences add up to
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
