@@ -10,13 +10,13 @@ from zerog import Arm, ArmError, Link, arm_from_rows
 
 
 def test_nan_length_is_named():
-    with pytest.raises(ArmError, match=r"link \('elbow'\): a = nan; expected a finite number in m") as info:
+    with pytest.raises(ArmError, match=r"link \('elbow'\): a = nan m; expected a finite number in m") as info:
         Link(a=float("nan"), name="elbow")
     assert info.value.field == "a" and info.value.name == "elbow"
 
 
 def test_negative_mass():
-    with pytest.raises(ArmError, match=r"link \('forearm'\): mass = -1.0 kg; expected a mass ≥ 0 in kg"):
+    with pytest.raises(ArmError, match=r"link \('forearm'\): mass = -1.0 kg; expected a finite number ≥ 0 kg"):
         Link(mass=-1.0, name="forearm")
 
 
@@ -72,10 +72,10 @@ def test_unknown_waiver():
 
 def test_rows_report_index_and_name():
     rows = [{"a": 1.0}, {"a": 1.0, "mass": -2.0, "name": "forearm"}]
-    with pytest.raises(ArmError, match=r"^link 1 \('forearm'\): mass = -2.0 kg") as info:
+    with pytest.raises(ArmError, match=r"^link 2 \('forearm'\): mass = -2.0 kg; expected a finite number ≥ 0 kg$") as info:
         arm_from_rows(rows)
-    assert info.value.link == 1
-    with pytest.raises(ArmError, match=r"^link 0: "):
+    assert info.value.link == 1  # the attribute is the 0-based index; the message numbers links from 1
+    with pytest.raises(ArmError, match=r"^link 1: "):
         arm_from_rows([{"a": 1.0, "lenght": 2.0}])
 
 

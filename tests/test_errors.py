@@ -112,7 +112,7 @@ def test_gains_checked_when_the_controller_is_built():
     hold = zerog.UniformAcceleration(Z3, Z3, duration=1.0)
     with pytest.raises(zerog.SimulationError, match=r"PD kp = -1.0; expected finite gains ≥ 0"):
         PD(hold, kp=-1.0, kd=1.0)
-    with pytest.raises(zerog.SimulationError, match="holds NaN or inf"):
+    with pytest.raises(zerog.SimulationError, match=r"^PD kd = nan; expected finite gains ≥ 0"):
         PD(hold, kp=1.0, kd=math.nan)
     ctrl = PD(hold, kp=[1.0, 2.0], kd=1.0)
     with pytest.raises(zerog.ShapeError, match="PD kp has 2 values; expected a scalar or 3"):
@@ -164,3 +164,72 @@ def test_singular_joint_on_hand_built_matrices():
     # joint 2 adds nothing that joint 1 does not carry: rows 1 and 2 equal, LDLᵀ pivot d2 = 1 − 1·1 = 0
     s = singular_joint(np.array([[[4.0, 0, 0], [0, 1, 0], [0, 0, 1]], [[1.0, 1.0, 0], [1.0, 1.0, 0], [0, 0, 2.0]]]))
     assert (s.sample, s.joint, s.pivot) == ((1,), 1, 0.0)
+
+
+# ---------------------------------------------------------------------------
+# one validation module, one message style: WHAT = VALUE UNIT; expected ...
+# ---------------------------------------------------------------------------
+
+ONE_STYLE = [
+    (lambda: zerog.Link(mass=-1.0, name="forearm"), zerog.ArmError,
+     "link ('forearm'): mass = -1.0 kg; expected a finite number ≥ 0 kg"),
+    (lambda: zerog.Link(viscous=math.inf), zerog.ArmError,
+     "link (unnamed): viscous = inf N·m·s/rad; expected a finite number ≥ 0 N·m·s/rad"),
+    (lambda: zerog.Offload(added_mass=(0.0, -2.0, 0.0)), zerog.FieldError,
+     "Offload added_mass of link 2 = -2.0 kg; expected a finite number ≥ 0 kg"),
+    (lambda: zerog.Ground(g="9.81"), zerog.FieldError,
+     "Ground g = '9.81' is not a number; expected a finite number ≥ 0 m/s²"),
+    (lambda: zerog.MinimumJerk([0.0], [1.0], duration=-2.0), zerog.TrajectoryError,
+     "MinimumJerk duration = -2.0 s; expected a finite number > 0 s"),
+    (lambda: __import__("zerog.rig", fromlist=["Servo"]).Servo(damping=-1.0), zerog.RigError,
+     "Servo damping ζ = -1.0; expected a finite number > 0"),
+    (lambda: __import__("zerog.rig", fromlist=["Servo"]).Servo(v_max=math.nan), zerog.RigError,
+     "Servo v_max = nan; expected a number > 0 (inf for none)"),
+    (lambda: PD(None, kp=-1.0, kd=1.0), zerog.SimulationError,
+     "PD kp = -1.0; expected finite gains ≥ 0 (scalar or one per joint)"),
+]
+
+
+@pytest.mark.parametrize("make, cls, message", ONE_STYLE, ids=[m[:30] for _, _, m in ONE_STYLE])
+def test_one_message_style_across_modules(make, cls, message):
+    with pytest.raises(cls) as info:
+        make()
+    assert str(info.value) == message
+
+
+# ---------------------------------------------------------------------------
+# gravity is the field's own, never a default behind the user's back
+# ---------------------------------------------------------------------------
+
+G_SCENARIO = """\
+name = "g"
+[arm]
+catalogue = "paper"
+[field]
+{field}
+[trajectory]
+type = "uniform-acceleration"
+q0_deg = [0.0, 30.0, -60.0]
+qdd_deg_s2 = [0.5, -0.5, 1.0]
+duration = 1.0
+samples = 11
+[run]
+crosscheck = false
+"""
+
+
+def test_the_ground_comparison_keeps_the_fields_own_g_and_orbit_says_standard_gravity():
+    """Ground g = 0 used to become 9.81 in the 1 g comparison (``getattr(field, 'g', 9.81) or 9.81``)."""
+    from zerog import job
+    from zerog.scenario import loads_text
+
+    sc = loads_text(G_SCENARIO.format(field='type = "ground"\ng = 0.0'))
+    jr = job.compute(sc, forward_check=False)
+    assert jr.compare["ground"].field.g == 0.0
+    # in zero g the "1 g" comparison is the orbit one: same torques (hand: G(q) = 0 when g = 0)
+    assert np.allclose(jr.compare["ground"].tau, jr.compare["orbit"].tau, rtol=0, atol=1e-12)
+    assert job.summary(jr)["ground"]["g_m_s2"] == 0.0
+    sc = loads_text(G_SCENARIO.format(field='type = "orbit"'))
+    jr = job.compute(sc, forward_check=False)
+    assert jr.compare["ground"].field.g == zerog.fields.G_STANDARD
+    assert job.summary(jr)["ground"]["g_m_s2"] == 9.81

@@ -38,6 +38,7 @@ from typing import Iterable, Literal, Sequence
 import numpy as np
 
 from .errors import ArmError
+from .validate import number
 
 __all__ = ["Link", "Arm", "WAIVABLE_CHECKS", "friction_torque", "COULOMB_SMOOTHING"]
 
@@ -54,18 +55,13 @@ _IDENTITY = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0), (
 
 
 def _who(name: str, index: int | None) -> str:
-    label = f"link {index}" if index is not None else "link"
+    label = f"link {index + 1}" if index is not None else "link"
     return f"{label} ({name!r})" if name else (label if index is not None else "link (unnamed)")
 
 
-def _finite(value, *, who: str, fname: str, what: str = "a finite number") -> float:
-    """Coerce one number, or raise an ArmError naming the link and field."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ArmError(f"{who}: {fname} = {value!r} is not a number; expected {what}", field=fname)
-    x = float(value)
-    if not math.isfinite(x):
-        raise ArmError(f"{who}: {fname} = {x!r}; expected {what}", field=fname)
-    return x
+def _finite(value, *, who: str, fname: str, unit: str = "", lo=None) -> float:
+    """One number (≥ lo, if given), or an ArmError naming the link and field (:func:`zerog.validate.number`)."""
+    return number(value, f"{who}: {fname}", error=ArmError, unit=unit, lo=lo, field=fname)
 
 
 def _inertia_matrix(value, *, who: str) -> np.ndarray:
@@ -185,17 +181,14 @@ def _check_link_fields(link: Link, index: int | None) -> None:
 
     for fname in ("a", "alpha", "d", "theta"):
         unit = "m" if fname in ("a", "d") else "rad"
-        setf(fname, _finite(getattr(link, fname), who=who, fname=fname, what=f"a finite number in {unit}"))
+        setf(fname, _finite(getattr(link, fname), who=who, fname=fname, unit=unit))
 
     if link.joint not in ("revolute", "prismatic"):
         raise ArmError(
             f"{who}: joint = {link.joint!r}; expected 'revolute' or 'prismatic'", link=index, name=name, field="joint"
         )
 
-    mass = _finite(link.mass, who=who, fname="mass", what="a finite mass ≥ 0 in kg")
-    if mass < 0:
-        raise ArmError(f"{who}: mass = {mass!r} kg; expected a mass ≥ 0 in kg", link=index, name=name, field="mass")
-    setf("mass", mass)
+    setf("mass", mass := _finite(link.mass, who=who, fname="mass", unit="kg", lo=0))
 
     try:
         com = tuple(float(c) for c in link.com)
@@ -255,9 +248,8 @@ def _check_link_fields(link: Link, index: int | None) -> None:
     except (TypeError, ValueError):
         raise ArmError(f"{who}: limits = {link.limits!r}; expected a pair (lo, hi)", link=index, name=name, field="limits") from None
     unit = "rad" if link.joint == "revolute" else "m"
-    lo_f, hi_f = (
-        _real_or_inf(v, who=who, what=f"a number in {unit} or ±inf") for v in (lo, hi)
-    )
+    lo_f, hi_f = (number(v, f"{who}: limits[{k}]", error=ArmError, unit=unit, allow_inf=True, field="limits",
+                         expected=f"a number in {unit} or ±inf") for k, v in ((1, lo), (2, hi)))
     if not lo_f < hi_f:
         raise ArmError(
             f"{who}: limits = ({lo_f!r}, {hi_f!r}) {unit}; expected lo < hi",
@@ -265,19 +257,7 @@ def _check_link_fields(link: Link, index: int | None) -> None:
         )
     setf("limits", (lo_f, hi_f))
     for fname, unit in (("viscous", "N·m·s/rad"), ("coulomb", "N·m")):
-        x = _finite(getattr(link, fname), who=who, fname=fname, what=f"a finite number ≥ 0 in {unit}")
-        if x < 0:
-            raise ArmError(f"{who}: {fname} = {x!r} {unit}; expected friction ≥ 0", link=index, name=name, field=fname)
-        setf(fname, x)
-
-
-def _real_or_inf(value, *, who: str, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ArmError(f"{who}: limits holds {value!r}; expected {what}", field="limits")
-    x = float(value)
-    if math.isnan(x):
-        raise ArmError(f"{who}: limits holds NaN; expected {what}", field="limits")
-    return x
+        setf(fname, _finite(getattr(link, fname), who=who, fname=fname, unit=unit, lo=0))
 
 
 def _as_transform(value, *, what: str) -> tuple[tuple[float, ...], ...]:
@@ -430,7 +410,8 @@ def arm_from_rows(
     """Build an arm from one mapping of :class:`Link` fields per link.
 
     Unlike ``Arm([Link(**r) for r in rows])``, an invalid row is reported with
-    its 0-based index as well as its name.
+    its number (1-based, as in every message; ``err.link`` is the 0-based index)
+    as well as its name.
 
     >>> arm_from_rows([{"a": 1.0}, {"a": 0.5, "name": "forearm"}]).n
     2

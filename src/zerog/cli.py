@@ -538,7 +538,7 @@ def size(
     Works from the scenario's trajectory; with no \\[rig] in the scenario, the
     paper's rig (links 2..n on balance beams) on its arm is assumed.
     """
-    from .errors import ZerogError
+    from .errors import ScenarioError, ZerogError
 
     try:
         from .rig import Rig
@@ -547,7 +547,12 @@ def size(
 
         sc = load(scenario)
         rig = getattr(sc, "rig", None) or Rig.paper(sc.arm)
-        s = size_rig(sc.arm, rig, sc.trajectory, sc.t, max_cable_angle_deg=max_cable_angle_deg, g=sc.field.g,
+        g = sc.field.g  # the scenario's own gravity, never a default
+        if not g > 0:
+            raise ScenarioError(f"{sc.source}: the scenario's field has g = {g:g} m/s² ({type(sc.field).__name__}); a "
+                                "gravity-offload rig is sized against gravity: expected a scenario with a ground or "
+                                "offload field and g > 0", file=str(sc.source))
+        s = size_rig(sc.arm, rig, sc.trajectory, sc.t, max_cable_angle_deg=max_cable_angle_deg, g=g,
                      torque_fraction=torque_fraction)
     except ZerogError as err:
         _fail(err, debug)

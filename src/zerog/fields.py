@@ -44,29 +44,16 @@ import numpy as np
 
 from .arm import Arm
 from .errors import FieldError
+from .validate import number
 
-__all__ = ["Orbit", "Ground", "Offload", "Field", "Loads", "loads", "FieldError", "G_STANDARD", "describe"]
+__all__ = ["Orbit", "Ground", "Offload", "Field", "Loads", "loads", "FieldError", "G_STANDARD", "describe", "ground_g"]
 
 #: Standard gravity used when none is given, m/s² (DESIGN.md: g = 9.81 unless set).
 G_STANDARD = 9.81
 
 
 def _number(value, what: str, unit: str = "", *, lo: float | None = None, lo_open: bool = False, hi: float | None = None, hi_open: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise FieldError(f"{what} = {value!r} is not a number; expected a number{(' in ' + unit) if unit else ''}")
-    x = float(value)
-    bad = not math.isfinite(x)
-    if lo is not None:
-        bad |= x <= lo if lo_open else x < lo
-    if hi is not None:
-        bad |= x >= hi if hi_open else x > hi
-    if bad:
-        lo_s = "" if lo is None else (f"> {lo:g}" if lo_open else f"≥ {lo:g}")
-        hi_s = "" if hi is None else (f"< {hi:g}" if hi_open else f"≤ {hi:g}")
-        rng = " and ".join(s for s in (lo_s, hi_s) if s)
-        u = f" {unit}" if unit else ""
-        raise FieldError(f"{what} = {x!r}{u}; expected a finite number{(' ' + rng) if rng else ''}{u}")
-    return x
+    return number(value, what, error=FieldError, unit=unit, lo=lo, lo_open=lo_open, hi=hi, hi_open=hi_open)
 
 
 @dataclass(frozen=True)
@@ -242,6 +229,20 @@ def describe(field: Field) -> dict:
     if field.points is not None:
         out["points_m"] = [None if p is None else list(p) for p in field.points]
     return out
+
+
+def ground_g(field: Field) -> float:
+    """g (m/s²) of the plain-1-g comparison beside a run in ``field``.
+
+    The field's own g where it has one (:class:`Ground`, :class:`Offload`;
+    0 is a valid g there and is kept); an :class:`Orbit` has no gravity of its
+    own to compare with, so the comparison is at standard gravity
+    :data:`G_STANDARD`, said so in the run's outputs.
+
+    >>> ground_g(Ground(g=1.62)), ground_g(Orbit())
+    (1.62, 9.81)
+    """
+    return G_STANDARD if isinstance(field, Orbit) else field.g
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from . import compare
-from .fields import Ground, Offload, Orbit, describe
+from .fields import Ground, Offload, Orbit, describe, ground_g
 from .scenario import Scenario
 from .simulate import Feedforward, Result, forward, inverse
 
@@ -49,7 +49,7 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
     timings["model"] = time.perf_counter() - t0
     comps = {}
     for key in sc.compare:
-        fld = Orbit() if key == "orbit" else Ground(getattr(sc.field, "g", 9.81) or 9.81)
+        fld = Orbit() if key == "orbit" else Ground(ground_g(sc.field))
         if FIELD_KEYS[type(sc.field)] == key and sc.field == fld:
             comps[key] = test
         else:
@@ -137,7 +137,8 @@ def summary(jr: JobResult) -> dict:
         out["model_forward"] = {"max_angle_error_rad": _lst(np.max(np.abs(jr.forward_model.q - test.q), axis=0))}
     fields = {key: test, **jr.compare}
     for k, res in fields.items():
-        out[k] = {"peak_torque_Nm": _lst(compare.peak(res.tau)), "rms_torque_Nm": _lst(compare.rms(res.tau))}
+        out[k] = {"peak_torque_Nm": _lst(compare.peak(res.tau)), "rms_torque_Nm": _lst(compare.rms(res.tau)),
+                  "g_m_s2": float(res.field.g)}
     out[key]["parts_peak_Nm"] = {p: _lst(compare.peak(getattr(test.parts, p))) for p in ("inertial", "coriolis", "gravity", "external")}
     if "orbit" in fields:
         out["ground_vs_orbit"] = {"test_field": key,

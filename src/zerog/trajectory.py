@@ -51,6 +51,7 @@ from numpy.typing import ArrayLike
 
 from .arm import Arm
 from .errors import JointLimitError, TrajectoryError
+from .validate import bounded, is_number, number, numbers, show
 
 __all__ = ["Trajectory", "UniformAcceleration", "Trapezoidal", "Cubic", "Quintic", "MinimumJerk"]
 
@@ -67,47 +68,18 @@ CROSSING_TOL = 1e-9
 # ---------------------------------------------------------------------------
 
 
-def _fmt(arr: np.ndarray) -> str:
-    """A short human form of a number or small array: 2, (0, 2, 1), ((0, 1), (2, 3))."""
-    a = np.asarray(arr)
-    if a.ndim == 0:
-        return f"{float(a):g}"
-    if a.size > 24:
-        return f"an array of shape {a.shape}"
-    if a.ndim == 1:
-        inner = ", ".join(f"{float(x):g}" for x in a)
-        return f"({inner},)" if a.size == 1 else f"({inner})"
-    return "(" + ", ".join(_fmt(row) for row in a) + ")"
-
-
 def _numbers(value, cls: str, fname: str, unit: str) -> np.ndarray:
     """``value`` as a new float array of finite real numbers (any shape), or a TrajectoryError."""
-    what = f"{cls} {fname}"
-    if value is None or isinstance(value, (str, bytes)):
-        raise TrajectoryError(f"{what} = {value!r} is not numeric; expected finite numbers in {unit}")
-    try:
-        raw = np.asarray(value)
-    except (TypeError, ValueError):
-        raise TrajectoryError(f"{what} = {value!r} is not a rectangular array of numbers; expected finite numbers in {unit}") from None
-    if raw.dtype.kind not in "iuf":
-        raise TrajectoryError(f"{what} = {value!r} is not an array of real numbers; expected finite numbers in {unit}")
-    arr = np.array(raw, dtype=float)
-    if not np.all(np.isfinite(arr)):
-        bad = "NaN" if np.any(np.isnan(arr)) else "inf"
-        raise TrajectoryError(f"{what} = {_fmt(arr)} {unit} contains {bad}; expected finite numbers in {unit}")
-    return arr
+    return numbers(value, f"{cls} {fname}", error=TrajectoryError, unit=unit)
 
 
 def _scalar(value, cls: str, fname: str, unit: str, *, positive: bool = False) -> float:
-    if isinstance(value, bool):
-        raise TrajectoryError(f"{cls} {fname} = {value!r} is not a number; expected a finite number in {unit}")
-    arr = _numbers(value, cls, fname, unit)
-    if arr.ndim != 0:
-        raise TrajectoryError(f"{cls} {fname} has shape {arr.shape}; expected a single number in {unit}")
-    x = float(arr)
-    if positive and not x > 0:
-        raise TrajectoryError(f"{cls} {fname} = {x:g} {unit}; expected a number > 0 in {unit}")
-    return x
+    if not (isinstance(value, bool) or is_number(value)):
+        arr = _numbers(value, cls, fname, unit)
+        if arr.ndim != 0:
+            raise TrajectoryError(f"{cls} {fname} has shape {arr.shape}; expected a single number in {unit}")
+        value = float(arr)
+    return number(value, f"{cls} {fname}", error=TrajectoryError, unit=unit, lo=0 if positive else None, lo_open=True)
 
 
 def _joint_vector(value, cls: str, fname: str, unit: str, n: int | None = None, *, like: str = "") -> np.ndarray:
@@ -126,8 +98,8 @@ def _per_joint(value, cls: str, fname: str, unit: str, n: int, *, positive: bool
         raise TrajectoryError(
             f"{cls} {fname} has shape {arr.shape}; expected a single number or ({n},) (one per joint, in {unit})"
         )
-    if positive and not np.all(arr > 0):
-        raise TrajectoryError(f"{cls} {fname} = {_fmt(arr)} {unit}; expected {'a number' if arr.ndim == 0 else 'values'} > 0")
+    if positive:
+        bounded(arr, f"{cls} {fname}", error=TrajectoryError, unit=unit, lo=0, lo_open=True)
     return np.broadcast_to(arr, (n,)).copy()
 
 
@@ -136,7 +108,7 @@ def _times_and_waypoints(times, waypoints, cls: str) -> tuple[np.ndarray, np.nda
     if t.ndim != 1 or t.size < 2:
         raise TrajectoryError(f"{cls} times has shape {t.shape}; expected (K,) with K ≥ 2 times in s")
     if not np.all(np.diff(t) > 0):
-        raise TrajectoryError(f"{cls} times = {_fmt(t)} s are not increasing; expected strictly increasing times")
+        raise TrajectoryError(f"{cls} times = {show(t)} s are not increasing; expected strictly increasing times")
     w = _numbers(waypoints, cls, "waypoints", _POS)
     K = t.size
     if w.ndim != 2 or w.shape[0] != K or w.shape[1] == 0:

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 
 from ..arm import Arm
 from ..errors import RigError
+from ..validate import number
 
 if TYPE_CHECKING:
     from ..fields import Offload
@@ -31,14 +32,7 @@ __all__ = ["RigError", "Servo", "BalanceBeam", "ConstantForce", "Suspension", "M
 
 
 def _pos(x, what: str, *, allow_inf: bool = False, allow_zero: bool = False) -> float:
-    if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)):
-        raise RigError(f"{what} = {x!r} is not a number; expected a number > 0")
-    v = float(x)
-    ok = (v > 0 or (allow_zero and v == 0)) and (math.isfinite(v) or (allow_inf and v == math.inf))
-    if not ok:
-        raise RigError(f"{what} = {v!r}; expected a {'' if allow_inf else 'finite '}number "
-                       f"{'≥' if allow_zero else '>'} 0{' (inf for none)' if allow_inf else ''}")
-    return v
+    return number(x, what, error=RigError, lo=0, lo_open=not allow_zero, allow_inf=allow_inf)
 
 
 @dataclass(frozen=True)

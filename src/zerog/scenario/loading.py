@@ -164,7 +164,7 @@ def from_data(data: dict, *, file: str = "<data>", base: str | Path | None = Non
     if rig is not None:
         from ..rig.config import check_rig_along
 
-        check_rig_along(r, rig, arm, traj(t)[0], t, getattr(field, "g", 9.81) or 9.81)
+        check_rig_along(r, rig, arm, traj(t)[0], t, field.g)
     _check_mass_matrix(r, arm, field, traj, t, data)
     return Scenario(name, description, arm, field, traj, t, method, compare, crosscheck, file, out,
                     tuple(r.notes), kind, r.lines, rig)
