@@ -255,7 +255,11 @@ def runs(tmp_path_factory):
 
 
 def _no_partial_files(folder: Path):
-    return not [p.name for p in folder.iterdir() if p.name.endswith(".part") or p.name.startswith(".")]
+    """No temporary file in the folder (zerog's manifest aside), and no staging folder or lock left beside it."""
+    inside = [p.name for p in folder.iterdir()
+              if (p.name.endswith(".part") or p.name.startswith(".")) and p.name != ".zerog-manifest.json"]
+    beside = [p.name for p in folder.parent.iterdir() if p.name.startswith(f".{folder.name}.zerog-")]
+    return not inside and not beside
 
 
 def test_sigterm_while_computing_leaves_everything_as_it_was(runs):
@@ -275,22 +279,17 @@ def test_ctrl_c_while_computing_exits_130(runs):
     assert _snapshot(cwd / "out") == old
 
 
-def test_sigterm_while_writing_leaves_whole_files_and_says_which(runs):
-    """Killed after two of the four files: those two are the new run's, complete; the other two are
-    still the earlier run's, byte for byte; no temporary file is left."""
+def test_sigterm_while_writing_leaves_the_earlier_run_whole_and_says_so(runs):
+    """Killed after two of the four files were written (into the staging folder): the folder is still the
+    earlier complete run, byte for byte, never a mix of two runs (issue #10 item 3); no staging folder,
+    lock or temporary file is left."""
     cwd, old, reference = runs
     code, out, err = _interrupt(["run", "new.toml", "--out", "out"], cwd, "write", signal.SIGTERM, cwd / "m3")
     assert code == 143, out + err
-    assert err == ("interrupted by SIGTERM while writing to out/: wrote timeseries.csv, ground_test_vs_orbit.png; "
-                   "not written: the other outputs, summary.json among them (it is written last).\n"
-                   "No file is half-written; 2 files there are from an earlier run, left as they were "
-                   "(fields.png, summary.json); run again to finish.\n")
+    assert err == "interrupted by SIGTERM while writing to out/: nothing of this run was put in place; out/ is as it was.\n"
     now = _snapshot(cwd / "out")
-    assert _no_partial_files(cwd / "out") and sorted(now) == sorted(old)
-    for name in ("timeseries.csv", "ground_test_vs_orbit.png"):
-        assert now[name] == reference[name] != old[name]  # the new version, whole
-    for name in ("fields.png", "summary.json"):
-        assert now[name] == old[name]
+    assert _no_partial_files(cwd / "out") and now == old
+    assert reference["timeseries.csv"] != old["timeseries.csv"]  # the two runs differ: a mix would show
     assert reference["ground_test_vs_orbit.png"].endswith(PNG_END)
 
 

@@ -30,7 +30,7 @@ def paper_run(tmp_path_factory):
 def test_files_exist_and_parse(paper_run):
     out, stdout = paper_run
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["fields.png", "ground_test_vs_orbit.png", "joint1_crosscheck.png", "joint2_crosscheck.png",
+    assert names == [".zerog-manifest.json", "fields.png", "ground_test_vs_orbit.png", "joint1_crosscheck.png", "joint2_crosscheck.png",
                      "joint3_crosscheck.png", "summary.json", "timeseries.csv"]
     with open(out / "timeseries.csv", newline="") as fh:
         rows = list(csv.reader(fh))

@@ -422,8 +422,8 @@ def test_atomic_writes(tmp_path):
     os.chmod(target, 0o640)
     files.write_text(target, "three")
     assert (target.stat().st_mode & 0o777) == 0o640  # a replaced file keeps its permissions
-    (tmp_path / "d.txt").mkdir()  # a folder where the file should go: os.replace fails
-    with pytest.raises(OutputError, match="cannot write"):
+    (tmp_path / "d.txt").mkdir()  # a folder where the file should go: refused before anything is written
+    with pytest.raises(OutputError, match="d.txt exists and is a folder; expected a regular file"):
         files.write_text(tmp_path / "d.txt", "x")
     assert not list(tmp_path.rglob("*.part"))
     with pytest.raises(OutputError, match="cannot create the folder"):

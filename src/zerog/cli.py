@@ -102,12 +102,17 @@ def _load_checked(scenario: str, crosscheck: Optional[bool], debug: bool):
     return sc
 
 
-def _check_out(folder: Path, from_option: bool, debug: bool) -> None:
+def _check_out(folder: Path, from_option: bool, debug: bool, patterns=None) -> None:
+    """The output folder can be written (and, for a run, holds no foreign file an output would replace): else exit 2."""
     from .errors import OutputError
     from .report.files import check_writable_dir
+    from .report.outdir import check_run_folder
 
     try:
-        check_writable_dir(folder)
+        if patterns is None:
+            check_writable_dir(folder)
+        else:
+            check_run_folder(folder, patterns)
     except OutputError as err:
         where = ("choose another with --out DIR" if from_option else
                  "set by run.out in the scenario, or choose another with --out DIR")
@@ -117,11 +122,45 @@ def _check_out(folder: Path, from_option: bool, debug: bool) -> None:
         raise typer.Exit(2) from None
 
 
+def _scenario_folder(sc) -> Path:
+    """The folder a scenario's relative paths start from: its file's folder (the current one for a built-in)."""
+    src = str(sc.source)
+    if src.startswith("builtin:") or src.startswith("<"):
+        return Path.cwd()
+    return Path(src).parent
+
+
+def _inside_scenario_folder(sc, debug: bool, allowed: bool) -> None:
+    """run.out must stay in the scenario's folder unless the command line allows otherwise: else exit 2."""
+    if sc.out is None or allowed:
+        return
+    base = Path(os.path.realpath(_scenario_folder(sc)))
+    target = Path(os.path.realpath(sc.out))
+    if target == base or base in target.parents:
+        return
+    line = sc.lines.get("run.out") if isinstance(sc.lines, dict) else None
+    where = f"{sc.source}:{line}" if line else str(sc.source)
+    err_console.print(f"[red]error:[/red] {escape(_sanitize(where))}: run.out leads to {escape(_sanitize(str(target)))}, "
+                      f"outside the scenario's folder {escape(_sanitize(str(base)))}: zerog writes outside it only when "
+                      "the command line says so; expected a folder inside it (or run with --out DIR, or with "
+                      "--allow-outside to accept run.out)")
+    raise typer.Exit(2)
+
+
+def _sanitize(text: str) -> str:
+    """Text from a scenario file as the terminal may print it: control characters (escape sequences) shown as \\xNN."""
+    return "".join(c if c in "\t" or (ord(c) >= 32 and not 0x7F <= ord(c) < 0xA0) else f"\\x{ord(c):02x}" for c in text)
+
+
+_ALLOW_OUTSIDE_HELP = "let the scenario's run.out write outside the scenario's folder (absolute, ~ or ..)"
+
+
 @app.command()
 def check(
     scenario: str = typer.Argument(..., help="scenario file (.toml) or built-in name (see `zerog scenarios`)"),
     crosscheck: Optional[bool] = typer.Option(None, "--crosscheck/--no-crosscheck",
                                               help="check that MuJoCo accepts the arm (default: as the scenario says)"),
+    allow_outside: bool = typer.Option(False, "--allow-outside", help=_ALLOW_OUTSIDE_HELP),
     debug: bool = typer.Option(False, "--debug", help="show the traceback of an error"),
 ) -> None:
     """Load and validate a scenario, and the arm it names, without running anything.
@@ -133,10 +172,11 @@ def check(
 
     sc = _load_checked(scenario, crosscheck, debug)
     if sc.out is not None:
+        _inside_scenario_folder(sc, debug, allow_outside)
         _check_out(sc.out, False, debug)
     for note in sc.notes:
-        err_console.print(f"[yellow]note:[/yellow] {escape(note)}")
-    out_console.print(f"ok: {escape(describe(sc))}")
+        err_console.print(f"[yellow]note:[/yellow] {escape(_sanitize(note))}")
+    out_console.print(f"ok: {escape(_sanitize(describe(sc)))}")
 
 
 class _RunState:
@@ -145,8 +185,7 @@ class _RunState:
     def __init__(self) -> None:
         self.stage = "loading the scenario"
         self.folder: Path | None = None
-        self.before: set[str] = set()  # files in the folder before this run
-        self.done: list[Path] | None = None  # files written so far (None: writing has not begun)
+        self.done: list[Path] | None = None  # files put in place so far (None: writing has not begun)
 
 
 def _say_interrupted(state: _RunState, signame: str) -> None:
@@ -155,20 +194,21 @@ def _say_interrupted(state: _RunState, signame: str) -> None:
         rest = f"nothing was written; {folder} is as it was" if folder else "nothing was written"
         err_console.print(f"[red]interrupted[/red] by {signame} during {escape(state.stage)}: {escape(rest)}.")
         return
-    written = [p.name for p in state.done]
-    old = sorted(n for n in state.before if n not in written and not n.startswith("."))
-    err_console.print(
-        f"[red]interrupted[/red] by {signame} while writing to {escape(folder)}: "
-        f"wrote {escape(', '.join(written)) if written else 'nothing'}; "
-        "not written: the other outputs, summary.json among them (it is written last)."
+    from .report.outdir import MANIFEST
+
+    written = [p.name for p in state.done if p.name != MANIFEST]
+    if not written:  # staged: the folder still holds the earlier run (or does not exist)
+        err_console.print(f"[red]interrupted[/red] by {signame} while writing to {escape(folder)}: nothing of this run "
+                          f"was put in place; {escape(folder)} is as it was.")
+        return
+    err_console.print(  # written in place, among files zerog did not write (those are untouched)
+        f"[red]interrupted[/red] by {signame} while writing to {escape(folder)}: wrote {escape(', '.join(written))} "
+        f"(whole files); the folder marks no complete run ({MANIFEST} says incomplete); run again to finish."
     )
-    tail = (f"{len(old)} file{'s' if len(old) > 1 else ''} there {'are' if len(old) > 1 else 'is'} from an earlier "
-            f"run, left as {'they were' if len(old) > 1 else 'it was'} ({escape(', '.join(old))}); " if old else "")
-    err_console.print(f"No file is half-written; {tail}run again to finish.")
 
 
-def _write_partial_forward(folder: Path, partial) -> Path:
-    from .report.files import write_csv
+def _partial_forward_csv(partial) -> bytes:
+    from .report.files import csv_bytes
 
     import numpy as np
 
@@ -177,8 +217,7 @@ def _write_partial_forward(folder: Path, partial) -> Path:
     header = (["t_s"] + [f"q{j + 1}_{'rad' if rev[j] else 'm'}" for j in range(n)]
               + [f"qd{j + 1}_{'rad_s' if rev[j] else 'm_s'}" for j in range(n)]
               + [f"tau{j + 1}_{'Nm' if rev[j] else 'N'}" for j in range(n)])
-    return write_csv(folder / "forward_partial.csv", header,
-                     np.hstack([partial.t[:, None], partial.q, partial.qd, partial.tau]))
+    return csv_bytes(header, np.hstack([partial.t[:, None], partial.q, partial.qd, partial.tau]))
 
 
 def _state_text(partial) -> str:
@@ -196,6 +235,7 @@ def run(
                                                            "else zerog-out/<scenario name>)"),
     crosscheck: Optional[bool] = typer.Option(None, "--crosscheck/--no-crosscheck",
                                               help="run MuJoCo beside the model (default: as the scenario says)"),
+    allow_outside: bool = typer.Option(False, "--allow-outside", help=_ALLOW_OUTSIDE_HELP),
     debug: bool = typer.Option(False, "--debug", help="show the traceback of an error"),
 ) -> None:
     """Run a scenario: torques by the model and by MuJoCo, and beside them on orbit and in 1 g.
@@ -203,10 +243,13 @@ def run(
     Writes timeseries.csv, summary.json and PNG figures into the output folder
     and prints a table. Without SCENARIO it runs the seed paper's experiment.
     The scenario and the output folder are checked before anything is
-    computed (exit status 2 if either is bad). Every file is written whole
-    or not at all; summary.json is written last. Exit status: 0 done, 1 the
-    run failed (what was computed is kept), 2 bad input, 130 / 143
-    interrupted by Ctrl-C / SIGTERM (files already there are left whole).
+    computed (exit status 2 if either is bad). The folder then holds either
+    its earlier complete run or this one, never a mix; files zerog did not
+    write there are never touched. A scenario's run.out may not point outside
+    the scenario's folder unless --out or --allow-outside says so. Exit
+    status: 0 done, 1 the run failed (what was computed is kept), 2 bad
+    input, 3 a cross-check failed (beyond its tolerance; the outputs say
+    which), 130 / 143 interrupted by Ctrl-C / SIGTERM.
     """
     state = _RunState()
 
@@ -219,7 +262,7 @@ def run(
     old_int = signal.getsignal(signal.SIGINT)
     old = signal.signal(signal.SIGTERM, on_term) if main else None
     try:
-        _run(scenario, out, crosscheck, debug, state)
+        _run(scenario, out, crosscheck, debug, state, allow_outside)
     except KeyboardInterrupt as e:
         if main:  # a second Ctrl-C must not cut the message short
             signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -234,26 +277,37 @@ def run(
                 signal.signal(signal.SIGINT, old_int)
 
 
-def _run(scenario: str, out: Optional[str], crosscheck: Optional[bool], debug: bool, state: _RunState) -> None:
+def _run(scenario: str, out: Optional[str], crosscheck: Optional[bool], debug: bool, state: _RunState,
+         allow_outside: bool = False) -> None:
+    import contextlib
     import time
 
-    from .errors import DynamicsError, ZerogError
+    from . import job
+    from .errors import DynamicsError, OutputError, ZerogError
     from .report.files import journal
+    from .report.outdir import output_lock
 
     t0 = time.perf_counter()
+    if out is not None and not out.strip():
+        err_console.print(f"[red]error:[/red] --out {escape(repr(out))} is empty; expected a folder name, e.g. --out results")
+        raise typer.Exit(2)
     sc = _load_checked(scenario, crosscheck, debug)
     state.stage = "checking the output folder"
+    if out is None:
+        _inside_scenario_folder(sc, debug, allow_outside)
     folder = Path(out) if out else (sc.out if sc.out is not None else Path("zerog-out") / sc.name)
-    _check_out(folder, out is not None, debug)
+    _check_out(folder, out is not None, debug, patterns=job.OUTPUT_PATTERNS)
     for note in sc.notes:
-        err_console.print(f"[yellow]note:[/yellow] {escape(note)}")
+        err_console.print(f"[yellow]note:[/yellow] {escape(_sanitize(note))}")
     state.folder = folder
-    state.before = {p.name for p in folder.iterdir() if p.is_file()} if folder.is_dir() else set()
     failure = None
+    lock = contextlib.ExitStack()
     try:
-        from . import job
-
-        with console.status("working") as status:
+        lock.enter_context(output_lock(folder))  # before computing: a second run into this folder stops here
+    except OutputError as err:
+        _fail(err, debug, 2)
+    try:
+        with lock, console.status("working") as status:
             def progress(msg: str) -> None:
                 state.stage = msg
                 status.update(msg)
@@ -269,22 +323,22 @@ def _run(scenario: str, out: Optional[str], crosscheck: Optional[bool], debug: b
             status.update("writing files")
             with journal() as done:
                 state.done = done
-                written = job.write(jr, folder)
                 partial = getattr(failure, "partial", None)
-                if partial is not None:
-                    written.append(_write_partial_forward(folder, partial))
-                elif failure is None:
-                    stale = folder / "forward_partial.csv"  # the flag of an earlier failed run
-                    if stale.is_file():
-                        stale.unlink()
+                extra = [("forward_partial.csv", _partial_forward_csv(partial))] if partial is not None else []
+                written = job.write(jr, folder, extra=extra)
     except ZerogError as err:
-        if state.done is not None:  # a file could not be written: say what was
-            wrote = ", ".join(p.name for p in state.done) or "nothing"
+        if state.done is not None:  # the outputs could not be written: say what became of the folder
+            from .report.outdir import MANIFEST
+
+            wrote = [p.name for p in state.done if p.name != MANIFEST]
             if debug:
                 traceback.print_exc(file=sys.stderr)
             err_console.print(f"[red]error:[/red] {escape(str(err))}")
-            err_console.print(f"wrote {escape(wrote)} to {escape(str(folder))}{os.sep} before that; no file is "
-                              "half-written; summary.json, written last, is not this run's")
+            if wrote:
+                err_console.print(f"wrote {escape(', '.join(wrote))} to {escape(str(folder))}{os.sep} before that "
+                                  f"(whole files); the folder marks no complete run ({MANIFEST} says incomplete)")
+            else:
+                err_console.print(f"nothing of this run was put in place; {escape(str(folder))}{os.sep} is as it was")
             raise typer.Exit(1) from None
         _fail(err, debug, 1)
     except (KeyboardInterrupt, typer.Exit):
@@ -293,6 +347,16 @@ def _run(scenario: str, out: Optional[str], crosscheck: Optional[bool], debug: b
         _internal(err, debug)
     summ = job.summary(jr)
     _print_run(sc, summ, folder, written, time.perf_counter() - t0)
+    bad = [c for c in summ["checks"]["items"] if not c["passed"]]
+    if failure is None and bad:
+        from .checks import Check
+
+        for c in bad:
+            ck = Check(c["name"], c["value"], c["joint"], c["tolerance"], c["unit"])
+            err_console.print(f"[red]error:[/red] cross-check failed: {escape(ck.sentence())}")
+        err_console.print(f"the results are not confirmed; every output is written and summary.json lists the failed "
+                          f"checks under checks.failed (exit status 3)")
+        raise typer.Exit(3)
     if failure is not None:
         err_console.print(f"[red]error:[/red] the forward check under the model torques failed: {escape(str(failure))}")
         partial = getattr(failure, "partial", None)
@@ -307,7 +371,8 @@ def _run(scenario: str, out: Optional[str], crosscheck: Optional[bool], debug: b
 def _print_run(sc, summ: dict, folder, written, elapsed: float) -> None:
     key = summ["scenario"]["field"]
     rig = "ground_test" in summ  # a rig run: the ground test is the rig in the loop
-    console.print(f"[bold]{escape(sc.name)}[/bold]" + (f": {escape(sc.description)}" if sc.description else ""))
+    console.print(f"[bold]{escape(_sanitize(sc.name))}[/bold]"
+                  + (f": {escape(_sanitize(sc.description))}" if sc.description else ""))
     t = Table(title=escape(f"joint torques over {summ['scenario']['t_end_s'] - summ['scenario']['t_start_s']:g} s "
                            f"({summ['scenario']['samples']} samples), peak |τ| [N·m]"))
     t.add_column("joint", justify="left")
@@ -326,14 +391,19 @@ def _print_run(sc, summ: dict, folder, written, elapsed: float) -> None:
         t.add_column("test − orbit, max", justify="right")
         if rig:
             t.add_column("model − orbit, max", justify="right")
+    verdict = {c["name"]: c for c in summ.get("checks", {}).get("items", [])}
+    inv = verdict.get("rig_torque_vs_mujoco" if rig else "inverse_vs_mujoco", {})
+    inv_tol = inv.get("tolerance", math.inf)
     for j, lk in enumerate(sc.arm.links):
+        name = escape(_sanitize(lk.name))
         if rig:
-            row = [f"{j + 1} {lk.name}", f"{summ['ground_test']['peak_torque_Nm'][j]:.4g}",
+            row = [f"{j + 1} {name}", f"{summ['ground_test']['peak_torque_Nm'][j]:.4g}",
                    f"{summ['paper_model']['peak_torque_Nm'][j]:.4g}"]
         else:
-            row = [f"{j + 1} {lk.name}", f"{summ[key]['peak_torque_Nm'][j]:.4g}"]
+            row = [f"{j + 1} {name}", f"{summ[key]['peak_torque_Nm'][j]:.4g}"]
         if "crosscheck" in summ:
-            row.append(f"{summ['crosscheck']['max_torque_rel_diff' if rig else 'max_rel_error'][j]:.1e}")
+            v = summ['crosscheck']['max_torque_rel_diff' if rig else 'max_rel_error'][j]
+            row.append(f"{v:.1e}" + ("" if v <= inv_tol else " [red]FAILED[/red]"))
         if "orbit" in summ:
             row.append(f"{summ['orbit']['peak_torque_Nm'][j]:.4g}")
         if "ground" in summ and key != "ground":
@@ -351,11 +421,19 @@ def _print_run(sc, summ: dict, folder, written, elapsed: float) -> None:
         if "max_cable_angle_diff_rad" in cc:
             console.print(escape(f"MuJoCo rig run: max cable-angle difference {max(cc['max_cable_angle_diff_rad']):.1e} rad "
                                  f"(tolerance {cc['tolerance']['cable_angle_rad']:g} rad), torques within "
-                                 f"{max(cc['max_torque_rel_diff']):.1e} of peak (tolerance {cc['tolerance']['torque_rel']:g}): "
-                                 + ("within tolerance" if cc.get("passed") else "BEYOND TOLERANCE")))
-    if "crosscheck" in summ and "forward_max_angle_error_rad" in summ["crosscheck"]:
-        fe = max(summ["crosscheck"]["forward_max_angle_error_rad"])
-        console.print(f"MuJoCo forward run (RK4) under the model torques stays within {fe:.1e} rad of the motion.")
+                                 f"{max(cc['max_torque_rel_diff']):.1e} of peak (tolerance {cc['tolerance']['torque_rel']:g}): ")
+                          + ("within tolerance" if cc.get("passed") else "[red]BEYOND TOLERANCE, FAILED[/red]"))
+    for name, what in (("forward_mujoco_vs_motion", "MuJoCo forward run (RK4)"),
+                       ("forward_model_vs_motion", "zerog forward run (solve_ivp)")):
+        c = verdict.get(name)
+        if c is None:
+            continue
+        if c["passed"]:
+            console.print(f"{what} under the model torques stays within {c['value']:.1e} rad of the motion "
+                          f"(tolerance {c['tolerance']:g} rad).")
+        else:
+            console.print(f"{what} under the model torques drifts {c['value']:.3g} rad from the motion (joint "
+                          f"{c['joint']}): beyond its tolerance {c['tolerance']:g} rad, [red]FAILED[/red].")
     if rig:
         console.print(escape(f"ground test = {summ['ground_test']['what']}; {summ['paper_model']['is']} = "
                              f"{summ['paper_model']['what']}."))
@@ -410,7 +488,7 @@ def scenarios() -> None:
             text = load(name).description
         except ZerogError as err:  # a broken packaged file: say so, list the others
             text = f"(does not load: {err})"
-        t.add_row(name, escape(text))
+        t.add_row(name, escape(_sanitize(text)))
     console.print(t)
 
 
@@ -499,10 +577,24 @@ def export(
             raise typer.Exit(2)
         options["field"] = fields[field.lower()]()
     if out is not None:
-        if Path(out).is_dir():
-            err_console.print(f"[red]error:[/red] --out {escape(out)} is a folder; expected a file name, "
-                              f"e.g. --out {escape(str(Path(out) / (arm + '.' + format)))}")
+        import stat
+
+        from .errors import OutputError
+        from .report.files import check_target_file, existing
+
+        if not out.strip():
+            err_console.print(f"[red]error:[/red] --out {escape(repr(out))} is empty; expected a file name, "
+                              f"e.g. --out {escape(arm + '.' + format)}")
             raise typer.Exit(2)
+        try:
+            st = existing(out, what="--out")
+            if st is not None and stat.S_ISDIR(st.st_mode):
+                err_console.print(f"[red]error:[/red] --out {escape(out)} is a folder; expected a file name, "
+                                  f"e.g. --out {escape(str(Path(out) / (arm + '.' + format)))}")
+                raise typer.Exit(2)
+            check_target_file(out, what="--out")
+        except OutputError as err:
+            _fail(err, debug, 2)
         _check_out(Path(out).parent, True, debug)
     try:
         text = do_export(model, format, **options)
@@ -538,8 +630,16 @@ def size(
     Works from the scenario's trajectory; with no \\[rig] in the scenario, the
     paper's rig (links 2..n on balance beams) on its arm is assumed.
     """
-    from .errors import ScenarioError, ZerogError
+    from .errors import OptionError, ScenarioError, ZerogError
+    from .validate import number
 
+    try:
+        number(max_cable_angle_deg, "--max-cable-angle-deg", error=OptionError, unit="°", lo=0, lo_open=True, hi=90,
+               hi_open=True)
+        number(torque_fraction, "--torque-fraction", error=OptionError, lo=0, lo_open=True, hi=1,
+               expected="a finite number > 0 and ≤ 1 (0.01 is 1 % of each joint's orbit peak torque)")
+    except ZerogError as err:
+        _fail(err, debug)
     try:
         from .rig import Rig
         from .rig.sizing import size_rig
@@ -556,7 +656,7 @@ def size(
                      torque_fraction=torque_fraction)
     except ZerogError as err:
         _fail(err, debug)
-    t = Table(title=escape(f"{sc.name}: servos to keep every cable within {max_cable_angle_deg:g}° "
+    t = Table(title=escape(f"{_sanitize(sc.name)}: servos to keep every cable within {max_cable_angle_deg:g}° "
                            f"(second-order loops, ζ = {s.damping:g})"))
     noisy = any(need.noise_accel > 0 for need in s.servos)
     cols = ["servo", "bandwidth [Hz]", "max speed", "max accel (motion)"] + (["accel from noise, about"] if noisy else [])
@@ -588,8 +688,12 @@ def size(
     console.print("(estimate from the loops' error series; check it with `zerog run` on a scenario with those servos)")
 
 
-def main() -> None:  # console-script entry point
-    app()
+def main() -> None:  # console-script entry point (through zerog_launch, which catches a Ctrl-C while importing)
+    try:
+        app()
+    except KeyboardInterrupt:  # a command without its own handler (run has one), or typer itself
+        err_console.print("[red]interrupted[/red] by Ctrl-C (SIGINT): nothing was written.")
+        raise SystemExit(130) from None
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -35,6 +35,7 @@ __all__ = [
     "UnreachableError",
     "SingularTargetError",
     "SingularityWarning",
+    "MujocoWarning",
     "DynamicsError",
     "SingularMassMatrixError",
     "IntegrationError",
@@ -122,6 +123,10 @@ class SingularTargetError(IKError):
 
 class SingularityWarning(UserWarning):
     """A solution exists but sits at (or very near) a kinematic singularity."""
+
+
+class MujocoWarning(UserWarning):
+    """A warning of the MuJoCo engine (an unstable simulation, ...), routed here instead of MUJOCO_LOG.TXT."""
 
 
 class DynamicsError(ZerogError, ArithmeticError):

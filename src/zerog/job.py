@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import compare
+from . import checks, compare
 from .fields import Ground, Offload, Orbit, describe, ground_g
 from .scenario import Scenario
 from .simulate import Feedforward, Result, forward, inverse
@@ -35,11 +35,16 @@ class JobResult:
     mujoco_version: str = ""
     rig: object = None  # zerog.rig.RigResult when the scenario has a [rig]
     rig_mujoco: dict | None = None  # the same rig run in MuJoCo (zerog.crosscheck.mujoco_rig.run_rig)
+    tolerances: dict = dc_field(default_factory=dict)  # check name -> tolerance, over zerog.checks.TOLERANCES
 
 
 def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool = True,
-            mujoco_timestep: float = 5e-3, progress=None) -> JobResult:
-    """Run ``sc``: inverse dynamics under its field, MuJoCo beside it, orbit and 1 g beside both."""
+            mujoco_timestep: float = 5e-3, progress=None, tolerances: dict | None = None) -> JobResult:
+    """Run ``sc``: inverse dynamics under its field, MuJoCo beside it, orbit and 1 g beside both.
+
+    ``tolerances`` overrides the stated tolerances of the cross-checks
+    (:data:`zerog.checks.TOLERANCES`); :func:`summary` judges them.
+    """
     say = progress or (lambda msg: None)
     crosscheck = sc.crosscheck if crosscheck is None else crosscheck
     timings = {}
@@ -103,7 +108,8 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
             rig_mj = zmr.run_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=sc.field.g)
             timings["mujoco_rig"] = time.perf_counter() - t1
     timings["total"] = time.perf_counter() - t0
-    return JobResult(sc, test, mj_tau, comps, fw_mj, fw_model, timings, version, rig_result, rig_mj)
+    return JobResult(sc, test, mj_tau, comps, fw_mj, fw_model, timings, version, rig_result, rig_mj,
+                     dict(tolerances or {}))
 
 
 def _lst(a) -> list[float]:
@@ -147,6 +153,9 @@ def summary(jr: JobResult) -> dict:
         from .rig import report as rig_report
 
         out.update(rig_report.summary(jr.rig, mujoco=jr.rig_mujoco, engine=f"mujoco {jr.mujoco_version}"))
+    judged = checks.verdicts(out, jr.tolerances)
+    out["checks"] = {"passed": not checks.failed(judged), "failed": [c.name for c in checks.failed(judged)],
+                     "items": [c.as_dict() for c in judged]}
     out["timings_s"] = {k: round(v, 4) for k, v in jr.timings.items()}
     return out
 
@@ -187,10 +196,25 @@ def _csv(jr: JobResult):
 FIELD_LABELS = {"offload": "compound force field", "ground": "1 g field", "orbit": "zero-g field"}
 
 
-def write(jr: JobResult, out_dir: str | Path) -> list[Path]:
-    """Write timeseries.csv, summary.json and the PNG figures into ``out_dir``; return the paths."""
+#: Name patterns of the files every run writes (a foreign file matching one is refused before computing;
+#: forward_partial.csv, written only by a failed forward check, is checked when it is written).
+OUTPUT_PATTERNS = ("timeseries.csv", "summary.json", "*.png")
+
+
+def write(jr: JobResult, out_dir: str | Path, *, extra=()) -> list[Path]:
+    """Write timeseries.csv, the PNG figures and summary.json into ``out_dir`` as one whole run; return the paths.
+
+    ``extra``: more (name, bytes) outputs of the same run (``forward_partial.csv``).
+    The folder ends up holding either its earlier complete run or this one
+    (:func:`zerog.report.outdir.write_run`: staging and swap, zerog's manifest,
+    a lock against a second writer); files zerog did not write are never
+    touched, and one that an output would replace is refused.
+    """
+    import json
+
     from .report import figures as F
-    from .report.files import write_bytes, write_csv, write_json
+    from .report.files import csv_bytes
+    from .report.outdir import write_run
 
     out = Path(out_dir)
     sc, test = jr.scenario, jr.test
@@ -218,10 +242,9 @@ def write(jr: JobResult, out_dir: str | Path) -> list[Path]:
                      if r is not test})
         figs.append(("fields.png", F.fields_figure(test.t, taus, names=names, revolute=rev)))
 
-    written = []
     header, table = _csv(jr)
-    written.append(write_csv(out / "timeseries.csv", header, table))
-    for fname, fig in figs:
-        written.append(write_bytes(out / fname, F.png_bytes(fig)))
-    written.append(write_json(out / "summary.json", summary(jr)))  # last: its presence marks a complete run
-    return written
+    outputs = [("timeseries.csv", csv_bytes(header, table))]
+    outputs += [(fname, (lambda fig=fig: F.png_bytes(fig))) for fname, fig in figs]
+    outputs += list(extra)
+    outputs.append(("summary.json", (json.dumps(summary(jr), indent=2) + "\n").encode("utf-8")))
+    return write_run(out, outputs)

@@ -1,0 +1,96 @@
+"""The cross-checks of a run, each against its stated tolerance: passed or failed, never just printed.
+
+A run computes its torques with zerog's model and checks them three ways
+(where the scenario asks for them):
+
+``inverse_vs_mujoco``
+    zerog's joint torques against MuJoCo's ``mj_inverse`` on the same motion:
+    the largest difference on each joint relative to that joint's peak
+    torque. The two engines share no code; they agree to rounding.
+``forward_mujoco_vs_motion``
+    MuJoCo's RK4 run under zerog's torques, from the motion's first state:
+    the largest joint-angle distance from the motion (rad, or m for a
+    prismatic joint). It measures both models and the growth of any error
+    along the motion; an unstable motion (an arm hanging in 1 g replayed
+    open loop) fails it, rightly: its torques are then not confirmed.
+``forward_model_vs_motion``
+    the same with zerog's own forward integration (scipy's ``solve_ivp``).
+
+A check whose figure exceeds its tolerance (or is NaN) **fails**:
+``summary.json`` says so under ``checks``, the table marks it, and
+``zerog run`` exits with status 3 after writing every output.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+__all__ = ["TOLERANCES", "Check", "verdicts", "failed"]
+
+#: The stated tolerance of each check (its unit in :data:`UNITS`).
+TOLERANCES = {
+    "inverse_vs_mujoco": 1e-6,
+    "forward_mujoco_vs_motion": 1e-3,
+    "forward_model_vs_motion": 1e-3,
+}
+
+UNITS = {
+    "inverse_vs_mujoco": "of each joint's peak torque",
+    "forward_mujoco_vs_motion": "rad (m for prismatic joints)",
+    "forward_model_vs_motion": "rad (m for prismatic joints)",
+}
+
+#: Where each check's per-joint figures are in summary.json: (section, key).
+_SOURCES = {
+    "inverse_vs_mujoco": ("crosscheck", "max_rel_error"),
+    "forward_mujoco_vs_motion": ("crosscheck", "forward_max_angle_error_rad"),
+    "forward_model_vs_motion": ("model_forward", "max_angle_error_rad"),
+}
+
+
+@dataclass(frozen=True)
+class Check:
+    """One check of a run: its worst figure over the joints, the joint (1-based), the tolerance, the verdict."""
+
+    name: str
+    value: float
+    joint: int
+    tolerance: float
+    unit: str
+
+    @property
+    def passed(self) -> bool:
+        return self.value <= self.tolerance  # NaN fails
+
+    def as_dict(self) -> dict:
+        return {"name": self.name, "value": self.value, "joint": self.joint, "tolerance": self.tolerance,
+                "unit": self.unit, "passed": self.passed}
+
+    def sentence(self) -> str:
+        state = "within" if self.passed else "BEYOND"
+        return (f"{self.name}: {self.value:.3g} on joint {self.joint}, {state} its tolerance {self.tolerance:g} "
+                f"{self.unit}")
+
+
+def verdicts(summary: dict, tolerances: dict | None = None) -> list[Check]:
+    """The checks present in a run's ``summary`` dict (see :func:`zerog.job.summary`), judged.
+
+    >>> s = {"crosscheck": {"max_rel_error": [1e-12, 3e-5]}}
+    >>> [(c.name, c.joint, c.passed) for c in verdicts(s)]
+    [('inverse_vs_mujoco', 2, False)]
+    """
+    tol = {**TOLERANCES, **(tolerances or {})}
+    out = []
+    for name, (section, key) in _SOURCES.items():
+        values = summary.get(section, {}).get(key)
+        if not values:
+            continue
+        worst = max(range(len(values)), key=lambda j: math.inf if math.isnan(values[j]) else values[j])
+        out.append(Check(name, float(values[worst]), worst + 1, float(tol[name]), UNITS[name]))
+    return out
+
+
+def failed(checks: list[Check]) -> list[Check]:
+    """The checks that failed."""
+    return [c for c in checks if not c.passed]
