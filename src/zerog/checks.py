@@ -26,7 +26,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["TOLERANCES", "Check", "verdicts", "failed"]
+from .errors import CrosscheckFailure
+
+__all__ = ["TOLERANCES", "Check", "verdicts", "failed", "confirm"]
 
 #: The stated tolerance of each check (its unit in :data:`UNITS`).
 TOLERANCES = {
@@ -94,3 +96,18 @@ def verdicts(summary: dict, tolerances: dict | None = None) -> list[Check]:
 def failed(checks: list[Check]) -> list[Check]:
     """The checks that failed."""
     return [c for c in checks if not c.passed]
+
+
+def confirm(summary: dict) -> None:
+    """Raise :class:`~zerog.errors.CrosscheckFailure` if a check in a run's ``summary`` (``summary["checks"]``) failed.
+
+    >>> confirm({"checks": {"items": [{"name": "inverse_vs_mujoco", "value": 2e-6, "joint": 2, "tolerance": 1e-6,
+    ...                                "unit": "of each joint's peak torque", "passed": False}]}})
+    Traceback (most recent call last):
+    ...
+    zerog.errors.CrosscheckFailure: inverse_vs_mujoco: 2e-06 on joint 2, BEYOND its tolerance 1e-06 of each joint's peak torque
+    """
+    bad = [Check(c["name"], c["value"], c["joint"], c["tolerance"], c["unit"])
+           for c in summary.get("checks", {}).get("items", []) if not c["passed"]]
+    if bad:
+        raise CrosscheckFailure("; ".join(c.sentence() for c in bad), checks=tuple(c.name for c in bad))

@@ -347,16 +347,18 @@ def _run(scenario: str, out: Optional[str], crosscheck: Optional[bool], debug: b
         _internal(err, debug)
     summ = job.summary(jr)
     _print_run(sc, summ, folder, written, time.perf_counter() - t0)
-    bad = [c for c in summ["checks"]["items"] if not c["passed"]]
-    if failure is None and bad:
-        from .checks import Check
+    if failure is None:
+        from .checks import confirm
+        from .errors import CrosscheckFailure
 
-        for c in bad:
-            ck = Check(c["name"], c["value"], c["joint"], c["tolerance"], c["unit"])
-            err_console.print(f"[red]error:[/red] cross-check failed: {escape(ck.sentence())}")
-        err_console.print(f"the results are not confirmed; every output is written and summary.json lists the failed "
-                          f"checks under checks.failed (exit status 3)")
-        raise typer.Exit(3)
+        try:
+            confirm(summ)
+        except CrosscheckFailure as err:
+            for sentence in str(err).split("; "):
+                err_console.print(f"[red]error:[/red] cross-check failed: {escape(sentence)}")
+            err_console.print("the results are not confirmed; every output is written and summary.json lists the "
+                              "failed checks under checks.failed (exit status 3)")
+            raise typer.Exit(3) from None
     if failure is not None:
         err_console.print(f"[red]error:[/red] the forward check under the model torques failed: {escape(str(failure))}")
         partial = getattr(failure, "partial", None)
