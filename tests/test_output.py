@@ -353,3 +353,20 @@ def test_ctrl_c_while_starting_is_one_line_and_exit_130():
     assert proc.returncode == 130, proc.stderr
     assert proc.stderr == "interrupted by Ctrl-C (SIGINT) while starting: nothing was done.\n" and proc.stdout == ""
 
+
+
+def test_a_rig_run_is_judged_against_the_tolerances_its_cross_check_states():
+    """The rig's MuJoCo cross-check states its own tolerances; a figure beyond one fails the run too."""
+    import zerog.checks as checks
+    from zerog.errors import CrosscheckFailure
+
+    s = {"crosscheck": {"max_torque_rel_diff": [1e-7, 2e-5, 0.0], "max_cable_angle_diff_rad": [1e-9, float("nan")],
+                        "tolerance": {"torque_rel": 1e-5, "cable_angle_rad": 1e-6}}}
+    judged = {c.name: c for c in checks.verdicts(s)}
+    assert set(judged) == {"rig_torque_vs_mujoco", "rig_cable_angle_vs_mujoco"}
+    assert (judged["rig_torque_vs_mujoco"].joint, judged["rig_torque_vs_mujoco"].passed) == (2, False)
+    assert (judged["rig_cable_angle_vs_mujoco"].joint, judged["rig_cable_angle_vs_mujoco"].passed) == (2, False)  # NaN
+    with pytest.raises(CrosscheckFailure) as info:
+        checks.confirm({"checks": {"items": [c.as_dict() for c in judged.values()]}})
+    assert info.value.checks == ("rig_torque_vs_mujoco", "rig_cable_angle_vs_mujoco")
+    assert "on cable 2" in str(info.value)

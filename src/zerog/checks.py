@@ -15,6 +15,11 @@ A run computes its torques with zerog's model and checks them three ways
     open loop) fails it, rightly: its torques are then not confirmed.
 ``forward_model_vs_motion``
     the same with zerog's own forward integration (scipy's ``solve_ivp``).
+``rig_torque_vs_mujoco``, ``rig_cable_angle_vs_mujoco``
+    a rig run: zerog's arm-and-rig run against the same rig in MuJoCo, the
+    joint torques (relative to each joint's peak) and the cable angles (rad),
+    against the tolerances the rig's cross-check states
+    (:data:`zerog.crosscheck.mujoco_rig.TOLERANCES`, in ``summary.json``).
 
 A check whose figure exceeds its tolerance (or is NaN) **fails**:
 ``summary.json`` says so under ``checks``, the table marks it, and
@@ -39,6 +44,8 @@ TOLERANCES = {
 
 UNITS = {
     "inverse_vs_mujoco": "of each joint's peak torque",
+    "rig_torque_vs_mujoco": "of each joint's peak torque",
+    "rig_cable_angle_vs_mujoco": "rad",
     "forward_mujoco_vs_motion": "rad (m for prismatic joints)",
     "forward_model_vs_motion": "rad (m for prismatic joints)",
 }
@@ -48,7 +55,12 @@ _SOURCES = {
     "inverse_vs_mujoco": ("crosscheck", "max_rel_error"),
     "forward_mujoco_vs_motion": ("crosscheck", "forward_max_angle_error_rad"),
     "forward_model_vs_motion": ("model_forward", "max_angle_error_rad"),
+    "rig_torque_vs_mujoco": ("crosscheck", "max_torque_rel_diff"),
+    "rig_cable_angle_vs_mujoco": ("crosscheck", "max_cable_angle_diff_rad"),
 }
+
+#: A rig run's checks take their tolerance from its crosscheck section: (check, key in crosscheck.tolerance).
+_STATED = {"rig_torque_vs_mujoco": "torque_rel", "rig_cable_angle_vs_mujoco": "cable_angle_rad"}
 
 
 @dataclass(frozen=True)
@@ -60,18 +72,19 @@ class Check:
     joint: int
     tolerance: float
     unit: str
+    what: str = "joint"  # what the number counts: a joint, or a cable (the rig's, in the rig's order)
 
     @property
     def passed(self) -> bool:
         return self.value <= self.tolerance  # NaN fails
 
     def as_dict(self) -> dict:
-        return {"name": self.name, "value": self.value, "joint": self.joint, "tolerance": self.tolerance,
+        return {"name": self.name, "value": self.value, self.what: self.joint, "tolerance": self.tolerance,
                 "unit": self.unit, "passed": self.passed}
 
     def sentence(self) -> str:
         state = "within" if self.passed else "BEYOND"
-        return (f"{self.name}: {self.value:.3g} on joint {self.joint}, {state} its tolerance {self.tolerance:g} "
+        return (f"{self.name}: {self.value:.3g} on {self.what} {self.joint}, {state} its tolerance {self.tolerance:g} "
                 f"{self.unit}")
 
 
@@ -82,14 +95,16 @@ def verdicts(summary: dict, tolerances: dict | None = None) -> list[Check]:
     >>> [(c.name, c.joint, c.passed) for c in verdicts(s)]
     [('inverse_vs_mujoco', 2, False)]
     """
-    tol = {**TOLERANCES, **(tolerances or {})}
+    stated = summary.get("crosscheck", {}).get("tolerance", {})
+    tol = {**TOLERANCES, **{name: stated[k] for name, k in _STATED.items() if k in stated}, **(tolerances or {})}
     out = []
     for name, (section, key) in _SOURCES.items():
         values = summary.get(section, {}).get(key)
-        if not values:
+        if not values or name not in tol:
             continue
         worst = max(range(len(values)), key=lambda j: math.inf if math.isnan(values[j]) else values[j])
-        out.append(Check(name, float(values[worst]), worst + 1, float(tol[name]), UNITS[name]))
+        what = "cable" if name == "rig_cable_angle_vs_mujoco" else "joint"
+        out.append(Check(name, float(values[worst]), worst + 1, float(tol[name]), UNITS[name], what))
     return out
 
 
@@ -107,7 +122,8 @@ def confirm(summary: dict) -> None:
     ...
     zerog.errors.CrosscheckFailure: inverse_vs_mujoco: 2e-06 on joint 2, BEYOND its tolerance 1e-06 of each joint's peak torque
     """
-    bad = [Check(c["name"], c["value"], c["joint"], c["tolerance"], c["unit"])
+    bad = [Check(c["name"], c["value"], c.get("joint", c.get("cable", 0)), c["tolerance"], c["unit"],
+                 "joint" if "joint" in c else "cable")
            for c in summary.get("checks", {}).get("items", []) if not c["passed"]]
     if bad:
         raise CrosscheckFailure("; ".join(c.sentence() for c in bad), checks=tuple(c.name for c in bad))
