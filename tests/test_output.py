@@ -370,3 +370,23 @@ def test_a_rig_run_is_judged_against_the_tolerances_its_cross_check_states():
         checks.confirm({"checks": {"items": [c.as_dict() for c in judged.values()]}})
     assert info.value.checks == ("rig_torque_vs_mujoco", "rig_cable_angle_vs_mujoco")
     assert "on cable 2" in str(info.value)
+
+
+def test_a_folder_whose_parent_is_not_writable_is_locked_and_written_in_place(tmp_path, monkeypatch):
+    """`--out ~` or `--out .` where the parent folder is not the user's: no staging or lock file beside it.
+    (Simulated: the tests may run as root, whom permissions do not stop.)"""
+    out = tmp_path / "out"
+    outdir.write_run(out, [("a.csv", b"1"), ("b.csv", b"1")])
+    monkeypatch.setattr(outdir, "_parent_writable", lambda real: False)
+    seen = []
+    monkeypatch.setattr(outdir, "_staged", lambda *a: seen.append("staged"))
+    inode = os.stat(out).st_ino
+
+    def spy():
+        seen.append(sorted(p.name for p in tmp_path.iterdir()) + sorted(p.name for p in out.iterdir()))
+        return b"2"
+
+    outdir.write_run(out, [("a.csv", spy)])
+    assert "staged" not in seen and os.stat(out).st_ino == inode
+    assert seen == [["out", ".zerog-lock", outdir.MANIFEST, "a.csv", "b.csv"]]  # the lock inside while writing
+    assert snapshot(out).keys() == {outdir.MANIFEST, "a.csv"} and (out / "a.csv").read_bytes() == b"2"

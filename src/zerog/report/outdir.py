@@ -23,6 +23,10 @@ The rules (README "Output folders"):
 - **One writer.** A lock (``fcntl.flock`` on ``.NAME.zerog-lock`` beside the
   folder, removed afterwards) keeps a second zerog run from writing into the
   same folder at the same time; the second one is refused, naming the first.
+  Where the folder's parent cannot be written (``--out ~``, ``--out .`` in a
+  folder whose parent is not yours), the lock is ``.zerog-lock`` inside the
+  folder and the run is written in place (no staging folder can be made
+  beside it).
 - Links: a folder given through a symbolic link is followed (its real path
   is written); a symbolic link as an output *file* is refused (see
   :mod:`zerog.report.files`).
@@ -125,7 +129,7 @@ def inspect(folder: str | os.PathLike) -> FolderState:
     except OSError as e:
         raise OutputError(f"output folder {folder} cannot be read: {e.strerror or e}", path=str(folder)) from None
     for name in names:
-        if name == MANIFEST:
+        if name in (MANIFEST, _LOCK):  # zerog's own bookkeeping
             continue
         entry = listed.get(name) if listed else None
         st = existing(real / name)
@@ -169,7 +173,14 @@ def check_run_folder(folder: str | os.PathLike, patterns: Iterable[str]) -> Fold
 _HELD: dict[Path, int] = {}  # real folder -> lock fd held by this process
 
 
+def _parent_writable(real: Path) -> bool:
+    """Whether files can be made beside ``real`` (staging folder, lock)."""
+    return os.access(real.parent, os.W_OK | os.X_OK)
+
+
 def _lock_path(real: Path) -> Path:
+    if not _parent_writable(real) and existing(real) is not None:
+        return real / _LOCK  # the parent is not ours: lock inside the folder (written in place then)
     return real.parent / f".{real.name}{_LOCK}"
 
 
@@ -306,7 +317,7 @@ def write_run(folder: str | os.PathLike, outputs: Iterable[Output]) -> list[Path
         _clean_leftovers(real)
         state = inspect(folder)
         _refuse_collisions(folder, state, _collisions(state, names, False))
-        if not state.exists or (state.managed and not state.foreign):
+        if (not state.exists or (state.managed and not state.foreign)) and _parent_writable(real):
             _staged(folder, real, state, outputs)
         else:
             _in_place(folder, real, state, outputs)
