@@ -690,6 +690,12 @@ def size(
     console.print("(estimate from the loops' error series; check it with `zerog run` on a scenario with those servos)")
 
 
+from .study.cli import studies as _studies_cmd, study as _study_cmd  # noqa: E402  (typer and rich only)
+
+app.command("study")(_study_cmd)
+app.command("studies")(_studies_cmd)
+
+
 def main() -> None:  # console-script entry point (through zerog_launch, which catches a Ctrl-C while importing)
     try:
         app()

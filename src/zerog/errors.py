@@ -45,6 +45,7 @@ __all__ = [
     "JointLimitError",
     "ScenarioError",
     "OutputError",
+    "StudyError",
 ]
 
 
@@ -270,3 +271,21 @@ class CrosscheckFailure(ZerogError, ArithmeticError):
 
 class ExportError(ZerogError, ValueError):
     """The arm cannot be written in the requested format, or the format is unknown."""
+
+
+class StudyError(ZerogError, ValueError):
+    """A study file is unreadable, is not TOML, or holds a bad value (:mod:`zerog.study`).
+
+    Same message form as :class:`ScenarioError`: ``FILE:LINE: KEY = VALUE: expected WHAT (hint)``.
+
+    Attributes
+    ----------
+    file, key, line : as for :class:`ScenarioError` (``key`` is the study file's dotted key,
+        e.g. ``parameter[2].range.n``).
+    """
+
+    def __init__(self, message: str, *, file: str = "", key: str = "", line: int | None = None):
+        super().__init__(message)
+        self.file = file
+        self.key = key
+        self.line = line

@@ -1,0 +1,44 @@
+"""Studies: many scenarios from one file, run on Dask, kept as Parquet, analysed into requirements.
+
+- :mod:`zerog.study.spec`: study files (TOML) → :class:`Study`;
+- :mod:`zerog.study.keys`: scenario keys (``rig.suspension[2].unloading_error``) set on the base's TOML;
+- :mod:`zerog.study.sampling`: grid, random, Latin hypercube, Sobol, Saltelli;
+- :mod:`zerog.study.objectives`: the fixed list of objectives and requirements;
+- :mod:`zerog.study.engine`: one task, a chunk of scenarios → rows;
+- :mod:`zerog.study.batched`: the fixed-step batched arm + rig integrator;
+- :mod:`zerog.study.execute`: Dask (LocalCluster or a scheduler address), chunk files, resume;
+- :mod:`zerog.study.results`: the study folder;
+- :mod:`zerog.study.analysis`, :mod:`zerog.study.figures`: summary.json and figures.
+
+>>> from zerog.study import load_study
+>>> st = load_study("paper-rig-requirements")
+>>> st.plan, len(st.parameters)
+('grid', 2)
+"""
+
+from .execute import StudyStopped, run
+from .objectives import OBJECTIVES, Requirement
+from .spec import Distribution, Parameter, Study, builtin_studies, load_study, loads_study
+
+__all__ = ["run", "StudyStopped", "Study", "Parameter", "Distribution", "load_study", "loads_study",
+           "builtin_studies", "OBJECTIVES", "Requirement", "check"]
+
+
+def check(study) -> tuple[Study, int]:
+    """Load and validate a study and every one of its scenarios; (study, number of scenarios).
+
+    Raises :class:`zerog.errors.StudyError` naming the first invalid sample.
+    """
+    from ..errors import StudyError, ZerogError
+    from .engine import scenario_of
+    from .sampling import sample_values
+
+    st = study if isinstance(study, Study) else load_study(study)
+    vals = sample_values(st)
+    for i, v in enumerate(vals):
+        try:
+            scenario_of(st, v)
+        except ZerogError as e:
+            what = ", ".join(f"{p.name} = {x:g}" for p, x in zip(st.parameters, v))
+            raise StudyError(f"{st.file}: scenario {i} ({what}) is invalid: {e}", file=st.file) from None
+    return st, len(vals)

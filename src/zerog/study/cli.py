@@ -1,0 +1,160 @@
+"""``zerog study`` and ``zerog studies`` (registered on the main app by :mod:`zerog.cli`).
+
+Exit status: 0 done; 1 the study ran but a cross-check failed or no scenario
+succeeded; 2 bad input (study file, option, output folder); 130/143 stopped by
+Ctrl-C/SIGTERM, every completed chunk kept (run again with ``--resume``).
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import traceback
+from typing import Optional
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+from rich.table import Table
+
+out_console = Console(soft_wrap=True, highlight=False)
+err_console = Console(stderr=True, soft_wrap=True, highlight=False)
+
+
+def _fail(err: BaseException, debug: bool, code: int = 2):
+    if debug:
+        traceback.print_exc(file=sys.stderr)
+    err_console.print(f"[red]error:[/red] {escape(str(err))}")
+    raise typer.Exit(code)
+
+
+class _Term(KeyboardInterrupt):
+    signame = "SIGTERM"
+
+
+def study(
+    target: str = typer.Argument(..., metavar="STUDY", help="study file (.toml) or built-in name (see `zerog studies`); "
+                                 "or `check STUDY` to validate one without running it"),
+    check_target: Optional[str] = typer.Argument(None, hidden=True),
+    out: Optional[str] = typer.Option(None, "--out", help="study folder (default zerog-out/studies/NAME)"),
+    workers: Optional[int] = typer.Option(None, "--workers", min=1, help="worker processes of the local cluster "
+                                          "(default: every core)"),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="run on an existing Dask cluster: the "
+                                            "scheduler's address, tcp://HOST:PORT"),
+    resume: bool = typer.Option(False, "--resume", help="run only the scenarios the folder has no result for"),
+    debug: bool = typer.Option(False, "--debug", help="show the traceback of an error"),
+) -> None:
+    """Run a study: many scenarios from one file, on Dask; results.parquet, results.csv, summary.json, figures.
+
+    `zerog study check STUDY` validates the study and every scenario it makes, without running any.
+    """
+    from ..errors import ZerogError
+
+    if target == "check":
+        if check_target is None:
+            err_console.print("[red]error:[/red] zerog study check STUDY: expected a study file or built-in name")
+            raise typer.Exit(2)
+        from . import check
+
+        try:
+            st, n = check(check_target)
+        except ZerogError as err:
+            _fail(err, debug, 2)
+        out_console.print(f"ok: {st.name} — {n} scenarios ({st.plan} over {', '.join(p.name for p in st.parameters)}) "
+                          f"of {st.base_file}; {len(st.objectives)} objectives, "
+                          f"{len(st.requirements)} requirement(s)")
+        return
+    if check_target is not None:
+        err_console.print(f"[red]error:[/red] unexpected argument {escape(check_target)!r}; expected "
+                          "zerog study STUDY [options] or zerog study check STUDY")
+        raise typer.Exit(2)
+    from . import check as check_study
+    from .execute import StudyStopped, run
+
+    try:
+        st, n = check_study(target)
+    except ZerogError as err:
+        _fail(err, debug, 2)
+
+    def on_term(signum, frame):
+        raise _Term()
+
+    old = signal.signal(signal.SIGTERM, on_term)
+    try:
+        table = run(st, out, workers=workers, scheduler=scheduler, resume=resume, progress=True,
+                    say=lambda m: err_console.print(escape(m)))
+    except StudyStopped as e:
+        err_console.print(f"[red]interrupted[/red] by {e.signame}: {e.done} of {e.total} scenarios done; every "
+                          f"completed chunk is kept in {escape(str(e.out))}{'/chunks' if e.done else ''}. "
+                          "Run again with --resume to finish.")
+        raise typer.Exit(143 if e.signame == "SIGTERM" else 130) from None
+    except KeyboardInterrupt as e:
+        name = getattr(e, "signame", "Ctrl-C")
+        err_console.print(f"[red]interrupted[/red] by {name} before any scenario completed")
+        raise typer.Exit(143 if name == "SIGTERM" else 130) from None
+    except ZerogError as err:
+        _fail(err, debug, 2)
+    finally:
+        signal.signal(signal.SIGTERM, old)
+    _print(st, table, out)
+
+
+def _print(st, table, out) -> None:
+    import json
+    from pathlib import Path
+
+    from .execute import default_out
+
+    folder = Path(out) if out is not None else default_out(st)
+    summ = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+    sc = summ["scenarios"]
+    t = Table(title=escape(f"{st.name}: {sc['ok']} of {sc['total']} scenarios ok"))
+    for c in ("objective", "min", "max", "p50", "p95", "p99"):
+        t.add_column(c, justify="right")
+    for c, e in summ["objectives"].items():
+        t.add_row(escape(c), *(f"{e[k]:.4g}" if k in e else "" for k in ("min", "max", "p50", "p95", "p99")))
+    out_console.print(t)
+    for f in sc.get("first_failures", []):
+        err_console.print(f"failed: {escape(f)}")
+    if "admissible" in summ:
+        a = summ["admissible"]
+        out_console.print(f"{a['scenarios']} of {a['of']} scenarios meet {escape('; '.join(a['requirements']))}")
+    req = summ.get("requirement")
+    if req:
+        for name, e in req["parameters"].items():
+            if "threshold" in e:
+                at = ", ".join(f"{k} = {v:.4g}" for k, v in e["at"].items())
+                extra = (f"; by bisection {e['threshold_bisection']:.6g} (± {e['bisection_tolerance']:.2g})"
+                         if "threshold_bisection" in e else "")
+                out_console.print(f"requirement: {escape(name)} {e['admissible']} {e['threshold']:.6g}"
+                                  f"{' (at ' + escape(at) + ')' if at else ''}{escape(extra)}")
+            else:
+                out_console.print(f"requirement: {escape(name)}: {escape(e.get('note', ''))}")
+    for c, per in summ.get("sobol", {}).get("indices", {}).items():
+        top = max(per, key=lambda k: per[k]["ST"])
+        out_console.print(f"sobol: {escape(c)} is driven most by {escape(top)} (ST = {per[top]['ST']:.3g} ± "
+                          f"{per[top]['ST_conf']:.2g})")
+    out_console.print(f"wrote {escape(str(folder))}: results.parquet, results.csv, summary.json, "
+                      f"{len(summ.get('figures', []))} figures")
+    if sc["ok"] == 0:
+        raise typer.Exit(1)
+
+
+def studies() -> None:
+    """List the studies shipped with zerog."""
+    from ..errors import ZerogError
+    from .spec import builtin_studies, load_study
+
+    t = Table(title="built-in studies (zerog study NAME)")
+    t.add_column("name")
+    t.add_column("scenarios", justify="right")
+    t.add_column("description")
+    for name in builtin_studies():
+        try:
+            from .sampling import sample_values
+
+            st = load_study(name)
+            t.add_row(name, str(len(sample_values(st))), escape(st.description))
+        except ZerogError as err:
+            t.add_row(name, "", escape(f"(does not load: {err})"))
+    out_console.print(t)
