@@ -36,8 +36,6 @@ distribution = {{ type = "uniform", low = -0.01, high = 0.0 }}
 [[parameter]]
 key = "rig.linear.bandwidth_hz"
 range = {{ from = 2.0, to = 6.0, n = 2 }}
-[engine]
-type = "reference"
 '''
 
 

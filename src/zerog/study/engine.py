@@ -52,7 +52,7 @@ def scenario_of(st, values):
 def engine_for(st) -> str:
     if not st.has_rig:
         return "inverse"
-    return "batched" if st.engine == "batched" else "reference"
+    return "batched" if st.engine in ("auto", "batched") else "reference"
 
 
 def _message(e: BaseException) -> str:

@@ -1,0 +1,227 @@
+"""The fast path: many arm + rig scenarios advanced together by one compiled fixed-step integrator.
+
+The model is that of :func:`zerog.rig.simulate_rig` (read its module docstring,
+:mod:`zerog.rig.sim`), term for term: the state y = (q, q̇, ψ, ψ̇, r, ṙ); the
+servos as saturating second-order loops (speed limit through τ_v = 1 ms); the
+carriages on the turning boom; each cable's tension T = T_s + M_r·L̈ (the balance
+beam's reflected inertia) solved together with the arm's q̈; the arm under
+computed torque + PD with the ideal rig's model; the error budget's five parts.
+What differs is only the integrator:
+
+- classical RK4 with a fixed step ``dt`` (default 1 ms) instead of adaptive
+  DOP853; each scenario's arithmetic depends on its own inputs only (the same
+  result whatever the batch it runs in);
+- a sampled measurement (``rig.measurement.rate_hz``) is a zero-order hold on
+  the step grid: at each sample instant (a multiple of ``dt``) the commands come
+  from q(t − latency), interpolated by the same cubic Hermite over the
+  measurement interval holding it, plus the same seeded noise
+  (``numpy.random.default_rng(seed).normal``, one draw of n per interval), as
+  the reference does; so the sample interval must be a whole number of steps.
+
+The physical parameters are arrays over the batch (link masses, centres of
+mass, inertias and D-H rows; each suspension's point, static tension, reflected
+mass and hook mass; both servos' bandwidth, damping and limits; gravity; the
+measurement's rate, latency and noise); scenarios in one call must share the
+arm's structure (joint count and types, convention, suspended links) and the
+sample times.
+
+Agreement with :func:`zerog.rig.simulate_rig` (tests/test_study_batched.py): the
+joint torques at every sample within ``AGREEMENT`` (1e-6) of each joint's peak
+torque at 1 ms steps (``AGREEMENT_SATURATED``, 1e-5, where a servo runs into a
+limit), the budget closing to 1e-9 N·m.
+"""
+
+from __future__ import annotations
+
+import math
+import pickle
+from dataclasses import replace
+
+import numpy as np
+
+__all__ = ["simulate_batch", "run_batch", "BatchRun", "AGREEMENT", "AGREEMENT_SATURATED"]
+
+#: stated tolerance of the batched integrator against simulate_rig, relative to each joint's peak torque (1 ms)
+AGREEMENT = 1e-6
+#: the same where a servo reaches a speed or acceleration limit (a kink inside a step: RK4 loses its order there)
+AGREEMENT_SATURATED = 1e-5
+KP, KD = 400.0, 40.0  # simulate_rig's default gains, which zerog run and the reference engine use
+
+
+class BatchRun:
+    """Arrays of a batch at the output samples: B scenarios, K samples, n joints, m cables."""
+
+    def __init__(self, **kw):
+        self.__dict__.update(kw)
+
+
+def _setup(sc, dt):
+    """Per-scenario arrays (the same quantities zerog.rig.sim's model precomputes)."""
+    from ..dynamics.rnea import pack
+    from ..fields import Offload, Orbit, loads
+    from ..kinematics import frames, joint_axes
+
+    arm, rig = sc.arm, sc.rig
+    g = getattr(sc.field, "g", 9.81) or 9.81
+    rig.check(arm)
+    n = arm.n
+    sus = rig.suspensions
+    links = [s.link for s in sus]
+    points = np.array([arm.links[s.link].com if s.point is None else s.point for s in sus], dtype=float)
+    Ts = np.array([s.unloader.static_force(g) for s in sus])
+    Mr = np.array([s.unloader.reflected_mass for s in sus])
+    hooks = [0.0] * n
+    pts: list = [None] * n
+    for s, p in zip(sus, points):
+        hooks[s.link] = s.hook_mass
+        pts[s.link] = tuple(p)
+    hook_field = Offload(added_mass=tuple(hooks), unloading_error=0.0, g=g, suspended=tuple(links), points=tuple(pts))
+    plant_ld = loads(arm, hook_field)
+    vm, lift, vp = np.zeros(n), np.zeros(n), np.zeros((n, 3))
+    for k, p, ts, mr in zip(links, points, Ts, Mr):
+        vm[k], lift[k], vp[k] = mr, ts + mr * g, p
+    ctrl_ld = replace(plant_ld, vmass=vm, vpoint=vp, lift=lift, lpoint=vp.copy())
+    packs = [pack(arm, plant_ld), pack(arm, ctrl_ld), pack(arm, loads(arm, Orbit()))]
+    zeros = np.zeros(n)
+    pivot = joint_axes(arm, zeros)[1][0, :2].copy()
+    x1 = frames(arm, zeros)[1, :3, 0]
+    psi_off = math.atan2(x1[1], x1[0])
+    top = float(np.array(arm.base)[2, 3]) + rig.boom_height
+    q0, qd0, _ = sc.trajectory(sc.t[0])
+    q0 = np.asarray(q0, dtype=float)
+    F = frames(arm, q0)
+    P0 = np.array([F[k + 1, :3, :3] @ p + F[k + 1, :3, 3] for k, p in zip(links, points)])
+    psi0 = q0[0] + psi_off
+    e0 = np.array([math.cos(psi0), math.sin(psi0)])
+    f0 = np.array([-math.sin(psi0), math.cos(psi0)])
+    r0 = (P0[:, :2] - pivot) @ e0
+    lateral = np.array([(P0[i, :2] - pivot) @ f0 if s.lateral_offset is None else float(s.lateral_offset)
+                        for i, s in enumerate(sus)])
+    y0 = np.concatenate([q0, np.asarray(qd0, dtype=float), [psi0, 0.0], r0, np.zeros(len(sus))])
+    meas = rig.measurement
+    sampled = meas.rate_hz is not None and not rig.ideal
+    span = float(sc.t[-1] - sc.t[0])
+    nsteps = int(round(span / dt))
+    if abs(nsteps * dt - span) > 1e-9 * max(1.0, span):
+        raise ValueError(f"the run of {span:g} s is not a whole number of {dt:g} s steps; expected a duration that is")
+    ns = 1
+    noise = np.zeros((1, n))
+    if sampled:
+        ns = int(round(1.0 / meas.rate_hz / dt))
+        if ns < 1 or abs(ns * dt - 1.0 / meas.rate_hz) > 1e-9:
+            raise ValueError(f"rig.measurement.rate_hz = {meas.rate_hz:g}: its interval {1 / meas.rate_hz:g} s is not "
+                             f"a whole number of the batched integrator's {dt:g} s steps; expected a rate that "
+                             f"divides {1 / dt:g} Hz (or engine.type = \"reference\")")
+        nint = (nsteps + ns - 1) // ns
+        rng = np.random.default_rng(meas.seed)
+        noise = rng.normal(0.0, meas.noise_rad, (nint, n)) if meas.noise_rad else np.zeros((nint, n))
+    rot, lin = rig.rotation, rig.linear
+    return dict(
+        dh=packs[0].dh, trig=packs[0].trig, base=packs[0].base, rev=packs[0].rev, modified=packs[0].modified,
+        links=np.array(links, dtype=np.int64), packs=packs, y0=y0, nsteps=nsteps, ns=ns, noise=noise,
+        latency=meas.latency_s if sampled else 0.0, sampled=sampled,
+        geo=np.array([g, top, pivot[0], pivot[1], psi_off, 1.0 if rig.ideal else 0.0]),
+        servo=np.array([rot.omega, rot.damping, rot.v_max, rot.a_max, lin.omega, lin.damping, lin.v_max, lin.a_max]),
+        sus=np.column_stack([points, Ts, Mr, lateral]),
+        gains=np.column_stack([np.full(n, KP), np.full(n, KD), [lk.viscous for lk in arm.links],
+                               [lk.coulomb for lk in arm.links]]),
+    )
+
+
+def run_batch(scenarios, *, dt: float = 1e-3) -> BatchRun:
+    """Integrate ``scenarios`` (validated :class:`zerog.scenario.Scenario` with a rig, one structure, one
+    time grid) together; the arrays at their sample times."""
+    from . import _batched_kernels as K
+
+    S = [_setup(sc, dt) for sc in scenarios]
+    s0 = S[0]
+    B, n, m = len(S), s0["dh"].shape[0], s0["links"].size
+    t = np.asarray(scenarios[0].t, dtype=float)
+    for sc, s in zip(scenarios, S):
+        if (s["dh"].shape[0] != n or s["links"].tolist() != s0["links"].tolist() or s["rev"].tolist() != s0["rev"].tolist()
+                or s["modified"] != s0["modified"] or sc.t.shape != t.shape or not np.array_equal(sc.t, t)):
+            raise ValueError("scenarios in one batch must share the arm's structure, the suspended links and the "
+                             "sample times")
+    nsteps = s0["nsteps"]
+    out_steps = np.rint((t - t[0]) / dt).astype(np.int64)
+    if np.any(np.abs(out_steps * dt - (t - t[0])) > 1e-9 * max(1.0, t[-1] - t[0])):
+        raise ValueError(f"the sample times are not on the {dt:g} s step grid; expected samples whose spacing is a "
+                         "whole number of steps")
+    # the reference trajectories, on the half-step grid and at the samples, once per distinct trajectory
+    keys: dict = {}
+    traj_of = np.empty(B, dtype=np.int64)
+    for b, sc in enumerate(scenarios):
+        traj_of[b] = keys.setdefault(pickle.dumps(sc.trajectory), len(keys))
+    first = {v: scenarios[int(np.flatnonzero(traj_of == v)[0])] for v in keys.values()}
+    half = t[0] + np.arange(2 * nsteps + 1) * (dt / 2)
+    ref_h = [first[v].trajectory(half) for v in range(len(keys))]
+    ref_o = [first[v].trajectory(t) for v in range(len(keys))]
+    qr, qdr, qddr = (np.ascontiguousarray(np.stack([r[i] for r in ref_h]), dtype=float) for i in range(3))
+    qr_o, qdr_o, qddr_o = (np.ascontiguousarray(np.stack([r[i] for r in ref_o]), dtype=float) for i in range(3))
+    stack = lambda key: np.ascontiguousarray(np.stack([s[key] for s in S]), dtype=float)  # noqa: E731
+    dh, trig, base, geo, servo, sus, gains = (stack(k) for k in ("dh", "trig", "base", "geo", "servo", "sus", "gains"))
+    L = {f: np.ascontiguousarray(np.stack([[getattr(p, f) for p in s["packs"]] for s in S]), dtype=float)
+         for f in ("mass", "com", "inertia", "vmass", "vpoint", "lift", "lpoint")}
+    y0 = stack("y0")
+    nint = max(s["noise"].shape[0] for s in S)
+    noise = np.zeros((B, nint, n))
+    for b, s in enumerate(S):
+        noise[b, : s["noise"].shape[0]] = s["noise"]
+    sampled = np.array([s["sampled"] for s in S], dtype=np.bool_)
+    nsub = np.array([s["ns"] for s in S], dtype=np.int64)
+    latency = np.array([s["latency"] for s in S], dtype=float)
+    rev, modified, links = s0["rev"], bool(s0["modified"]), s0["links"]
+    Kn = t.size
+    ny = y0.shape[1]
+    Y = np.full((B, Kn, ny), np.nan)
+    CMD = np.zeros((B, Kn, 1 + m))
+    args = (dh, trig, rev, modified, base, links, L["mass"], L["com"], L["inertia"], L["vmass"], L["vpoint"],
+            L["lift"], L["lpoint"], geo, servo, sus, gains)
+    K.integrate(y0, dt, nsteps, qr, qdr, qddr, traj_of, out_steps, nsub, latency, noise, sampled, *args, Y, CMD)
+    QDD, TAU, TAUF, TORB = (np.full((B, Kn, n), np.nan) for _ in range(4))
+    PARTS = np.full((B, Kn, 5, n), np.nan)
+    TEN, UZ = np.full((B, Kn, m), np.nan), np.full((B, Kn, m), np.nan)
+    ACC = np.full((B, Kn, 1 + m), np.nan)
+    K.record(Y, CMD, sampled, qr_o, qdr_o, qddr_o, traj_of, *args, QDD, TAU, TAUF, TORB, PARTS, TEN, UZ, ACC)
+    return BatchRun(t=t, Y=Y, CMD=CMD, q=Y[:, :, :n], qd=Y[:, :, n:2 * n], qdd=QDD, tau=TAU, tau_f=TAUF,
+                    tau_orbit=TORB, parts=PARTS, tension=TEN, uz=UZ, acc=ACC, q_ref=qr_o[traj_of],
+                    n=n, m=m, rigs=[sc.rig for sc in scenarios])
+
+
+def budget_of(br: BatchRun, b: int):
+    """(parts dict, total, closure error) of scenario b."""
+    from .objectives import BUDGET_PARTS
+
+    parts = {p: br.parts[b, :, i, :] for i, p in enumerate(BUDGET_PARTS)}
+    total = br.tau[b] - br.tau_orbit[b]
+    closure = float(np.max(np.abs(sum(parts.values()) - total)))
+    return parts, total, closure
+
+
+def simulate_batch(scenarios, *, dt: float = 1e-3) -> list:
+    """The objectives (:mod:`zerog.study.objectives`) of each scenario, or its failure message (a str)."""
+    from .objectives import from_rig_arrays
+
+    try:
+        br = run_batch(scenarios, dt=dt)
+    except Exception as e:  # noqa: BLE001 - a batch that cannot be set up: one scenario at a time says which
+        if len(scenarios) == 1:
+            return [str(e)]
+        return [r for sc in scenarios for r in simulate_batch([sc], dt=dt)]
+    out = []
+    n, m = br.n, br.m
+    for b in range(len(scenarios)):
+        y = br.Y[b]
+        bad = ~np.all(np.isfinite(y), axis=1) | ~np.all(np.isfinite(br.tau[b]), axis=1)
+        if bad.any():
+            out.append(f"the coupled rig simulation diverged at t = {br.t[np.argmax(bad)]:.6g} s (batched RK4, "
+                       f"{dt:g} s steps)")
+            continue
+        parts, _, closure = budget_of(br, b)
+        out.append(from_rig_arrays(t=br.t, q=br.q[b], q_ref=br.q_ref[b], tau=br.tau[b], tau_orbit=br.tau_orbit[b],
+                                   parts=parts, closure=closure,
+                                   cable_angle=np.arccos(np.clip(br.uz[b], -1.0, 1.0)),
+                                   boom_rate=y[:, 2 * n + 1], boom_acc=br.acc[b, :, 0],
+                                   carriage_rate=y[:, 2 * n + 2 + m:], carriage_acc=br.acc[b, :, 1:],
+                                   rig=br.rigs[b]))
+    return out

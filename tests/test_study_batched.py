@@ -1,0 +1,98 @@
+"""The batched fixed-step integrator against the adaptive reference, zerog.rig.simulate_rig.
+
+Both integrate the same model; the reference is scipy's DOP853 at rtol = atol = 1e-10, split
+at the measurement instants. Agreement is asked at every sample, on every joint, within
+zerog.study.batched.AGREEMENT (1e-6) of that joint's peak torque, the budget parts within the
+same, the batched budget closing to 1e-9 N·m. Where a servo saturates, its acceleration has a
+kink inside a step and RK4 loses its order there: the stated tolerance is then
+AGREEMENT_SATURATED (1e-5).
+"""
+
+import copy
+import tomllib
+
+import numpy as np
+import pytest
+
+from zerog.rig import simulate_rig
+from zerog.scenario import builtin_path, from_data
+from zerog.study.batched import AGREEMENT, AGREEMENT_SATURATED, budget_of, run_batch
+from zerog.study.objectives import from_rig_result
+
+BASE = tomllib.loads(builtin_path("paper-rig").read_text(encoding="utf-8"))
+
+
+def _scenario(duration=1.5, samples=151, **changes):
+    d = copy.deepcopy(BASE)
+    d["trajectory"]["duration"], d["trajectory"]["samples"] = duration, samples
+    for path, v in changes.items():
+        node = d
+        keys = path.split("__")
+        for k in keys[:-1]:
+            node = node[int(k)] if k.isdigit() else node.setdefault(k, {})
+        node[keys[-1]] = v
+    return from_data(d, file="test")
+
+
+def _random_rigs(seed):
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(3):
+        ch = {
+            "rig__linear__bandwidth_hz": float(rng.uniform(1.5, 6.0)),
+            "rig__rotation__bandwidth_hz": float(rng.uniform(1.0, 4.0)),
+            "rig__linear__a_max": float(rng.uniform(0.004, 0.02)),  # low enough to saturate the carriages
+            "rig__suspension__0__unloading_error": float(rng.uniform(-0.02, 0.02)),
+            "rig__suspension__1__reflected_mass": float(rng.uniform(0.5, 4.0)),
+            "rig__suspension__1__hook_mass": float(rng.uniform(0.0, 0.4)),
+        }
+        if i == 1:
+            ch["rig__measurement__rate_hz"] = 100.0
+            ch["rig__measurement__latency_s"] = 0.012
+        if i == 2:
+            ch["rig__ideal"] = True
+        out.append(_scenario(**ch))
+    return out
+
+
+@pytest.fixture(scope="module")
+def cases():
+    scs = [_scenario()] + _random_rigs(7)
+    refs = [simulate_rig(sc.arm, sc.rig, sc.trajectory, sc.t) for sc in scs]
+    return scs, refs, run_batch(scs)
+
+
+def _tol(rr):
+    return AGREEMENT_SATURATED if from_rig_result(rr)["servo_limit_time_s"].max() > 0 else AGREEMENT
+
+
+def test_torques_and_motion_agree_with_simulate_rig(cases):
+    scs, refs, br = cases
+    assert _tol(refs[0]) == AGREEMENT  # the built-in paper-rig: no servo at a limit, the 1e-6 target
+    for b, rr in enumerate(refs):
+        peak = np.max(np.abs(rr.tau), axis=0)
+        err = np.max(np.abs(br.tau[b] - rr.tau), axis=0) / peak
+        print(b, err)
+        assert np.all(err < _tol(rr)), (b, err)
+        assert np.max(np.abs(br.q[b] - rr.q)) < 1e-7
+
+
+def test_budget_agrees_and_closes(cases):
+    scs, refs, br = cases
+    for b, rr in enumerate(refs):
+        parts, total, closure = budget_of(br, b)
+        assert closure < 1e-9
+        peak = np.max(np.abs(rr.tau), axis=0)
+        for name, ref in rr.budget.parts.items():
+            assert np.all(np.max(np.abs(parts[name] - ref), axis=0) < _tol(rr) * peak), name
+
+
+def test_saturation_and_sampling_were_exercised(cases):
+    """The random rigs do reach the carriages' acceleration limit (in the reference), and the
+    sampled runs' commands are held: the carriage command is piecewise constant between samples."""
+    scs, refs, br = cases
+    sat = [from_rig_result(rr)["servo_limit_time_s"][1:].max() for rr in refs[1:]]
+    assert max(sat) > 0.05, sat
+    cmd = refs[0].carriage_cmd[:, 0]  # 50 Hz measurement, samples every 10 ms: pairs of equal commands
+    assert np.sum(np.diff(cmd) == 0) >= len(cmd) // 3
+    assert np.allclose(br.CMD[0, :, 1], cmd, rtol=0, atol=1e-9)
