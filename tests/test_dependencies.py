@@ -11,7 +11,7 @@ HERE = Path(__file__).parent
 PYPROJECT = HERE.parent / "pyproject.toml"
 
 #: distribution name -> import name, where they differ
-IMPORT_NAMES = {"pyyaml": "yaml", "pydantic-settings": "pydantic_settings", "nptdms": "nptdms"}
+IMPORT_NAMES = {"pyyaml": "yaml", "pydantic-settings": "pydantic_settings", "nptdms": "nptdms", "salib": "SALib"}
 
 
 def _requirements(extra: str | None = None) -> list[str]:

@@ -58,7 +58,7 @@ def _random_rigs(seed):
 @pytest.fixture(scope="module")
 def cases():
     scs = [_scenario()] + _random_rigs(7)
-    refs = [simulate_rig(sc.arm, sc.rig, sc.trajectory, sc.t) for sc in scs]
+    refs = [simulate_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=sc.field.g) for sc in scs]
     return scs, refs, run_batch(scs)
 
 

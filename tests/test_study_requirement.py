@@ -33,7 +33,8 @@ tolerance = 1e-10
     summ = json.loads((tmp_path / "out" / "summary.json").read_text())
     req = summ["requirement"]["parameters"]["delta"]
     sc = load(tmp_path / "motion.toml")
-    sizing = size_rig(sc.arm, sc.rig, sc.trajectory, sc.t, max_cable_angle_deg=1.0, torque_fraction=0.01)
+    sizing = size_rig(sc.arm, sc.rig, sc.trajectory, sc.t, max_cable_angle_deg=1.0, torque_fraction=0.01,
+                      g=sc.field.g)
     # the grid's interpolation (the residual is linear in δ) and the bisection, against sizing
     assert req["admissible"] == "at or above the threshold"
     assert np.isclose(-req["threshold"], sizing.max_abs_delta, rtol=1e-4), (req, sizing.max_abs_delta)

@@ -34,8 +34,7 @@ limit), the budget closing to 1e-9 N·m.
 from __future__ import annotations
 
 import math
-import pickle
-from dataclasses import replace
+from dataclasses import fields, is_dataclass, replace
 
 import numpy as np
 
@@ -128,6 +127,15 @@ def _setup(sc, dt):
     )
 
 
+def _traj_key(tr):
+    """A hashable identity of a trajectory description (its type and every field's value)."""
+    if not is_dataclass(tr):
+        return ("object", id(tr))
+    return (type(tr).__qualname__,) + tuple(
+        (f.name, np.asarray(getattr(tr, f.name)).tobytes() if not isinstance(getattr(tr, f.name), (str, type(None)))
+         else getattr(tr, f.name)) for f in fields(tr))
+
+
 def run_batch(scenarios, *, dt: float = 1e-3) -> BatchRun:
     """Integrate ``scenarios`` (validated :class:`zerog.scenario.Scenario` with a rig, one structure, one
     time grid) together; the arrays at their sample times."""
@@ -151,7 +159,7 @@ def run_batch(scenarios, *, dt: float = 1e-3) -> BatchRun:
     keys: dict = {}
     traj_of = np.empty(B, dtype=np.int64)
     for b, sc in enumerate(scenarios):
-        traj_of[b] = keys.setdefault(pickle.dumps(sc.trajectory), len(keys))
+        traj_of[b] = keys.setdefault(_traj_key(sc.trajectory), len(keys))
     first = {v: scenarios[int(np.flatnonzero(traj_of == v)[0])] for v in keys.values()}
     half = t[0] + np.arange(2 * nsteps + 1) * (dt / 2)
     ref_h = [first[v].trajectory(half) for v in range(len(keys))]

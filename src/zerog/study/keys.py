@@ -15,13 +15,15 @@ import copy
 import difflib
 import re
 
+from ..errors import StudyError
+
 __all__ = ["parse_key", "get_value", "set_value", "applied", "KeyProblem"]
 
 _PART = re.compile(r"([A-Za-z0-9_-]+)((?:\[\d+\])*)$")
 
 
-class KeyProblem(Exception):
-    """A key that cannot be followed in the base scenario (the caller adds file and line)."""
+#: A key that cannot be followed in the base scenario; the study reader adds file, line and key.
+KeyProblem = StudyError
 
 
 def parse_key(key: str) -> list[str | int]:
