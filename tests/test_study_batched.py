@@ -24,6 +24,8 @@ BASE = tomllib.loads(builtin_path("paper-rig").read_text(encoding="utf-8"))
 
 def _scenario(duration=1.5, samples=151, **changes):
     d = copy.deepcopy(BASE)
+    for k in ("unloading_error", "suspended_links", "added_mass", "added_mass_model"):  # the rig's field
+        d.get("field", {}).pop(k, None)
     d["trajectory"]["duration"], d["trajectory"]["samples"] = duration, samples
     for path, v in changes.items():
         node = d

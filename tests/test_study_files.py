@@ -82,8 +82,8 @@ def test_grid_and_plans_sample_in_the_file_units():
 
 def test_cli_check_exit_2(tmp_path):
     p = tmp_path / "bad.toml"
-    p.write_text(HEAD + '[[parameter]]\nkey = "field.unloading_eror"\nvalues = [0.0]\n')
+    p.write_text(HEAD + '[[parameter]]\nkey = "trajectory.duraton"\nvalues = [0.0]\n')
     r = subprocess.run([sys.executable, "-m", "zerog.cli", "study", "check", str(p)], capture_output=True, text=True)
     assert r.returncode == 2, r.stderr
-    assert f"{p}:6: parameter[1].key" in r.stderr and "did you mean field.unloading_error?" in r.stderr
+    assert f"{p}:6: parameter[1].key" in r.stderr and "did you mean trajectory.duration?" in r.stderr
     assert "Traceback" not in r.stderr

@@ -39,6 +39,10 @@
     tolerance = 1e-5                 # bisection tolerance on the one varied parameter, in its unit
     bisect = true
 
+With a ``[rig]`` in the base, the field is the rig's: the base's ``[field]`` keys
+the rig derives (unloading_error, suspended_links, added_mass, added_mass_model)
+are dropped, so varying the rig varies the field with it.
+
 A parameter is given by exactly one of ``values`` (a list), ``range`` (from, to, n,
 spacing "linear" or "log") or ``distribution`` (``uniform``: low, high; ``normal``:
 mean, std; ``truncated-normal``: mean, std, low, high). A grid crosses every
@@ -75,6 +79,8 @@ DISTRIBUTIONS = {"uniform": ("low", "high"), "normal": ("mean", "std"),
                  "truncated-normal": ("mean", "std", "low", "high")}
 _TOP = {"name", "description", "base", "objectives", "requirements", "set", "plan", "parameter", "engine", "analysis"}
 MAX_SCENARIOS = 1_000_000
+#: [field] keys a scenario with a [rig] derives from the rig (zerog.scenario.rigfield)
+RIG_DERIVED_FIELD_KEYS = ("unloading_error", "suspended_links", "added_mass", "added_mass_model")
 
 
 @dataclass(frozen=True)
@@ -373,6 +379,11 @@ def loads_study(text: str, *, file: str = "<text>", base_dir: str | Path | None 
     description = r.string(data, "description", default="")
     bdir = Path(base_dir) if base_dir is not None else None
     base, base_file, base_folder = _base(r, data, bdir)
+    if "rig" in base and isinstance(base.get("field"), dict):
+        # with a [rig] the field is the rig's (zerog.scenario.rigfield): the derived keys the base repeats
+        # would disagree with a varied rig, so they are left to the rig
+        for k in RIG_DERIVED_FIELD_KEYS:
+            base["field"].pop(k, None)
     used: set = set()
     fixed = r.table(data, "set")
     for k, v in fixed.items():
