@@ -219,3 +219,37 @@ def test_a_field_that_disagrees_with_the_rig_names_both_keys_and_values():
     text = RIG_TEXT.replace('type = "offload"\n', 'type = "orbit"\n', 1)
     with pytest.raises(ScenarioError, match=r'field.type = "orbit": expected "offload"'):
         loads_text(text, file="r.toml")
+
+
+# ---------------------------------------------------------------------------
+# item 12: values that reached an internal error or blamed the wrong key
+# ---------------------------------------------------------------------------
+
+
+def test_a_mass_below_mujocos_minimum_is_reported_by_check(tmp_path):
+    """m2 = 1e-300 loads (the mass matrix is fine: joint 2 moves link 3) but MuJoCo refuses bodies below its
+    mjMINVAL (1e-15): `zerog check` says so at the key, exit 2, not an internal error."""
+    from typer.testing import CliRunner
+
+    from zerog.cli import app
+
+    p = tmp_path / "m.toml"
+    p.write_text(PAPER_TEXT.replace("m2 = 3.0", "m2 = 1e-300"), encoding="utf-8")
+    line = PAPER_TEXT.splitlines().index("m2 = 3.0") + 1
+    res = CliRunner().invoke(app, ["check", str(p)])
+    assert res.exit_code == 2, res.output
+    assert res.stderr == (f"error: {p}:{line}: arm.parameters.m2 = 1e-300: MuJoCo cannot model a body this light "
+                          "(link 2); expected a mass of 0 or ≥ 1e-15 kg (MuJoCo's mjMINVAL), or run.crosscheck = "
+                          "false (or --no-crosscheck) to run without it\n")
+    assert CliRunner().invoke(app, ["check", str(p), "--no-crosscheck"]).exit_code == 0
+
+
+def test_a_vanishing_length_is_blamed_not_the_next_mass():
+    """l2 = 1e-308 puts joints 2 and 3 on one axis (link 2 has no length): the message names l2, not m3."""
+    text = PAPER_TEXT.replace("l2 = 1.0", "l2 = 1e-308")
+    with pytest.raises(zerog.SingularMassMatrixError) as e:
+        loads_text(text, file="l.toml")
+    line = PAPER_TEXT.splitlines().index("l2 = 1.0") + 1
+    assert str(e.value).startswith(f"l.toml:{line}: arm.parameters.l2 = 1e-308: the mass matrix is singular")
+    assert e.value.key == "arm.parameters.l2"
+    assert "expected a length of at least 1e-09 of the arm's size" in str(e.value)

@@ -87,14 +87,21 @@ def _internal(err: BaseException, debug: bool) -> NoReturn:
     raise typer.Exit(1)
 
 
-def _load_checked(scenario: str, crosscheck: Optional[bool], debug: bool):
-    """Load and validate ``scenario`` (zerog check and zerog run): exit 2 with the message if it is bad."""
+ALLOW_LARGE_HELP = ("run it even if its estimated memory, forward-check steps, rig loop intervals or derivation pass "
+                    "the documented limits (README, Limits)")
+
+
+def _load_checked(scenario: str, crosscheck: Optional[bool], debug: bool, allow_large: bool = False):
+    """Load and validate ``scenario`` (zerog check and zerog run): exit 2 with the message if it is bad
+    or if running it would pass the documented limits (unless ``allow_large``)."""
     from .errors import ZerogError
     from .scenario import load, preflight
+    from .scenario.limits import check_limits
 
     try:
         sc = load(scenario)
         preflight(sc, crosscheck=crosscheck)
+        check_limits(sc, crosscheck=crosscheck, allow_large=allow_large)
     except ZerogError as err:
         _fail(err, debug, 2)
     except Exception as err:  # noqa: BLE001 - a bug: say so in one line
@@ -162,6 +169,7 @@ def check(
                                               help="check that MuJoCo accepts the arm (default: as the scenario says)"),
     allow_outside: bool = typer.Option(False, "--allow-outside", help=_ALLOW_OUTSIDE_HELP),
     debug: bool = typer.Option(False, "--debug", help="show the traceback of an error"),
+    allow_large: bool = typer.Option(False, "--allow-large", help=ALLOW_LARGE_HELP),
 ) -> None:
     """Load and validate a scenario, and the arm it names, without running anything.
 
@@ -170,7 +178,7 @@ def check(
     """
     from .scenario import describe
 
-    sc = _load_checked(scenario, crosscheck, debug)
+    sc = _load_checked(scenario, crosscheck, debug, allow_large)
     if sc.out is not None:
         _inside_scenario_folder(sc, debug, allow_outside)
         _check_out(sc.out, False, debug)
@@ -237,6 +245,7 @@ def run(
                                               help="run MuJoCo beside the model (default: as the scenario says)"),
     allow_outside: bool = typer.Option(False, "--allow-outside", help=_ALLOW_OUTSIDE_HELP),
     debug: bool = typer.Option(False, "--debug", help="show the traceback of an error"),
+    allow_large: bool = typer.Option(False, "--allow-large", help=ALLOW_LARGE_HELP),
 ) -> None:
     """Run a scenario: torques by the model and by MuJoCo, and beside them on orbit and in 1 g.
 
@@ -262,7 +271,7 @@ def run(
     old_int = signal.getsignal(signal.SIGINT)
     old = signal.signal(signal.SIGTERM, on_term) if main else None
     try:
-        _run(scenario, out, crosscheck, debug, state, allow_outside)
+        _run(scenario, out, crosscheck, debug, state, allow_outside, allow_large)
     except KeyboardInterrupt as e:
         if main:  # a second Ctrl-C must not cut the message short
             signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -278,7 +287,7 @@ def run(
 
 
 def _run(scenario: str, out: Optional[str], crosscheck: Optional[bool], debug: bool, state: _RunState,
-         allow_outside: bool = False) -> None:
+         allow_outside: bool = False, allow_large: bool = False) -> None:
     import contextlib
     import time
 
@@ -291,7 +300,7 @@ def _run(scenario: str, out: Optional[str], crosscheck: Optional[bool], debug: b
     if out is not None and not out.strip():
         err_console.print(f"[red]error:[/red] --out {escape(repr(out))} is empty; expected a folder name, e.g. --out results")
         raise typer.Exit(2)
-    sc = _load_checked(scenario, crosscheck, debug)
+    sc = _load_checked(scenario, crosscheck, debug, allow_large)
     state.stage = "checking the output folder"
     if out is None:
         _inside_scenario_folder(sc, debug, allow_outside)

@@ -21,7 +21,7 @@ from .motion import _check_mass_matrix, _run_section, _trajectory
 from .reader import MAX_FILE_BYTES, _Reader
 from .rigfield import rig_field
 from .sections import _arm, _field
-from .text import _toml_error, check_structure, key_lines
+from .text import _toml_error, check_structure, key_lines, show_value
 
 
 @dataclass(frozen=True, eq=False)
@@ -309,6 +309,10 @@ def describe(sc: Scenario) -> str:
     return f"{sc.name} — {a}, {fd}{rig}, {sc.kind or 'trajectory'} over {span:g} s, {sc.t.size} samples"
 
 
+#: MuJoCo's mjMINVAL: the smallest mass and inertia of a moving body it accepts (kg, kg·m²).
+MUJOCO_MIN_MASS = 1e-15
+
+
 def preflight(sc: Scenario, *, crosscheck: bool | None = None) -> None:
     """Checks that need an engine, done before anything is computed: MuJoCo must accept the arm.
 
@@ -323,6 +327,13 @@ def preflight(sc: Scenario, *, crosscheck: bool | None = None) -> None:
         return
     from ..crosscheck import mujoco as zm
 
+    r = _Reader(sc.source, sc.lines)
+    for j, lk in enumerate(sc.arm.links):  # MuJoCo refuses moving bodies lighter than mjMINVAL
+        if 0 < lk.mass < MUJOCO_MIN_MASS:
+            key = next((k for k in (f"arm.parameters.m{j + 1}", f"arm.links[{j + 1}].mass") if k in sc.lines), "arm")
+            raise r.make(f"{r.where(key)}{key} = {show_value(lk.mass)}: MuJoCo cannot model a body this light "
+                         f"(link {j + 1}); expected a mass of 0 or ≥ {MUJOCO_MIN_MASS:g} kg (MuJoCo's mjMINVAL), or "
+                         "run.crosscheck = false (or --no-crosscheck) to run without it", key)
     try:
         if getattr(sc, "rig", None) is not None:  # MuJoCo checks the rig run: can it model this rig?
             from ..crosscheck import mujoco_rig as zmr
@@ -330,8 +341,7 @@ def preflight(sc: Scenario, *, crosscheck: bool | None = None) -> None:
             zmr.check_rig(sc.arm, sc.rig)
         else:
             zm.build(sc.arm, sc.field)
-    except ZerogError as e:
-        r = _Reader(sc.source, sc.lines)
+    except (ZerogError, ValueError) as e:
         given = "run" in sc.lines and "run.crosscheck" in sc.lines
         head = "run.crosscheck = true" if given else "run.crosscheck (on by default)"
         raise r.make(f"{r.where('run.crosscheck')}{head}: MuJoCo cannot model this scenario: {e}; expected an arm "

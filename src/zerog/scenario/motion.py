@@ -180,5 +180,16 @@ def _check_mass_matrix(r: _Reader, arm: Arm, field: Field, traj, t: np.ndarray, 
     problem = (f"the mass matrix is singular at t = {ts[k]:g} s: joint {j + 1} moves (almost) no mass or inertia "
                f"(pivot {pivot:.3g} {unit}); expected mass or inertia on link {j + 1} or beyond"
                + (f", away from the joint {j + 1} axis" if arm.links[j].revolute else ""))
+    params = arm_sec.get("parameters") if isinstance(arm_sec.get("parameters"), dict) else {}
+    if present and isinstance(value, (int, float)) and value > 0 and params:
+        # the mass is there: a length so small it puts two joints on one axis is the cause (l2 = 1e-308)
+        lengths = {p: float(v) for p, v in params.items() if p[0] in "lR" and isinstance(v, (int, float))}
+        size = max([abs(float(getattr(lk, a))) for lk in arm.links for a in ("a", "d")] + [1e-300])
+        tiny = [p for p, v in lengths.items() if 0 < v < 1e-9 * size]
+        if tiny:
+            key, value = f"arm.parameters.{tiny[0]}", lengths[tiny[0]]
+            problem = (f"the mass matrix is singular at t = {ts[k]:g} s: joint {j + 1} moves (almost) no mass or "
+                       f"inertia (pivot {pivot:.3g} {unit}), a length this small puts joints on one axis; expected a "
+                       f"length of at least 1e-09 of the arm's size ({size:g} m)")
     head = f"{key} = {show_value(value)}" if present else (f"{key} (not given, so 0)" if key != "arm" else key)
     raise r.make(f"{r.where(key)}{head}: {problem}", key, cls=SingularMassMatrixError)
