@@ -253,3 +253,43 @@ def test_a_vanishing_length_is_blamed_not_the_next_mass():
     assert str(e.value).startswith(f"l.toml:{line}: arm.parameters.l2 = 1e-308: the mass matrix is singular")
     assert e.value.key == "arm.parameters.l2"
     assert "expected a length of at least 1e-09 of the arm's size" in str(e.value)
+
+
+@pytest.mark.parametrize("name", ["paper", "paper-rig"])
+def test_an_independent_json_schema_validator_accepts_the_shipped_files_and_refuses_bad_ones(name):
+    """What an editor does with docs/scenario.schema.json (jsonschema's Draft 7 validator, not pydantic)."""
+    import jsonschema
+
+    s = json.loads((ROOT / "docs" / "scenario.schema.json").read_text(encoding="utf-8"))
+    v = jsonschema.Draft7Validator(s)
+    data = tomllib.loads(builtin_path(name).read_text(encoding="utf-8"))
+    assert list(v.iter_errors(data)) == []
+    bad = copy.deepcopy(data)
+    bad["field"]["unloading_eror"] = 0.1  # a typo
+    bad["trajectory"]["duration"] = -1.0  # out of bounds
+    bad["arm"]["catalogue"] = "pumaa"  # not a catalogue arm
+    paths = sorted(".".join(str(p) for p in e.absolute_path) for e in v.iter_errors(bad))
+    assert any(p.startswith("field") for p in paths) and "arm.catalogue" in paths
+    assert any(p.startswith("trajectory") for p in paths), paths
+
+
+def test_zerog_schema_prints_the_checked_in_files():
+    from typer.testing import CliRunner
+
+    from zerog.cli import app
+
+    res = CliRunner().invoke(app, ["schema"])
+    assert res.exit_code == 0 and res.stdout == (ROOT / "docs" / "scenario.schema.json").read_text(encoding="utf-8")
+    res = CliRunner().invoke(app, ["schema", "--reference"])
+    assert res.stdout == (ROOT / "docs" / "scenario-reference.md").read_text(encoding="utf-8")
+
+
+def test_terminal_escape_sequences_in_the_description_are_refused():
+    """An escape sequence in description would reach a piped stdout raw (issue #10 item 12)."""
+    text = PAPER_TEXT.replace('description = "', 'description = "\\u001b[2J\\u001b[31m', 1)
+    with pytest.raises(ScenarioError) as e:
+        loads_text(text, file="d.toml")
+    line = next(i for i, ln in enumerate(PAPER_TEXT.splitlines(), start=1) if ln.startswith("description"))
+    assert str(e.value).startswith(f'd.toml:{line}: description = "\\u001b[2J\\u001b[31m')
+    assert str(e.value).endswith("expected one line of text without control characters (no newlines, tabs or "
+                                 "terminal escape sequences)")

@@ -485,6 +485,20 @@ def _print_budget(sc, summ: dict) -> None:
 
 
 @app.command()
+def schema(reference: bool = typer.Option(False, "--reference",
+                                          help="print the Markdown key reference instead of the JSON Schema")) -> None:
+    """Print the JSON Schema of scenario files (for editors: taplo, Even Better TOML), or the key reference.
+
+    Both come from the one declaration every scenario is checked against; the
+    repository keeps them as docs/scenario.schema.json and
+    docs/scenario-reference.md (python -m zerog.scenario.docs rewrites them).
+    """
+    from .scenario import docs
+
+    sys.stdout.write(docs.reference() if reference else docs.schema_text())
+
+
+@app.command()
 def scenarios() -> None:
     """List the scenarios shipped with zerog."""
     from .scenario import builtin_scenarios, load

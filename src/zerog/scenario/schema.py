@@ -539,7 +539,7 @@ def json_schema() -> dict:
 
     s = clean(s)
     out = {"$schema": "http://json-schema.org/draft-07/schema#",
-           "$id": "https://zerog.invalid/scenario.schema.json",
-           "title": "zerog scenario"}
+           "$id": "https://zerog.invalid/scenario.schema.json"}
     out.update(s)
+    out["title"] = "zerog scenario"
     return out
