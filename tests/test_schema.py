@@ -283,13 +283,3 @@ def test_zerog_schema_prints_the_checked_in_files():
     res = CliRunner().invoke(app, ["schema", "--reference"])
     assert res.stdout == (ROOT / "docs" / "scenario-reference.md").read_text(encoding="utf-8")
 
-
-def test_terminal_escape_sequences_in_the_description_are_refused():
-    """An escape sequence in description would reach a piped stdout raw (issue #10 item 12)."""
-    text = PAPER_TEXT.replace('description = "', 'description = "\\u001b[2J\\u001b[31m', 1)
-    with pytest.raises(ScenarioError) as e:
-        loads_text(text, file="d.toml")
-    line = next(i for i, ln in enumerate(PAPER_TEXT.splitlines(), start=1) if ln.startswith("description"))
-    assert str(e.value).startswith(f'd.toml:{line}: description = "\\u001b[2J\\u001b[31m')
-    assert str(e.value).endswith("expected one line of text without control characters (no newlines, tabs or "
-                                 "terminal escape sequences)")

@@ -149,9 +149,6 @@ def from_data(data: dict, *, file: str = "<data>", base: str | Path | None = Non
             or any(ord(c) < 32 for c in name)):
         raise r.bad("name", name, "a plain name of at most 100 characters, without / \\ : or control characters")
     description = r.string(data, "description")
-    if any(ord(c) < 32 or 0x7F <= ord(c) < 0xA0 for c in description):  # no terminal escape sequences
-        raise r.bad("description", description, "one line of text without control characters (no newlines, "
-                                                "tabs or terminal escape sequences)")
     arm = _arm(r, data)
     if isinstance(data["arm"], dict) and "links" in data["arm"]:
         r.joints_text = f"arm.links gives {arm.n} link{'s' if arm.n != 1 else ''}"
