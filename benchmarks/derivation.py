@@ -5,8 +5,8 @@ Run:  .venv/bin/python benchmarks/derivation.py
 For each arm it runs, each in a fresh process (as a user would):
 
 1. *first*: an empty cache folder (a new temporary ZEROG_CACHE_DIR, so no
-   generated module and no numba cache): time of ``compile_dynamics`` (sympy
-   derivation + code generation + write) plus the first ``inverse`` call
+   generated module and no numba cache): time of ``compile_dynamics`` (code
+   generation + write) plus the first ``inverse`` call
    (numba's JIT compile of the kernel);
 2. *cached*: the same in a new process on the now filled folder: the generated
    module is imported (no sympy) and numba loads its cached machine code;
@@ -90,9 +90,9 @@ def main() -> None:
         rows.append((name, first, cached, target_ns))
 
     print("Compiled Lagrange dynamics: derivation + compile, and inverse-dynamics speed (one core)")
-    print("  first  = compile_dynamics() with an empty cache (sympy + codegen) + first inverse() call (numba JIT)")
+    print("  first  = compile_dynamics() with an empty cache (codegen) + first inverse() call (numba JIT)")
     print("  cached = the same in a fresh process on the filled cache (import of the generated module, numba cache)")
-    hdr = f"{'case':<28s}{'first s':>9s}{'target':>8s}{'cached s':>10s}{'target':>8s}{'ns/sample':>11s}{'target':>8s}  terms M/dM/G"
+    hdr = f"{'case':<28s}{'first s':>9s}{'target':>8s}{'cached s':>10s}{'target':>8s}{'ns/sample':>11s}{'target':>8s}  ops τ/M"
     print(hdr)
     ok = True
     for name, first, cached, target_ns in rows:
@@ -102,7 +102,7 @@ def main() -> None:
         st = cached["stats"]
         ok &= t_first < 60.0 and t_cached < 1.0 and ns <= target_ns and not cached["sympy"]
         print(f"{name:<28s}{t_first:>9.2f}{'< 60':>8s}{t_cached:>10.3f}{'< 1':>8s}{ns:>11.1f}{'≤ ' + format(target_ns, 'g'):>8s}"
-              f"  {st['M_terms']}/{st['dM_terms']}/{st['G_terms']}")
+              f"  {st['ops_inverse']}/{st['ops_mass']}")
         print(f"{'':<28s}  (first: derivation+codegen {first['build_s']:.2f} s, JIT {first['first_call_s']:.2f} s; "
               f"cached: load {cached['build_s']:.3f} s, first call {cached['first_call_s']:.3f} s, "
               f"`import zerog` {cached['import_s']:.2f} s, sympy imported: {cached['sympy']})")

@@ -46,6 +46,9 @@ __all__ = [
     "ScenarioError",
     "OutputError",
     "StudyError",
+    "CodegenError",
+    "CacheWarning",
+    "SlowPathWarning",
 ]
 
 
@@ -289,3 +292,18 @@ class StudyError(ZerogError, ValueError):
         self.file = file
         self.key = key
         self.line = line
+
+
+class CodegenError(ZerogError):
+    """An arm structure cannot be compiled into generated dynamics kernels (``method="lagrange"``).
+
+    The numeric Newton–Euler path (``method="rnea"``) computes the same torques for every arm.
+    """
+
+
+class CacheWarning(UserWarning):
+    """The kernel cache folder or a file in it was not used (unsafe, damaged, read-only); the message names it."""
+
+
+class SlowPathWarning(UserWarning):
+    """zerog took a slower path than it could have (RNEA, because compiled kernels would take too long to build)."""

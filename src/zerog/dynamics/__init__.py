@@ -3,10 +3,17 @@
 Two engines compute the same torques:
 
 - ``method="rnea"`` — recursive Newton–Euler (:mod:`zerog.dynamics.rnea`),
-  numeric, batched, the default;
+  numeric, batched, any arm, ready at once;
 - ``method="lagrange"`` — the paper's method for any arm
-  (:mod:`zerog.dynamics.lagrange`): sympy derives M(q), C(q, q̇), G(q) once per
-  arm structure, compiled and cached on disk.
+  (:mod:`zerog.dynamics.lagrange`): kernels generated per arm structure from
+  the customised symbolic recursion (parameters as inputs), compiled and
+  cached on disk; the symbolic M(q), C(q, q̇), G(q) come from ``derive``;
+- ``method="auto"`` (the default of :func:`inverse_dynamics`) — the compiled
+  kernels where they are ready (built in this process or in the cache
+  folder), or once a structure has been asked for :data:`AUTO_BUILD_AFTER`
+  samples and its estimated build time is within ``$ZEROG_BUILD_BUDGET_S``
+  (default :data:`BUILD_BUDGET_S` s); RNEA otherwise, with a one-time
+  message when a structure is too large to build within the budget.
 
 τ = M(q)·q̈ + C(q, q̇)·q̇ + G(q) − τ_ext, where G holds gravity *and* the
 field's unloading forces (the residual gravity under an offload field) and
@@ -15,16 +22,27 @@ field's unloading forces (the residual gravity under an offload field) and
 
 from __future__ import annotations
 
+import os
+import warnings
 from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 
 from ..arm import Arm
-from ..errors import FieldError, NonFiniteError, OptionError, ShapeError, SingularMassMatrixError, ZerogError
+from ..errors import (
+    FieldError,
+    NonFiniteError,
+    OptionError,
+    ShapeError,
+    SingularMassMatrixError,
+    SlowPathWarning,
+    ZerogError,
+)
 from ..fields import Field, Ground, Loads, Offload, Orbit, loads
 from ..validate import require_arm
 from ..kinematics import as_joint_array
+from .lagrange import CompiledDynamics, compile_dynamics
 from .rnea import ExternalWrench, Packed, pack, rnea, rnea_forward, rnea_mass_matrix
 
 __all__ = [
@@ -37,6 +55,10 @@ __all__ = [
     "TorqueParts",
     "ExternalWrench",
     "resolved_loads",
+    "compile_dynamics",
+    "CompiledDynamics",
+    "BUILD_BUDGET_S",
+    "AUTO_BUILD_AFTER",
     "Singularity",
     "singular_joint",
 ]
@@ -60,9 +82,66 @@ def _packed(arm: Arm, field: Field) -> Packed:
     return pack(arm, resolved_loads(arm, field))
 
 
+#: Default build-time budget (s) of method="auto" (override: $ZEROG_BUILD_BUDGET_S).
+BUILD_BUDGET_S = 10.0
+#: method="auto" builds a structure's kernels once it has been asked for this many samples.
+AUTO_BUILD_AFTER = 1_000_000
+
+
 def _check_method(method: str) -> None:
-    if method not in ("rnea", "lagrange"):
-        raise OptionError(f"method = {method!r}; expected 'rnea' (Newton–Euler) or 'lagrange'")
+    if method not in ("rnea", "lagrange", "auto"):
+        raise OptionError(f"method = {method!r}; expected 'auto', 'rnea' (Newton–Euler) or 'lagrange'")
+
+
+class _Auto:
+    """What method="auto" knows of one (arm, field): samples asked so far, and whether it gave up."""
+
+    def __init__(self):
+        self.samples = 0
+        self.compiled = None
+        self.refused = False
+
+
+@lru_cache(maxsize=256)
+def _auto_state(arm: Arm, field: Field) -> _Auto:
+    return _Auto()
+
+
+def _budget() -> float:
+    try:
+        return float(os.environ.get("ZEROG_BUILD_BUDGET_S", BUILD_BUDGET_S))
+    except ValueError:
+        return BUILD_BUDGET_S
+
+
+def _auto_compiled(arm: Arm, field: Field, nsamples: int):
+    """The CompiledDynamics method="auto" uses for this call, or None for RNEA."""
+    from . import lagrange
+
+    a = _auto_state(arm, field)
+    if a.compiled is not None:
+        return a.compiled
+    if a.refused:
+        return None
+    a.samples += nsamples
+    try:
+        ready = lagrange.is_ready(arm, field)
+        if not ready and a.samples < AUTO_BUILD_AFTER:
+            return None
+        if not ready:
+            est = lagrange.estimated_build_seconds(arm, field)
+            if arm.n > lagrange.MAX_JOINTS or est > _budget():
+                a.refused = True
+                warnings.warn(
+                    f"zerog: compiled dynamics of this {arm.n}-joint structure would take about {est:.0f} s to build "
+                    f"(budget {_budget():g} s, $ZEROG_BUILD_BUDGET_S); using Newton–Euler (method='rnea'); "
+                    "method='lagrange' builds it anyway", SlowPathWarning, stacklevel=4)
+                return None
+        a.compiled = compile_dynamics(arm, field)
+    except ZerogError:
+        a.refused = True  # a structure the compiled path does not take (a rig's field): RNEA
+        return None
+    return a.compiled
 
 
 def _pk(arm: Arm, field: Field) -> Packed:
@@ -106,15 +185,16 @@ def _finite_out(out: np.ndarray, what: str, names, arrays) -> np.ndarray:
                          "numbers overflow the floating-point range; expected inputs of physical size")
 
 
-def inverse_dynamics(arm: Arm, field: Field, q, qd, qdd, *, method: str = "rnea",
+def inverse_dynamics(arm: Arm, field: Field, q, qd, qdd, *, method: str = "auto",
                      external: ExternalWrench | None = None) -> np.ndarray:
     """Joint torques (N·m, or N for prismatic joints) that realise q̈ at (q, q̇).
 
     Parameters
     ----------
     q, qd, qdd : (..., n) arrays; they broadcast against each other.
-    method : {"rnea", "lagrange"}
-    external : extra applied wrenches (RNEA only).
+    method : {"auto", "rnea", "lagrange"}
+        "auto": the compiled kernels where they are ready, else RNEA (see the module docstring).
+    external : extra applied wrenches (RNEA only; "auto" then uses RNEA).
 
     Returns
     -------
@@ -131,13 +211,22 @@ def inverse_dynamics(arm: Arm, field: Field, q, qd, qdd, *, method: str = "rnea"
     if method == "lagrange":
         if external is not None:
             raise OptionError("external wrenches are supported by method='rnea' only")
-        from .lagrange import compile_dynamics
-
         if type(arm) is not Arm:
             require_arm(arm)
         tau = _call(compile_dynamics(arm, field).inverse, names, arrays)
     else:
-        tau = _call(rnea, names, arrays, arm, _pk(arm, field), external=external)
+        pk = _pk(arm, field)
+        dyn = None
+        if method == "auto" and external is None:
+            try:
+                N = int(np.prod(np.broadcast_shapes(*(np.shape(a) for a in arrays))[:-1], dtype=np.int64))
+            except ValueError:
+                N = 0  # shapes that do not broadcast: RNEA's checks say what is wrong
+            dyn = _auto_compiled(arm, field, max(N, 1)) if N or all(np.ndim(a) == 1 for a in arrays) else None
+        if dyn is not None:
+            tau = _call(dyn.inverse, names, arrays)
+        else:
+            tau = _call(rnea, names, arrays, arm, pk, external=external)
     return _finite_out(tau, "the torque", names, arrays)
 
 

@@ -1,4 +1,4 @@
-"""The paper's method for any serial arm: Lagrange dynamics, derived with sympy, compiled, cached.
+"""The paper's method for any serial arm: its dynamics, symbolic (sympy) and compiled (numba), cached.
 
 Physics (SI units; world z up, gravity ``−g·z_world``; ``arm.base`` sets how
 frame 0 sits in the world, so it decides the direction of gravity)::
@@ -12,44 +12,38 @@ frame 0 sits in the world, so it decides the direction of gravity)::
 Link k has mass m_k, centre of mass c_k and inertia I_k about it (link frame k,
 the frame its D-H transform ends in); p_k is its suspension point (the centre
 of mass unless ``Offload.points`` says otherwise). The device mass M_k is a
-separate point body at p_k (never merged into the link), and the unloading
-force (1 + δ)(m_k + M_k)·g is a constant vertical force at p_k, so its
-potential is −F·z_pk. M comes from K = ½ q̇ᵀ M q̇, C from the Christoffel
-symbols C_kj = Σ_i ½(∂M_kj/∂q_i + ∂M_ki/∂q_j − ∂M_ij/∂q_k) q̇_i (so Ṁ − 2C is
-skew-symmetric), G = ∂P/∂q.
+separate point body at p_k, and the unloading force (1 + δ)(m_k + M_k)·g is a
+constant vertical force at p_k, so its potential is −F·z_pk. C comes from the
+Christoffel symbols of M (so Ṁ − 2C is skew-symmetric), G = ∂P/∂q.
 
 Two entry points:
 
 - :func:`derive` — the :class:`LagrangeModel`: sympy K, P, M, C, G, τ, with the
   physical parameters either as numbers or, ``symbolic=True``, as symbols
   (``model.symbol("delta")``) so that ``sympy.diff(model.tau, δ)`` works.
+  ``form="expanded"`` writes each entry as a sum of trig monomials (the
+  paper's Eq. 9–12 style; small right-angle arms), ``form="recursive"`` keeps
+  the Newton–Euler recursion's named intermediate quantities (any arm; it
+  does not swell). The default picks by size.
 - :func:`compile_dynamics` — :class:`CompiledDynamics`: batched numba kernels
-  for τ, M, C·q̇ and G that take the physical parameters as an input vector,
-  so a sweep over masses, lengths, δ, g or added masses reuses one compiled
-  function. Generated once per *structure* and cached on disk.
+  for τ, M, C·q̇, G, forward dynamics and an RK4 step that take the physical
+  parameters as an input vector, so a sweep over masses, lengths, δ, g or
+  added masses reuses one compiled function. The code is generated from the
+  customised symbolic Newton–Euler recursion (:mod:`zerog.dynamics._ne_codegen`),
+  which the Lagrange form equals (tested to 1e-12 and against the paper's
+  printed Eq. 7–12); it grows linearly with the joints, with every constant
+  zero, one and right angle folded away at generation time. Generated once
+  per *structure* (:mod:`zerog.dynamics.structure`) and cached on disk.
 
-Parameter names (1-based link numbers k = 1..n, as in D-H tables and the
-paper's Eq. 7–8: ``arm.links[0]`` is link 1): ``a_k``, ``d_k`` (m),
-``m_k`` (kg), ``c_kx, c_ky, c_kz`` (centre of mass, m),
-``I_kxx, I_kyy, I_kzz, I_kxy, I_kyz, I_kxz`` (kg·m²), and from the field
-``g`` (m/s²), ``delta`` (δ), ``M_k`` (kg, suspended links) and
-``p_kx, p_ky, p_kz`` (an explicit suspension point, m). Twists α and θ offsets
-are structure, not parameters: they stay numbers (exact where α or θ is a
-multiple of π/2).
+Parameter names: see :mod:`zerog.dynamics.structure` (``a_k``, ``d_k``,
+``m_k``, ``c_kx``…, ``I_kxx``…, ``g``, ``delta``, ``M_k``, ``p_kx``…; 1-based
+k). Twists α and θ offsets are structure, not parameters.
 
-Structure and cache
--------------------
-The structure key is everything but parameter values: n, convention, joint
-types, α and θ, the base pose (gravity's direction), the field's type, added-mass model, suspended
-set and which links have their own suspension point, and the zero pattern of
-the parameters: geometric and inertial parameters that are exactly 0 are
-substituted as exact zeros (smaller code), so they are part of the structure;
-g, δ and M_k are always kept as inputs (sweeps often start at δ = 0 or M = 0).
-
-The generated module is written to ``$ZEROG_CACHE_DIR`` if set, else
-``$XDG_CACHE_HOME/zerog`` or ``~/.cache/zerog``, as
-``lagrange_<hash>.py`` (hash of the key and :data:`CODE_VERSION`), atomically.
-A later process with the same structure imports that file (no sympy at all),
+Cache: :mod:`zerog.dynamics._cache` (``$ZEROG_CACHE_DIR``, else
+``$XDG_CACHE_HOME/zerog`` or ``~/.cache/zerog``; ``lagrange_<hash>.py``, a
+content hash checked before import; unsafe, damaged or read-only caches fall
+back to compiling in memory with a :class:`zerog.errors.CacheWarning`). A
+later process with the same structure imports that file (no sympy at all),
 and numba's own ``cache=True`` keeps the machine code beside it.
 
 Importing this module loads only numpy; sympy and numba are imported when
@@ -58,24 +52,36 @@ needed.
 
 from __future__ import annotations
 
-from functools import lru_cache
-
 import hashlib
-import importlib.util
 import json
 import math
-import os
-import sys
-import tempfile
 import threading
+import warnings
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
 from ..arm import Arm
-from ..errors import ArgumentError, NameLookupError, ShapeError, StructureMismatchError
-from ..fields import FieldError, Ground, Offload, Orbit, loads
+from ..errors import (
+    CacheWarning,
+    CodegenError,
+    NameLookupError,
+    ShapeError,
+    SingularMassMatrixError,
+    StructureMismatchError,
+    ZerogError,
+)
+from ._cache import cache_dir
+from .structure import (
+    CODE_VERSION,
+    Structure,
+    key_difference,
+    link_param_names,
+    structure_key,
+    structure_of,
+)
 
 __all__ = [
     "LagrangeModel",
@@ -86,148 +92,19 @@ __all__ = [
     "structure_key",
     "CODE_VERSION",
     "StructureMismatchError",
+    "MAX_JOINTS",
+    "estimated_build_seconds",
+    "is_ready",
+    "clear_memory_cache",
 ]
 
-#: Bump whenever the derivation or the generated code changes: it is part of every cache file name.
-CODE_VERSION = "4"
+#: The largest arm the generator accepts (its build time grows about linearly; see the README).
+MAX_JOINTS = 40
 
-_INERTIA_ENTRIES = (((0, 0), "xx"), ((1, 1), "yy"), ((2, 2), "zz"), ((0, 1), "xy"), ((1, 2), "yz"), ((0, 2), "xz"))
-
-
-def link_param_names(i: int) -> dict:
-    """Parameter names of link index i (0-based; the names use k = i + 1)."""
-    k = i + 1
-    return {
-        "a": f"a_{k}",
-        "d": f"d_{k}",
-        "m": f"m_{k}",
-        "c": [f"c_{k}x", f"c_{k}y", f"c_{k}z"],
-        "I": {rc: f"I_{k}{nm}" for rc, nm in _INERTIA_ENTRIES},
-        "M": f"M_{k}",
-        "p": [f"p_{k}x", f"p_{k}y", f"p_{k}z"],
-    }
-
-
-# ---------------------------------------------------------------------------
-# structure: pure python, no sympy
-# ---------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class _Structure:
-    n: int
-    convention: str
-    joints: tuple
-    alpha: tuple
-    theta: tuple
-    base: tuple
-    tool: tuple
-    field_kind: str
-    model: str | None
-    suspended: tuple
-    own_point: tuple
-    names: tuple  # every candidate parameter, in order
-    values: dict  # name -> float
-    live: tuple  # the parameters kept as inputs (in the order of the compiled vector)
-    key: str
-
-
-def _structure(arm: Arm, field) -> _Structure:
-    if not isinstance(arm, Arm):
-        raise ArgumentError(f"arm = {arm!r}; expected a zerog.Arm")
-    if not isinstance(field, (Orbit, Ground, Offload)):
-        raise FieldError(f"field = {field!r}; expected zerog.Orbit(), zerog.Ground() or zerog.Offload(...)")
-    loads(arm, field)  # validates the field against the arm (raises FieldError naming the problem)
-    n = arm.n
-    names: list[str] = []
-    values: dict[str, float] = {}
-    always: set[str] = set()
-
-    def put(name, value, keep=False):
-        names.append(name)
-        values[name] = float(value)
-        if keep:
-            always.add(name)
-
-    for i, lk in enumerate(arm.links):
-        nm = link_param_names(i)
-        put(nm["a"], lk.a)
-        put(nm["d"], lk.d)
-        put(nm["m"], lk.mass)
-        for x, c in zip(nm["c"], lk.com):
-            put(x, c)
-        for rc, x in nm["I"].items():
-            put(x, lk.inertia[rc[0]][rc[1]])
-    kind = {Orbit: "orbit", Ground: "ground", Offload: "offload"}[type(field)]
-    model, suspended, own = None, (), (False,) * n
-    if kind != "orbit":
-        put("g", field.g, keep=True)
-    if kind == "offload":
-        if not field.is_paper_form:
-            raise FieldError(
-                "the compiled Lagrange dynamics take the paper's compound field only (one δ, added masses that weigh); "
-                f"this field has {'one δ per link' if isinstance(field.unloading_error, tuple) else 'a reflected mass'} "
-                "(e.g. a rig's field, zerog.rig.Rig.field): use method='rnea'"
-            )
-        model = field.added_mass_model
-        suspended = tuple(sorted(range(n) if field.suspended is None else field.suspended))
-        put("delta", field.unloading_error, keep=True)
-        own_l = [False] * n
-        for k in suspended:
-            nm = link_param_names(k)
-            put(nm["M"], field.added_mass[k], keep=True)
-            pt = None if field.points is None else field.points[k]
-            if pt is not None:
-                own_l[k] = True
-                for x, c in zip(nm["p"], pt):
-                    put(x, c)
-        own = tuple(own_l)
-    live = tuple(nm for nm in names if nm in always or values[nm] != 0.0)
-    joints = tuple(lk.joint for lk in arm.links)
-    alpha = tuple(float(lk.alpha) for lk in arm.links)
-    theta = tuple(float(lk.theta) for lk in arm.links)
-    key_obj = {
-        "code": CODE_VERSION,
-        "n": n,
-        "convention": arm.convention,
-        "joints": joints,
-        "alpha": [repr(x) for x in alpha],
-        "theta": [repr(x) for x in theta],
-        "base": [[repr(float(x)) for x in row] for row in arm.base],
-        "field": kind,
-        "added_mass_model": model,
-        "suspended": list(suspended),
-        "own_point": list(own),
-        "live": list(live),
-    }
-    key = json.dumps(key_obj, sort_keys=True, separators=(",", ":"))
-    return _Structure(n, arm.convention, joints, alpha, theta, arm.base, arm.tool, kind, model, suspended,
-                      own, tuple(names), values, live, key)
-
-
-def structure_key(arm: Arm, field) -> str:
-    """The structure key (JSON text) of an arm under a field: what the compiled code depends on."""
-    return _structure(arm, field).key
-
-
-def _key_difference(a: str, b: str) -> str:
-    ka, kb = json.loads(a), json.loads(b)
-    diffs = []
-    for k in sorted(set(ka) | set(kb)):
-        if ka.get(k) != kb.get(k):
-            if k == "live":
-                la, lb = set(ka[k]), set(kb[k])
-                extra, missing = sorted(la - lb), sorted(lb - la)  # a: given, b: compiled
-                what = []
-                if extra:
-                    what.append(f"parameters {extra} are non-zero here but were compiled as exact zeros")
-                if missing:
-                    what.append(f"parameters {missing} are zero here but were compiled as inputs (that alone would be "
-                                "fine if nothing else differed)")
-                diffs.append("; ".join(what))
-            else:
-                diffs.append(f"{k}: compiled {kb.get(k)!r}, given {ka.get(k)!r}")
-    return "; ".join(diffs)
+# kept for callers of the earlier layout
+_structure = structure_of
+_Structure = Structure
+link_param_names = link_param_names
 
 
 # ---------------------------------------------------------------------------
@@ -250,6 +127,14 @@ class LagrangeModel:
     M : n×n Matrix, C : n×n Matrix (Christoffel), G : n×1 Matrix
     tau : n×1 Matrix
         ``M q̈ + C q̇ + G`` (N·m or N).
+    form : str
+        ``"expanded"`` (every entry a sum of trig monomials, like the paper's
+        Eq. 9–12) or ``"recursive"`` (the Newton–Euler recursion's nodes,
+        nothing expanded: what stays small for general arms).
+    steps : tuple of (Symbol, Expr)
+        ``form="recursive"``: the named intermediate quantities x_1, x_2, …
+        in order, each in terms of the earlier ones; M and P written with
+        them are ``M_steps`` and ``P_steps`` (empty/None for "expanded").
     """
 
     q: tuple
@@ -262,6 +147,10 @@ class LagrangeModel:
     C: object
     G: object
     tau: object
+    form: str = "expanded"
+    steps: tuple = ()
+    M_steps: object = None
+    P_steps: object = None
 
     def symbol(self, name: str):
         """The symbol called ``name`` (a parameter such as ``"delta"``, ``"m_2"``, ``"a_3"``, or ``"q_1"``)."""
@@ -285,7 +174,12 @@ class LagrangeModel:
         return {k: sp.latex(getattr(self, k), symbol_names=names) for k in ("M", "C", "G", "tau")}
 
 
-def derive(arm: Arm, field, *, symbolic: bool = False) -> LagrangeModel:
+def _right_angles(st: Structure) -> bool:
+    h = math.pi / 2
+    return all(abs(a - round(a / h) * h) <= 1e-15 for a in st.alpha)
+
+
+def derive(arm: Arm, field, *, symbolic: bool = False, form: str = "auto") -> LagrangeModel:
     """The Lagrange dynamics of ``arm`` under ``field`` as sympy expressions.
 
     Parameters
@@ -294,6 +188,12 @@ def derive(arm: Arm, field, *, symbolic: bool = False) -> LagrangeModel:
         Keep the physical parameters as sympy symbols (look them up with
         :meth:`LagrangeModel.symbol`); parameters that are exactly zero in
         ``arm``/``field`` (other than g, δ, M_k) are exact zeros either way.
+    form : {"auto", "expanded", "recursive"}
+        ``"expanded"``: sums of trig monomials (readable, exponential in n for
+        general twists); ``"recursive"``: the Newton–Euler recursion's nodes as
+        sympy (linear in n; ``model.steps`` lists the named intermediates);
+        ``"auto"``: expanded for arms of at most 4 joints whose twists are all
+        multiples of 90°, recursive otherwise.
 
     >>> import zerog
     >>> from zerog.fields import Offload
@@ -302,89 +202,106 @@ def derive(arm: Arm, field, *, symbolic: bool = False) -> LagrangeModel:
     >>> sorted(s.name for s in model.tau.free_symbols if s.name in ("delta", "g", "M_2"))
     ['M_2', 'delta', 'g']
     """
-    from . import _codegen
-
     import sympy as sp
 
-    st = _structure(arm, field)
-    D = _codegen.derive_polys(st)
-    e = _codegen.to_model_exprs(D, symbolic=symbolic, values=st.values)
+    if form not in ("auto", "expanded", "recursive"):
+        raise CodegenError(f"form = {form!r}; expected 'auto', 'expanded' or 'recursive'")
+    st = structure_of(arm, field)
+    if st.n > MAX_JOINTS:
+        raise CodegenError(f"this arm has {st.n} joints; derive() accepts at most {MAX_JOINTS}")
+    if form == "auto":
+        form = "expanded" if st.n <= 4 and _right_angles(st) else "recursive"
+    extra = {}
+    if form == "expanded":
+        from . import _expanded
+
+        D = _expanded.derive_polys(st)
+        e = _expanded.to_model_exprs(D, symbolic=symbolic, values=st.values)
+    else:
+        from ._recursive_model import recursive_model_exprs
+
+        e = recursive_model_exprs(st, symbolic=symbolic, values=st.values)
+        extra = dict(steps=e["steps"], M_steps=e["M_steps"], P_steps=e["P_steps"])
     tau = e["M"] * sp.Matrix(e["qdd"]) + e["C"] * sp.Matrix(e["qd"]) + e["G"]
     return LagrangeModel(q=e["q"], qd=e["qd"], qdd=e["qdd"], params=e["params"], K=e["K"], P=e["P"],
-                         M=e["M"], C=e["C"], G=e["G"], tau=tau)
+                         M=e["M"], C=e["C"], G=e["G"], tau=tau, form=form, **extra)
 
 
 # ---------------------------------------------------------------------------
-# compiled dynamics and the disk cache
+# compiled dynamics
 # ---------------------------------------------------------------------------
-
-
-def cache_dir() -> Path:
-    """Where generated modules live: $ZEROG_CACHE_DIR, else $XDG_CACHE_HOME/zerog, else ~/.cache/zerog."""
-    env = os.environ.get("ZEROG_CACHE_DIR")
-    if env:
-        return Path(env)
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg) if xdg else Path.home() / ".cache") / "zerog"
-
 
 _LOCK = threading.Lock()
-_MODULES: dict[tuple[str, str], object] = {}
+_BUILT: dict[tuple[str, str], tuple] = {}
 
 
-def _module_for(st: _Structure):
-    """The generated module of a structure: from memory, from the disk cache, or generated now."""
-    digest = hashlib.sha256((CODE_VERSION + "\n" + st.key).encode()).hexdigest()[:24]
-    folder = cache_dir()
-    path = folder / f"lagrange_{digest}.py"
-    mkey = (str(path), st.key)
+def _stem(st: Structure) -> str:
+    from ._ne_codegen import GENERATOR
+
+    digest = hashlib.sha256((CODE_VERSION + "\n" + GENERATOR + "\n" + st.key).encode()).hexdigest()[:24]
+    return f"lagrange_{digest}"
+
+
+def _source(st: Structure) -> str:
+    from ._ne_codegen import generate_source
+
+    return generate_source(st, key=st.key, code_version=CODE_VERSION)
+
+
+def _module_for(st: Structure):
+    """(module, path) of a structure: from memory, from the disk cache, or generated now."""
+    from ._cache import load_module
+
+    if st.n > MAX_JOINTS:
+        raise CodegenError(f"this arm has {st.n} joints; the compiled dynamics accept at most {MAX_JOINTS} "
+                           "(method='rnea' computes the same torques for any arm)")
+    stem = _stem(st)
+    mkey = (str(cache_dir()), stem)
     with _LOCK:
-        mod = _MODULES.get(mkey)
-        if mod is not None:
-            return mod
-        if path.exists():
-            mod = _load(path, digest)
-            if getattr(mod, "STRUCTURE_KEY", None) != st.key or getattr(mod, "CODE_VERSION", None) != CODE_VERSION:
-                mod = None  # a hash collision or a damaged file: regenerate
-        if mod is None:
-            from . import _codegen
+        hit = _BUILT.get(mkey)
+        if hit is not None:
+            return hit
 
-            replacing = path.exists()  # a damaged or colliding file: overwrite it
+        def check(mod):
+            return getattr(mod, "STRUCTURE_KEY", None) == st.key and getattr(mod, "CODE_VERSION", None) == CODE_VERSION
 
-            D = _codegen.derive_polys(st)
-            src = _codegen.generate_source(D, key=st.key, code_version=CODE_VERSION)
-            folder.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=f".lagrange_{digest}.", suffix=".tmp", dir=folder)
-            try:
-                with os.fdopen(fd, "w", encoding="utf-8") as fh:
-                    fh.write(src)
-                os.chmod(tmp, 0o644)
-                if path.exists() and not replacing:  # another process wrote it meanwhile: keep theirs (numba's cache stamps its mtime)
-                    os.unlink(tmp)
-                else:
-                    os.replace(tmp, path)
-            except BaseException:
-                try:
-                    os.unlink(tmp)
-                except OSError:
-                    pass
-                raise
-            mod = _load(path, digest)
-        _MODULES[mkey] = mod
-        return mod
+        try:
+            got = load_module(stem, lambda: _source(st), check=check)
+        except ZerogError:
+            raise
+        except Exception as e:  # noqa: BLE001 - a structure the generator cannot handle is refused, clearly
+            raise CodegenError(f"the {st.n}-joint structure could not be compiled ({type(e).__name__}: {e}); "
+                               "method='rnea' computes the same torques") from e
+        _BUILT[mkey] = got
+        return got
 
 
-def _load(path: Path, digest: str):
-    name = f"zerog_lagrange_{digest}"
-    spec = importlib.util.spec_from_file_location(name, path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod  # numba's cache locates functions through their module
-    try:
-        spec.loader.exec_module(mod)
-    except BaseException:
-        sys.modules.pop(name, None)
-        raise
-    return mod
+def clear_memory_cache() -> None:
+    """Forget every compiled module loaded in this process (the next use reads the cache folder again)."""
+    with _LOCK:
+        _BUILT.clear()
+    _compiled.cache_clear()
+
+
+def is_ready(arm: Arm, field) -> bool:
+    """True if the compiled dynamics of this structure are loaded or in the cache folder (no generation needed)."""
+    st = structure_of(arm, field)
+    stem = _stem(st)
+    if (str(cache_dir()), stem) in _BUILT:
+        return True
+    return (cache_dir() / f"{stem}.py").is_file()
+
+
+def estimated_build_seconds(arm: Arm, field) -> float:
+    """A rough estimate of generating and JIT-compiling a structure's inverse-dynamics kernel (s, one core).
+
+    From the operation count of the generated τ: about 2 s of fixed numba cost plus
+    2 ms per operation (measured on the paper arm, the PUMA 560 and random 6- and
+    12-joint arms; the benchmark benchmarks/codegen.py prints the real figures).
+    """
+    from ._ne_codegen import estimate
+
+    return 2.0 + 2e-3 * estimate(structure_of(arm, field))["ops_inverse"]
 
 
 class CompiledDynamics:
@@ -404,22 +321,87 @@ class CompiledDynamics:
     p0 : (P,) array
         The parameters of the arm/field this was compiled from.
     structure_key : str
-    source : Path
-        The generated module.
+    source : Path | None
+        The generated module in the cache folder (None when it was compiled
+        in memory: no usable cache folder).
+    forward_one, rk4_one, rk4_shared, rk4_batched : numba dispatchers
+        The kernels themselves, callable from other numba code:
+
+        - ``forward_one(q, qd, tau, k, qdd) -> pivot``: q̈ of one sample into
+          ``qdd``; all 1-D float64 arrays (n,), ``k`` (nK,) the kernel
+          parameters (:meth:`kernel_params` of p, or :attr:`k0`); returns the
+          Cholesky pivot ratio min/max of diag(L) (0 where M(q) is not positive
+          definite; qdd is NaN there);
+        - ``rk4_one(q, qd, tau, k, dt, qn, qdn) -> pivot``: one classical
+          Runge–Kutta step of (q, q̇) over ``dt`` with ``tau`` held, into
+          ``qn``, ``qdn``; returns the smallest pivot ratio of its 4 stages;
+        - ``rk4_shared(Q, QD, TAU, K, dt, QN, QDN, PIVOT)``: that step for N
+          samples, 2-D C-contiguous (N, n) arrays, ``K`` (nK,) shared,
+          ``PIVOT`` (N,); ``rk4_batched``: the same with ``K`` (N, nK) per sample.
     """
 
-    def __init__(self, module, st: _Structure, path: Path | None = None):
+    def __init__(self, module, st: Structure, path: Path | None = None):
         self._mod = module
         self._st = st
+        self._path = path
         self.n = st.n
         self.param_names = tuple(module.PARAM_NAMES)
         self.structure_key = st.key
         self.p0 = np.array([st.values[nm] for nm in self.param_names], dtype=float)
         self.p0.setflags(write=False)
-        self.source = Path(module.__file__)
+        self.k0 = self.kernel_params(self.p0)
+        self.k0.setflags(write=False)
+        self.source = path
+
+    def kernel_params(self, p) -> np.ndarray:
+        """The numba kernels' parameter vector K (..., nK) from physical parameters p (..., P).
+
+        The arithmetic on parameters alone (inertias about the joint frames,
+        unloading forces, ...) is done here, in numpy, once per parameter set;
+        ``forward_one``, ``rk4_one``, ``rk4_shared`` and ``rk4_batched`` take K.
+        """
+        P = np.asarray(p, dtype=float)
+        if P.ndim == 0 or P.shape[-1] != len(self.param_names):
+            raise ShapeError(f"p has shape {P.shape}; expected (..., {len(self.param_names)}) parameters in the order of param_names")
+        return np.ascontiguousarray(self._mod.kernel_params(P), dtype=float)
 
     def __repr__(self) -> str:
-        return f"CompiledDynamics(n={self.n}, params={len(self.param_names)}, source={self.source.name!r})"
+        where = self.source.name if self.source is not None else "in memory"
+        return f"CompiledDynamics(n={self.n}, params={len(self.param_names)}, source={where!r})"
+
+    @property
+    def forward_one(self):
+        return self._mod.forward_one
+
+    @property
+    def rk4_one(self):
+        return self._mod.rk4_one
+
+    @property
+    def rk4_shared(self):
+        return self._mod.rk4_shared
+
+    @property
+    def rk4_batched(self):
+        return self._mod.rk4_batched
+
+    def _call(self, name, *args):
+        """Call kernel ``name``; if numba's cache files of a disk module cannot be read, drop them and
+        compile that module again in memory."""
+        try:
+            return getattr(self._mod, name)(*args)
+        except Exception as e:  # noqa: BLE001 - any failure to load numba's cached machine code
+            if self._path is None:
+                raise
+            from ._cache import in_memory, purge_numba_cache
+
+            k = purge_numba_cache(self._path)
+            warnings.warn(f"zerog: numba's cache files of {self._path.name} in {self._path.parent} could not be used "
+                          f"({type(e).__name__}); removed {k} of them, compiling in memory", CacheWarning, stacklevel=3)
+            text = self._path.read_text(encoding="utf-8").partition("\n")[2]
+            self._mod = in_memory(text, f"zerog_mem_{self._path.stem}")
+            self._path = None
+            return getattr(self._mod, name)(*args)
 
     # -- parameters --------------------------------------------------------
     def params(self, arm: Arm, field) -> np.ndarray:
@@ -431,7 +413,7 @@ class CompiledDynamics:
             If the arm or field differs in anything but parameter values, or
             a parameter compiled as an exact zero is non-zero there.
         """
-        st = _structure(arm, field)
+        st = structure_of(arm, field)
         if st.key != self.structure_key:
             # zero pattern: a subset of live parameters being zero is fine
             a, b = json.loads(st.key), json.loads(self.structure_key)
@@ -439,7 +421,7 @@ class CompiledDynamics:
             if a != b or not a_live <= b_live:
                 raise StructureMismatchError(
                     "this arm/field has another structure than the one compiled: "
-                    + _key_difference(st.key, self.structure_key)
+                    + key_difference(st.key, self.structure_key)
                     + "; compile it with compile_dynamics(arm, field)"
                 )
         return np.array([st.values.get(nm, 0.0) for nm in self.param_names], dtype=float)
@@ -478,10 +460,11 @@ class CompiledDynamics:
         N = math.prod(batch)
         flat = [np.ascontiguousarray(np.broadcast_to(a, batch + (n,)).reshape(N, n)) for a in arrs]
         if P.ndim == 1:
-            mode, Pk = "shared", np.ascontiguousarray(P)
+            mode, Pk = "shared", (self.k0 if p is None else self.kernel_params(P))
         else:
             mode = "batched"
-            Pk = np.ascontiguousarray(np.broadcast_to(P, batch + P.shape[-1:]).reshape(N, P.shape[-1]))
+            K = self.kernel_params(P)
+            Pk = np.ascontiguousarray(np.broadcast_to(K, batch + K.shape[-1:]).reshape(N, K.shape[-1]))
         return flat, Pk, mode, batch, N
 
     def _run(self, kind, arrays, p, mat=False):
@@ -489,7 +472,7 @@ class CompiledDynamics:
         n = self.n
         out = np.empty((N, n, n) if mat else (N, n))
         if N:
-            getattr(self._mod, f"{kind}_{mode}")(*flat, Pk, out)
+            self._call(f"{kind}_{mode}", *flat, Pk, out)
         return out.reshape(batch + ((n, n) if mat else (n,)))
 
     def inverse(self, q, qd, qdd, p=None) -> np.ndarray:
@@ -508,14 +491,61 @@ class CompiledDynamics:
         """G(q) = ∂P/∂q, (..., n): gravity net of the unloading forces."""
         return self._run("gravity", (("q", q),), p)
 
+    def forward(self, q, qd, tau, p=None) -> np.ndarray:
+        """q̈ = M(q)⁻¹ (τ − C(q, q̇) q̇ − G(q)), (..., n), by an unrolled Cholesky factorisation.
 
-@lru_cache(maxsize=64)
+        Raises
+        ------
+        SingularMassMatrixError
+            If M(q) is singular or not positive definite at some sample.
+        """
+        flat, Pk, mode, batch, N = self._prep((("q", q), ("qd", qd), ("tau", tau)), p)
+        out = np.empty((N, self.n))
+        piv = np.empty(N)
+        if N:
+            self._call(f"forward_{mode}", *flat, Pk, out, piv)
+        _check_pivot(piv, batch)
+        return out.reshape(batch + (self.n,))
+
+    def rk4_step(self, q, qd, tau, dt: float, p=None) -> tuple[np.ndarray, np.ndarray]:
+        """One fixed RK4 step of (q, q̇) over ``dt`` with τ held: (q_next, qd_next), each (..., n).
+
+        Many states of this structure advance in one compiled loop (``p`` per
+        sample for many parameter sets). Raises SingularMassMatrixError like
+        :meth:`forward`.
+        """
+        flat, Pk, mode, batch, N = self._prep((("q", q), ("qd", qd), ("tau", tau)), p)
+        qn, qdn = np.empty((N, self.n)), np.empty((N, self.n))
+        piv = np.empty(N)
+        if N:
+            self._call(f"rk4_{mode}", *flat, Pk, float(dt), qn, qdn, piv)
+        _check_pivot(piv, batch)
+        return qn.reshape(batch + (self.n,)), qdn.reshape(batch + (self.n,))
+
+
+def _check_pivot(piv, batch):
+    bad = ~(piv > 1e-8)
+    if np.any(bad):
+        k = int(np.argmax(bad))
+        where = f" at sample {tuple(int(i) for i in np.unravel_index(k, batch))}" if batch else ""
+        raise SingularMassMatrixError(
+            f"the mass matrix is singular or not positive definite{where} (Cholesky pivot ratio {float(piv[k]):.3g}): "
+            "some joint moves (almost) no mass or inertia; give the distal links mass (or inertia about their joint axes)"
+        )
+
+
 def compile_dynamics(arm: Arm, field) -> CompiledDynamics:
-    """Compiled Lagrange dynamics of ``arm`` under ``field`` (cached per structure, on disk and in memory).
+    """Compiled dynamics of ``arm`` under ``field`` (cached per structure, on disk and in memory).
 
-    The first call for a structure derives it with sympy and writes the
-    generated module; later calls (in any process) import that module. Each
-    kernel is JIT-compiled by numba on its first call and cached by numba.
+    The first call for a structure generates its module (pure Python, no
+    sympy) and writes it to the cache folder; later calls (in any process)
+    import that file. Each kernel is JIT-compiled by numba on its first call
+    and cached by numba.
+
+    Raises
+    ------
+    CodegenError
+        If the structure cannot be compiled (more than :data:`MAX_JOINTS` joints).
 
     >>> import zerog
     >>> arm = zerog.paper_arm(d3=0.0)
@@ -523,5 +553,11 @@ def compile_dynamics(arm: Arm, field) -> CompiledDynamics:
     >>> dyn.gravity([0.0, 0.0, 0.0]).round(3).tolist()   # arm 1 horizontal: 3 kg·0.5 m + 2 kg·1.4 m
     [0.0, 42.183, 7.848]
     """
-    st = _structure(arm, field)
-    return CompiledDynamics(_module_for(st), st)
+    return _compiled(arm, field, str(cache_dir()))
+
+
+@lru_cache(maxsize=64)
+def _compiled(arm: Arm, field, folder: str) -> CompiledDynamics:
+    st = structure_of(arm, field)
+    mod, path = _module_for(st)
+    return CompiledDynamics(mod, st, path)

@@ -1,0 +1,282 @@
+"""Generated (compiled) dynamics of general arms, their forward dynamics and RK4 step, and method="auto".
+
+References never come from the generated code:
+
+- zerog's numeric Newton–Euler (:mod:`zerog.dynamics.rnea`, world axes, its
+  own kernels) for τ, M, C q̇ and G of random general-twist arms;
+- the expanded symbolic Lagrangian (``derive(form="expanded")``: energies and
+  Jacobians, sympy polynomials), an independent derivation, for M, C (its
+  Christoffel symbols) and G = ∂P/∂q on small arms;
+- scipy's ``solve_ivp`` (DOP853, tight tolerances) for the RK4 step.
+
+Every structure is generated and JIT-compiled once per session (ZEROG_CACHE_DIR
+is a temporary folder, see conftest.py).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+import zerog
+from zerog.errors import CodegenError, SlowPathWarning, ZerogError
+from zerog.fields import Ground, Offload, Orbit
+
+sp = pytest.importorskip("sympy")
+pytest.importorskip("numba")
+
+from zerog.dynamics.lagrange import compile_dynamics, derive  # noqa: E402
+
+
+def _rel(a, b):
+    a, b = np.asarray(a), np.asarray(b)
+    return float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))
+
+
+def _rotation(rng):
+    Q, R = np.linalg.qr(rng.normal(size=(3, 3)))
+    Q = Q * np.sign(np.diag(R))
+    if np.linalg.det(Q) < 0:
+        Q[:, 0] = -Q[:, 0]
+    return Q
+
+
+def general_arm(seed: int, n: int, convention: str, prismatic=()):
+    """A random arm with general twists α in (−3, 3) rad, θ offsets, d, dense centres of mass and full
+    inertias (a rotated diagonal one), on a tilted base."""
+    rng = np.random.default_rng(seed)
+    links = []
+    for i in range(n):
+        joint = "prismatic" if i in prismatic else "revolute"
+        R = _rotation(rng)
+        inertia = R @ np.diag(rng.uniform(1.0, 2.0, 3) * rng.uniform(0.01, 0.1)) @ R.T
+        links.append(zerog.Link(a=float(rng.uniform(0.1, 0.5)), alpha=float(rng.uniform(-3, 3)),
+                                d=float(rng.uniform(-0.3, 0.3)), theta=float(rng.uniform(-1, 1)), joint=joint,
+                                mass=float(rng.uniform(0.5, 4.0)), com=tuple(rng.uniform(-0.2, 0.2, 3)),
+                                inertia=inertia,
+                                limits=(-1.0, 1.0) if joint == "prismatic" else (-math.pi, math.pi)))
+    base = np.eye(4)
+    base[:3, :3] = _rotation(rng)
+    base[:3, 3] = rng.uniform(-1, 1, 3)
+    return zerog.Arm(links, convention=convention, base=base)
+
+
+def _field(kind: str, n: int, seed: int):
+    rng = np.random.default_rng(seed)
+    if kind == "orbit":
+        return Orbit()
+    if kind == "ground":
+        return Ground(g=9.81)
+    susp = tuple(i for i in range(n) if i % 2 == 1 or i == n - 1)
+    added = tuple(float(rng.uniform(0.2, 1.5)) if i in susp else 0.0 for i in range(n))
+    points = tuple(tuple(rng.uniform(-0.2, 0.2, 3)) if i in susp and i % 3 != 1 else None for i in range(n))
+    return Offload(added_mass=added, unloading_error=-0.02, suspended=susp, points=points,
+                   added_mass_model="vertical" if kind == "vertical" else "comoving")
+
+
+#: n -> (convention, prismatic joints, field): both conventions, prismatic joints, every field.
+CASES = {
+    2: ("modified", (1,), "vertical"),
+    3: ("standard", (0,), "comoving"),
+    4: ("modified", (), "ground"),
+    5: ("standard", (2,), "vertical"),
+    6: ("modified", (3,), "comoving"),
+    7: ("standard", (), "orbit"),
+    8: ("modified", (5,), "vertical"),
+}
+
+
+def case(n):
+    conv, pri, kind = CASES[n]
+    arm = general_arm(100 + n, n, conv, pri)
+    return arm, _field(kind, n, 200 + n)
+
+
+def _states(arm, rng, count):
+    lo = np.where(np.isfinite(arm.qlim[:, 0]), arm.qlim[:, 0], -math.pi)
+    hi = np.where(np.isfinite(arm.qlim[:, 1]), arm.qlim[:, 1], math.pi)
+    q = rng.uniform(lo, hi, (count, arm.n))
+    return q, rng.uniform(-1.5, 1.5, (count, arm.n)), rng.uniform(-2, 2, (count, arm.n))
+
+
+@pytest.mark.parametrize("n", sorted(CASES))
+def test_compiled_inverse_equals_newton_euler_on_general_arms(n):
+    arm, field = case(n)
+    dyn = compile_dynamics(arm, field)
+    q, qd, qdd = _states(arm, np.random.default_rng(n), 200)
+    ref = zerog.inverse_dynamics(arm, field, q, qd, qdd, method="rnea")
+    assert _rel(dyn.inverse(q, qd, qdd), ref) < 1e-12
+    # per-sample parameters through the batched kernel: the same numbers, and a heavier arm
+    P = np.broadcast_to(dyn.p0, (200, dyn.p0.size))
+    assert _rel(dyn.inverse(q, qd, qdd, P), ref) < 1e-12
+
+
+@pytest.mark.parametrize("n", [2, 3, 5])
+def test_compiled_mass_bias_gravity_forward_equal_newton_euler(n):
+    arm, field = case(n)
+    dyn = compile_dynamics(arm, field)
+    q, qd, qdd = _states(arm, np.random.default_rng(10 + n), 100)
+    M = dyn.mass_matrix(q)
+    assert np.array_equal(M, np.swapaxes(M, -1, -2))
+    assert _rel(M, zerog.mass_matrix(arm, field, q)) < 1e-12
+    assert _rel(dyn.bias(q, qd), zerog.dynamics.bias_torque(arm, field, q, qd)) < 1e-12
+    G = zerog.dynamics.gravity_torque(arm, field, q)
+    if np.any(G):
+        assert _rel(dyn.gravity(q), G) < 1e-12
+    else:
+        assert np.all(dyn.gravity(q) == 0.0)
+    tau = zerog.inverse_dynamics(arm, field, q, qd, qdd, method="rnea")
+    assert _rel(dyn.forward(q, qd, tau), qdd) < 1e-9  # through M⁻¹: the condition number of M enters
+    assert _rel(dyn.forward(q, qd, tau), zerog.forward_dynamics(arm, field, q, qd, tau)) < 1e-9
+
+
+@pytest.mark.parametrize("n", [2, 3])
+def test_symbolic_expanded_model_equals_compiled(n):
+    """M, C (Christoffel symbols) and G = ∂P/∂q of the expanded Lagrangian, evaluated numerically, equal the
+    compiled M, C q̇ and G (an independent derivation: energies and Jacobians, not the recursion)."""
+    arm, field = case(n)
+    dyn = compile_dynamics(arm, field)
+    model = derive(arm, field, form="expanded")
+    Mf = sp.lambdify([model.q], model.M, "numpy")
+    Cf = sp.lambdify([model.q, model.qd], model.C, "numpy")
+    Gf = sp.lambdify([model.q], model.G, "numpy")
+    q, qd, _ = _states(arm, np.random.default_rng(30 + n), 8)
+    for qi, qdi in zip(q, qd):
+        assert _rel(dyn.mass_matrix(qi), np.array(Mf(qi), dtype=float)) < 1e-12
+        assert _rel(dyn.bias(qi, qdi), np.array(Cf(qi, qdi), dtype=float) @ qdi) < 1e-11
+        G = np.array(Gf(qi), dtype=float).ravel()
+        assert _rel(dyn.gravity(qi), G) < 1e-11
+
+
+def test_symbolic_recursive_model_of_a_general_arm():
+    """The recursive symbolic form (named intermediates, nothing expanded): its M, C, G evaluate to the
+    compiled ones, its steps rebuild M, and ∂τ/∂δ exists as a sympy expression."""
+    arm, field = case(3)
+    dyn = compile_dynamics(arm, field)
+    model = derive(arm, field, symbolic=True, form="recursive")
+    assert model.form == "recursive" and len(model.steps) > 10
+    subs = {s: v for s, v in zip(model.params, (dyn.p0[dyn.param_index(s.name)] for s in model.params))}
+    Mf = sp.lambdify([model.q], model.M.subs(subs), "numpy")
+    Cf = sp.lambdify([model.q, model.qd], model.C.subs(subs), "numpy")
+    Gf = sp.lambdify([model.q], model.G.subs(subs), "numpy")
+    q, qd, _ = _states(arm, np.random.default_rng(41), 4)
+    for qi, qdi in zip(q, qd):
+        assert _rel(dyn.mass_matrix(qi), np.array(Mf(qi), dtype=float)) < 1e-12
+        assert _rel(dyn.bias(qi, qdi), np.array(Cf(qi, qdi), dtype=float) @ qdi) < 1e-11
+        assert _rel(dyn.gravity(qi), np.array(Gf(qi), dtype=float).ravel()) < 1e-11
+    dtau = sp.diff(model.G, model.symbol("delta"))
+    assert dtau.free_symbols & set(model.q)
+    # the steps, substituted back in order, give the same M entry
+    env = {}
+    for s, e in model.steps:
+        env[s] = e.xreplace(env)
+    m00 = model.M_steps[0, 0].xreplace(env)
+    pt = {**subs, **dict(zip(model.q, q[0]))}
+    assert abs(float(m00.xreplace(pt)) - dyn.mass_matrix(q[0])[0, 0]) < 1e-12 * abs(dyn.mass_matrix(q[0])[0, 0])
+
+
+def test_rk4_step_against_solve_ivp_and_from_numba():
+    """One RK4 step of 1 ms against DOP853 at 1e-12 (RK4's local error there is ~1e-13 rad), batched over
+    parameter sets; and the per-sample kernels are callable from the caller's own numba code."""
+    from numba import njit
+    from scipy.integrate import solve_ivp
+
+    arm, field = case(3)
+    dyn = compile_dynamics(arm, field)
+    rng = np.random.default_rng(5)
+    q0, qd0, _ = _states(arm, rng, 1)
+    q0, qd0 = q0[0], qd0[0]
+    tau = rng.uniform(-2, 2, arm.n)
+    dt = 1e-3
+
+    def rhs(t, y):
+        return np.concatenate([y[arm.n:], zerog.forward_dynamics(arm, field, y[:arm.n], y[arm.n:], tau)])
+
+    sol = solve_ivp(rhs, (0, dt), np.concatenate([q0, qd0]), method="DOP853", rtol=1e-13, atol=1e-13)
+    qn, qdn = dyn.rk4_step(q0, qd0, tau, dt)
+    assert np.max(np.abs(qn - sol.y[:arm.n, -1])) < 1e-11
+    assert np.max(np.abs(qdn - sol.y[arm.n:, -1])) < 1e-9
+    # many states and parameter sets in one call: rows 0 and 1 equal the single step
+    P = np.stack([dyn.p0, dyn.p0])
+    qb, qdb = dyn.rk4_step(np.stack([q0, q0]), np.stack([qd0, qd0]), np.stack([tau, tau]), dt, P)
+    assert np.array_equal(qb[1], qn) and np.array_equal(qdb[0], qdn)
+
+    rk4_one = dyn.rk4_one
+
+    @njit
+    def advance(q, qd, tau, p, dt, steps):
+        qn, qdn = np.empty_like(q), np.empty_like(q)
+        for _ in range(steps):
+            rk4_one(q, qd, tau, p, dt, qn, qdn)
+            q, qd = qn.copy(), qdn.copy()
+        return q, qd
+
+    qa, qda = advance(q0, qd0, tau, dyn.kernel_params(dyn.p0), dt, 1)
+    assert np.array_equal(qa, qn) and np.array_equal(qda, qdn)
+    x = np.empty(arm.n)
+    piv = dyn.forward_one(q0, qd0, tau, dyn.k0.copy(), x)
+    assert 0 < piv <= 1 and _rel(x, zerog.forward_dynamics(arm, field, q0, qd0, tau)) < 1e-10
+
+
+def test_singular_mass_matrix_is_a_zerog_error():
+    arm = zerog.Arm([zerog.Link(a=0.3, alpha=0.4, mass=0.0, inertia=(0.0, 0.0, 0.0)),
+                     zerog.Link(a=0.3, alpha=1.0, mass=1.0, com=(0.1, 0, 0), inertia=(0.01, 0.01, 0.01))])
+    dyn = compile_dynamics(arm, Orbit())
+    # joint 1 moves link 2 about an axis through it: M is regular here; at a posture where it is not, it raises
+    ok = dyn.forward([0.3, 0.2], [0, 0], [1, 1])
+    assert np.all(np.isfinite(ok))
+    lone = zerog.Arm([zerog.Link(a=0.3, mass=0.0, inertia=(0.0, 0.0, 0.0))])
+    with pytest.raises(zerog.SingularMassMatrixError):
+        compile_dynamics(lone, Orbit()).forward([0.1], [0.0], [1.0])
+
+
+def test_bad_input_to_lagrange_is_a_zerog_error():
+    with pytest.raises(ZerogError):
+        zerog.inverse_dynamics("paper", Ground(), [0, 0, 0], [0, 0, 0], [0, 0, 0], method="lagrange")
+    arm = zerog.paper_arm(d3=0.0)
+    with pytest.raises(ZerogError):
+        zerog.inverse_dynamics(arm, "ground", [0, 0, 0], [0, 0, 0], [0, 0, 0], method="lagrange")
+    with pytest.raises(ZerogError):
+        zerog.inverse_dynamics(arm, Offload(added_mass=(1.0,)), [0, 0, 0], [0, 0, 0], [0, 0, 0], method="lagrange")
+    with pytest.raises(ZerogError):
+        zerog.inverse_dynamics(arm, Ground(), [0, 0], [0, 0, 0], [0, 0, 0], method="lagrange")
+
+
+def test_too_large_a_structure_is_refused_and_rnea_still_works():
+    from zerog.dynamics.lagrange import MAX_JOINTS
+
+    n = MAX_JOINTS + 1
+    arm = zerog.Arm([zerog.Link(a=0.1, alpha=0.3, mass=1.0, com=(0.05, 0, 0), inertia=(0.01, 0.01, 0.01))
+                     for _ in range(n)])
+    z = np.zeros(n)
+    with pytest.raises(CodegenError, match=f"{n} joints.*rnea"):
+        zerog.inverse_dynamics(arm, Ground(), z, z, z, method="lagrange")
+    tau = zerog.inverse_dynamics(arm, Ground(), z, z, z, method="rnea")
+    assert tau.shape == (n,) and np.all(np.isfinite(tau))
+
+
+def test_auto_method_uses_ready_kernels_and_says_once_when_it_will_not_build(monkeypatch):
+    import zerog.dynamics as zd
+
+    arm, field = case(2)
+    dyn = compile_dynamics(arm, field)  # ready now
+    q, qd, qdd = _states(arm, np.random.default_rng(3), 20)
+    assert np.array_equal(zerog.inverse_dynamics(arm, field, q, qd, qdd), dyn.inverse(q, qd, qdd))
+    # a structure never built: small calls stay on RNEA; past AUTO_BUILD_AFTER samples over a zero budget,
+    # one SlowPathWarning, then RNEA quietly
+    other = general_arm(999, 2, "standard")
+    monkeypatch.setattr(zd, "AUTO_BUILD_AFTER", 50)
+    monkeypatch.setenv("ZEROG_BUILD_BUDGET_S", "0")
+    q, qd, qdd = _states(other, np.random.default_rng(4), 40)
+    ref = zerog.inverse_dynamics(other, Ground(), q, qd, qdd, method="rnea")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert np.array_equal(zerog.inverse_dynamics(other, Ground(), q, qd, qdd), ref)  # 40 < 50: no message
+    with pytest.warns(SlowPathWarning, match="budget 0 s"):
+        assert np.array_equal(zerog.inverse_dynamics(other, Ground(), q, qd, qdd), ref)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert np.array_equal(zerog.inverse_dynamics(other, Ground(), q, qd, qdd), ref)
