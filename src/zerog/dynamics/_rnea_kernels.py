@@ -11,7 +11,7 @@ from numba import njit
 
 
 @njit(cache=True, inline="always")
-def kin_frames(Q, b, dh, trig, rev, modified, base, R, P, Z, O):
+def frame_kinematics(Q, b, dh, trig, rev, modified, base, R, P, Z, O):
     """Frames R (n+1, 3, 3), P (n+1, 3) and joint axes Z, O (n, 3) at sample Q[b], world axes."""
     n = Q.shape[1]
     for i in range(3):
@@ -49,7 +49,7 @@ def kin_frames(Q, b, dh, trig, rev, modified, base, R, P, Z, O):
             O[k, i] = P[f, i]
 
 
-_kin = kin_frames  # the earlier private name, until every caller uses zerog.dynamics.kernels.kin_frames
+_kin = frame_kinematics  # the earlier private name (zerog.dynamics.rnea.frame_kinematics imports it)
 
 
 @njit(cache=True, inline="always")
@@ -193,7 +193,7 @@ def _rnea_batch(Q, QD, QDD, dh, trig, rev, modified, base, mass, com, inertia, v
     B, n = Q.shape
     R, P, Z, O, W, AL, AO = _workspace(n)
     for b in range(B):
-        kin_frames(Q, b, dh, trig, rev, modified, base, R, P, Z, O)
+        frame_kinematics(Q, b, dh, trig, rev, modified, base, R, P, Z, O)
         eb = b if has_ext else 0
         _recursion(QD, b, QDD, b, gacc, use_lift, rev, R, P, Z, O, mass, com, inertia, vmass, vpoint, lift, lpoint,
                    EXTF, EXTP, EXTM, eb, has_ext, W, AL, AO, out, b)
@@ -204,7 +204,7 @@ def _mass_batch(Q, dh, trig, rev, modified, base, mass, com, inertia, vmass, vpo
     B, n = Q.shape
     R, P, Z, O, W, AL, AO = _workspace(n)
     for b in range(B):
-        kin_frames(Q, b, dh, trig, rev, modified, base, R, P, Z, O)
+        frame_kinematics(Q, b, dh, trig, rev, modified, base, R, P, Z, O)
         _mass_into(out[b], rev, R, P, Z, O, mass, com, inertia, vmass, vpoint, lift, lpoint, W, AL, AO)
 
 
@@ -220,7 +220,7 @@ def _forward_batch(Q, QD, TAU, dh, trig, rev, modified, base, mass, com, inertia
     L = np.zeros((n, n))
     y = np.empty(n)
     for b in range(B):
-        kin_frames(Q, b, dh, trig, rev, modified, base, R, P, Z, O)
+        frame_kinematics(Q, b, dh, trig, rev, modified, base, R, P, Z, O)
         _mass_into(M, rev, R, P, Z, O, mass, com, inertia, vmass, vpoint, lift, lpoint, W, AL, AO)
         eb = b if has_ext else 0
         _recursion(QD, b, zero, 0, gacc, True, rev, R, P, Z, O, mass, com, inertia, vmass, vpoint, lift, lpoint,

@@ -19,7 +19,7 @@ result (``forward_one``, ``rk4_one``, ``rk4_shared``, ``rk4_batched``).
 """
 
 from ._rnea_kernels import _forward_batch as forward_batch
-from ._rnea_kernels import _kin as frames_into
+from ._rnea_kernels import frame_kinematics as frames_into
 from ._rnea_kernels import _mass_batch as mass_batch
 from ._rnea_kernels import _recursion as recursion
 from ._rnea_kernels import _rnea_batch as rnea_batch

@@ -59,9 +59,9 @@ def __getattr__(name: str):
     Both load on first access (importing zerog must not load numba).
     """
     if name == "frame_kinematics":
-        from ._rnea_kernels import _kin
+        from ._rnea_kernels import frame_kinematics
 
-        return _kin
+        return frame_kinematics
     if name == "rnea_batch_kernel":
         from ._rnea_kernels import _rnea_batch
 
