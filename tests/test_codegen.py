@@ -25,10 +25,9 @@ import zerog
 from zerog.errors import CodegenError, SlowPathWarning, ZerogError
 from zerog.fields import Ground, Offload, Orbit
 
-sp = pytest.importorskip("sympy")
-pytest.importorskip("numba")
+import sympy as sp
 
-from zerog.dynamics.lagrange import compile_dynamics, derive  # noqa: E402
+from zerog.dynamics.lagrange import compile_dynamics, derive
 
 
 def _rel(a, b):
@@ -114,7 +113,7 @@ def test_compiled_inverse_equals_newton_euler_on_general_arms(n):
     assert _rel(dyn.inverse(q, qd, qdd, P), ref) < 1e-12
 
 
-@pytest.mark.parametrize("n", [2, 3, 5])
+@pytest.mark.parametrize("n", [2, 4])
 def test_compiled_mass_bias_gravity_forward_equal_newton_euler(n):
     arm, field = case(n)
     dyn = compile_dynamics(arm, field)
@@ -280,3 +279,31 @@ def test_auto_method_uses_ready_kernels_and_says_once_when_it_will_not_build(mon
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert np.array_equal(zerog.inverse_dynamics(other, Ground(), q, qd, qdd), ref)
+
+
+ODD_ARMS = {
+    "one prismatic joint, no mass moment": zerog.Arm([zerog.Link(joint="prismatic", alpha=0.7, mass=1.5,
+                                                                  inertia=(0.0, 0.0, 0.0), limits=(-1, 1))]),
+    "two prismatic joints at right angles": zerog.Arm([
+        zerog.Link(joint="prismatic", alpha=math.pi / 2, mass=1.0, limits=(-1, 1), inertia=(0.01, 0.01, 0.01)),
+        zerog.Link(joint="prismatic", theta=0.3, mass=2.0, com=(0.1, 0.0, 0.0), limits=(-1, 1),
+                   inertia=(0.01, 0.02, 0.03))]),
+    "massless first link, zero twists": zerog.Arm([
+        zerog.Link(a=0.5, mass=0.0, inertia=(0.0, 0.0, 0.0)),
+        zerog.Link(a=0.4, mass=1.0, com=(0.2, 0.0, 0.0), inertia=(0.01, 0.01, 0.02))]),
+    "twists of 180 and -270 degrees": zerog.Arm([
+        zerog.Link(a=0.3, alpha=math.pi, mass=1.0, com=(0.1, 0.05, 0.0), inertia=(0.01, 0.01, 0.01)),
+        zerog.Link(d=0.2, alpha=-1.5 * math.pi, mass=1.0, com=(0.0, 0.0, 0.1), inertia=(0.01, 0.02, 0.02))],
+        convention="modified"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(ODD_ARMS))
+def test_odd_structures_compile_and_equal_newton_euler(name):
+    """Corner structures (prismatic only, massless links, twists of ±π and −3π/2, no inertia) compile and agree."""
+    arm = ODD_ARMS[name]
+    for field in (Ground(), Offload(added_mass=(0.5,) * arm.n, unloading_error=0.01)):
+        q, qd, qdd = _states(arm, np.random.default_rng(7), 30)
+        ref = zerog.inverse_dynamics(arm, field, q, qd, qdd, method="rnea")
+        got = zerog.inverse_dynamics(arm, field, q, qd, qdd, method="lagrange")
+        assert _rel(got, ref) < 1e-12

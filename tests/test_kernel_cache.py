@@ -19,10 +19,8 @@ import pytest
 import zerog
 from zerog.errors import CacheWarning
 
-pytest.importorskip("numba")
-
-from zerog.dynamics import _cache  # noqa: E402
-from zerog.dynamics.lagrange import clear_memory_cache, compile_dynamics  # noqa: E402
+from zerog.dynamics import _cache
+from zerog.dynamics.lagrange import clear_memory_cache, compile_dynamics
 
 ARM = zerog.Arm([zerog.Link(a=0.4, alpha=0.3, mass=2.0, com=(0.2, 0.0, 0.01), inertia=(0.01, 0.02, 0.03))])
 FIELD = zerog.Ground()

@@ -135,7 +135,7 @@ def _auto_compiled(arm: Arm, field: Field, nsamples: int):
                 warnings.warn(
                     f"zerog: compiled dynamics of this {arm.n}-joint structure would take about {est:.0f} s to build "
                     f"(budget {_budget():g} s, $ZEROG_BUILD_BUDGET_S); using Newton–Euler (method='rnea'); "
-                    "method='lagrange' builds it anyway", SlowPathWarning, stacklevel=4)
+                    "method='lagrange' builds it anyway", SlowPathWarning, stacklevel=3)
                 return None
         a.compiled = compile_dynamics(arm, field)
     except ZerogError:
