@@ -90,7 +90,7 @@ AUTO_BUILD_AFTER = 1_000_000
 
 def _check_method(method: str) -> None:
     if method not in ("rnea", "lagrange", "auto"):
-        raise OptionError(f"method = {method!r}; expected 'auto', 'rnea' (Newton–Euler) or 'lagrange'")
+        raise OptionError(f"method = {method!r}; expected 'rnea' (Newton–Euler) or 'lagrange', or 'auto' (the default: whichever is ready)")
 
 
 class _Auto:
