@@ -80,6 +80,8 @@ def per_step_costs(duration: float, batch: int):
 
     base = tomllib.loads(builtin_path("paper-rig").read_text(encoding="utf-8"))
     base["trajectory"]["duration"], base["trajectory"]["samples"] = duration, int(duration * 100) + 1
+    for k in ("unloading_error", "suspended_links", "added_mass", "added_mass_model"):  # the rig's own field
+        base.get("field", {}).pop(k, None)
     scs = []
     for i in range(batch):
         d = copy.deepcopy(base)
