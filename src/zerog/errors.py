@@ -46,6 +46,8 @@ __all__ = [
     "ScenarioError",
     "OutputError",
     "StudyError",
+    "LogError",
+    "IdentificationError",
 ]
 
 
@@ -289,3 +291,33 @@ class StudyError(ZerogError, ValueError):
         self.file = file
         self.key = key
         self.line = line
+
+
+class LogError(ZerogError, ValueError):
+    """A measured test log is unreadable or its data cannot be trusted as given.
+
+    The message names the file and the channel (column, TDMS channel, ROS
+    joint name) and, where it applies, the 1-based data row (CSV: the line in
+    the file) and what was expected: a missing joint, time that runs
+    backwards, a run of NaNs, angles whose magnitude says degrees in a column
+    declared radians, a gap in the samples.
+
+    Attributes
+    ----------
+    file : str
+        The log's path as given.
+    channel : str
+        The column or channel concerned ('' for the whole file).
+    row : int | None
+        1-based row (CSV: line number in the file; other formats: sample number), when known.
+    """
+
+    def __init__(self, message: str, *, file: str = "", channel: str = "", row: int | None = None):
+        super().__init__(message)
+        self.file = file
+        self.channel = channel
+        self.row = row
+
+
+class IdentificationError(ZerogError, ValueError):
+    """Rig or friction parameters cannot be identified from the data given (too few samples, no motion, bad options)."""

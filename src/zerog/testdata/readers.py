@@ -1,0 +1,612 @@
+"""Measured test logs in: CSV, LabVIEW TDMS (npTDMS), ROS 2 bags (rosbags; sqlite3 and MCAP storage).
+
+Every reader returns one :class:`Log`: joint angles ``q`` and joint torques
+``tau`` on one uniform time base, in SI units (rad or m, N·m or N, s), with
+the notes of everything that was done to the data on the way (unit
+conversions, resampling, interpolated NaNs, dropped duplicate stamps).
+What cannot be repaired without inventing data is a :class:`~zerog.errors.LogError`
+that names the file, the channel and the row.
+
+Channels
+--------
+By default a log for an n-joint arm has the channels ``t_s`` (time, s),
+``q<k>_rad`` (joint k's angle, rad; a prismatic joint's value in m) and
+``tau<k>_Nm`` (joint k's torque, N·m; a prismatic joint's force in N),
+k = 1..n. Anything else is told by a :class:`ColumnMap`, written as text
+``"t=time[ms], q1=enc_a[deg], tau1=trq_a[N*m]"`` (on the command line or in a
+file), which says which channel is which joint's angle or torque, in which
+unit, and which channel is the time. For a ROS 2 bag the names are the joint
+names of ``sensor_msgs/msg/JointState`` (position → q, effort → τ; the time
+is each message's header stamp) and the default is the joints in the order of
+the first message.
+
+Checks (in this order, per channel)
+-----------------------------------
+1. time is finite and never runs backwards (LogError at the first row where it does);
+2. duplicate stamps: the later sample is dropped and the rows are noted;
+3. NaNs: a run of at most ``max_nan_run`` samples is interpolated linearly
+   and noted; a longer run is a LogError (rows and channel);
+4. units: converted to SI; an angle channel declared in rad whose magnitude
+   exceeds a full turn (2π) is a LogError that says it looks like degrees;
+5. gaps: a step over ``max_gap`` sample intervals is a LogError; shorter
+   irregular steps are resampled over;
+6. alignment: all channels are cut to their common span and, unless they
+   already share one uniform time base (jitter under 1 % of the interval),
+   interpolated linearly onto ``t0 + k/rate`` (rate: the median rate of the
+   angle channels unless given).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import LogError
+
+__all__ = ["Log", "ColumnMap", "read_log", "read_csv", "read_tdms", "read_rosbag", "write_csv",
+           "ANGLE_UNITS", "TORQUE_UNITS", "TIME_UNITS"]
+
+#: unit name → factor to SI, for joint values (rad for revolute, m for prismatic joints)
+ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180.0, "°": math.pi / 180.0, "mrad": 1e-3, "m": 1.0, "mm": 1e-3}
+#: unit name → factor to N·m (revolute) or N (prismatic)
+TORQUE_UNITS = {"N*m": 1.0, "Nm": 1.0, "N·m": 1.0, "N.m": 1.0, "mN*m": 1e-3, "mNm": 1e-3, "N*cm": 1e-2,
+                "Ncm": 1e-2, "N": 1.0, "mN": 1e-3}
+#: unit name → factor to s
+TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "ns": 1e-9}
+_ANGULAR = {"rad", "deg", "°", "mrad"}
+
+
+@dataclass(frozen=True)
+class ColumnMap:
+    """Which channel holds the time and each joint's angle and torque, and in which unit.
+
+    Parameters
+    ----------
+    time : (channel, unit) of the time; for a ROS 2 bag the channel is ignored
+        (header stamps are the time).
+    q, tau : one (channel, unit) per joint, joint 1 first.
+    topic : ROS 2 topic of the JointState messages (default: the only one).
+    group : TDMS group (default: the first group that has the channels).
+
+    >>> m = ColumnMap.parse("t=time[ms], q1=a[deg], q2=b, tau1=ta[mN*m], tau2=tb", 2)
+    >>> m.time, m.q, m.tau
+    (('time', 'ms'), (('a', 'deg'), ('b', 'rad')), (('ta', 'mN*m'), ('tb', 'N*m')))
+    """
+
+    time: tuple[str, str]
+    q: tuple[tuple[str, str], ...]
+    tau: tuple[tuple[str, str], ...]
+    topic: str | None = None
+    group: str | None = None
+
+    @property
+    def n(self) -> int:
+        return len(self.q)
+
+    @classmethod
+    def default(cls, n: int, *, topic: str | None = None, group: str | None = None) -> "ColumnMap":
+        """``t_s``, ``q<k>_rad``, ``tau<k>_Nm`` for k = 1..n."""
+        return cls(("t_s", "s"), tuple((f"q{k}_rad", "rad") for k in range(1, n + 1)),
+                   tuple((f"tau{k}_Nm", "N*m") for k in range(1, n + 1)), topic, group)
+
+    @classmethod
+    def parse(cls, text: str, n: int, *, where: str = "column map") -> "ColumnMap":
+        """Read ``"t=NAME[UNIT], q<k>=NAME[UNIT], tau<k>=NAME[UNIT], topic=..., group=..."`` (commas or new lines).
+
+        Entries not given keep their default (``t_s``, ``q<k>_rad``, ``tau<k>_Nm``);
+        a unit left out is the SI one (s, rad, N*m).
+        """
+        base = cls.default(n)
+        time, q, tau = base.time, list(base.q), list(base.tau)
+        topic = group = None
+        for raw in re.split(r"[,\n]", text):
+            item = raw.strip()
+            if not item or item.startswith("#"):
+                continue
+            m = re.fullmatch(r"([A-Za-z_]+)(\d*)\s*=\s*(.+?)\s*(?:\[([^\]]+)\])?", item)
+            if not m:
+                raise LogError(f"{where}: {item!r}; expected KEY=CHANNEL[UNIT], e.g. q1=enc1[deg] or t=time[ms]")
+            key, idx, name, unit = m.group(1).lower(), m.group(2), m.group(3).strip().strip("\"'"), m.group(4)
+            unit = unit.strip() if unit else None
+            if key in ("topic", "group") and not idx:
+                if key == "topic":
+                    topic = name
+                else:
+                    group = name
+                continue
+            if key == "t" and not idx:
+                u = unit or "s"
+                if u not in TIME_UNITS:
+                    raise LogError(f"{where}: {item!r}: time unit {u!r}; expected one of {', '.join(TIME_UNITS)}")
+                time = (name, u)
+                continue
+            if key not in ("q", "tau") or not idx:
+                raise LogError(f"{where}: {item!r}: key {key + idx!r}; expected t, q1..q{n}, tau1..tau{n}, topic or group")
+            k = int(idx)
+            if not 1 <= k <= n:
+                raise LogError(f"{where}: {item!r}: joint {k}; expected a joint number in 1..{n}")
+            if key == "q":
+                u = unit or "rad"
+                if u not in ANGLE_UNITS:
+                    raise LogError(f"{where}: {item!r}: angle unit {u!r}; expected one of {', '.join(ANGLE_UNITS)}")
+                q[k - 1] = (name, u)
+            else:
+                u = unit or "N*m"
+                if u not in TORQUE_UNITS:
+                    raise LogError(f"{where}: {item!r}: torque unit {u!r}; expected one of {', '.join(TORQUE_UNITS)}")
+                tau[k - 1] = (name, u)
+        return cls(time, tuple(q), tuple(tau), topic, group)
+
+    def text(self) -> str:
+        """The map in the form :meth:`parse` reads."""
+        parts = [f"t={self.time[0]}[{self.time[1]}]"]
+        parts += [f"q{k}={c}[{u}]" for k, (c, u) in enumerate(self.q, 1)]
+        parts += [f"tau{k}={c}[{u}]" for k, (c, u) in enumerate(self.tau, 1)]
+        parts += [f"topic={self.topic}"] if self.topic else []
+        parts += [f"group={self.group}"] if self.group else []
+        return ", ".join(parts)
+
+
+@dataclass(frozen=True, eq=False)
+class Log:
+    """A measured test: K uniform samples of n joints, SI units.
+
+    Attributes
+    ----------
+    t : (K,) s, uniform, starting where the log's channels all have data
+    q : (K, n) joint angles, rad (m for a prismatic joint)
+    tau : (K, n) joint torques, N·m (N)
+    rate_hz : sample rate of ``t``, Hz
+    file, format : where it came from ("csv", "tdms", "ros2")
+    channels : the source channel of q1..qn then tau1..taun
+    notes : what was done to the data, one sentence each
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    tau: np.ndarray
+    rate_hz: float
+    file: str
+    format: str
+    channels: tuple[str, ...]
+    notes: tuple[str, ...] = ()
+
+    @property
+    def n(self) -> int:
+        return self.q.shape[1]
+
+
+# ---------------------------------------------------------------------------
+# the checks every format shares
+# ---------------------------------------------------------------------------
+
+
+def _rows(idx, row0: int) -> str:
+    idx = [int(i) + row0 for i in idx]
+    return ", ".join(str(i) for i in idx[:5]) + (f" … ({len(idx)} in all)" if len(idx) > 5 else "")
+
+
+def _clean_channel(file: str, name: str, t: np.ndarray, v: np.ndarray, row0: int, max_nan_run: int,
+                   notes: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Steps 1–3 of the module docstring for one channel; ``row0``: the row number of sample 0."""
+    t = np.asarray(t, dtype=float)
+    v = np.asarray(v, dtype=float)
+    if t.size < 2:
+        raise LogError(f"{file}: channel {name!r} has {t.size} sample(s); expected at least 2", file=file, channel=name)
+    bad_t = np.flatnonzero(~np.isfinite(t))
+    if bad_t.size:
+        r = int(bad_t[0]) + row0
+        raise LogError(f"{file}: row {r}: time of channel {name!r} is {t[bad_t[0]]!r}; expected a finite time",
+                       file=file, channel=name, row=r)
+    dt = np.diff(t)
+    back = np.flatnonzero(dt < 0)
+    if back.size:
+        i = int(back[0]) + 1
+        raise LogError(f"{file}: row {i + row0}: time runs backwards in channel {name!r} "
+                       f"({t[i]:.9g} s after {t[i - 1]:.9g} s); expected non-decreasing time stamps (sort the log)",
+                       file=file, channel=name, row=i + row0)
+    dup = np.flatnonzero(dt == 0) + 1
+    if dup.size:
+        keep = np.ones(t.size, bool)
+        keep[dup] = False
+        both = np.isfinite(v[dup]) & np.isfinite(v[dup - 1])
+        spread = float(np.max(np.abs(v[dup] - v[dup - 1])[both])) if both.any() else 0.0
+        notes.append(f"{name}: {dup.size} duplicate time stamp(s) at row(s) {_rows(dup, row0)}; kept the first sample "
+                     f"of each (values differed by up to {spread:.3g})")
+        t, v = t[keep], v[keep]
+        row_of = np.flatnonzero(keep)
+    else:
+        row_of = np.arange(t.size)
+    nan = ~np.isfinite(v)
+    if nan.all():
+        raise LogError(f"{file}: channel {name!r} holds no finite value; expected numbers", file=file, channel=name)
+    if nan.any():
+        edges = np.diff(np.concatenate([[0], nan.astype(int), [0]]))
+        starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+        longest = int(np.argmax(ends - starts))
+        if ends[longest] - starts[longest] > max_nan_run:
+            a, b = int(row_of[starts[longest]]) + row0, int(row_of[ends[longest] - 1]) + row0
+            raise LogError(f"{file}: rows {a}–{b}: channel {name!r} is NaN (or empty) for {ends[longest] - starts[longest]} "
+                           f"samples in a row; expected at most {max_nan_run} (cut the log there or fill them)",
+                           file=file, channel=name, row=a)
+        v = v.copy()
+        v[nan] = np.interp(t[nan], t[~nan], v[~nan])
+        notes.append(f"{name}: {int(nan.sum())} NaN sample(s) at row(s) {_rows(row_of[nan], row0)} interpolated linearly")
+    return t, v
+
+
+def _check_angle(file: str, name: str, unit: str, v: np.ndarray, joint: int, revolute: bool, lim) -> None:
+    """Step 4's magnitude test: radians beyond a full turn, or beyond the joint's limits where degrees would not be."""
+    if not revolute or unit != "rad":
+        return
+    peak = float(np.max(np.abs(v)))
+    looks_deg = peak > 2 * math.pi
+    lo, hi = lim
+    if not looks_deg and math.isfinite(lo) and math.isfinite(hi):
+        out = (v.min() < lo - 0.05 * (hi - lo)) or (v.max() > hi + 0.05 * (hi - lo))
+        in_deg = np.radians(v).min() >= lo and np.radians(v).max() <= hi
+        looks_deg = out and in_deg
+    if looks_deg:
+        i = int(np.argmax(np.abs(v)))
+        raise LogError(
+            f"{file}: channel {name!r} (joint {joint}) is declared in rad but reaches {v[i]:.6g}"
+            f"{' — more than a full turn' if peak > 2 * math.pi else ', outside the joint limits'}; it looks like degrees: "
+            f"declare its unit (column map q{joint}={name}[deg]) or convert the column",
+            file=file, channel=name, row=None)
+
+
+def _assemble(file: str, fmt: str, chans: list[tuple[str, np.ndarray, np.ndarray, int]], cmap: ColumnMap, arm,
+              *, rate_hz: float | None, max_gap: float, max_nan_run: int, notes: list[str]) -> Log:
+    """chans: (name, t in s, values in declared units, row of sample 0) for q1..qn then tau1..taun."""
+    n = cmap.n
+    units = [u for _, u in cmap.q] + [u for _, u in cmap.tau]
+    rev = np.ones(n, bool) if arm is None else np.asarray(arm.revolute, bool)
+    lims = [(-math.inf, math.inf)] * n if arm is None else [tuple(x) for x in arm.qlim]
+    clean = []
+    for j, (name, t, v, row0) in enumerate(chans):
+        t, v = _clean_channel(file, name, t, v, row0, max_nan_run, notes)
+        unit = units[j]
+        if j < n:
+            if rev[j] and unit in ("m", "mm") or (not rev[j] and unit in _ANGULAR):
+                kind = "revolute" if rev[j] else "prismatic"
+                raise LogError(f"{file}: channel {name!r} (joint {j + 1}, {kind}) has unit {unit!r}; expected "
+                               f"{'an angle unit (rad, deg, mrad)' if rev[j] else 'a length unit (m, mm)'}",
+                               file=file, channel=name)
+            _check_angle(file, name, unit, v, j + 1, bool(rev[j]), lims[j])
+            factor = ANGLE_UNITS[unit]
+        else:
+            factor = TORQUE_UNITS[unit]
+        if factor != 1.0:
+            notes.append(f"{name}: converted from {unit} to SI (× {factor:.9g})")
+        clean.append((name, t, v * factor, row0))
+
+    # gaps and the common time base
+    steps = [np.median(np.diff(t)) for _, t, _, _ in clean[:n]]
+    h = 1.0 / rate_hz if rate_hz else float(np.median(steps))
+    if not h > 0:
+        raise LogError(f"{file}: the angle channels' median time step is {h!r} s; expected > 0", file=file)
+    for name, t, _, row0 in clean:
+        d = np.diff(t)
+        med = float(np.median(d))
+        big = np.flatnonzero(d > max_gap * med)
+        if big.size:
+            i = int(big[0])
+            raise LogError(f"{file}: rows {i + row0}–{i + 1 + row0}: channel {name!r} has a gap of {d[i]:.6g} s "
+                           f"({d[i] / med:.1f} sample intervals of {med:.6g} s); expected at most {max_gap:g} intervals "
+                           f"(split the log at the gap)", file=file, channel=name, row=i + row0)
+    t0 = max(c[1][0] for c in clean)
+    t1 = min(c[1][-1] for c in clean)
+    if not t1 > t0:
+        raise LogError(f"{file}: the channels share no common time span (latest start {t0:.6g} s, earliest end {t1:.6g} s)",
+                       file=file)
+    ref = clean[0][1]
+    same = all(c[1].shape == ref.shape and np.array_equal(c[1], ref) for c in clean)
+    uniform = same and np.max(np.abs(np.diff(ref) - h)) <= 0.01 * h
+    if uniform:
+        t = ref.copy()
+        vals = [c[2] for c in clean]
+    else:
+        K = int(math.floor((t1 - t0) / h * (1 + 1e-12))) + 1
+        t = t0 + h * np.arange(K)
+        vals = [np.interp(t, ct, cv) for _, ct, cv, _ in clean]
+        notes.append(f"resampled by linear interpolation onto a uniform {1 / h:.6g} Hz time base "
+                     f"({t0:.6g} s to {t[-1]:.6g} s, {K} samples)")
+    V = np.column_stack(vals)
+    return Log(t=t, q=V[:, :n], tau=V[:, n:], rate_hz=1.0 / h, file=file, format=fmt,
+               channels=tuple(c[0] for c in clean), notes=tuple(notes))
+
+
+def _want(cmap: ColumnMap | str | None, arm, n: int | None) -> ColumnMap:
+    if n is None:
+        if arm is None and not isinstance(cmap, ColumnMap):
+            raise LogError("reading a log needs the number of joints: pass arm= or n=")
+        n = arm.n if arm is not None else cmap.n
+    if cmap is None:
+        return ColumnMap.default(n)
+    if isinstance(cmap, str):
+        return ColumnMap.parse(cmap, n)
+    if cmap.n != n:
+        raise LogError(f"column map names {cmap.n} joint(s); expected {n}, one per joint of the arm")
+    return cmap
+
+
+# ---------------------------------------------------------------------------
+# CSV
+# ---------------------------------------------------------------------------
+
+
+def read_csv(path, *, arm=None, n: int | None = None, columns: ColumnMap | str | None = None,
+             rate_hz: float | None = None, max_gap: float = 5.0, max_nan_run: int = 3) -> Log:
+    """Read a CSV log (header row first; ``#`` lines are comments; delimiter , ; or tab)."""
+    file = str(path)
+    cmap = _want(columns, arm, n)
+    try:
+        text = Path(path).read_text(encoding="utf-8-sig")
+    except OSError as e:
+        raise LogError(f"{file}: cannot read the log: {e.strerror or e}", file=file) from None
+    except UnicodeDecodeError as e:
+        raise LogError(f"{file}: byte {e.start}: not UTF-8 text; expected a CSV file", file=file) from None
+    lines = [(i, ln) for i, ln in enumerate(text.splitlines(), 1) if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines:
+        raise LogError(f"{file}: no header row; expected a CSV file with columns such as {cmap.time[0]}, "
+                       f"{cmap.q[0][0]}, {cmap.tau[0][0]}", file=file)
+    try:
+        dialect = csv.Sniffer().sniff(lines[0][1], delimiters=",;\t")
+    except csv.Error:
+        dialect = csv.excel
+    rows = list(csv.reader([ln for _, ln in lines], dialect))
+    header = [h.strip() for h in rows[0]]
+    idx = {h: k for k, h in enumerate(header)}
+    need = [cmap.time[0]] + [c for c, _ in cmap.q] + [c for c, _ in cmap.tau]
+    missing = [c for c in need if c not in idx]
+    if missing:
+        what = []
+        for c in missing:
+            if c == cmap.time[0]:
+                what.append(f"{c!r} (time)")
+            else:
+                k = [x for x, _ in cmap.q].index(c) + 1 if c in [x for x, _ in cmap.q] else None
+                what.append(f"{c!r} (joint {k}'s angle)" if k else
+                            f"{c!r} (joint {[x for x, _ in cmap.tau].index(c) + 1}'s torque)")
+        raise LogError(f"{file}:{lines[0][0]}: missing column(s) {', '.join(what)}; the header has {header}. "
+                       f"Expected the default columns t_s, q<k>_rad, tau<k>_Nm or a column map saying which is which",
+                       file=file, channel=missing[0], row=lines[0][0])
+    data = np.full((len(rows) - 1, len(need)), np.nan)
+    cols = [idx[c] for c in need]
+    for r, row in enumerate(rows[1:]):
+        line = lines[r + 1][0]
+        for j, k in enumerate(cols):
+            cell = row[k].strip() if k < len(row) else ""
+            if cell == "" or cell.lower() in ("nan", "na", "null"):
+                continue
+            try:
+                data[r, j] = float(cell)
+            except ValueError:
+                raise LogError(f"{file}:{line}: column {need[j]!r} = {cell!r}; expected a number",
+                               file=file, channel=need[j], row=line) from None
+    if data.shape[0] < 2:
+        raise LogError(f"{file}: {data.shape[0]} data row(s); expected at least 2", file=file)
+    row_lines = np.array([ln for ln, _ in lines[1:]])
+    # rows are reported as file lines: map sample index → line through row0 + index only when contiguous
+    row0 = int(row_lines[0]) if np.all(np.diff(row_lines) == 1) else 1
+    ts = data[:, 0] * TIME_UNITS[cmap.time[1]]
+    notes: list[str] = []
+    if cmap.time[1] != "s":
+        notes.append(f"{cmap.time[0]}: time converted from {cmap.time[1]} to s")
+    chans = [(need[j], ts, data[:, j], row0) for j in range(1, len(need))]
+    return _assemble(file, "csv", chans, cmap, arm, rate_hz=rate_hz, max_gap=max_gap, max_nan_run=max_nan_run,
+                     notes=notes)
+
+
+def write_csv(path, t, q, tau, *, header_note: str = "") -> None:
+    """Write a log in the default columns (``t_s``, ``q<k>_rad``, ``tau<k>_Nm``) with the csv module."""
+    t = np.asarray(t, float)
+    q = np.asarray(q, float)
+    tau = np.asarray(tau, float)
+    n = q.shape[1]
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        if header_note:
+            for ln in header_note.splitlines():
+                fh.write(f"# {ln}\n")
+        w = csv.writer(fh)
+        w.writerow(["t_s"] + [f"q{k}_rad" for k in range(1, n + 1)] + [f"tau{k}_Nm" for k in range(1, n + 1)])
+        for i in range(t.size):
+            w.writerow([repr(float(t[i]))] + [repr(float(x)) for x in q[i]] + [repr(float(x)) for x in tau[i]])
+
+
+# ---------------------------------------------------------------------------
+# TDMS
+# ---------------------------------------------------------------------------
+
+
+def read_tdms(path, *, arm=None, n: int | None = None, columns: ColumnMap | str | None = None,
+              rate_hz: float | None = None, max_gap: float = 5.0, max_nan_run: int = 3) -> Log:
+    """Read a LabVIEW TDMS log with npTDMS.
+
+    Channels are found by name in one group (``group=`` in the map, else the
+    first group that has them all). Time: the time channel if the group has it,
+    else each channel's waveform time track (``wf_start_offset``, ``wf_increment``).
+    A channel's ``unit_string`` property, when present, must agree with the map's unit.
+    """
+    from nptdms import TdmsFile
+
+    file = str(path)
+    cmap = _want(columns, arm, n)
+    try:
+        tdms = TdmsFile.read(path)
+    except FileNotFoundError:
+        raise LogError(f"{file}: no such file", file=file) from None
+    except Exception as e:  # npTDMS raises plain ValueError/KeyError on a damaged file
+        raise LogError(f"{file}: not a readable TDMS file ({type(e).__name__}: {e})", file=file) from None
+    names = [c for c, _ in cmap.q] + [c for c, _ in cmap.tau]
+    groups = tdms.groups()
+    if cmap.group is not None:
+        group = next((g for g in groups if g.name == cmap.group), None)
+        if group is None:
+            raise LogError(f"{file}: no TDMS group {cmap.group!r}; the file has {[g.name for g in groups]}",
+                           file=file, channel=cmap.group)
+    else:
+        have = [(g, sum(c.name in names for c in g.channels())) for g in groups]
+        if not have:
+            raise LogError(f"{file}: the TDMS file has no group; expected one with channels {names}", file=file)
+        group = max(have, key=lambda x: x[1])[0]
+    chan_names = [c.name for c in group.channels()]
+    missing = [c for c in names if c not in chan_names]
+    if missing:
+        raise LogError(f"{file}: group {group.name!r} has no channel(s) {missing}; it has {chan_names}. Expected "
+                       f"q<k>_rad and tau<k>_Nm or a column map", file=file, channel=missing[0])
+    units = [u for _, u in cmap.q] + [u for _, u in cmap.tau]
+    tcol = cmap.time[0]
+    tshared = None
+    notes: list[str] = []
+    if tcol in chan_names:
+        tshared = np.asarray(group[tcol][:], dtype=float) * TIME_UNITS[cmap.time[1]]
+    chans = []
+    for name, unit in zip(names, units):
+        ch = group[name]
+        data = np.asarray(ch[:], dtype=float)
+        declared = ch.properties.get("unit_string")
+        if declared not in (None, "") and declared != unit and not (
+                declared in TORQUE_UNITS and unit in TORQUE_UNITS and TORQUE_UNITS[declared] == TORQUE_UNITS[unit]):
+            if unit == ("rad" if name in [c for c, _ in cmap.q] else "N*m") and (
+                    declared in ANGLE_UNITS or declared in TORQUE_UNITS):
+                notes.append(f"{name}: unit taken from the channel's unit_string {declared!r}")
+                units_i = names.index(name)
+                if units_i < cmap.n:
+                    cmap = ColumnMap(cmap.time, tuple((c, declared) if c == name else (c, u) for c, u in cmap.q),
+                                     cmap.tau, cmap.topic, cmap.group)
+                else:
+                    cmap = ColumnMap(cmap.time, cmap.q, tuple((c, declared) if c == name else (c, u) for c, u in cmap.tau),
+                                     cmap.topic, cmap.group)
+            else:
+                raise LogError(f"{file}: channel {name!r} has unit_string {declared!r} but the column map says {unit!r}; "
+                               f"expected them to agree", file=file, channel=name)
+        if tshared is not None:
+            t = tshared
+        elif "wf_increment" in ch.properties:
+            t = np.asarray(ch.time_track(), dtype=float)
+        else:
+            raise LogError(f"{file}: channel {name!r} has no time: no channel {tcol!r} in group {group.name!r} and no "
+                           f"waveform properties (wf_increment); expected one of them", file=file, channel=name)
+        if t.size != data.size:
+            raise LogError(f"{file}: channel {name!r} has {data.size} values but its time has {t.size}; expected equal "
+                           f"lengths", file=file, channel=name)
+        chans.append((name, t, data, 1))
+    return _assemble(file, "tdms", chans, cmap, arm, rate_hz=rate_hz, max_gap=max_gap, max_nan_run=max_nan_run,
+                     notes=notes)
+
+
+# ---------------------------------------------------------------------------
+# ROS 2 bags
+# ---------------------------------------------------------------------------
+
+JOINT_STATE = "sensor_msgs/msg/JointState"
+
+
+def read_rosbag(path, *, arm=None, n: int | None = None, columns: ColumnMap | str | None = None,
+                rate_hz: float | None = None, max_gap: float = 5.0, max_nan_run: int = 3) -> Log:
+    """Read ``sensor_msgs/msg/JointState`` messages from a ROS 2 bag (a folder; sqlite3 or MCAP storage) with rosbags.
+
+    Time: each message's header stamp. Joint k's channel name is a joint name of
+    the messages (map ``q1=shoulder``; by default the names in the order of the
+    first message, which must have n of them); position → q, effort → τ.
+    """
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    file = str(path)
+    p = Path(path)
+    nn = n if n is not None else (arm.n if arm is not None else None)
+    if nn is None and isinstance(columns, ColumnMap):
+        nn = columns.n
+    if nn is None:
+        raise LogError("reading a log needs the number of joints: pass arm= or n=")
+    given = columns if isinstance(columns, ColumnMap) else (ColumnMap.parse(columns, nn) if columns else None)
+    try:
+        reader = AnyReader([p], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
+        reader.open()
+    except FileNotFoundError:
+        raise LogError(f"{file}: no such bag", file=file) from None
+    except Exception as e:  # rosbags' reader errors
+        raise LogError(f"{file}: not a readable ROS 2 bag ({type(e).__name__}: {e})", file=file) from None
+    try:
+        conns = [c for c in reader.connections if c.msgtype == JOINT_STATE]
+        topic = given.topic if given else None
+        if topic:
+            conns = [c for c in conns if c.topic == topic]
+        topics = sorted({c.topic for c in conns})
+        if not conns:
+            have = sorted({f"{c.topic} ({c.msgtype})" for c in reader.connections})
+            raise LogError(f"{file}: no {JOINT_STATE} messages{f' on topic {topic!r}' if topic else ''}; the bag has {have}",
+                           file=file, channel=topic or "")
+        if len(topics) > 1:
+            raise LogError(f"{file}: JointState on several topics {topics}; expected one: say which (topic=...)",
+                           file=file)
+        stamps, pos, eff, names0 = [], [], [], None
+        rows: list[dict] = []
+        for k, (conn, ts, raw) in enumerate(reader.messages(connections=conns)):
+            msg = reader.deserialize(raw, conn.msgtype)
+            st = msg.header.stamp
+            stamp = st.sec + st.nanosec * 1e-9
+            if stamp == 0.0:
+                stamp = ts * 1e-9
+            names = list(msg.name)
+            if names0 is None:
+                names0 = names
+            rows.append(dict(zip(names, zip(np.asarray(msg.position, float).tolist() + [math.nan] * len(names),
+                                            np.asarray(msg.effort, float).tolist() + [math.nan] * len(names)))))
+            stamps.append(stamp)
+    finally:
+        reader.close()
+    if given is None:
+        if arm is not None and all(lk.name in names0 for lk in arm.links) and len({lk.name for lk in arm.links}) == nn:
+            order = [lk.name for lk in arm.links]
+        elif len(names0) == nn:
+            order = names0
+        else:
+            raise LogError(f"{file}: the JointState messages name {len(names0)} joint(s) {names0}; expected {nn}, or a "
+                           f"column map saying which joint is which (q1=NAME, ...)", file=file)
+        cmap = ColumnMap(("header.stamp", "s"), tuple((nm, "rad") for nm in order), tuple((nm, "N*m") for nm in order),
+                         topics[0], None)
+    else:  # joints the map leaves at the CSV default names take the messages' order
+        dq = ColumnMap.default(nn)
+        fill = lambda spec, dflt: tuple(  # noqa: E731
+            (names0[k], u) if (c, u) == dflt[k] and k < len(names0) else (c, u) for k, (c, u) in enumerate(spec))
+        cmap = ColumnMap(("header.stamp", "s"), fill(given.q, dq.q), fill(given.tau, dq.tau), topics[0], None)
+    t = np.asarray(stamps)
+    chans = []
+    for part, spec in ((0, cmap.q), (1, cmap.tau)):
+        for k, (nm, _) in enumerate(spec, 1):
+            present = [nm in r for r in rows]
+            if not any(present):
+                raise LogError(f"{file}: no joint {nm!r} (joint {k}) in the JointState messages on {topics[0]}; they name "
+                               f"{names0}", file=file, channel=nm)
+            vals = np.array([r[nm][part] if nm in r else math.nan for r in rows])
+            label = f"{nm}.{'position' if part == 0 else 'effort'}"
+            chans.append((label, t, vals, 1))
+    return _assemble(file, "ros2", chans, cmap, arm, rate_hz=rate_hz, max_gap=max_gap, max_nan_run=max_nan_run, notes=[])
+
+
+def read_log(path, *, arm=None, n: int | None = None, columns: ColumnMap | str | None = None,
+             rate_hz: float | None = None, max_gap: float = 5.0, max_nan_run: int = 3) -> Log:
+    """Read a log, the format told by the path: ``.csv``/``.txt``, ``.tdms``, a ROS 2 bag folder (or its ``.mcap``/``.db3``)."""
+    p = Path(path)
+    kw = dict(arm=arm, n=n, columns=columns, rate_hz=rate_hz, max_gap=max_gap, max_nan_run=max_nan_run)
+    if p.is_dir() or p.suffix.lower() in (".mcap", ".db3"):
+        if not p.is_dir():
+            p = p.parent if (p.parent / "metadata.yaml").exists() else p
+        return read_rosbag(p, **kw)
+    suffix = p.suffix.lower()
+    if suffix == ".tdms":
+        return read_tdms(p, **kw)
+    if suffix in (".csv", ".txt", ".tsv"):
+        return read_csv(p, **kw)
+    if not p.exists():
+        raise LogError(f"{path}: no such file or folder", file=str(path))
+    raise LogError(f"{path}: unknown log format {p.suffix!r}; expected .csv, .tdms or a ROS 2 bag folder (sqlite3 or MCAP)",
+                   file=str(path))

@@ -1,0 +1,261 @@
+"""Test logs in: each format written by its own library (csv, npTDMS, rosbags) reads back to the same arrays;
+bad logs give messages that name the file, the channel and the row."""
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+import zerog
+from zerog.errors import LogError, ZerogError
+from zerog.testdata import ColumnMap, read_log
+
+N = 3
+K = 201
+RATE = 100.0
+
+
+@pytest.fixture(scope="module")
+def signals():
+    """A smooth 3-joint log: q in rad, tau in N·m, 100 Hz, 2 s."""
+    t = np.arange(K) / RATE
+    q = np.column_stack([0.3 * np.sin(2 * np.pi * 0.5 * t + k) for k in range(N)])
+    tau = np.column_stack([2.0 * np.cos(2 * np.pi * 0.7 * t + k) + k for k in range(N)])
+    return t, q, tau
+
+
+def write_default_csv(path, t, q, tau, *, header=None, rows=None):
+    header = header or ["t_s"] + [f"q{k}_rad" for k in range(1, N + 1)] + [f"tau{k}_Nm" for k in range(1, N + 1)]
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        for i in range(t.size) if rows is None else rows:
+            w.writerow([repr(float(t[i]))] + [repr(float(x)) for x in q[i]] + [repr(float(x)) for x in tau[i]])
+
+
+def test_csv_round_trip(tmp_path, signals):
+    t, q, tau = signals
+    p = tmp_path / "log.csv"
+    write_default_csv(p, t, q, tau)
+    log = read_log(p, n=N)
+    assert log.format == "csv" and log.rate_hz == pytest.approx(RATE)
+    np.testing.assert_array_equal(log.t, t)
+    np.testing.assert_array_equal(log.q, q)
+    np.testing.assert_array_equal(log.tau, tau)
+    assert log.notes == ()
+
+
+def test_csv_column_map_units(tmp_path, signals):
+    """Degrees, milliseconds and mN·m under other names come back in SI (factors by hand: π/180, 1e-3, 1e-3)."""
+    t, q, tau = signals
+    p = tmp_path / "lab.csv"
+    with open(p, "w", newline="") as fh:
+        w = csv.writer(fh, delimiter=";")
+        w.writerow(["time_ms", "trq_c", "ang_a", "ang_b", "ang_c", "trq_a", "trq_b"])
+        for i in range(K):
+            w.writerow([t[i] * 1000.0, tau[i, 2] * 1000.0, math.degrees(q[i, 0]), math.degrees(q[i, 1]),
+                        math.degrees(q[i, 2]), tau[i, 0] * 1000.0, tau[i, 1] * 1000.0])
+    cmap = "t=time_ms[ms], q1=ang_a[deg], q2=ang_b[deg], q3=ang_c[deg], tau1=trq_a[mNm], tau2=trq_b[mNm], tau3=trq_c[mNm]"
+    log = read_log(p, n=N, columns=cmap)
+    np.testing.assert_allclose(log.t, t, atol=1e-12)
+    np.testing.assert_allclose(log.q, q, atol=1e-12)
+    np.testing.assert_allclose(log.tau, tau, atol=1e-12)
+    assert any("deg" in s for s in log.notes)
+
+
+def test_tdms_round_trip(tmp_path, signals):
+    """Written with npTDMS as waveforms (wf_increment), read back to the same arrays."""
+    from nptdms import ChannelObject, TdmsWriter
+
+    t, q, tau = signals
+    p = tmp_path / "log.tdms"
+    props = {"wf_start_offset": 0.0, "wf_increment": 1.0 / RATE}
+    with TdmsWriter(p) as w:
+        objs = [ChannelObject("joints", f"q{k + 1}_rad", q[:, k], properties=dict(props, unit_string="rad"))
+                for k in range(N)]
+        objs += [ChannelObject("joints", f"tau{k + 1}_Nm", tau[:, k], properties=dict(props, unit_string="N*m"))
+                 for k in range(N)]
+        w.write_segment(objs)
+    log = read_log(p, n=N)
+    assert log.format == "tdms"
+    np.testing.assert_allclose(log.t, t, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(log.q, q)
+    np.testing.assert_array_equal(log.tau, tau)
+
+
+def test_tdms_time_channel_and_unit_string(tmp_path, signals):
+    """A time channel; a channel whose unit_string says deg is converted (π/180)."""
+    from nptdms import ChannelObject, TdmsWriter
+
+    t, q, tau = signals
+    p = tmp_path / "log.tdms"
+    with TdmsWriter(p) as w:
+        objs = [ChannelObject("g", "t_s", t)]
+        objs += [ChannelObject("g", f"q{k + 1}_rad", np.degrees(q[:, k]), properties={"unit_string": "deg"})
+                 for k in range(N)]
+        objs += [ChannelObject("g", f"tau{k + 1}_Nm", tau[:, k]) for k in range(N)]
+        w.write_segment(objs)
+    log = read_log(p, n=N)
+    np.testing.assert_allclose(log.q, q, atol=1e-12)
+    assert any("unit_string" in s for s in log.notes)
+
+
+def _write_bag(path, t, q, tau, storage, names=("j1", "j2", "j3")):
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    JointState, Header, Time = (ts.types[k] for k in
+                                ("sensor_msgs/msg/JointState", "std_msgs/msg/Header", "builtin_interfaces/msg/Time"))
+    plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+    with Writer(path, version=8, storage_plugin=plugin) as w:
+        conn = w.add_connection("/joint_states", JointState.__msgtype__, typestore=ts)
+        for i in range(t.size):
+            ns = int(round(t[i] * 1e9)) + 1_000_000_000
+            msg = JointState(header=Header(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id=""),
+                             name=list(names), position=q[i].astype(np.float64), velocity=np.zeros(0),
+                             effort=tau[i].astype(np.float64))
+            w.write(conn, ns, ts.serialize_cdr(msg, JointState.__msgtype__))
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_rosbag_round_trip(tmp_path, signals, storage):
+    t, q, tau = signals
+    p = tmp_path / f"bag_{storage}"
+    _write_bag(p, t, q, tau, storage)
+    log = read_log(p, n=N)
+    assert log.format == "ros2"
+    np.testing.assert_allclose(log.t, t + 1.0, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(log.q, q, rtol=0, atol=1e-6 * 0.3)  # resampled over ns-rounded stamps
+    np.testing.assert_allclose(log.tau, tau, rtol=0, atol=1e-6 * 2.0)
+
+
+def test_rosbag_joint_names_map(tmp_path, signals):
+    t, q, tau = signals
+    p = tmp_path / "bag"
+    _write_bag(p, t, q, tau, "mcap", names=("c", "a", "b"))  # stored order c, a, b = joints 1, 2, 3's data
+    log = read_log(p, n=N, columns="q1=a, q2=b, q3=c, tau1=a, tau2=b, tau3=c")
+    np.testing.assert_allclose(log.q[:, 0], q[:, 1], atol=1e-6)
+    np.testing.assert_allclose(log.tau[:, 2], tau[:, 0], atol=1e-5)
+    with pytest.raises(LogError, match=r"no joint 'elbow' \(joint 2\)"):
+        read_log(p, n=N, columns="q2=elbow")
+
+
+# ---------------------------------------------------------------------------
+# bad logs
+# ---------------------------------------------------------------------------
+
+
+def test_missing_joint(tmp_path, signals):
+    t, q, tau = signals
+    p = tmp_path / "short.csv"
+    header = ["t_s", "q1_rad", "q2_rad", "q4_rad", "tau1_Nm", "tau2_Nm", "tau3_Nm"]
+    write_default_csv(p, t, q, tau, header=header)
+    with pytest.raises(LogError) as e:
+        read_log(p, n=N)
+    msg = str(e.value)
+    assert str(p) in msg and "'q3_rad' (joint 3's angle)" in msg and e.value.channel == "q3_rad"
+    assert isinstance(e.value, ZerogError) and isinstance(e.value, ValueError)
+
+
+def test_unsorted_time(tmp_path, signals):
+    t, q, tau = signals
+    p = tmp_path / "unsorted.csv"
+    rows = list(range(K))
+    rows[50], rows[51] = 51, 50
+    write_default_csv(p, t, q, tau, rows=rows)
+    with pytest.raises(LogError, match=r"row 53: time runs backwards in channel 'q1_rad'") as e:
+        read_log(p, n=N)
+    assert e.value.row == 53 and str(p) in str(e.value)  # header is line 1, sample 51 (t = 0.50 s after 0.51 s) line 53
+
+
+def test_nan_run(tmp_path, signals):
+    t, q, tau = signals
+    q = q.copy()
+    q[100:110, 1] = np.nan
+    p = tmp_path / "nan.csv"
+    write_default_csv(p, t, q, tau)
+    with pytest.raises(LogError, match=r"rows 102–111: channel 'q2_rad' is NaN \(or empty\) for 10 samples") as e:
+        read_log(p, n=N)
+    assert e.value.channel == "q2_rad"
+
+
+def test_single_nan_interpolated(tmp_path, signals):
+    t, q, tau = signals
+    q2 = q.copy()
+    q2[100, 1] = np.nan
+    p = tmp_path / "nan1.csv"
+    write_default_csv(p, t, q2, tau)
+    log = read_log(p, n=N)
+    assert abs(log.q[100, 1] - 0.5 * (q[99, 1] + q[101, 1])) < 1e-15
+    assert any("NaN" in s and "102" in s for s in log.notes)
+
+
+def test_degrees_in_radian_column(tmp_path, signals):
+    t, q, tau = signals
+    qd = q.copy()
+    qd[:, 2] = np.degrees(q[:, 2]) + 20.0  # up to ~37: more than a full turn in rad
+    p = tmp_path / "deg.csv"
+    write_default_csv(p, t, qd, tau)
+    with pytest.raises(LogError, match=r"'q3_rad' \(joint 3\) is declared in rad .* looks like degrees") as e:
+        read_log(p, n=N)
+    assert e.value.channel == "q3_rad"
+
+
+def test_degrees_by_joint_limits(tmp_path, signals):
+    """Small angles in degrees (under a turn) are caught by the joint limits: 3° read as 3 rad is past ±1 rad."""
+    import dataclasses
+
+    t, q, tau = signals
+    arm = zerog.Arm([dataclasses.replace(lk, limits=(-1.0, 1.0)) for lk in zerog.paper_arm().links])
+    qs = q.copy()
+    qs[:, 1] = 3.0 + 0.5 * np.sin(t)  # degrees, written into the rad column
+    p = tmp_path / "deg2.csv"
+    write_default_csv(p, t, qs, tau)
+    with pytest.raises(LogError, match="'q2_rad' .* outside the joint limits; it looks like degrees"):
+        read_log(p, arm=arm)
+    write_default_csv(p, t, q, tau)
+    assert read_log(p, arm=arm).n == 3  # the same arm accepts the log in radians
+
+
+def test_gap_and_duplicates(tmp_path, signals):
+    t, q, tau = signals
+    p = tmp_path / "gap.csv"
+    write_default_csv(p, t, q, tau, rows=list(range(0, 80)) + list(range(120, K)))
+    with pytest.raises(LogError, match=r"rows 81–82: channel 'q1_rad' has a gap of 0.41 s"):
+        read_log(p, n=N)
+    p2 = tmp_path / "dup.csv"
+    write_default_csv(p2, t, q, tau, rows=list(range(0, 80)) + [79] + list(range(80, K)))
+    log = read_log(p2, n=N)
+    np.testing.assert_array_equal(log.q, q)
+    assert any("duplicate time stamp" in s and "82" in s for s in log.notes)
+
+
+def test_non_number_and_bad_map(tmp_path, signals):
+    t, q, tau = signals
+    p = tmp_path / "txt.csv"
+    write_default_csv(p, t, q, tau)
+    lines = p.read_text().splitlines()
+    lines[5] = lines[5].replace(lines[5].split(",")[2], "abc", 1)
+    p.write_text("\n".join(lines) + "\n")
+    with pytest.raises(LogError, match=r"txt.csv:6: column 'q2_rad' = 'abc'; expected a number"):
+        read_log(p, n=N)
+    with pytest.raises(LogError, match=r"angle unit 'grad'"):
+        ColumnMap.parse("q1=x[grad]", 3)
+    with pytest.raises(LogError, match=r"joint 4; expected a joint number in 1..3"):
+        ColumnMap.parse("q4=x", 3)
+
+
+def test_irregular_sampling_resampled(tmp_path, signals):
+    """Jittered stamps of a linear signal resample exactly onto the uniform base (linear interpolation of a line)."""
+    rng = np.random.default_rng(3)
+    t = np.arange(K) / RATE + rng.uniform(-0.2, 0.2, K) / RATE
+    q = np.column_stack([0.1 * t + k for k in range(N)])
+    tau = np.column_stack([-0.5 * t + k for k in range(N)])
+    p = tmp_path / "jitter.csv"
+    write_default_csv(p, t, q, tau)
+    log = read_log(p, n=N)
+    np.testing.assert_allclose(np.diff(log.t), 1.0 / log.rate_hz, rtol=1e-9)
+    np.testing.assert_allclose(log.q, np.column_stack([0.1 * log.t + k for k in range(N)]), atol=1e-12)
+    assert any("resampled" in s for s in log.notes)
