@@ -40,6 +40,8 @@ from .errors import (
     SingularTargetError,
     UnreachableError,
     ZerogError,
+    LogError,
+    IdentificationError,
 )
 from .dynamics import (
     ExternalWrench,
@@ -127,4 +129,6 @@ __all__ = [
     "CrosscheckFailure",
     "ExportError",
     "StructureMismatchError",
+    "LogError",
+    "IdentificationError",
 ]
