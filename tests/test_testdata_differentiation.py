@@ -76,3 +76,17 @@ def test_bad_input():
         differentiate(t[:20], np.zeros((20, 1)))
     with pytest.raises(LogError, match="polyorder = 1"):
         differentiate(t, np.zeros((t.size, 1)), polyorder=1)
+
+
+def test_reversals_marked():
+    """cos(2π·0.4t) over 10 s: q̇ ∝ −sin changes sign at t = k/(2·0.4) = 1.25 s, 2.5 s, …: 7 reversals inside;
+    a joint at rest with noise has none."""
+    t = np.arange(0, 10, 1 / FS)
+    rng = np.random.default_rng(1)
+    q = np.column_stack([np.cos(2 * math.pi * 0.4 * t), 1e-4 * rng.normal(size=t.size)])
+    d = differentiate(t, q)
+    assert d.reversals.tolist() == [7, 0]
+    for k in range(1, 8):
+        i = np.argmin(np.abs(d.t - k * 1.25))
+        assert not d.valid[i - d.trimmed - 1:i + d.trimmed + 2].any()
+    assert d.valid.mean() > 0.5

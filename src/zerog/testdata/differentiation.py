@@ -26,7 +26,13 @@ What it adds
   deviations σ_q·‖c_d‖ (c_d: the window's coefficients for derivative d,
   ``noise_gain``); ``sigma_q`` estimates σ_q from the residual q − q_smooth;
 - edges: the first and last m samples (where the window does not fit) are
-  dropped (``trimmed``).
+  dropped (``trimmed``);
+- velocity reversals: where a joint's speed changes sign, Coulomb friction
+  makes q̈ jump, which no smoother follows; samples within a window
+  (m + 2 samples) of a reversal of any joint are marked not ``valid`` for
+  identification. A reversal is a change of sign between samples where
+  |q̇| exceeds 5 times its noise (at least 1e-3 rad/s), so a joint at rest does
+  not flicker.
 """
 
 from __future__ import annotations
@@ -38,7 +44,7 @@ import numpy as np
 
 from ..errors import LogError
 
-__all__ = ["Derivatives", "differentiate", "default_cutoff_hz", "savgol_cutoff_hz"]
+__all__ = ["Derivatives", "differentiate", "default_cutoff_hz", "savgol_cutoff_hz", "reversal_mask"]
 
 
 def default_cutoff_hz(rate_hz: float) -> float:
@@ -70,6 +76,8 @@ class Derivatives:
     noise_gain : (3,) ‖c_0‖, ‖c_1‖ (1/s), ‖c_2‖ (1/s²): output std per unit white angle noise std
     sigma_q : (n,) rad, angle noise estimated from the residual q − q_smooth (corrected for the smoother's own gain)
     trimmed : m, samples dropped at each end
+    valid : (K,) bool, False within m + 2 samples of a velocity reversal of any joint
+    reversals : (n,) number of velocity reversals of each joint
     """
 
     t: np.ndarray
@@ -84,6 +92,8 @@ class Derivatives:
     noise_gain: np.ndarray
     sigma_q: np.ndarray
     trimmed: int
+    valid: np.ndarray
+    reversals: np.ndarray
 
     def describe(self) -> dict:
         """The differentiator as stated in summary.json."""
@@ -97,6 +107,8 @@ class Derivatives:
             "rate_noise_estimate_rad_s": [float(x) for x in self.sigma_q * self.noise_gain[1]],
             "acceleration_noise_estimate_rad_s2": [float(x) for x in self.sigma_q * self.noise_gain[2]],
             "trimmed_samples_each_end": self.trimmed,
+            "velocity_reversals": [int(x) for x in self.reversals],
+            "samples_near_reversals_excluded": int(np.sum(~self.valid)),
         }
 
 
@@ -140,6 +152,25 @@ def differentiate(t, q, *, cutoff_hz: float | None = None, polyorder: int = 4) -
     resid = (q - qs)[sl]
     # white noise σ gives residual variance σ²·(1 − 2c₀[m] + ‖c₀‖²) = σ²·(1 − c₀[m]) (c₀ is a projection row)
     sigma_q = np.sqrt(np.mean(resid**2, axis=0) / max(1.0 - c0[m], 1e-12))
+    valid, reversals = reversal_mask(qd[sl], np.maximum(5 * sigma_q * gains[1], 1e-3), m + 2)
     return Derivatives(t=t[sl], q=qs[sl], qd=qd[sl], qdd=qdd[sl], index=np.arange(q.shape[0])[sl], window=window,
                        polyorder=polyorder, rate_hz=fs, cutoff_hz=savgol_cutoff_hz(window, polyorder, fs),
-                       noise_gain=gains, sigma_q=sigma_q, trimmed=m)
+                       noise_gain=gains, sigma_q=sigma_q, trimmed=m, valid=valid, reversals=reversals)
+
+
+def reversal_mask(qd, threshold, margin: int):
+    """(valid (K,), reversals (n,)): False from ``margin`` samples before the last |q̇_j| > threshold
+    ahead of a change of sign to ``margin`` samples after the first one past it."""
+    K, n = qd.shape
+    valid = np.ones(K, bool)
+    count = np.zeros(n, int)
+    for j in range(n):
+        big = np.flatnonzero(np.abs(qd[:, j]) > threshold[j])
+        if big.size < 2:
+            continue
+        sg = np.sign(qd[big, j])
+        flips = np.flatnonzero(sg[1:] != sg[:-1])
+        count[j] = flips.size
+        for f in flips:
+            valid[max(big[f] - margin, 0):big[f + 1] + margin + 1] = False
+    return valid, count
