@@ -713,6 +713,44 @@ def size(
     console.print("(estimate from the loops' error series; check it with `zerog run` on a scenario with those servos)")
 
 
+@app.command()
+def analyse(
+    log: str = typer.Argument(..., help="the test log: .csv, .tdms, or a ROS 2 bag folder (sqlite3 or MCAP)"),
+    scenario: str = typer.Option(..., "--scenario", "-s", help="the rig as designed: a built-in scenario name or a file"),
+    out: Optional[str] = typer.Option(None, "--out", help="output folder (default zerog-out/analyse-<log name>)"),
+    columns: Optional[str] = typer.Option(None, "--columns",
+                                          help="column map, e.g. 't=time[ms], q1=enc1[deg], tau1=trq1[N*m]', or @FILE "
+                                               "(default columns t_s, q<k>_rad, tau<k>_Nm)"),
+    rate_hz: Optional[float] = typer.Option(None, "--rate-hz", help="resample to this rate (default: the log's own)"),
+    cutoff_hz: Optional[float] = typer.Option(None, "--cutoff-hz",
+                                              help="differentiator cut-off (default min(rate/25, 10 Hz))"),
+) -> None:
+    """Analyse a ground-test log: identify the rig and the joints, predict the orbit torques with their band.
+
+    Writes summary.json, parameters.csv, ground_torques.csv, orbit_torques.csv and figures.
+    """
+    from .testdata.commands import analyse_command
+
+    raise typer.Exit(analyse_command(log, scenario, out, columns, rate_hz, cutoff_hz, out_console, err_console))
+
+
+@app.command()
+def excite(
+    scenario: str = typer.Option(..., "--scenario", "-s", help="the arm and rig: a built-in scenario name or a file"),
+    out: Optional[str] = typer.Option(None, "--out", help="output folder (default zerog-out/excite-<scenario name>)"),
+    harmonics: int = typer.Option(3, "--harmonics", help="harmonics of the Fourier series per joint"),
+    period: float = typer.Option(10.0, "--period", help="period of the motion, s"),
+    rate_hz: float = typer.Option(100.0, "--rate-hz", help="sample rate of the written trajectory, Hz"),
+    max_cable_angle_deg: float = typer.Option(1.0, "--max-cable-angle-deg", help="largest cable angle from vertical, deg"),
+    seed: int = typer.Option(0, "--seed", help="seed of the optimiser's starting points"),
+) -> None:
+    """Propose a periodic excitation motion (finite Fourier series) that keeps every limit and minimises the
+    identification regressor's condition number."""
+    from .testdata.commands import excite_command
+
+    raise typer.Exit(excite_command(scenario, out, harmonics, period, rate_hz, max_cable_angle_deg, seed, out_console,
+                                    err_console))
+
 from .study.cli import studies as _studies_cmd, study as _study_cmd  # noqa: E402  (typer and rich only)
 
 app.command("study")(_study_cmd)

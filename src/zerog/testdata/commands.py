@@ -1,0 +1,144 @@
+"""The work behind ``zerog analyse`` and ``zerog excite`` (the CLI in :mod:`zerog.cli` only parses options).
+
+Exit statuses, as for ``zerog run``: 0 done; 1 the computation failed; 2 bad input (log, scenario, options,
+output folder), nothing written.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+__all__ = ["analyse_command", "excite_command", "read_column_map"]
+
+
+def read_column_map(text: str | None, n: int):
+    """``--columns``: a map text (``q1=enc1[deg], ...``) or ``@FILE`` naming a text file holding one."""
+    from .readers import ColumnMap
+
+    if not text:
+        return None
+    if text.startswith("@"):
+        from ..errors import LogError
+
+        p = Path(text[1:])
+        try:
+            body = p.read_text(encoding="utf-8")
+        except OSError as e:
+            raise LogError(f"column map file {p}: {e.strerror or e}", file=str(p)) from None
+        return ColumnMap.parse(body, n, where=str(p))
+    return ColumnMap.parse(text, n, where="--columns")
+
+
+def analyse_command(log_path: str, scenario: str, out: str | None, columns: str | None, rate_hz: float | None,
+                    cutoff_hz: float | None, console, err_console) -> int:
+    """Run the analysis, write the files, print the tables; return the exit status."""
+    from rich.markup import escape
+    from rich.table import Table
+
+    from ..errors import OutputError, ZerogError
+    from ..report.files import check_writable_dir
+    from ..scenario import load
+    from .outputs import write_analysis
+    from .prediction import analyse
+    from .readers import read_log
+
+    try:
+        sc = load(scenario)
+        folder = Path(out) if out else Path("zerog-out") / f"analyse-{Path(log_path).stem}"
+        check_writable_dir(folder)
+        cmap = read_column_map(columns, sc.arm.n)
+        log = read_log(log_path, arm=sc.arm, columns=cmap, rate_hz=rate_hz)
+    except ZerogError as e:
+        err_console.print(f"[red]error:[/red] {escape(str(e))}")
+        return 2
+    try:
+        a = analyse(log, sc, cutoff_hz=cutoff_hz)
+    except ZerogError as e:
+        err_console.print(f"[red]error:[/red] {escape(str(e))}")
+        return 2
+    try:
+        written = write_analysis(a, folder)
+    except OutputError as e:
+        err_console.print(f"[red]error:[/red] {escape(str(e))}")
+        return 1
+    idf = a.identification
+    d = a.derivatives
+    console.print(f"{escape(log.file)}: {log.t.size} samples at {log.rate_hz:.6g} Hz ({log.format}); "
+                  f"q̇, q̈ by Savitzky–Golay, {d.window} samples, cut-off {d.cutoff_hz:.3g} Hz; "
+                  f"{a.used_samples} samples used; rank {idf.rank}/{len(idf.parameters)}, condition {idf.condition:.3g}")
+    for note in a.notes:
+        console.print(f"note: {escape(note)}")
+    t = Table(title=f"Suspensions of {escape(sc.name)}: designed and identified (95 % interval)")
+    for col in ("suspension", "link", "δ designed", "δ identified", "hook kg (design)", "reflected kg (design)"):
+        t.add_column(col, justify="right")
+
+    def est(e, scale=1.0, fmt="{:.4g}"):
+        if not e.get("identified"):
+            return "not identifiable"
+        lo, hi = e["ci95"]
+        return f"{fmt.format(e['value'] * scale)} [{fmt.format(lo * scale)}, {fmt.format(hi * scale)}]"
+
+    for s in idf.suspensions(a.arm):
+        t.add_row(str(s["suspension"]), str(s["link"]), f"{100 * s['unloading_error_design']:.3g} %",
+                  est(s["unloading_error"], 100, "{:.3g}") + " %",
+                  f"{est(s['hook_mass_kg'])} ({s['hook_mass_design_kg']:.3g})",
+                  f"{est(s['reflected_mass_kg'])} ({s['reflected_mass_design_kg']:.3g})")
+    console.print(t)
+    st = a.ground.stats()
+    inside = a.orbit.inside()
+    t2 = Table(title="Joints: friction, ground residuals, orbit prediction")
+    for col in ("joint", "viscous N·m·s/rad", "Coulomb N·m", "offset N·m", "RMS meas−designed", "RMS meas−identified",
+                "NRMS identified", "orbit: model in 95 % band"):
+        t2.add_column(col, justify="right")
+    for j in range(a.arm.n):
+        cells = []
+        for name in ("viscous", "coulomb", "offset"):
+            p = idf[("j", j, name)]
+            cells.append(f"{p.value:.4g} ± {p.std:.2g}" if p.identified else "not identifiable")
+        t2.add_row(str(j + 1), *cells, f"{st['designed']['rms'][j]:.3g}", f"{st['identified']['rms'][j]:.3g}",
+                   f"{100 * st['identified']['nrms'][j]:.2g} %", f"{100 * inside[j]:.0f} %")
+    console.print(t2)
+    bad = [p.name for p in idf.parameters if not p.identified]
+    if bad:
+        console.print(f"not identifiable from this motion (held at design): {escape(', '.join(bad))}")
+    if not all(inside >= 0.90):
+        console.print("[yellow]warning:[/yellow] zerog's orbit model leaves the test's 95 % band on more than 10 % of "
+                      "the samples of a joint: the arm's masses or inertias differ from the scenario's")
+    console.print(f"wrote {len(written)} files to {escape(str(folder))}")
+    return 0
+
+
+def excite_command(scenario: str, out: str | None, harmonics: int, period: float, rate_hz: float,
+                   max_cable_angle_deg: float, seed: int, console, err_console) -> int:
+    """Design an excitation trajectory for the scenario's arm and rig, write it, print its figures of merit."""
+    from rich.markup import escape
+
+    from ..errors import OutputError, ZerogError
+    from ..report.files import check_writable_dir
+    from ..scenario import load
+    from .excitation import design_excitation, write_excitation
+
+    try:
+        sc = load(scenario)
+        folder = Path(out) if out else Path("zerog-out") / f"excite-{sc.name}"
+        check_writable_dir(folder)
+        ex = design_excitation(sc, harmonics=harmonics, period=period, rate_hz=rate_hz,
+                               max_cable_angle_deg=max_cable_angle_deg, seed=seed)
+    except ZerogError as e:
+        err_console.print(f"[red]error:[/red] {escape(str(e))}")
+        return 2
+    try:
+        written = write_excitation(ex, folder)
+    except OutputError as e:
+        err_console.print(f"[red]error:[/red] {escape(str(e))}")
+        return 1
+    console.print(f"excitation for {escape(sc.name)}: {harmonics} harmonics of {1 / period:.4g} Hz, period {period:g} s; "
+                  f"regressor condition number {ex.condition:.4g} (the scenario's own motion: {ex.reference_condition:.4g})")
+    for name, (value, limit, unit) in ex.limits.items():
+        console.print(f"  {escape(name)}: {value:.4g} {unit} (limit {limit:.4g} {unit})")
+    ok = ex.within_limits
+    if not ok:
+        err_console.print("[red]error:[/red] the best trajectory found breaks a limit (see above); not usable as is")
+        return 1
+    console.print(f"wrote {len(written)} files to {escape(str(folder))}")
+    return 0

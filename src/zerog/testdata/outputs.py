@@ -1,0 +1,180 @@
+"""What ``zerog analyse`` writes: summary.json, CSV tables and figures of an :class:`~zerog.testdata.prediction.Analysis`.
+
+Files (every one written atomically by :mod:`zerog.report.files`; summary.json last):
+
+- ``parameters.csv``: every parameter, design value, estimate, std, 95 % interval, or why it is not identified;
+- ``ground_torques.csv``: per sample, each joint's measured torque and the models' (rig as designed, as identified);
+- ``orbit_torques.csv``: per sample, each joint's orbit torque from the test with its 95 % band, zerog's model's,
+  the identified friction, and whether the sample is valid (away from velocity reversals);
+- ``ground_torques.png``, ``orbit_torques.png``;
+- ``summary.json``: every identified value with its std and interval, named by suspension and joint (the actual
+  unloading error of each suspension beside the designed one), the differentiator, the fit statistics, the ground
+  residuals and the orbit comparison.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .prediction import Analysis
+
+__all__ = ["summary", "write_analysis", "IDENTIFICATION_METHOD"]
+
+IDENTIFICATION_METHOD = ("inverse dynamic identification model, weighted least squares (Gautier & Khalil 1988; "
+                         "Gautier 1997): torques linear in the rig's and joints' parameters, rows weighted by each "
+                         "joint's residual std, covariance s²(YᵀWY)⁻¹, 95 % intervals from Student's t")
+
+
+def _f(x):
+    return None if x is None else float(x)
+
+
+def summary(a: Analysis, files: list[str] | None = None) -> dict:
+    """The analysis as a JSON-ready dict (SI units; joints and suspensions numbered from 1)."""
+    from .. import __version__
+
+    idf, arm, n = a.identification, a.arm, a.arm.n
+    joints = []
+    for j in range(n):
+        entry = {"joint": j + 1, "name": arm.links[j].name}
+        for name in ("viscous", "coulomb", "offset"):
+            try:
+                p = idf[("j", j, name)]
+            except KeyError:
+                continue
+            entry[name] = ({"value": p.value, "std": p.std, "ci95": list(p.ci95), "design": p.design, "unit": p.unit,
+                            "identified": True} if p.identified else
+                           {"identified": False, "reason": p.reason, "design": p.design, "unit": p.unit})
+        entry["residual_std_Nm"] = float(idf.sigma_tau[j])
+        joints.append(entry)
+    st = a.ground.stats()
+    ground = [{"joint": j + 1,
+               "rms_designed_Nm": float(st["designed"]["rms"][j]), "nrms_designed": _f(st["designed"]["nrms"][j]),
+               "max_abs_designed_Nm": float(st["designed"]["max_abs"][j]),
+               "rms_identified_Nm": float(st["identified"]["rms"][j]), "nrms_identified": _f(st["identified"]["nrms"][j]),
+               "max_abs_identified_Nm": float(st["identified"]["max_abs"][j])} for j in range(n)]
+    o = a.orbit
+    inside = o.inside()
+    rmsd = o.rms_difference()
+    orbit = [{"joint": j + 1, "rms_orbit_Nm": float(np.sqrt(np.mean(o.tau_orbit[o.valid, j] ** 2))),
+              "mean_band95_Nm": float(np.mean(o.band[o.valid, j])),
+              "rms_model_minus_test_Nm": float(rmsd[j]), "model_inside_band_fraction": float(inside[j])}
+             for j in range(n)]
+    agrees = bool(np.all(inside >= 0.90))
+    return {
+        "zerog": __version__,
+        "kind": "ground-test analysis",
+        "scenario": a.scenario_name,
+        "log": {"file": a.log.file, "format": a.log.format, "samples": int(a.log.t.size), "rate_hz": a.log.rate_hz,
+                "span_s": [float(a.log.t[0]), float(a.log.t[-1])], "channels": list(a.log.channels),
+                "notes": list(a.notes)},
+        "differentiator": a.derivatives.describe(),
+        "identification": {
+            "method": IDENTIFICATION_METHOD,
+            "rig_model": "ideal rig: carriage above each suspension point, vertical cable, T = T_s − M_r·z̈ "
+                         "(cable-angle and servo-lag effects stay in the residual)",
+            "samples_used": a.used_samples, "parameters": len(idf.parameters), "rank": idf.rank,
+            "condition_number": idf.condition, "residual_dof": idf.dof, "t95": idf.t95, "rank_tolerance": idf.rank_tol,
+            "suspensions": idf.suspensions(arm),
+            "joints": joints,
+            "not_identifiable": [{"name": p.name, "reason": p.reason, "held_at_design": p.design, "unit": p.unit}
+                                 for p in idf.parameters if not p.identified],
+        },
+        "ground_torques": {"residual": "measured − model; nrms = RMS / (max − min of the measured torque); over the "
+                                       "samples away from velocity reversals",
+                           "valid_samples": int(a.ground.valid.sum()),
+                           "joints": ground},
+        "orbit": {"definition": "τ_orbit = τ_measured − G(q) − Y·θ̂ (rigid-body torques of the motion run, no gravity, "
+                                "no rig; friction reported apart); band: 95 % from the measurement noise and the "
+                                "parameters' covariance",
+                  "valid_samples": int(o.valid.sum()), "joints": orbit,
+                  "model_agrees": agrees,
+                  "model_agrees_criterion": "zerog's model orbit torques inside the 95 % band on ≥ 90 % of the valid "
+                                            "samples of every joint"},
+        "files": files or [],
+    }
+
+
+def _figures(a: Analysis):
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    n = a.arm.n
+    g = a.ground
+    fig1, axes = plt.subplots(n, 2, figsize=(11, 2.6 * n), squeeze=False, sharex=True)
+    for j in range(n):
+        ax, ax2 = axes[j]
+        ax.plot(g.t, g.measured[:, j], lw=0.8, color="0.3", label="measured")
+        ax.plot(g.t, g.designed[:, j], lw=1.2, label="model, rig as designed")
+        ax.plot(g.t, g.identified[:, j], lw=1.2, ls="--", label="model, rig as identified")
+        ax.set_ylabel(f"joint {j + 1} torque [N·m]")
+        ax2.plot(g.t, g.measured[:, j] - g.designed[:, j], lw=0.8, label="measured − designed")
+        ax2.plot(g.t, g.measured[:, j] - g.identified[:, j], lw=0.8, label="measured − identified")
+        ax2.set_ylabel("residual [N·m]")
+    axes[0, 0].legend(fontsize=8, loc="best")
+    axes[0, 1].legend(fontsize=8, loc="best")
+    axes[-1, 0].set_xlabel("t [s]")
+    axes[-1, 1].set_xlabel("t [s]")
+    fig1.suptitle(f"Ground test {Path(a.log.file).name}: measured and predicted joint torques")
+    fig1.tight_layout()
+    o = a.orbit
+    fig2, axes = plt.subplots(n, 1, figsize=(9, 2.6 * n), squeeze=False, sharex=True)
+    for j in range(n):
+        ax = axes[j, 0]
+        ax.fill_between(o.t, o.tau_orbit[:, j] - o.band[:, j], o.tau_orbit[:, j] + o.band[:, j], color="C0", alpha=0.3,
+                        lw=0, label="95 % band")
+        ax.plot(o.t, o.tau_orbit[:, j], lw=0.8, color="C0", label="orbit, from the ground test")
+        ax.plot(o.t, o.tau_model[:, j], lw=1.2, color="C3", ls="--", label="orbit, zerog model")
+        ax.set_ylabel(f"joint {j + 1} torque [N·m]")
+    axes[0, 0].legend(fontsize=8, loc="best")
+    axes[-1, 0].set_xlabel("t [s]")
+    fig2.suptitle("Orbit torques predicted from the ground test")
+    fig2.tight_layout()
+    return fig1, fig2
+
+
+def write_analysis(a: Analysis, out) -> list[Path]:
+    """Write every output file of the analysis in folder ``out``; summary.json last. Returns the paths."""
+    from ..report.figures import png_bytes
+    from ..report.files import write_bytes, write_csv, write_json
+
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    n = a.arm.n
+    written = []
+    idf = a.identification
+    rows = []
+    header_p = ["name", "unit", "design", "value", "std", "ci95_low", "ci95_high", "identified"]
+    for p in idf.parameters:
+        rows.append([p.name, p.unit, repr(p.design), "" if p.value is None else repr(p.value),
+                     "" if p.std is None else repr(p.std), "" if p.ci95 is None else repr(p.ci95[0]),
+                     "" if p.ci95 is None else repr(p.ci95[1]), "yes" if p.identified else f"no: {p.reason}"])
+    import csv
+    import io
+
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header_p)
+    w.writerows(rows)
+    written.append(write_bytes(out / "parameters.csv", buf.getvalue().encode("utf-8")))
+    g = a.ground
+    hdr = ["t_s"] + [f"tau{j}_{kind}_Nm" for kind in ("measured", "designed", "identified") for j in range(1, n + 1)]
+    written.append(write_csv(out / "ground_torques.csv", hdr, np.column_stack([g.t, g.measured, g.designed, g.identified])))
+    o = a.orbit
+    hdr = (["t_s"] + [f"tau{j}_orbit_Nm" for j in range(1, n + 1)] + [f"tau{j}_orbit_lo95_Nm" for j in range(1, n + 1)]
+           + [f"tau{j}_orbit_hi95_Nm" for j in range(1, n + 1)] + [f"tau{j}_model_Nm" for j in range(1, n + 1)]
+           + [f"tau{j}_friction_Nm" for j in range(1, n + 1)] + ["valid"])
+    written.append(write_csv(out / "orbit_torques.csv", hdr,
+                             np.column_stack([o.t, o.tau_orbit, o.tau_orbit - o.band, o.tau_orbit + o.band, o.tau_model,
+                                              o.tau_friction, o.valid.astype(float)])))
+    for fig, name in zip(_figures(a), ("ground_torques.png", "orbit_torques.png")):
+        written.append(write_bytes(out / name, png_bytes(fig)))
+        plt.close(fig)
+    names = [p.name for p in written] + ["summary.json"]
+    written.append(write_json(out / "summary.json", summary(a, names)))
+    return written

@@ -1,0 +1,171 @@
+"""From the ground test to the orbit: what the rig added, taken out, with its uncertainty.
+
+The measured torques are (:mod:`zerog.testdata.identification`)
+
+    τ_meas = τ_orbit(q, q̇, q̈) + G(q) + Y(q, q̇, q̈)·θ + ε,
+
+G the arm's own gravity torque (designed masses), Y·θ the rig (net lift,
+hook and reflected masses), the joints' friction and the sensors' offsets.
+The orbit torques of the motion run are then
+
+    τ̂_orbit = τ_meas − G(q) − Y·θ̂,
+
+the rigid-body torques the same motion needs with no gravity and no rig —
+zerog's convention for "orbit" (joint friction is reported beside them as
+``tau_friction``: the drives still overcome it in orbit, if the friction does
+not change in vacuum). Their 95 % band per sample and joint is
+±t·√(σ_j² + (Y Σ_θ Yᵀ)_jj): the measurement noise σ_j of joint j (the
+identification's residual std) and the parameters' covariance Σ_θ. The band
+is for samples where q̈ is valid (away from velocity reversals, see
+:mod:`zerog.testdata.differentiation`); elsewhere the friction model's step
+is not resolved and the band is marked not valid.
+
+zerog's own model of the same motion in orbit, τ_model = rnea(arm, Orbit, q, q̇, q̈)
+(designed masses and inertias), is compared with τ̂_orbit: the fraction of
+valid samples inside the band, and the RMS of the difference. Where the arm's
+inertias are as designed, the two agree within the band.
+
+Ground torques: measured against the model of the rig as designed
+(τ_arm + Y·θ_design) and as identified (τ_arm + Y·θ̂); per joint the residual,
+its RMS and the normalised RMS (RMS / range of the measured torque).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..arm import Arm
+from ..errors import IdentificationError, LogError
+from .differentiation import Derivatives, differentiate
+from .identification import Identification, RigDesign, identify, regressor
+from .readers import Log
+
+__all__ = ["OrbitPrediction", "GroundComparison", "Analysis", "predict_orbit", "compare_ground", "analyse"]
+
+
+@dataclass(frozen=True, eq=False)
+class OrbitPrediction:
+    """τ̂_orbit (K, n) with its 95 % half-band and std, zerog's model beside it, per sample of ``t``."""
+
+    t: np.ndarray
+    tau_orbit: np.ndarray
+    std: np.ndarray
+    band: np.ndarray
+    tau_model: np.ndarray
+    tau_friction: np.ndarray
+    valid: np.ndarray
+
+    def inside(self) -> np.ndarray:
+        """(n,) fraction of valid samples where the model lies inside the band."""
+        ok = np.abs(self.tau_model - self.tau_orbit) <= self.band
+        return ok[self.valid].mean(axis=0)
+
+    def rms_difference(self) -> np.ndarray:
+        """(n,) RMS of τ_model − τ̂_orbit over the valid samples, N·m."""
+        return np.sqrt(np.mean((self.tau_model - self.tau_orbit)[self.valid] ** 2, axis=0))
+
+
+@dataclass(frozen=True, eq=False)
+class GroundComparison:
+    """Measured ground torques beside the model of the rig as designed and as identified, (K, n) each.
+
+    The statistics are over the ``valid`` samples (away from velocity reversals, where the smoothed q̈ and the
+    friction model's step are not resolved).
+    """
+
+    t: np.ndarray
+    measured: np.ndarray
+    designed: np.ndarray
+    identified: np.ndarray
+    valid: np.ndarray
+
+    @staticmethod
+    def _stats(res, meas) -> dict:
+        rms = np.sqrt(np.mean(res**2, axis=0))
+        span = meas.max(axis=0) - meas.min(axis=0)
+        return {"rms": rms, "nrms": np.where(span > 0, rms / np.where(span > 0, span, 1.0), np.nan),
+                "max_abs": np.max(np.abs(res), axis=0)}
+
+    def stats(self) -> dict:
+        """{"designed": {...}, "identified": {...}}, each rms (N·m), nrms (RMS / range of the measurement), max_abs."""
+        v = self.valid
+        return {"designed": self._stats((self.measured - self.designed)[v], self.measured[v]),
+                "identified": self._stats((self.measured - self.identified)[v], self.measured[v])}
+
+
+def predict_orbit(arm: Arm, idf: Identification, d: Derivatives, tau) -> OrbitPrediction:
+    """τ̂_orbit and its band at the samples of ``d`` (tau: the measured torques there, (K, n))."""
+    from ..dynamics.rnea import rnea
+    from ..fields import Ground, Orbit, loads
+
+    tau = np.asarray(tau, float)
+    Y, keys, _ = regressor(arm, idf.design, d.q, d.qd, d.qdd)
+    if tuple(keys) != tuple(idf.keys):
+        raise IdentificationError("predict_orbit: the identification was made with other parameters (friction/offset "
+                                  "options); expected the same regressor")
+    z = np.zeros_like(d.q)
+    grav = rnea(arm, loads(arm, Ground(g=idf.design.g)), d.q, z, z)
+    tau_orbit = tau - grav - Y @ idf.theta
+    var = idf.sigma_tau**2 + np.einsum("knp,pr,knr->kn", Y, idf.cov, Y)
+    std = np.sqrt(var)
+    fric = np.zeros_like(tau)
+    for i, k in enumerate(keys):
+        if k[0] == "j" and k[2] in ("viscous", "coulomb"):
+            fric += Y[..., i] * idf.theta[i]
+    model = rnea(arm, loads(arm, Orbit()), d.q, d.qd, d.qdd)
+    return OrbitPrediction(d.t, tau_orbit, std, idf.t95 * std, model, fric, d.valid.copy())
+
+
+def compare_ground(arm: Arm, idf: Identification, d: Derivatives, tau) -> GroundComparison:
+    """The ground torques the models predict for the motion measured, beside the measurement."""
+    Y, keys, tau_arm = regressor(arm, idf.design, d.q, d.qd, d.qdd)
+    prior = idf.design.theta(arm)
+    th_d = np.array([prior[k] for k in keys])
+    return GroundComparison(d.t, np.asarray(tau, float), tau_arm + Y @ th_d, tau_arm + Y @ idf.theta, d.valid.copy())
+
+
+@dataclass(frozen=True, eq=False)
+class Analysis:
+    """A ground test analysed: the log, the differentiator, the identification, the ground and orbit comparisons."""
+
+    log: Log
+    scenario_name: str
+    arm: Arm
+    design: RigDesign
+    derivatives: Derivatives
+    identification: Identification
+    ground: GroundComparison
+    orbit: OrbitPrediction
+    used_samples: int
+    notes: tuple[str, ...]
+
+
+def analyse(log: Log, scenario, *, cutoff_hz: float | None = None, friction: bool = True, offset: bool = True,
+            rank_tol: float = 1e-6) -> Analysis:
+    """Analyse a ground-test log against a scenario (a :class:`zerog.scenario.Scenario`, or a name/path to load).
+
+    The scenario gives the arm and the rig as designed (its ``[rig]``, else its offload field).
+    """
+    if isinstance(scenario, (str,)) or hasattr(scenario, "__fspath__"):
+        from ..scenario import load
+
+        scenario = load(scenario)
+    arm = scenario.arm
+    if log.n != arm.n:
+        raise LogError(f"{log.file}: the log has {log.n} joint(s), the scenario's arm {arm.n}; expected one angle and "
+                       f"one torque per joint", file=log.file)
+    design = RigDesign.from_scenario(scenario)
+    d = differentiate(log.t, log.q, cutoff_hz=cutoff_hz)
+    tau = log.tau[d.index]
+    keep = d.valid
+    notes = list(log.notes)
+    if keep.sum() < 0.2 * keep.size:
+        notes.append(f"only {int(keep.sum())} of {keep.size} samples are away from velocity reversals; all samples used")
+        keep = np.ones_like(keep)
+    idf = identify(arm, design, d.q[keep], d.qd[keep], d.qdd[keep], tau[keep], friction=friction, offset=offset,
+                   rank_tol=rank_tol)
+    return Analysis(log=log, scenario_name=scenario.name, arm=arm, design=design, derivatives=d, identification=idf,
+                    ground=compare_ground(arm, idf, d, tau), orbit=predict_orbit(arm, idf, d, tau),
+                    used_samples=int(keep.sum()), notes=tuple(notes))

@@ -1,0 +1,245 @@
+"""Ground tests with known truth: logs made by zerog.rig.simulate_rig (an ideal rig: carriages above the points,
+vertical cables) with known unloading errors, hook and reflected masses, joint friction, sensor offsets, torque
+noise and sampling; the identification must find them within its intervals, its 95 % intervals must hold the
+truth in 90-99 % of 100 noise seeds, and the orbit torques predicted from the ground log must equal the
+simulated orbit torques within their band.
+
+The simulation runs once per session (about 10-20 s); the noise is added afterwards.
+"""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import zerog
+from zerog.kinematics import jacobian
+from zerog.rig import BalanceBeam, Rig, Suspension, simulate_rig
+from zerog.testdata.differentiation import differentiate
+from zerog.testdata.excitation import FourierTrajectory
+from zerog.testdata.identification import RigDesign, identify, regressor
+
+G = 9.81
+RATE = 200.0
+FRICTION = [(0.8, 0.5), (0.6, 0.4), (0.3, 0.2)]  # (viscous N·m·s/rad, Coulomb N·m) per joint
+OFFSET = np.array([0.1, -0.05, 0.02])  # torque-sensor offsets, N·m
+TRUE = {1: (-0.02, 0.3, 2.5), 2: (0.01, 0.2, 1.5)}  # link (0-based): (δ, hook kg, reflected kg)
+NOISE = 0.02  # N·m, torque measurement noise std
+
+
+@pytest.fixture(scope="module")
+def truth():
+    """One coupled arm + rig run; the design stated to the analysis is the truth (the rig as built)."""
+    base = zerog.paper_arm()
+    arm = zerog.Arm([dataclasses.replace(lk, viscous=b, coulomb=c) for lk, (b, c) in zip(base.links, FRICTION)],
+                    name=base.name)
+    sus = [Suspension(link=k, unloader=BalanceBeam.matching(arm.links[k].mass + h, Mr, unloading_error=d), hook_mass=h)
+           for k, (d, h, Mr) in TRUE.items()]
+    rig = Rig(tuple(sus), ideal=True)
+    traj = FourierTrajectory(np.radians([0.0, 60.0, -90.0]), [[0.5, 0.1], [0.6, -0.15], [-0.7, 0.2]],
+                             [[0.1, 0.1], [-0.2, 0.1], [0.2, -0.1]], f0=0.2)
+    t = np.arange(0.0, 5.0, 1.0 / RATE)
+    res = simulate_rig(arm, rig, traj, t, g=G, rtol=1e-9, atol=1e-10)
+    design = RigDesign.from_rig(arm, rig, G)
+    d = differentiate(res.t, res.q)
+    keep = d.valid
+    i = d.index[keep]
+    model = regressor(arm, design, d.q[keep], d.qd[keep], d.qdd[keep])
+    values = design.theta(arm)
+    for j, o in enumerate(OFFSET):
+        values[("j", j, "offset")] = float(o)
+    return dict(arm=arm, rig=rig, res=res, design=design, d=d, i=i, keep=keep, model=model, values=values)
+
+
+def test_design_matches_the_rig(truth):
+    """δ by hand: T_s/((m + hook)·g) − 1 with T_s = (1 + δ)(m + hook)·g from BalanceBeam.matching."""
+    design = truth["design"]
+    np.testing.assert_allclose(design.delta, [-0.02, 0.01], atol=1e-12)
+    np.testing.assert_allclose(design.hook_mass, [0.3, 0.2])
+    np.testing.assert_allclose(design.reflected_mass, [2.5, 1.5], rtol=1e-12)
+
+
+def test_regressor_reproduces_the_simulated_torques(truth):
+    """With the exact states of the simulation, τ_arm + Y·θ_true equals the torques simulate_rig applied
+    (a separate code path: the rig's coupled equations with cable tensions) to 1e-8 N·m."""
+    res, arm, design = truth["res"], truth["arm"], truth["design"]
+    Y, keys, tau_arm = regressor(arm, design, res.q, res.qd, res.qdd)
+    theta = np.array([truth["values"][k] if k[2] != "offset" else 0.0 for k in keys])
+    np.testing.assert_allclose(tau_arm + Y @ theta, res.tau, atol=1e-8)
+
+
+def test_net_lift_column_is_minus_the_vertical_jacobian(truth):
+    """The unit-lift column is −J_zᵀ of the suspension point (zerog.kinematics.jacobian)."""
+    arm, design, res = truth["arm"], truth["design"], truth["res"]
+    Y, keys, _ = regressor(arm, design, res.q[::97], res.qd[::97], res.qdd[::97])
+    for k, (link, p) in enumerate(zip(design.links, design.points)):
+        col = Y[..., keys.index(("s", k, "net_lift"))]
+        Jz = np.array([jacobian(arm, q, link=link, point=p)[2] for q in res.q[::97]])
+        np.testing.assert_allclose(col, -Jz, atol=1e-12)
+
+
+def measured(truth, seed, noise=NOISE):
+    rng = np.random.default_rng(seed)
+    tau = truth["res"].tau + OFFSET + rng.normal(0.0, noise, truth["res"].tau.shape)
+    return tau[truth["i"]]
+
+
+def test_identified_values_equal_the_truth(truth):
+    """One noise seed: every parameter within t·3.3 σ (99.9 %) of the truth; δ of each suspension within its CI."""
+    idf = identify(truth["arm"], truth["design"], None, None, None, measured(truth, 1), model=truth["model"])
+    assert all(p.identified for p in idf.parameters)
+    for p in idf.parameters:
+        z = (p.value - truth["values"][p.key]) / p.std
+        assert abs(z) < 3.3, (p.name, p.value, truth["values"][p.key], p.std)
+    np.testing.assert_allclose(idf.sigma_tau, NOISE, rtol=0.15)
+    for s, (d, _, _) in zip(idf.suspensions(truth["arm"]), TRUE.values()):
+        lo, hi = s["unloading_error"]["ci95"]
+        assert lo - 0.5 * (hi - lo) <= d <= hi + 0.5 * (hi - lo)
+        assert s["unloading_error_design"] == pytest.approx(d)
+    assert idf.condition < 1e3
+
+
+def test_coverage_over_100_noise_seeds(truth):
+    """The 95 % intervals hold the truth in 90-99 % of 100 seeds × 15 parameters (each parameter ≥ 85 %)."""
+    hits = []
+    for seed in range(100):
+        idf = identify(truth["arm"], truth["design"], None, None, None, measured(truth, 1000 + seed),
+                       model=truth["model"])
+        hits.append([p.ci95[0] <= truth["values"][p.key] <= p.ci95[1] for p in idf.parameters])
+    hits = np.array(hits)
+    rate = hits.mean()
+    assert 0.90 <= rate <= 0.99, rate
+    assert hits.mean(axis=0).min() >= 0.85, dict(zip([p.name for p in idf.parameters], hits.mean(axis=0)))
+
+
+def test_unidentifiable_parameters_are_named(truth):
+    """Joint 3 held still: its viscous and Coulomb columns are zero; with joints 1-2 at constant speed sign,
+    Coulomb equals a constant, the same column as the offset: each is named, none returned as a value."""
+    arm, design = truth["arm"], truth["design"]
+    t = np.linspace(0, 4, 400)
+    q = np.column_stack([0.2 * t + 0.05 * t**2, 0.3 + 0.1 * t, np.full_like(t, -1.0)])
+    qd = np.column_stack([0.2 + 0.1 * t, np.full_like(t, 0.1), np.zeros_like(t)])
+    qdd = np.column_stack([np.full_like(t, 0.1), np.zeros_like(t), np.zeros_like(t)])
+    tau = regressor(arm, design, q, qd, qdd)[2] + np.random.default_rng(0).normal(0, NOISE, q.shape)
+    idf = identify(arm, design, q, qd, qdd, tau)
+    bad = {p.name: p for p in idf.parameters if not p.identified}
+    assert "joint 3 viscous" in bad and "joint 3 coulomb" in bad
+    assert "column is zero" in bad["joint 3 viscous"].reason
+    assert ("joint 1 coulomb" in bad) != ("joint 1 offset" in bad)  # one of the pair, the other kept
+    assert all(p.value is None and p.std is None for p in bad.values())
+    assert idf.rank == len(idf.parameters) - len(bad)
+
+
+def test_orbit_prediction_equals_the_simulated_orbit_torques(truth):
+    """τ_orbit from the noisy ground log against the orbit torques of the motion the simulation ran (its reference
+    motion's orbit torque plus the tracking remainder of its own budget): inside the 95 % band on ≥ 93 % of the
+    valid samples of every joint, and not a vacuous band (mean half-width under 4 σ of the noise)."""
+    from zerog.testdata.prediction import predict_orbit
+
+    res, d = truth["res"], truth["d"]
+    rng = np.random.default_rng(5)
+    tau_all = res.tau + OFFSET + rng.normal(0.0, NOISE, res.tau.shape)
+    keep = truth["keep"]
+    idf = identify(truth["arm"], truth["design"], None, None, None, tau_all[truth["i"]], model=truth["model"])
+    o = predict_orbit(truth["arm"], idf, d, tau_all[d.index])
+    ref = (res.tau_orbit + res.budget.parts["remainder"])[d.index]
+    inside = (np.abs(o.tau_orbit - ref) <= o.band)[keep].mean(axis=0)
+    assert np.all(inside >= 0.93), inside
+    assert np.all(o.band[keep].mean(axis=0) < 4 * NOISE)
+    # the ground log carries gravity, the rig and friction, ten bands and more away: the prediction removed them
+    assert np.all(np.abs(res.tau[d.index] - ref).max(axis=0) > 10 * o.band.mean(axis=0))
+    assert np.all(o.inside() >= 0.93)  # zerog's model of the same motion agrees (the arm is as designed)
+
+
+RIG_TOML = """
+name = "analyse-test"
+description = "paper arm on an ideal rig, as designed: delta -0.5 %, hooks 0.1 kg"
+[arm]
+catalogue = "paper"
+[field]
+type = "offload"
+unloading_error = -0.005
+added_mass = "match"
+suspended_links = [2, 3]
+added_mass_model = "vertical"
+[trajectory]
+type = "uniform-acceleration"
+q0_deg = [-50.0, 40.0, -100.0]
+qdd_deg_s2 = [0.5, -0.5, 1.0]
+duration = 20.0
+samples = 201
+[run]
+crosscheck = false
+[rig]
+ideal = true
+[[rig.suspension]]
+link = 2
+unloader = "balance-beam"
+hook_mass = 0.1
+reflected_mass = 3.0
+unloading_error = -0.005
+[[rig.suspension]]
+link = 3
+unloader = "balance-beam"
+hook_mass = 0.1
+reflected_mass = 2.0
+unloading_error = -0.005
+"""
+
+
+def test_analyse_command_writes_the_report(truth, tmp_path):
+    """zerog analyse on a CSV of the synthetic log against a scenario whose rig is the design (δ = −0.5 %):
+    summary.json holds the actual δ of each suspension (the simulated −2 % and +1 %) within its interval, beside
+    the designed −0.5 %, every parameter with std and interval, and the ground and orbit comparisons."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from zerog.cli import app
+    from zerog.testdata import write_csv
+
+    res = truth["res"]
+    rng = np.random.default_rng(11)
+    tau = res.tau + OFFSET + rng.normal(0.0, NOISE, res.tau.shape)
+    log = tmp_path / "ground.csv"
+    write_csv(log, res.t, res.q, tau, header_note="synthetic ground test (zerog.rig.simulate_rig, ideal rig)")
+    sc = tmp_path / "rig.toml"
+    sc.write_text(RIG_TOML)
+    out = tmp_path / "report"
+    r = CliRunner().invoke(app, ["analyse", str(log), "--scenario", str(sc), "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    assert "δ identified" in r.output
+    s = json.loads((out / "summary.json").read_text())
+    for name in ("parameters.csv", "ground_torques.csv", "orbit_torques.csv", "ground_torques.png", "orbit_torques.png"):
+        assert (out / name).stat().st_size > 0 and name in s["files"]
+    sus = s["identification"]["suspensions"]
+    for entry, (d, h, Mr), Mr_design in zip(sus, TRUE.values(), (3.0, 2.0)):
+        assert entry["unloading_error_design"] == pytest.approx(-0.005)
+        lo, hi = entry["unloading_error"]["ci95"]
+        w = hi - lo
+        assert lo - w <= d <= hi + w, (entry["unloading_error"], d)
+        assert entry["reflected_mass_design_kg"] == pytest.approx(Mr_design)
+        assert entry["reflected_mass_kg"]["std"] > 0
+    joints = s["identification"]["joints"]
+    for j, (b, c) in enumerate(FRICTION):
+        v = joints[j]["viscous"]
+        assert abs(v["value"] - b) < 4 * v["std"] + 1e-9 and v["design"] == 0.0
+    assert s["differentiator"]["cutoff_hz"] > 0 and s["differentiator"]["window_samples"] > 5
+    g = s["ground_torques"]["joints"]
+    assert all(x["rms_identified_Nm"] < 2 * NOISE < x["rms_designed_Nm"] for x in g[1:])  # the design was wrong
+    assert s["orbit"]["model_agrees"] is True
+    header = (out / "orbit_torques.csv").read_text().splitlines()[0]
+    assert header.startswith("t_s,tau1_orbit_Nm") and header.endswith("valid")
+
+
+def test_analyse_command_bad_log(tmp_path):
+    from typer.testing import CliRunner
+
+    from zerog.cli import app
+
+    log = tmp_path / "bad.csv"
+    log.write_text("t_s,q1_rad,q2_rad,tau1_Nm,tau2_Nm,tau3_Nm\n0,0,0,0,0,0\n")
+    r = CliRunner().invoke(app, ["analyse", str(log), "--scenario", "paper-rig", "--out", str(tmp_path / "o")])
+    assert r.exit_code == 2
+    assert "missing column(s) 'q3_rad' (joint 3's angle)" in r.output
+    assert not (tmp_path / "o").exists()
