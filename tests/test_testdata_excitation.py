@@ -59,7 +59,8 @@ def test_every_limit_holds(designed):
     lim = arm.qlim
     assert np.all(ex.q >= lim[:, 0]) and np.all(ex.q <= lim[:, 1])
     assert np.all(np.abs(ex.qd) <= 1.0) and np.all(np.abs(ex.qdd) <= 2.0)
-    res = simulate_rig(arm, rig, ex.trajectory, np.arange(0.0, ex.trajectory.duration, 0.05), rtol=1e-7, atol=1e-8)
+    res = simulate_rig(arm, rig, ex.trajectory, np.arange(0.0, ex.trajectory.duration, 0.05), g=9.81, rtol=1e-7,
+                       atol=1e-8)
     assert np.max(np.abs(res.boom_rate)) <= rig.rotation.v_max * 1.001
     assert np.max(np.abs(res.carriage_rate)) <= rig.linear.v_max * 1.001
     assert np.max(res.cable_angle) <= math.radians(1.0)

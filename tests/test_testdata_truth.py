@@ -243,3 +243,24 @@ def test_analyse_command_bad_log(tmp_path):
     assert r.exit_code == 2
     assert "missing column(s) 'q3_rad' (joint 3's angle)" in r.output
     assert not (tmp_path / "o").exists()
+
+
+def test_inertial_parameters_reduced_to_the_base_set(truth):
+    """With the links' 30 standard parameters added, the QR rank test keeps a base set (rank < 45), names the rest,
+    and each kept value estimates its stated combination (θ_i + Σ c·θ_j of the true values) within t·3.3 σ;
+    the fit's residual std stays at the noise."""
+    arm, design, d, keep = truth["arm"], truth["design"], truth["d"], truth["keep"]
+    model = regressor(arm, design, d.q[keep], d.qd[keep], d.qdd[keep], inertial=True)
+    assert len(model[1]) == 45 and np.all(model[2] == 0.0)
+    idf = identify(arm, design, None, None, None, measured(truth, 3), model=model)
+    bad = [p for p in idf.parameters if not p.identified]
+    assert 0 < len(bad) and idf.rank == 45 - len(bad) and np.isfinite(idf.condition)
+    assert any(p.name == "link 1 M" for p in bad)  # link 1 turns about the vertical through its frame: mass unseen
+    truth_values = truth["values"]
+    for p in idf.parameters:
+        if not p.identified:
+            continue
+        beta = truth_values[p.key] + sum(c * truth_values[k] for k, c in p.combination)
+        assert abs(p.value - beta) < 3.3 * idf.t95 / 1.96 * p.std + 1e-9 * max(1.0, abs(beta)), (p.combination_text(),
+                                                                                               p.value, beta, p.std)
+    np.testing.assert_allclose(idf.sigma_tau, NOISE, rtol=0.15)

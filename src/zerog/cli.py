@@ -724,6 +724,8 @@ def analyse(
     rate_hz: Optional[float] = typer.Option(None, "--rate-hz", help="resample to this rate (default: the log's own)"),
     cutoff_hz: Optional[float] = typer.Option(None, "--cutoff-hz",
                                               help="differentiator cut-off (default min(rate/25, 10 Hz))"),
+    inertial: bool = typer.Option(False, "--inertial",
+                                  help="also identify the links' inertial parameters (base set by QR)"),
 ) -> None:
     """Analyse a ground-test log: identify the rig and the joints, predict the orbit torques with their band.
 
@@ -731,7 +733,8 @@ def analyse(
     """
     from .testdata.commands import analyse_command
 
-    raise typer.Exit(analyse_command(log, scenario, out, columns, rate_hz, cutoff_hz, out_console, err_console))
+    raise typer.Exit(analyse_command(log, scenario, out, columns, rate_hz, cutoff_hz, out_console, err_console,
+                                     inertial))
 
 
 @app.command()

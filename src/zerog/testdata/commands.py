@@ -30,7 +30,7 @@ def read_column_map(text: str | None, n: int):
 
 
 def analyse_command(log_path: str, scenario: str, out: str | None, columns: str | None, rate_hz: float | None,
-                    cutoff_hz: float | None, console, err_console) -> int:
+                    cutoff_hz: float | None, console, err_console, inertial: bool = False) -> int:
     """Run the analysis, write the files, print the tables; return the exit status."""
     from rich.markup import escape
     from rich.table import Table
@@ -52,7 +52,7 @@ def analyse_command(log_path: str, scenario: str, out: str | None, columns: str 
         err_console.print(f"[red]error:[/red] {escape(str(e))}")
         return 2
     try:
-        a = analyse(log, sc, cutoff_hz=cutoff_hz)
+        a = analyse(log, sc, cutoff_hz=cutoff_hz, inertial=inertial)
     except ZerogError as e:
         err_console.print(f"[red]error:[/red] {escape(str(e))}")
         return 2
@@ -101,6 +101,9 @@ def analyse_command(log_path: str, scenario: str, out: str | None, columns: str 
     bad = [p.name for p in idf.parameters if not p.identified]
     if bad:
         console.print(f"not identifiable from this motion (held at design): {escape(', '.join(bad))}")
+    if a.inertial is not None:
+        console.print(f"links' inertial parameters with the rig: rank {a.inertial.rank} of {len(a.inertial.parameters)}, "
+                      f"condition {a.inertial.condition:.3g} (base parameters in summary.json)")
     if not all(inside >= 0.90):
         console.print("[yellow]warning:[/yellow] zerog's orbit model leaves the test's 95 % band on more than 10 % of "
                       "the samples of a joint: the arm's masses or inertias differ from the scenario's")

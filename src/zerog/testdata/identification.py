@@ -64,8 +64,12 @@ __all__ = ["RigDesign", "Parameter", "Identification", "regressor", "identify", 
 
 SUSPENSION_PARAMS = ("net_lift", "hook_mass", "reflected_mass")
 JOINT_PARAMS = ("viscous", "coulomb", "offset")
+#: a link's standard inertial parameters, link frame i, inertia about the frame's origin (tensor entries)
+LINK_PARAMS = ("XX", "XY", "XZ", "YY", "YZ", "ZZ", "MX", "MY", "MZ", "M")
 UNITS = {"net_lift": "N", "hook_mass": "kg", "reflected_mass": "kg", "viscous": "N·m·s/rad", "coulomb": "N·m",
-         "offset": "N·m"}
+         "offset": "N·m", "XX": "kg·m²", "XY": "kg·m²", "XZ": "kg·m²", "YY": "kg·m²", "YZ": "kg·m²", "ZZ": "kg·m²",
+         "MX": "kg·m", "MY": "kg·m", "MZ": "kg·m", "M": "kg"}
+_TENSOR = {"XX": (0, 0), "XY": (0, 1), "XZ": (0, 2), "YY": (1, 1), "YZ": (1, 2), "ZZ": (2, 2)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,36 +97,38 @@ class RigDesign:
 
     @classmethod
     def from_rig(cls, arm: Arm, rig, g: float) -> "RigDesign":
-        """From a :class:`zerog.rig.Rig`."""
-        sus = rig.suspensions
-        pts = np.array([arm.links[s.link].com if s.point is None else s.point for s in sus], float)
-        Ts = np.array([s.unloader.static_force(g) for s in sus])
-        hook = np.array([s.hook_mass for s in sus])
-        W = np.array([(arm.links[s.link].mass + s.hook_mass) * g for s in sus])
-        return cls(tuple(s.link for s in sus), pts, Ts, hook, np.array([s.unloader.reflected_mass for s in sus]), W,
-                   Ts / W - 1.0, float(g))
+        """From a :class:`zerog.rig.Rig`: the compound field it realises in its ideal limit (``Rig.field``)."""
+        return cls.from_field(arm, rig.field(arm, g))
 
     @classmethod
     def from_field(cls, arm: Arm, field: Offload) -> "RigDesign":
-        """From the paper's compound field: comoving M → hook mass; vertical M → reflected mass (weight carried)."""
+        """From a compound field (the paper's, or a rig's ``Rig.field``), per suspended link k:
+
+        comoving added mass M → hook mass M (weighs, moves with the link); a vertical one → reflected mass M
+        whose weight the unloader carries (the same torques as a weightless M and T_s less M·g); the field's
+        ``reflected_mass`` R → reflected mass R (no weight). T_s = (1 + δ_k)(m + M)·g, W = (m + M)·g.
+        """
         if not isinstance(field, Offload):
             raise IdentificationError(f"field {type(field).__name__}: a ground-test analysis needs a rig or an offload "
                                       f"field in the scenario")
-        sus = tuple(range(arm.n)) if field.suspended is None else field.suspended
-        g, d = field.g, field.unloading_error
-        pts, Ts, hook, Mr, W = [], [], [], [], []
+        n = arm.n
+        sus = tuple(range(n)) if field.suspended is None else tuple(field.suspended)
+        g = field.g
+        deltas = field.link_errors(n)
+        R = field.reflected_mass or (0.0,) * n
+        pts, Ts, hook, Mr, W, dl = [], [], [], [], [], []
         for k in sus:
             p = arm.links[k].com if field.points is None or field.points[k] is None else field.points[k]
-            m, M = arm.links[k].mass, field.added_mass[k]
+            m, M, d = arm.links[k].mass, field.added_mass[k], float(deltas[k])
             pts.append(p)
             W.append((m + M) * g)
+            dl.append(d)
             if field.added_mass_model == "comoving":
-                hook.append(M), Mr.append(0.0), Ts.append((1 + d) * (m + M) * g)
-            else:  # the field's vertical mass weighs M·g and is carried: same torques as a weightless M and T_s − M·g
-                hook.append(0.0), Mr.append(M), Ts.append((1 + d) * (m + M) * g - M * g)
-        W = np.array(W)
-        return cls(sus, np.array(pts, float).reshape(-1, 3), np.array(Ts), np.array(hook), np.array(Mr), W,
-                   np.full(len(sus), d), float(g))
+                hook.append(M), Mr.append(R[k]), Ts.append((1 + d) * (m + M) * g)
+            else:
+                hook.append(0.0), Mr.append(M + R[k]), Ts.append((1 + d) * (m + M) * g - M * g)
+        return cls(sus, np.array(pts, float).reshape(-1, 3), np.array(Ts), np.array(hook), np.array(Mr), np.array(W),
+                   np.array(dl), float(g))
 
     @classmethod
     def from_scenario(cls, sc) -> "RigDesign":
@@ -145,13 +151,21 @@ class RigDesign:
             out[("j", j, "viscous")] = float(lk.viscous)
             out[("j", j, "coulomb")] = float(lk.coulomb)
             out[("j", j, "offset")] = 0.0
+            m, c = float(lk.mass), np.asarray(lk.com, float)
+            I0 = np.asarray(lk.inertia, float) + m * (c @ c * np.eye(3) - np.outer(c, c))  # about the frame origin
+            for name, (a, b) in _TENSOR.items():
+                out[("l", j, name)] = float(I0[a, b])
+            for name, v in zip(("MX", "MY", "MZ"), m * c):
+                out[("l", j, name)] = float(v)
+            out[("l", j, "M")] = m
         return out
 
 
 def label(key) -> str:
-    """("s", 0, "net_lift") → "suspension 1 net_lift"; ("j", 2, "coulomb") → "joint 3 coulomb" (1-based)."""
+    """("s", 0, "net_lift") → "suspension 1 net_lift"; ("j", 2, "coulomb") → "joint 3 coulomb"; ("l", 0, "M") →
+    "link 1 M" (1-based)."""
     kind, i, name = key
-    return f"{'suspension' if kind == 's' else 'joint'} {i + 1} {name}"
+    return f"{ {'s': 'suspension', 'j': 'joint', 'l': 'link'}[kind]} {i + 1} {name}"
 
 
 def _zero_loads(n: int, g: float) -> dict:
@@ -160,9 +174,12 @@ def _zero_loads(n: int, g: float) -> dict:
 
 
 def regressor(arm: Arm, design: RigDesign, q, qd, qdd, *, friction: bool = True, offset: bool = True,
-              with_arm: bool = True):
+              with_arm: bool = True, inertial: bool = False):
     """Y (K, n, p), the parameter keys (p,), and τ_arm (K, n): the arm's own torques in 1 g as designed
-    (None unless ``with_arm``).
+    (None unless ``with_arm``; zero with ``inertial``, whose columns then carry the whole rigid body).
+
+    ``inertial``: add each link's ten standard parameters ("l", j, XX…ZZ, MX, MY, MZ, M): inertia about link frame
+    j's origin, first moments, mass (Khalil & Dombre's standard parameters, in zerog's link frames), with gravity.
 
     q, qd, qdd : (K, n). Keys: ("s", k, name) for suspension k, ("j", j, name) for joint j (0-based).
     """
@@ -188,6 +205,27 @@ def regressor(arm: Arm, design: RigDesign, q, qd, qdd, *, friction: bool = True,
         z["vpoint"][i] = p
         cols.append(rnea(arm, Loads(**z), q, qd, qdd, gravity=False, lift=False))
         keys.append(("s", k, "reflected_mass"))
+    if inertial:
+        for j in range(n):
+            base_cols = {}
+            for name, (a, b) in _TENSOR.items():
+                z = _zero_loads(n, design.g)
+                z["inertia"][j][a, b] = z["inertia"][j][b, a] = 1.0
+                base_cols[name] = rnea(arm, Loads(**z), q, qd, qdd, gravity=False, lift=False)
+            z = _zero_loads(n, design.g)
+            z["mass"][j] = 1.0
+            base_cols["M"] = rnea(arm, Loads(**z), q, qd, qdd, lift=False)
+            for name, ax in (("MX", 0), ("MY", 1), ("MZ", 2)):
+                # a unit mass at the unit point e: M + (its first moment) + its inertia about the origin, |e|²1 − eeᵀ
+                z = _zero_loads(n, design.g)
+                z["mass"][j] = 1.0
+                z["com"][j][ax] = 1.0
+                pt = rnea(arm, Loads(**z), q, qd, qdd, lift=False)
+                others = [k for k, (a, b) in _TENSOR.items() if a == b and a != ax]
+                base_cols[name] = pt - base_cols["M"] - sum(base_cols[k] for k in others)
+            for name in LINK_PARAMS:
+                cols.append(base_cols[name])
+                keys.append(("l", j, name))
     eye = np.eye(n)
     for j in range(n):
         if friction:
@@ -199,7 +237,12 @@ def regressor(arm: Arm, design: RigDesign, q, qd, qdd, *, friction: bool = True,
             cols.append(np.broadcast_to(eye[j], q.shape).copy())
             keys.append(("j", j, "offset"))
     Y = np.stack(cols, axis=-1) if cols else np.zeros(q.shape + (0,))
-    tau_arm = rnea(arm, loads(arm, Ground(g=design.g)), q, qd, qdd) if with_arm else None
+    if not with_arm:
+        tau_arm = None
+    elif inertial:
+        tau_arm = np.zeros_like(q)
+    else:
+        tau_arm = rnea(arm, loads(arm, Ground(g=design.g)), q, qd, qdd)
     return Y, keys, tau_arm
 
 
@@ -215,10 +258,17 @@ class Parameter:
     ci95: tuple[float, float] | None
     identified: bool
     reason: str = ""
+    combination: tuple = ()
 
     @property
     def name(self) -> str:
         return label(self.key)
+
+    def combination_text(self) -> str:
+        """What the estimate stands for when other parameters share its effect: "θ + c·θ' + …" (base parameter)."""
+        if not self.combination:
+            return self.name
+        return self.name + "".join(f" {'+' if c >= 0 else '−'} {abs(c):.6g}·{label(k)}" for k, c in self.combination)
 
 
 @dataclass(frozen=True, eq=False)
@@ -304,7 +354,7 @@ def _est(v, s, t95, ok, reason: str = "") -> dict:
 
 
 def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = True, offset: bool = True,
-             rank_tol: float = 1e-6, weighted: bool = True, model=None) -> Identification:
+             rank_tol: float = 1e-6, weighted: bool = True, model=None, inertial: bool = False) -> Identification:
     """Identify the rig's and the joints' parameters from K samples of (q, q̇, q̈, τ), each (K, n), SI.
 
     ``model``: the (Y, keys, τ_arm) of :func:`regressor` for these samples, when already computed
@@ -315,7 +365,9 @@ def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = T
     from scipy.stats import t as student_t
 
     tau = np.asarray(tau, float)
-    Y, keys, tau_arm = regressor(arm, design, q, qd, qdd, friction=friction, offset=offset) if model is None else model
+    if model is None:
+        model = regressor(arm, design, q, qd, qdd, friction=friction, offset=offset, inertial=inertial)
+    Y, keys, tau_arm = model
     K, n, p = Y.shape
     if K * n <= p + n:
         raise IdentificationError(f"{K} samples of {n} joints for {p} parameters; expected many more samples than "
@@ -341,8 +393,20 @@ def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = T
             reasons[int(live[i])] = ("not identifiable from this motion: its torque is (numerically) a combination of "
                                      "the other parameters' (QR rank test)")
         ident = np.sort(live[piv[:r]])
+        # base parameters (Gautier 1990): with R = [R11 R12], each kept parameter stands for itself plus
+        # (R11⁻¹R12)·(the dependent ones), in unscaled units
+        C = np.linalg.solve(R[:r, :r], R[:r, r:]) if r < live.size else np.zeros((r, 0))
+        combos = {}
+        for a_, ia in enumerate(piv[:r]):
+            terms = []
+            for b_, ib in enumerate(piv[r:]):
+                c = C[a_, b_] * norms[live[ib]] / norms[live[ia]]
+                if abs(C[a_, b_]) > 1e-9:
+                    terms.append((keys[int(live[ib])], float(c)))
+            combos[int(live[ia])] = tuple(terms)
     else:
         ident = np.array([], int)
+        combos = {}
     if ident.size == 0:
         raise IdentificationError("no parameter has any effect on the measured torques along this motion; expected a "
                                   "motion that moves the suspended links")
@@ -385,8 +449,11 @@ def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = T
     for i, key in enumerate(keys):
         if i in set(ident.tolist()):
             s = float(math.sqrt(max(cov[i, i], 0.0)))
-            params.append(Parameter(key, UNITS[key[2]], float(theta0[i]), float(theta[i]), s,
-                                    (float(theta[i] - t95 * s), float(theta[i] + t95 * s)), True))
+            combo = combos.get(i, ())
+            # the estimate of the base parameter θ_i + Σ c·θ_j, from θ_i's estimate with the θ_j at design
+            v = float(theta[i] + sum(c * prior[k] for k, c in combo))
+            params.append(Parameter(key, UNITS[key[2]], float(theta0[i] + sum(c * prior[k] for k, c in combo)), v, s,
+                                    (v - t95 * s, v + t95 * s), True, "", combo))
         else:
             params.append(Parameter(key, UNITS[key[2]], float(theta0[i]), None, None, None, False,
                                     reasons.get(i, "not identifiable from this motion") + "; held at its design value"))

@@ -31,6 +31,26 @@ def _f(x):
     return None if x is None else float(x)
 
 
+def _param(p) -> dict:
+    if not p.identified:
+        return {"name": p.name, "identified": False, "reason": p.reason, "design": p.design, "unit": p.unit}
+    out = {"name": p.name, "identified": True, "value": p.value, "std": p.std, "ci95": list(p.ci95),
+           "design": p.design, "unit": p.unit}
+    if p.combination:
+        out["stands_for"] = p.combination_text()
+    return out
+
+
+def _inertial(idf) -> dict:
+    return {"rank": idf.rank, "parameters": len(idf.parameters), "condition_number": idf.condition,
+            "rank_tolerance": idf.rank_tol,
+            "note": "the links' standard parameters (inertia about each link frame's origin, first moments, mass) with "
+                    "the rig's and joints'; each identified value is a base parameter (stands_for), the others are "
+                    "named as not identifiable",
+            "base_parameters": [_param(p) for p in idf.parameters if p.identified],
+            "not_identifiable": [p.name for p in idf.parameters if not p.identified]}
+
+
 def summary(a: Analysis, files: list[str] | None = None) -> dict:
     """The analysis as a JSON-ready dict (SI units; joints and suspensions numbered from 1)."""
     from .. import __version__
@@ -81,7 +101,11 @@ def summary(a: Analysis, files: list[str] | None = None) -> dict:
             "joints": joints,
             "not_identifiable": [{"name": p.name, "reason": p.reason, "held_at_design": p.design, "unit": p.unit}
                                  for p in idf.parameters if not p.identified],
+            "base_combinations": [{"name": p.name, "stands_for": p.combination_text()}
+                                  for p in idf.parameters if p.identified and p.combination],
+            "parameters_all": [_param(p) for p in idf.parameters],
         },
+        "inertial_identification": None if a.inertial is None else _inertial(a.inertial),
         "ground_torques": {"residual": "measured − model; nrms = RMS / (max − min of the measured torque); over the "
                                        "samples away from velocity reversals",
                            "valid_samples": int(a.ground.valid.sum()),

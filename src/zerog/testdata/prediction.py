@@ -140,13 +140,16 @@ class Analysis:
     orbit: OrbitPrediction
     used_samples: int
     notes: tuple[str, ...]
+    inertial: Identification | None = None
 
 
 def analyse(log: Log, scenario, *, cutoff_hz: float | None = None, friction: bool = True, offset: bool = True,
-            rank_tol: float = 1e-6) -> Analysis:
+            rank_tol: float = 1e-6, inertial: bool = False) -> Analysis:
     """Analyse a ground-test log against a scenario (a :class:`zerog.scenario.Scenario`, or a name/path to load).
 
     The scenario gives the arm and the rig as designed (its ``[rig]``, else its offload field).
+    ``inertial``: also identify the links' inertial parameters with the rig's and joints' (reduced to the base
+    set by the QR rank test; reported as ``Analysis.inertial``). The orbit prediction keeps the designed links.
     """
     if isinstance(scenario, (str,)) or hasattr(scenario, "__fspath__"):
         from ..scenario import load
@@ -166,6 +169,10 @@ def analyse(log: Log, scenario, *, cutoff_hz: float | None = None, friction: boo
         keep = np.ones_like(keep)
     idf = identify(arm, design, d.q[keep], d.qd[keep], d.qdd[keep], tau[keep], friction=friction, offset=offset,
                    rank_tol=rank_tol)
+    full = None
+    if inertial:
+        full = identify(arm, design, d.q[keep], d.qd[keep], d.qdd[keep], tau[keep], friction=friction, offset=offset,
+                        rank_tol=rank_tol, inertial=True)
     return Analysis(log=log, scenario_name=scenario.name, arm=arm, design=design, derivatives=d, identification=idf,
                     ground=compare_ground(arm, idf, d, tau), orbit=predict_orbit(arm, idf, d, tau),
-                    used_samples=int(keep.sum()), notes=tuple(notes))
+                    used_samples=int(keep.sum()), notes=tuple(notes), inertial=full)
