@@ -259,3 +259,34 @@ def test_irregular_sampling_resampled(tmp_path, signals):
     np.testing.assert_allclose(np.diff(log.t), 1.0 / log.rate_hz, rtol=1e-9)
     np.testing.assert_allclose(log.q, np.column_stack([0.1 * log.t + k for k in range(N)]), atol=1e-12)
     assert any("resampled" in s for s in log.notes)
+
+
+def test_rows_are_file_lines_past_comments(tmp_path, signals):
+    """A comment line inside the data shifts the lines: the NaN run is reported at its lines in the file."""
+    t, q, tau = signals
+    q = q.copy()
+    q[100:106, 0] = np.nan
+    p = tmp_path / "c.csv"
+    write_default_csv(p, t, q, tau)
+    lines = p.read_text().splitlines()
+    lines.insert(10, "# operator note: valve opened")
+    p.write_text("\n".join(lines) + "\n")
+    with pytest.raises(LogError, match=r"rows 103–108: channel 'q1_rad'"):  # samples 100-105: lines 102-107, +1
+        read_log(p, n=N)
+
+
+def test_tdms_unit_string_disagreeing_with_the_map(tmp_path, signals):
+    from nptdms import ChannelObject, TdmsWriter
+
+    t, q, tau = signals
+    p = tmp_path / "u.tdms"
+    props = {"wf_start_offset": 0.0, "wf_increment": 1.0 / RATE}
+    with TdmsWriter(p) as w:
+        objs = [ChannelObject("g", f"q{k + 1}_rad", q[:, k], properties=dict(props, unit_string="mrad")) for k in range(N)]
+        objs += [ChannelObject("g", f"tau{k + 1}_Nm", tau[:, k], properties=dict(props, unit_string="deg"))
+                 for k in range(N)]
+        w.write_segment(objs)
+    with pytest.raises(LogError, match=r"channel 'q1_rad' has unit_string 'mrad' but the column map says 'deg'"):
+        read_log(p, n=N, columns="q1=q1_rad[deg]")
+    with pytest.raises(LogError, match=r"channel 'tau1_Nm' has unit_string 'deg'"):
+        read_log(p, n=N)

@@ -100,7 +100,9 @@ def test_identified_values_equal_the_truth(truth):
 
 
 def test_coverage_over_100_noise_seeds(truth):
-    """The 95 % intervals hold the truth in 90-99 % of 100 seeds × 15 parameters (each parameter ≥ 85 %)."""
+    """The 95 % intervals hold the truth in 90-99 % of 100 seeds × 17 parameters (each parameter ≥ 85 %).
+
+    (The ideal rig has no servo lag: the two lag times' truth is 0.)"""
     hits = []
     for seed in range(100):
         idf = identify(truth["arm"], truth["design"], None, None, None, measured(truth, 1000 + seed),
@@ -246,15 +248,15 @@ def test_analyse_command_bad_log(tmp_path):
 
 
 def test_inertial_parameters_reduced_to_the_base_set(truth):
-    """With the links' 30 standard parameters added, the QR rank test keeps a base set (rank < 45), names the rest,
+    """With the links' 30 standard parameters added, the QR rank test keeps a base set (rank < 47), names the rest,
     and each kept value estimates its stated combination (θ_i + Σ c·θ_j of the true values) within t·3.3 σ;
     the fit's residual std stays at the noise."""
     arm, design, d, keep = truth["arm"], truth["design"], truth["d"], truth["keep"]
     model = regressor(arm, design, d.q[keep], d.qd[keep], d.qdd[keep], inertial=True)
-    assert len(model[1]) == 45 and np.all(model[2] == 0.0)
+    assert len(model[1]) == 47 and np.all(model[2] == 0.0)  # 6 suspension, 2 servo lags, 9 joint, 30 link parameters
     idf = identify(arm, design, None, None, None, measured(truth, 3), model=model)
     bad = [p for p in idf.parameters if not p.identified]
-    assert 0 < len(bad) and idf.rank == 45 - len(bad) and np.isfinite(idf.condition)
+    assert 0 < len(bad) and idf.rank == 47 - len(bad) and np.isfinite(idf.condition)
     assert any(p.name == "link 1 M" for p in bad)  # link 1 turns about the vertical through its frame: mass unseen
     truth_values = truth["values"]
     for p in idf.parameters:
@@ -264,3 +266,41 @@ def test_inertial_parameters_reduced_to_the_base_set(truth):
         assert abs(p.value - beta) < 3.3 * idf.t95 / 1.96 * p.std + 1e-9 * max(1.0, abs(beta)), (p.combination_text(),
                                                                                                p.value, beta, p.std)
     np.testing.assert_allclose(idf.sigma_tau, NOISE, rtol=0.15)
+
+
+@pytest.fixture(scope="module")
+def mujoco_log():
+    """The independent source: the same arm (viscous friction only: MuJoCo's damping) on a real rig with 50 Hz
+    servos and drum balance beams, integrated by MuJoCo (zerog.crosscheck.mujoco_rig, none of zerog's rig dynamics);
+    its cables lean by up to ~2 mrad from the servos' lag."""
+    from zerog.crosscheck import mujoco_rig as zmr
+    from zerog.rig import Servo
+
+    base = zerog.paper_arm()
+    arm = zerog.Arm([dataclasses.replace(lk, viscous=b) for lk, (b, _) in zip(base.links, FRICTION)], name=base.name)
+    sus = tuple(Suspension(link=k, unloader=BalanceBeam.matching(arm.links[k].mass + h, Mr, unloading_error=d),
+                           hook_mass=h) for k, (d, h, Mr) in TRUE.items())
+    rig = Rig(sus, rotation=Servo(50.0, 0.7), linear=Servo(50.0, 0.7))
+    traj = FourierTrajectory(np.radians([0.0, 60.0, -90.0]), [[0.5, 0.1], [0.6, -0.15], [-0.7, 0.2]],
+                             [[0.1, 0.1], [-0.2, 0.1], [0.2, -0.1]], f0=0.2)
+    o = zmr.run_rig(arm, rig, traj, np.arange(0.0, 5.0, 1.0 / RATE), g=G)
+    return arm, rig, o
+
+
+def test_identification_of_a_mujoco_log(mujoco_log):
+    """Every parameter within t·3.3 σ of the truth (δ, hook and reflected masses of the beams as built, viscous
+    friction, zero Coulomb and offset, the servos' lag 2ζ/ω), from MuJoCo's joint angles and torques plus noise."""
+    arm, rig, o = mujoco_log
+    assert 1e-4 < o["cable_angle"].max() < 5e-3  # a real, slightly lagging rig
+    design = RigDesign.from_rig(arm, rig, G)
+    np.testing.assert_allclose(design.boom[3], 2 * 0.7 / (2 * np.pi * 50.0))
+    d = differentiate(o["t"], o["q"])
+    keep = d.valid
+    tau = o["tau"] + np.random.default_rng(2).normal(0.0, NOISE, o["tau"].shape)
+    idf = identify(arm, design, d.q[keep], d.qd[keep], d.qdd[keep], tau[d.index[keep]])
+    values = design.theta(arm)
+    for p in idf.parameters:
+        assert p.identified and abs(p.value - values[p.key]) < 3.3 * p.std, (p.name, p.value, values[p.key], p.std)
+    for s, (dl, _, _) in zip(idf.suspensions(arm), TRUE.values()):
+        lo, hi = s["unloading_error"]["ci95"]
+        assert lo <= dl <= hi

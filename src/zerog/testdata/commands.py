@@ -84,6 +84,10 @@ def analyse_command(log_path: str, scenario: str, out: str | None, columns: str 
                   f"{est(s['hook_mass_kg'])} ({s['hook_mass_design_kg']:.3g})",
                   f"{est(s['reflected_mass_kg'])} ({s['reflected_mass_design_kg']:.3g})")
     console.print(t)
+    for p in idf.parameters:
+        if p.key[0] == "r":
+            val = f"{1e3 * p.value:.3g} ms ± {1e3 * p.std:.2g}" if p.identified else "not identifiable"
+            console.print(f"{escape(p.name)} (servo lag 2ζ/ω): {val} (design {1e3 * p.design:.3g} ms)")
     st = a.ground.stats()
     inside = a.orbit.inside()
     t2 = Table(title="Joints: friction, ground residuals, orbit prediction")
@@ -98,6 +102,9 @@ def analyse_command(log_path: str, scenario: str, out: str | None, columns: str 
         t2.add_row(str(j + 1), *cells, f"{st['designed']['rms'][j]:.3g}", f"{st['identified']['rms'][j]:.3g}",
                    f"{100 * st['identified']['nrms'][j]:.2g} %", f"{100 * inside[j]:.0f} %")
     console.print(t2)
+    if idf.condition > 1e3:
+        console.print(f"[yellow]warning:[/yellow] the regressor's condition number is {idf.condition:.3g}: this motion "
+                      "barely separates some parameters (see their intervals); `zerog excite` proposes a better one")
     bad = [p.name for p in idf.parameters if not p.identified]
     if bad:
         console.print(f"not identifiable from this motion (held at design): {escape(', '.join(bad))}")

@@ -68,7 +68,8 @@ JOINT_PARAMS = ("viscous", "coulomb", "offset")
 LINK_PARAMS = ("XX", "XY", "XZ", "YY", "YZ", "ZZ", "MX", "MY", "MZ", "M")
 UNITS = {"net_lift": "N", "hook_mass": "kg", "reflected_mass": "kg", "viscous": "N·m·s/rad", "coulomb": "N·m",
          "offset": "N·m", "XX": "kg·m²", "XY": "kg·m²", "XZ": "kg·m²", "YY": "kg·m²", "YZ": "kg·m²", "ZZ": "kg·m²",
-         "MX": "kg·m", "MY": "kg·m", "MZ": "kg·m", "M": "kg"}
+         "MX": "kg·m", "MY": "kg·m", "MZ": "kg·m", "M": "kg", "rotation_lag": "s", "linear_lag": "s"}
+RIG_PARAMS = ("rotation_lag", "linear_lag")
 _TENSOR = {"XX": (0, 0), "XY": (0, 1), "XZ": (0, 2), "YY": (1, 1), "YZ": (1, 2), "ZZ": (2, 2)}
 
 
@@ -94,11 +95,25 @@ class RigDesign:
     carried_weight: np.ndarray
     delta: np.ndarray
     g: float
+    #: the boom, when the design comes from a rig: (pivot xy (2,), ψ0 rad, pulley height m, design lags (2,) s)
+    boom: tuple | None = None
 
     @classmethod
     def from_rig(cls, arm: Arm, rig, g: float) -> "RigDesign":
-        """From a :class:`zerog.rig.Rig`: the compound field it realises in its ideal limit (``Rig.field``)."""
-        return cls.from_field(arm, rig.field(arm, g))
+        """From a :class:`zerog.rig.Rig`: the compound field it realises in its ideal limit (``Rig.field``),
+        and the boom's geometry and servo lags (2ζ/ω of the rotation and the linear servos; 0 for an ideal rig)."""
+        from dataclasses import replace
+
+        from ..kinematics import frames, joint_axes
+
+        base = cls.from_field(arm, rig.field(arm, g))
+        zeros = np.zeros(arm.n)
+        _, o = joint_axes(arm, zeros)
+        x1 = frames(arm, zeros)[1, :3, 0]
+        lags = (0.0, 0.0) if rig.ideal else tuple(2 * s.damping / s.omega for s in (rig.rotation, rig.linear))
+        boom = (o[0, :2].copy(), math.atan2(x1[1], x1[0]), float(np.array(arm.base)[2, 3]) + rig.boom_height,
+                np.array(lags))
+        return replace(base, boom=boom)
 
     @classmethod
     def from_field(cls, arm: Arm, field: Offload) -> "RigDesign":
@@ -158,6 +173,8 @@ class RigDesign:
             for name, v in zip(("MX", "MY", "MZ"), m * c):
                 out[("l", j, name)] = float(v)
             out[("l", j, "M")] = m
+        if self.boom is not None:
+            out[("r", 0, "rotation_lag")], out[("r", 0, "linear_lag")] = (float(x) for x in self.boom[3])
         return out
 
 
@@ -165,6 +182,8 @@ def label(key) -> str:
     """("s", 0, "net_lift") → "suspension 1 net_lift"; ("j", 2, "coulomb") → "joint 3 coulomb"; ("l", 0, "M") →
     "link 1 M" (1-based)."""
     kind, i, name = key
+    if kind == "r":
+        return f"rig {name}"
     return f"{ {'s': 'suspension', 'j': 'joint', 'l': 'link'}[kind]} {i + 1} {name}"
 
 
@@ -173,11 +192,44 @@ def _zero_loads(n: int, g: float) -> dict:
                 vpoint=np.zeros((n, 3)), lift=np.zeros(n), lpoint=np.zeros((n, 3)))
 
 
+def lag_columns(arm: Arm, design: RigDesign, q, qd) -> tuple[np.ndarray, np.ndarray]:
+    """(K, n) torque columns of the servos' lag times (rotation, linear), s, to first order.
+
+    A servo loop that follows a ramp at speed v lags by τ·v (τ = 2ζ/ω for zerog's second-order servo), so
+    the carriage sits behind the point by c − p ≈ −τ_rot·q̇1·ẑ×(p − o) − τ_lin·ṙ·e (o: the boom's pivot,
+    e: along the boom at ψ = q1 + ψ0, ṙ = ṗ·e + ((p − o)·(ẑ×e))·q̇1 the carriage's commanded speed);
+    the cable then pulls sideways by T_s·(c − p)/L (L = H − p_z), which the joints meet with −J_hᵀ·that:
+    +(T_s/L)·J_hᵀ·(τ_rot·q̇1·ẑ×(p − o) + τ_lin·ṙ·e), linear in τ_rot and τ_lin.
+    """
+    from ..kinematics import frames, jacobian
+
+    pivot, psi0, top, _ = design.boom
+    Fall = frames(arm, q)
+    psi = q[:, 0] + psi0
+    e = np.stack([np.cos(psi), np.sin(psi)], axis=-1)
+    f = np.stack([-np.sin(psi), np.cos(psi)], axis=-1)
+    rot = np.zeros(q.shape)
+    lin = np.zeros(q.shape)
+    for k, (i, pt) in enumerate(zip(design.links, design.points)):
+        J = jacobian(arm, q, link=i, point=pt)[:, :3, :]  # (K, 3, n)
+        F = Fall[:, i + 1]
+        p = np.einsum("kij,j->ki", F[:, :3, :3], pt) + F[:, :3, 3]
+        v = np.einsum("kin,kn->ki", J, qd)
+        rel = p[:, :2] - pivot
+        tang = np.stack([-rel[:, 1], rel[:, 0]], axis=-1) * qd[:, :1]  # q̇1·ẑ×(p − o)
+        rdot = np.einsum("ki,ki->k", v[:, :2], e) + np.einsum("ki,ki->k", rel, f) * qd[:, 0]
+        w = design.static_force[k] / np.maximum(top - p[:, 2], 1e-3)
+        rot += w[:, None] * np.einsum("kin,ki->kn", J[:, :2, :], tang)
+        lin += w[:, None] * np.einsum("kin,ki->kn", J[:, :2, :], rdot[:, None] * e)
+    return rot, lin
+
+
 def regressor(arm: Arm, design: RigDesign, q, qd, qdd, *, friction: bool = True, offset: bool = True,
-              with_arm: bool = True, inertial: bool = False):
+              with_arm: bool = True, inertial: bool = False, lag: bool = True):
     """Y (K, n, p), the parameter keys (p,), and τ_arm (K, n): the arm's own torques in 1 g as designed
     (None unless ``with_arm``; zero with ``inertial``, whose columns then carry the whole rigid body).
 
+    ``lag``: with a rig design, add the servos' lag times (:func:`lag_columns`), keys ("r", 0, rotation_lag / linear_lag).
     ``inertial``: add each link's ten standard parameters ("l", j, XX…ZZ, MX, MY, MZ, M): inertia about link frame
     j's origin, first moments, mass (Khalil & Dombre's standard parameters, in zerog's link frames), with gravity.
 
@@ -205,6 +257,10 @@ def regressor(arm: Arm, design: RigDesign, q, qd, qdd, *, friction: bool = True,
         z["vpoint"][i] = p
         cols.append(rnea(arm, Loads(**z), q, qd, qdd, gravity=False, lift=False))
         keys.append(("s", k, "reflected_mass"))
+    if lag and design.boom is not None:
+        rot, lin = lag_columns(arm, design, q, qd)
+        cols += [rot, lin]
+        keys += [("r", 0, "rotation_lag"), ("r", 0, "linear_lag")]
     if inertial:
         for j in range(n):
             base_cols = {}

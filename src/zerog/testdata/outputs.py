@@ -96,8 +96,11 @@ def summary(a: Analysis, files: list[str] | None = None) -> dict:
             "rig_model": "ideal rig: carriage above each suspension point, vertical cable, T = T_s − M_r·z̈ "
                          "(cable-angle and servo-lag effects stay in the residual)",
             "samples_used": a.used_samples, "parameters": len(idf.parameters), "rank": idf.rank,
-            "condition_number": idf.condition, "residual_dof": idf.dof, "t95": idf.t95, "rank_tolerance": idf.rank_tol,
+            "condition_number": idf.condition, "well_conditioned": bool(idf.condition <= 1e3),
+            "well_conditioned_criterion": "condition number of the weighted, unit-norm-column regressor ≤ 1000",
+            "residual_dof": idf.dof, "t95": idf.t95, "rank_tolerance": idf.rank_tol,
             "suspensions": idf.suspensions(arm),
+            "servo_lags": [_param(p) for p in idf.parameters if p.key[0] == "r"],
             "joints": joints,
             "not_identifiable": [{"name": p.name, "reason": p.reason, "held_at_design": p.design, "unit": p.unit}
                                  for p in idf.parameters if not p.identified],

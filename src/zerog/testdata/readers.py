@@ -186,42 +186,41 @@ class Log:
 # ---------------------------------------------------------------------------
 
 
-def _rows(idx, row0: int) -> str:
-    idx = [int(i) + row0 for i in idx]
+def _rows(idx, rows: np.ndarray) -> str:
+    idx = [int(rows[int(i)]) for i in idx]
     return ", ".join(str(i) for i in idx[:5]) + (f" … ({len(idx)} in all)" if len(idx) > 5 else "")
 
 
-def _clean_channel(file: str, name: str, t: np.ndarray, v: np.ndarray, row0: int, max_nan_run: int,
-                   notes: list[str]) -> tuple[np.ndarray, np.ndarray]:
-    """Steps 1–3 of the module docstring for one channel; ``row0``: the row number of sample 0."""
+def _clean_channel(file: str, name: str, t: np.ndarray, v: np.ndarray, rows: np.ndarray, max_nan_run: int,
+                   notes: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Steps 1–3 of the module docstring for one channel; ``rows``: the row number of each sample (CSV: its line).
+
+    Returns t, v and the rows of the samples kept."""
     t = np.asarray(t, dtype=float)
     v = np.asarray(v, dtype=float)
     if t.size < 2:
         raise LogError(f"{file}: channel {name!r} has {t.size} sample(s); expected at least 2", file=file, channel=name)
     bad_t = np.flatnonzero(~np.isfinite(t))
     if bad_t.size:
-        r = int(bad_t[0]) + row0
+        r = int(rows[bad_t[0]])
         raise LogError(f"{file}: row {r}: time of channel {name!r} is {t[bad_t[0]]!r}; expected a finite time",
                        file=file, channel=name, row=r)
     dt = np.diff(t)
     back = np.flatnonzero(dt < 0)
     if back.size:
         i = int(back[0]) + 1
-        raise LogError(f"{file}: row {i + row0}: time runs backwards in channel {name!r} "
+        raise LogError(f"{file}: row {rows[i]}: time runs backwards in channel {name!r} "
                        f"({t[i]:.9g} s after {t[i - 1]:.9g} s); expected non-decreasing time stamps (sort the log)",
-                       file=file, channel=name, row=i + row0)
+                       file=file, channel=name, row=int(rows[i]))
     dup = np.flatnonzero(dt == 0) + 1
     if dup.size:
         keep = np.ones(t.size, bool)
         keep[dup] = False
         both = np.isfinite(v[dup]) & np.isfinite(v[dup - 1])
         spread = float(np.max(np.abs(v[dup] - v[dup - 1])[both])) if both.any() else 0.0
-        notes.append(f"{name}: {dup.size} duplicate time stamp(s) at row(s) {_rows(dup, row0)}; kept the first sample "
+        notes.append(f"{name}: {dup.size} duplicate time stamp(s) at row(s) {_rows(dup, rows)}; kept the first sample "
                      f"of each (values differed by up to {spread:.3g})")
-        t, v = t[keep], v[keep]
-        row_of = np.flatnonzero(keep)
-    else:
-        row_of = np.arange(t.size)
+        t, v, rows = t[keep], v[keep], rows[keep]
     nan = ~np.isfinite(v)
     if nan.all():
         raise LogError(f"{file}: channel {name!r} holds no finite value; expected numbers", file=file, channel=name)
@@ -230,14 +229,14 @@ def _clean_channel(file: str, name: str, t: np.ndarray, v: np.ndarray, row0: int
         starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
         longest = int(np.argmax(ends - starts))
         if ends[longest] - starts[longest] > max_nan_run:
-            a, b = int(row_of[starts[longest]]) + row0, int(row_of[ends[longest] - 1]) + row0
+            a, b = int(rows[starts[longest]]), int(rows[ends[longest] - 1])
             raise LogError(f"{file}: rows {a}–{b}: channel {name!r} is NaN (or empty) for {ends[longest] - starts[longest]} "
                            f"samples in a row; expected at most {max_nan_run} (cut the log there or fill them)",
                            file=file, channel=name, row=a)
         v = v.copy()
         v[nan] = np.interp(t[nan], t[~nan], v[~nan])
-        notes.append(f"{name}: {int(nan.sum())} NaN sample(s) at row(s) {_rows(row_of[nan], row0)} interpolated linearly")
-    return t, v
+        notes.append(f"{name}: {int(nan.sum())} NaN sample(s) at row(s) {_rows(np.flatnonzero(nan), rows)} interpolated linearly")
+    return t, v, rows
 
 
 def _check_angle(file: str, name: str, unit: str, v: np.ndarray, joint: int, revolute: bool, lim) -> None:
@@ -262,14 +261,14 @@ def _check_angle(file: str, name: str, unit: str, v: np.ndarray, joint: int, rev
 
 def _assemble(file: str, fmt: str, chans: list[tuple[str, np.ndarray, np.ndarray, int]], cmap: ColumnMap, arm,
               *, rate_hz: float | None, max_gap: float, max_nan_run: int, notes: list[str]) -> Log:
-    """chans: (name, t in s, values in declared units, row of sample 0) for q1..qn then tau1..taun."""
+    """chans: (name, t in s, values in declared units, row of each sample) for q1..qn then tau1..taun."""
     n = cmap.n
     units = [u for _, u in cmap.q] + [u for _, u in cmap.tau]
     rev = np.ones(n, bool) if arm is None else np.asarray(arm.revolute, bool)
     lims = [(-math.inf, math.inf)] * n if arm is None else [tuple(x) for x in arm.qlim]
     clean = []
-    for j, (name, t, v, row0) in enumerate(chans):
-        t, v = _clean_channel(file, name, t, v, row0, max_nan_run, notes)
+    for j, (name, t, v, rows) in enumerate(chans):
+        t, v, rows = _clean_channel(file, name, t, v, np.asarray(rows), max_nan_run, notes)
         unit = units[j]
         if j < n:
             if rev[j] and unit in ("m", "mm") or (not rev[j] and unit in _ANGULAR):
@@ -283,22 +282,22 @@ def _assemble(file: str, fmt: str, chans: list[tuple[str, np.ndarray, np.ndarray
             factor = TORQUE_UNITS[unit]
         if factor != 1.0:
             notes.append(f"{name}: converted from {unit} to SI (× {factor:.9g})")
-        clean.append((name, t, v * factor, row0))
+        clean.append((name, t, v * factor, rows))
 
     # gaps and the common time base
     steps = [np.median(np.diff(t)) for _, t, _, _ in clean[:n]]
     h = 1.0 / rate_hz if rate_hz else float(np.median(steps))
     if not h > 0:
         raise LogError(f"{file}: the angle channels' median time step is {h!r} s; expected > 0", file=file)
-    for name, t, _, row0 in clean:
+    for name, t, _, rows in clean:
         d = np.diff(t)
         med = float(np.median(d))
         big = np.flatnonzero(d > max_gap * med)
         if big.size:
             i = int(big[0])
-            raise LogError(f"{file}: rows {i + row0}–{i + 1 + row0}: channel {name!r} has a gap of {d[i]:.6g} s "
+            raise LogError(f"{file}: rows {rows[i]}–{rows[i + 1]}: channel {name!r} has a gap of {d[i]:.6g} s "
                            f"({d[i] / med:.1f} sample intervals of {med:.6g} s); expected at most {max_gap:g} intervals "
-                           f"(split the log at the gap)", file=file, channel=name, row=i + row0)
+                           f"(split the log at the gap)", file=file, channel=name, row=int(rows[i]))
     t0 = max(c[1][0] for c in clean)
     t1 = min(c[1][-1] for c in clean)
     if not t1 > t0:
@@ -391,14 +390,12 @@ def read_csv(path, *, arm=None, n: int | None = None, columns: ColumnMap | str |
                                file=file, channel=need[j], row=line) from None
     if data.shape[0] < 2:
         raise LogError(f"{file}: {data.shape[0]} data row(s); expected at least 2", file=file)
-    row_lines = np.array([ln for ln, _ in lines[1:]])
-    # rows are reported as file lines: map sample index → line through row0 + index only when contiguous
-    row0 = int(row_lines[0]) if np.all(np.diff(row_lines) == 1) else 1
+    row_lines = np.array([ln for ln, _ in lines[1:]])  # rows are reported as lines of the file
     ts = data[:, 0] * TIME_UNITS[cmap.time[1]]
     notes: list[str] = []
     if cmap.time[1] != "s":
         notes.append(f"{cmap.time[0]}: time converted from {cmap.time[1]} to s")
-    chans = [(need[j], ts, data[:, j], row0) for j in range(1, len(need))]
+    chans = [(need[j], ts, data[:, j], row_lines) for j in range(1, len(need))]
     return _assemble(file, "csv", chans, cmap, arm, rate_hz=rate_hz, max_gap=max_gap, max_nan_run=max_nan_run,
                      notes=notes)
 
@@ -473,8 +470,8 @@ def read_tdms(path, *, arm=None, n: int | None = None, columns: ColumnMap | str 
         declared = ch.properties.get("unit_string")
         if declared not in (None, "") and declared != unit and not (
                 declared in TORQUE_UNITS and unit in TORQUE_UNITS and TORQUE_UNITS[declared] == TORQUE_UNITS[unit]):
-            if unit == ("rad" if name in [c for c, _ in cmap.q] else "N*m") and (
-                    declared in ANGLE_UNITS or declared in TORQUE_UNITS):
+            is_q = name in [c for c, _ in cmap.q]
+            if unit == ("rad" if is_q else "N*m") and declared in (ANGLE_UNITS if is_q else TORQUE_UNITS):
                 notes.append(f"{name}: unit taken from the channel's unit_string {declared!r}")
                 units_i = names.index(name)
                 if units_i < cmap.n:
@@ -496,7 +493,7 @@ def read_tdms(path, *, arm=None, n: int | None = None, columns: ColumnMap | str 
         if t.size != data.size:
             raise LogError(f"{file}: channel {name!r} has {data.size} values but its time has {t.size}; expected equal "
                            f"lengths", file=file, channel=name)
-        chans.append((name, t, data, 1))
+        chans.append((name, t, data, np.arange(1, t.size + 1)))
     return _assemble(file, "tdms", chans, cmap, arm, rate_hz=rate_hz, max_gap=max_gap, max_nan_run=max_nan_run,
                      notes=notes)
 
@@ -588,7 +585,7 @@ def read_rosbag(path, *, arm=None, n: int | None = None, columns: ColumnMap | st
                                f"{names0}", file=file, channel=nm)
             vals = np.array([r[nm][part] if nm in r else math.nan for r in rows])
             label = f"{nm}.{'position' if part == 0 else 'effort'}"
-            chans.append((label, t, vals, 1))
+            chans.append((label, t, vals, np.arange(1, t.size + 1)))
     return _assemble(file, "ros2", chans, cmap, arm, rate_hz=rate_hz, max_gap=max_gap, max_nan_run=max_nan_run, notes=[])
 
 
