@@ -32,7 +32,7 @@ def test_fourier_series_formula():
 @pytest.fixture(scope="module")
 def designed():
     sc = load("paper-rig")
-    ex = design_excitation(sc, harmonics=2, samples=64, maxiter=20, starts=1, period=10.0)
+    ex = design_excitation(sc, harmonics=2, samples=48, maxiter=10, starts=1, period=10.0)
     return sc, ex
 
 
@@ -63,7 +63,7 @@ def test_every_limit_holds(designed):
                        atol=1e-8)
     assert np.max(np.abs(res.boom_rate)) <= rig.rotation.v_max * 1.001
     assert np.max(np.abs(res.carriage_rate)) <= rig.linear.v_max * 1.001
-    assert np.max(res.cable_angle) <= math.radians(1.0)
+    assert np.max(res.cable_angle) <= math.radians(1.0)  # simulated: lag of the 2-3 Hz servos, 50 Hz sampling
     assert np.max(np.abs(res.q - res.q_ref)) < math.radians(0.5)  # the arm followed it
 
 
@@ -76,7 +76,7 @@ def test_excite_command(tmp_path):
 
     out = tmp_path / "ex"
     r = CliRunner().invoke(app, ["excite", "--scenario", "paper-rig", "--out", str(out), "--harmonics", "1",
-                                 "--period", "8"])
+                                 "--period", "8", "--starts", "1"])
     assert r.exit_code == 0, r.output
     s = json.loads((out / "summary.json").read_text())
     assert s["within_limits"] and s["condition_number"] < s["reference_condition_number"]

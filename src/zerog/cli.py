@@ -746,13 +746,14 @@ def excite(
     rate_hz: float = typer.Option(100.0, "--rate-hz", help="sample rate of the written trajectory, Hz"),
     max_cable_angle_deg: float = typer.Option(1.0, "--max-cable-angle-deg", help="largest cable angle from vertical, deg"),
     seed: int = typer.Option(0, "--seed", help="seed of the optimiser's starting points"),
+    starts: int = typer.Option(2, "--starts", help="optimiser starts (more: slower, often better)"),
 ) -> None:
     """Propose a periodic excitation motion (finite Fourier series) that keeps every limit and minimises the
     identification regressor's condition number."""
     from .testdata.commands import excite_command
 
     raise typer.Exit(excite_command(scenario, out, harmonics, period, rate_hz, max_cable_angle_deg, seed, out_console,
-                                    err_console))
+                                    err_console, starts))
 
 from .study.cli import studies as _studies_cmd, study as _study_cmd  # noqa: E402  (typer and rich only)
 

@@ -119,7 +119,7 @@ def analyse_command(log_path: str, scenario: str, out: str | None, columns: str 
 
 
 def excite_command(scenario: str, out: str | None, harmonics: int, period: float, rate_hz: float,
-                   max_cable_angle_deg: float, seed: int, console, err_console) -> int:
+                   max_cable_angle_deg: float, seed: int, console, err_console, starts: int = 2) -> int:
     """Design an excitation trajectory for the scenario's arm and rig, write it, print its figures of merit."""
     from rich.markup import escape
 
@@ -133,7 +133,7 @@ def excite_command(scenario: str, out: str | None, harmonics: int, period: float
         folder = Path(out) if out else Path("zerog-out") / f"excite-{sc.name}"
         check_writable_dir(folder)
         ex = design_excitation(sc, harmonics=harmonics, period=period, rate_hz=rate_hz,
-                               max_cable_angle_deg=max_cable_angle_deg, seed=seed)
+                               max_cable_angle_deg=max_cable_angle_deg, seed=seed, starts=starts)
     except ZerogError as e:
         err_console.print(f"[red]error:[/red] {escape(str(e))}")
         return 2

@@ -15,14 +15,20 @@ differentiator's cut-off.
 
 Design (:func:`design_excitation`): the coefficients (a, b, q0) minimise the
 condition number of the regressor (:mod:`zerog.testdata.identification`,
-columns scaled to unit norm) along the motion, subject to, at every sample:
+columns scaled to unit norm) along the motion, q0 held at the scenario's start
+posture, subject to, at every sample:
 the joint limits; the joint speed and acceleration limits; the rotation
 servo's speed and acceleration limits (the boom follows joint 1: |q̇_1|,
 |q̈_1|); the linear servos' (each carriage follows its point's radial
 coordinate on the boom); and the cable angle (the lag of a second-order servo
-loop at speed v is about 2ζ·v/ω, so the cable leans by atan(lag / cable
-length)). scipy.optimize.minimize (SLSQP) does the search from a few seeded
-starts; every limit is checked again on a fine time grid afterwards.
+loop at speed v is about 2ζ·v/ω, plus half a sample period and the latency
+of a sampled measurement, and a/ω² at acceleration a, so the cable leans by
+atan(lag / cable length)). The limits are kept by construction: every candidate's amplitudes
+are scaled down to the largest multiple that keeps all of them with 2 % to
+spare (speeds, accelerations and the lag estimate grow with the amplitude),
+so the search over the coefficients is unconstrained: scipy.optimize.minimize
+(L-BFGS-B, finite-difference gradients) from a few seeded starts. Every limit
+is checked again on a four times finer time grid afterwards.
 """
 
 from __future__ import annotations
@@ -185,8 +191,10 @@ def motion_limits(arm, rig, design, t, q, qd, qdd, period, *, q_center, span, ma
                   max_cable_angle, margin=0.0):
     """Every limit along a periodic motion sampled over one period: name → (value, limit, unit); value ≤ limit holds.
 
-    Cable angle: the estimate of the module docstring (servo lag 2ζ·v/ω + a/ω²), 0 for an ideal rig.
+    Cable angle: the estimate of the module docstring (servo lag × speed + a/ω²), 0 for an ideal rig.
     """
+    from .identification import servo_lag
+
     out = {}
     lim = arm.qlim
     for j in range(arm.n):
@@ -218,8 +226,9 @@ def motion_limits(arm, rig, design, t, q, qd, qdd, period, *, q_center, span, ma
         if rig.ideal:
             ang = np.zeros(r.shape[0])
         else:
-            radial = 2 * lin.damping * np.abs(rd[:, k]) / lin.omega + np.abs(rdd[:, k]) / lin.omega**2
-            tang = np.abs(r[:, k]) * (2 * rot.damping * np.abs(qd[:, 0]) / rot.omega + np.abs(qdd[:, 0]) / rot.omega**2)
+            lag_r, lag_l = servo_lag(rot, rig.measurement), servo_lag(lin, rig.measurement)
+            radial = lag_l * np.abs(rd[:, k]) + np.abs(rdd[:, k]) / lin.omega**2
+            tang = np.abs(r[:, k]) * (lag_r * np.abs(qd[:, 0]) + np.abs(qdd[:, 0]) / rot.omega**2)
             ang = np.arctan(np.hypot(radial, tang) / np.maximum(geo.top - P[:, k, 2], 1e-3))
         out[f"cable {k + 1} angle (servo-lag estimate)"] = (float(np.max(ang)), max_cable_angle, "rad")
     return out
@@ -227,8 +236,8 @@ def motion_limits(arm, rig, design, t, q, qd, qdd, period, *, q_center, span, ma
 
 def design_excitation(scenario, *, harmonics: int = 3, period: float = 10.0, rate_hz: float = 100.0,
                       max_cable_angle_deg: float = 1.0, span_deg: float = 45.0, max_joint_speed: float = 1.0,
-                      max_joint_acc: float = 2.0, seed: int = 0, starts: int = 2, maxiter: int = 40,
-                      samples: int = 128) -> Excitation:
+                      max_joint_acc: float = 2.0, seed: int = 0, starts: int = 2, maxiter: int = 30,
+                      samples: int = 96) -> Excitation:
     """Design a Fourier-series excitation for a scenario's arm and rig (module docstring).
 
     The joints stay within ``span_deg`` of the scenario's start posture (q0 of its trajectory) and the
@@ -259,57 +268,69 @@ def design_excitation(scenario, *, harmonics: int = 3, period: float = 10.0, rat
     ts = np.arange(samples) * period / samples
 
     def unpack(x):
-        return x[:n], x[n:n + n * L].reshape(n, L), x[n + n * L:].reshape(n, L)
+        return q_center, x[:n * L].reshape(n, L), x[n * L:].reshape(n, L)
 
     def motion(x, t):
         q0, a, b = unpack(x)
         return FourierTrajectory(q0, a, b, f0=f0, duration=period)._span(t)
 
+    def limits_of(x):
+        q, qd, qdd = motion(x, ts)
+        return motion_limits(arm, rig, design, ts, q, qd, qdd, period, q_center=q_center, span=span,
+                             max_joint_speed=max_joint_speed, max_joint_acc=max_joint_acc, max_cable_angle=cable,
+                             margin=math.radians(1.0))
+
+    lim_q = arm.qlim
+    margin_q = math.radians(1.0)
+
+    def feasible(x, verify: bool = True):
+        """x with its amplitudes scaled so that every limit holds with 2 % to spare. The series is linear in a, b:
+        joint excursions, speeds and accelerations scale exactly with the amplitude, the carriages' motion and the
+        lag estimate nearly so; ``verify`` re-checks the scaled motion and shrinks it until everything holds."""
+        q, qd, qdd = motion(x, ts)
+        lims = motion_limits(arm, rig, design, ts, q, qd, qdd, period, q_center=q_center, span=span,
+                             max_joint_speed=max_joint_speed, max_joint_acc=max_joint_acc, max_cable_angle=cable)
+        ratios = [0.98 * lim / v for v, lim, _ in lims.values() if lim > 0 and v > 0]
+        dev = q - q_center
+        for j in range(n):  # the joint limits themselves, about the start posture
+            lo, hi = lim_q[j]
+            if math.isfinite(hi) and dev[:, j].max() > 0:
+                ratios.append((hi - margin_q - q_center[j]) / dev[:, j].max())
+            if math.isfinite(lo) and dev[:, j].min() < 0:
+                ratios.append((q_center[j] - lo - margin_q) / -dev[:, j].min())
+        alpha = min(ratios + [1.0])
+        if not verify:
+            return alpha * x
+        for _ in range(30):
+            xs = alpha * x
+            if all(v <= (0.98 * lim if lim > 0 else lim) for v, lim, _ in limits_of(xs).values()):
+                return xs
+            alpha *= 0.9
+        return 1e-6 * x
+
     cache: dict = {}
 
-    def evaluate(x):
-        """(log condition number, constraint values) at x; the optimiser asks both at the same points."""
+    def objective(x):
+        """log condition number of the regressor along the motion scaled into the limits."""
         key = x.tobytes()
         if key not in cache:
-            if len(cache) > 256:
+            if len(cache) > 4096:
                 cache.clear()
-            q, qd, qdd = motion(x, ts)
+            q, qd, qdd = motion(feasible(x, verify=False), ts)
             c = regressor_condition(regressor(arm, design, q, qd, qdd, with_arm=False)[0])
-            lims = motion_limits(arm, rig, design, ts, q, qd, qdd, period, q_center=q_center, span=span,
-                                 max_joint_speed=max_joint_speed, max_joint_acc=max_joint_acc, max_cable_angle=cable,
-                                 margin=math.radians(1.0))
-            # 2 % clear of every positive limit, so the check on a finer grid afterwards holds too
-            cache[key] = (math.log(c) if math.isfinite(c) else 50.0,
-                          np.array([(0.98 * lim - v) / lim if lim > 0 else lim - v for v, lim, _ in lims.values()]))
+            cache[key] = math.log(c) if math.isfinite(c) else 50.0
         return cache[key]
-
-    def cond(x):
-        return evaluate(x)[0]
-
-    def cons(x):
-        return evaluate(x)[1]
 
     rng = np.random.default_rng(seed)
     best = None
-    w = 2 * math.pi * f0 * np.arange(1, L + 1)
     for s in range(starts):
-        a = rng.normal(0, 1, (n, L)) / np.arange(1, L + 1)
-        b = rng.normal(0, 1, (n, L)) / np.arange(1, L + 1)
-        x = np.concatenate([q_center, a.ravel(), b.ravel()])
-        # scale the amplitudes down until every limit holds (the series is linear in a, b)
-        amp = 0.5 * span / max(float(np.max(np.sum((np.abs(a) + np.abs(b)) / w, axis=1))), 1e-12)
-        for _ in range(60):
-            xs = np.concatenate([q_center, amp * a.ravel(), amp * b.ravel()])
-            if np.all(cons(xs) >= 0):
-                break
-            amp *= 0.8
-        x = xs
-        r = minimize(cond, x, method="SLSQP", constraints=[{"type": "ineq", "fun": cons}],
-                     options={"maxiter": maxiter, "ftol": 1e-6})
-        cand = r.x if np.all(cons(r.x) >= -1e-9) else x
-        val = cond(cand)
-        if best is None or val < best[0]:
-            best = (val, cand)
+        x = np.concatenate([(rng.normal(0, 1, (n, L)) / np.arange(1, L + 1)).ravel(),
+                            (rng.normal(0, 1, (n, L)) / np.arange(1, L + 1)).ravel()])
+        r = minimize(objective, x, method="L-BFGS-B", options={"maxiter": maxiter, "eps": 1e-4})
+        for cand in (r.x, x):
+            val = objective(cand)
+            if best is None or val < best[0]:
+                best = (val, feasible(cand))
     q0, a, b = unpack(best[1])
     traj = FourierTrajectory(q0, a, b, f0=f0, duration=period)
     t = np.arange(0.0, period, 1.0 / rate_hz)

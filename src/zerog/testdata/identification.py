@@ -101,7 +101,8 @@ class RigDesign:
     @classmethod
     def from_rig(cls, arm: Arm, rig, g: float) -> "RigDesign":
         """From a :class:`zerog.rig.Rig`: the compound field it realises in its ideal limit (``Rig.field``),
-        and the boom's geometry and servo lags (2ζ/ω of the rotation and the linear servos; 0 for an ideal rig)."""
+        and the boom's geometry and servo lags (:func:`servo_lag` of the rotation and the linear servos; 0 for an
+        ideal rig)."""
         from dataclasses import replace
 
         from ..kinematics import frames, joint_axes
@@ -110,7 +111,7 @@ class RigDesign:
         zeros = np.zeros(arm.n)
         _, o = joint_axes(arm, zeros)
         x1 = frames(arm, zeros)[1, :3, 0]
-        lags = (0.0, 0.0) if rig.ideal else tuple(2 * s.damping / s.omega for s in (rig.rotation, rig.linear))
+        lags = (0.0, 0.0) if rig.ideal else tuple(servo_lag(s, rig.measurement) for s in (rig.rotation, rig.linear))
         boom = (o[0, :2].copy(), math.atan2(x1[1], x1[0]), float(np.array(arm.base)[2, 3]) + rig.boom_height,
                 np.array(lags))
         return replace(base, boom=boom)
@@ -190,6 +191,15 @@ def label(key) -> str:
 def _zero_loads(n: int, g: float) -> dict:
     return dict(g=g, mass=np.zeros(n), com=np.zeros((n, 3)), inertia=np.zeros((n, 3, 3)), vmass=np.zeros(n),
                 vpoint=np.zeros((n, 3)), lift=np.zeros(n), lpoint=np.zeros((n, 3)))
+
+
+def servo_lag(servo, measurement) -> float:
+    """How far behind a ramp a servo of :mod:`zerog.rig` follows, s: 2ζ/ω of its loop, plus, with a sampled
+    measurement, half a sample period (the zero-order hold) and the latency."""
+    lag = 2 * servo.damping / servo.omega
+    if measurement.rate_hz is not None:
+        lag += 0.5 / measurement.rate_hz + measurement.latency_s
+    return lag
 
 
 def lag_columns(arm: Arm, design: RigDesign, q, qd) -> tuple[np.ndarray, np.ndarray]:
