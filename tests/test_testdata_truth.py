@@ -161,9 +161,7 @@ catalogue = "paper"
 [field]
 type = "offload"
 unloading_error = -0.005
-added_mass = "match"
 suspended_links = [2, 3]
-added_mass_model = "vertical"
 [trajectory]
 type = "uniform-acceleration"
 q0_deg = [-50.0, 40.0, -100.0]
