@@ -57,7 +57,8 @@ def main() -> None:
     per_fit = (time.perf_counter() - t0) / args.seeds
     hits = np.array(hits)
     print(f"{'figure':<58s}{'value':>12s}{'target':>14s}")
-    print(f"{'95 % intervals holding the truth, ' + str(args.seeds) + ' seeds × 15 parameters':<58s}"
+    label = f"95 % intervals holding the truth, {args.seeds} seeds × {hits.shape[1]} parameters"
+    print(f"{label:<58s}"
           f"{100 * hits.mean():>11.1f}%{'90–99 %':>14s}")
     print(f"{'  lowest single parameter':<58s}{100 * hits.mean(axis=0).min():>11.1f}%{'':>14s}")
     print(f"{'weighted least-squares fit, per seed (regressor reused)':<58s}{1e3 * per_fit:>10.1f}ms{'':>14s}")
