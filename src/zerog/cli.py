@@ -719,7 +719,7 @@ def analyse(
     scenario: str = typer.Option(..., "--scenario", "-s", help="the rig as designed: a built-in scenario name or a file"),
     out: Optional[str] = typer.Option(None, "--out", help="output folder (default zerog-out/analyse-<log name>)"),
     columns: Optional[str] = typer.Option(None, "--columns",
-                                          help="column map, e.g. 't=time[ms], q1=enc1[deg], tau1=trq1[N*m]', or @FILE "
+                                          help="column map, e.g. 't=time\\[ms], q1=enc1\\[deg], tau1=trq1\\[N*m]', or @FILE "
                                                "(default columns t_s, q<k>_rad, tau<k>_Nm)"),
     rate_hz: Optional[float] = typer.Option(None, "--rate-hz", help="resample to this rate (default: the log's own)"),
     cutoff_hz: Optional[float] = typer.Option(None, "--cutoff-hz",
