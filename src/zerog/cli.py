@@ -755,6 +755,7 @@ def excite(
     raise typer.Exit(excite_command(scenario, out, harmonics, period, rate_hz, max_cable_angle_deg, seed, out_console,
                                     err_console, starts))
 
+
 from .study.cli import studies as _studies_cmd, study as _study_cmd  # noqa: E402  (typer and rich only)
 
 app.command("study")(_study_cmd)
