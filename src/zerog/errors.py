@@ -49,6 +49,8 @@ __all__ = [
     "CodegenError",
     "CacheWarning",
     "SlowPathWarning",
+    "LogError",
+    "IdentificationError",
 ]
 
 
@@ -307,3 +309,31 @@ class CacheWarning(UserWarning):
 
 class SlowPathWarning(UserWarning):
     """zerog took a slower path than it could have (RNEA, because compiled kernels would take too long to build)."""
+class LogError(ZerogError, ValueError):
+    """A measured test log is unreadable or its data cannot be trusted as given.
+
+    The message names the file and the channel (column, TDMS channel, ROS
+    joint name) and, where it applies, the 1-based data row (CSV: the line in
+    the file) and what was expected: a missing joint, time that runs
+    backwards, a run of NaNs, angles whose magnitude says degrees in a column
+    declared radians, a gap in the samples.
+
+    Attributes
+    ----------
+    file : str
+        The log's path as given.
+    channel : str
+        The column or channel concerned ('' for the whole file).
+    row : int | None
+        1-based row (CSV: line number in the file; other formats: sample number), when known.
+    """
+
+    def __init__(self, message: str, *, file: str = "", channel: str = "", row: int | None = None):
+        super().__init__(message)
+        self.file = file
+        self.channel = channel
+        self.row = row
+
+
+class IdentificationError(ZerogError, ValueError):
+    """Rig or friction parameters cannot be identified from the data given (too few samples, no motion, bad options)."""
