@@ -309,6 +309,8 @@ class CacheWarning(UserWarning):
 
 class SlowPathWarning(UserWarning):
     """zerog took a slower path than it could have (RNEA, because compiled kernels would take too long to build)."""
+
+
 class LogError(ZerogError, ValueError):
     """A measured test log is unreadable or its data cannot be trusted as given.
 
