@@ -183,13 +183,16 @@ crosscheck = false
 DRIVER = r"""
 import sys, time, pathlib
 marker, where = pathlib.Path(sys.argv[1]), sys.argv[2]
+def pause():  # stands for work in progress: Python code that checks for signals between short steps (one long
+    for _ in range(1200):  # sleep may miss a signal the kernel hands to another thread, e.g. rich's status thread)
+        time.sleep(0.1)
 import zerog.job as job
 import zerog.report.files as files
 if where == "compute":
     real = job.forward
     def paused(*a, **k):
         marker.write_text("computing")
-        time.sleep(120)
+        pause()
         return real(*a, **k)
     job.forward = paused
 elif where == "write":
@@ -200,7 +203,7 @@ elif where == "write":
         count[0] += 1
         if count[0] == 2:
             marker.write_text("writing")
-            time.sleep(120)
+            pause()
         return out
     files.write_bytes = paused
 elif where == "fail-forward":
@@ -237,7 +240,12 @@ def _interrupt(args, cwd, where, sig, marker):
         assert time.monotonic() < deadline, "the run never reached the pause"
         time.sleep(0.02)
     proc.send_signal(sig)
-    out, err = proc.communicate(timeout=60)
+    try:
+        out, err = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        proc.kill()  # the PID this test started, so that it holds no lock for the next test
+        proc.communicate()
+        raise
     return proc.returncode, out, err
 
 
