@@ -6,7 +6,7 @@ q̈ solve, servo integration) is used. What the two runs share is the
 *experiment*, not the physics: the joint controller of ``simulate_rig``
 (τ = M_c(q)·(q̈_ref + Kd·ė + Kp·e) + h_c(q, q̇), the ideal-rig model, one
 Newton–Euler pass with q̈ = v, since RNEA is linear in q̈), the servo command
-law (ψ_cmd = q1 + θ1; r_cmd = p_xy·e(ψ_cmd), here from MuJoCo's own site
+law (ψ_cmd = q1 + ψ0; r_cmd = p_xy·e(ψ_cmd), here from MuJoCo's own site
 positions of the points) and the start set-up (track offsets y_k from the start
 posture). Both are evaluated from MuJoCo's state at every RK4 stage (through
 ``mujoco.set_mjcb_control``, as :func:`zerog.crosscheck.mujoco.forward` does).
