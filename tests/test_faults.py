@@ -228,8 +228,11 @@ def _snapshot(folder: Path) -> dict[str, bytes]:
 def _zerog(args, cwd, where="none", marker=None, timeout=120):
     driver = Path(cwd) / "driver.py"
     driver.write_text(DRIVER)
+    # SIGINT as at a terminal: a shell that starts the suite in the background passes SIGINT on ignored,
+    # and Python then keeps it ignored (no KeyboardInterrupt), which is not the Ctrl-C this test sends.
     return subprocess.Popen([sys.executable, str(driver), str(marker or Path(cwd) / "marker"), where, *args],
-                            cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def _interrupt(args, cwd, where, sig, marker):
