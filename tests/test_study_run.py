@@ -141,7 +141,8 @@ def test_sigterm_then_resume_gives_the_same_table(tmp_path, reference_table):
     assert p.returncode == 143, err
     assert "Run again with --resume" in err
     kept = len(list(chunks.glob("*.parquet")))
-    assert 2 <= kept < 8 and not (out / "results.parquet").exists()
+    # the chunks are small: on a fast machine all 8 may be done before the signal lands; then --resume only assembles
+    assert 2 <= kept <= 8 and not (out / "results.parquet").exists()
     r = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     _cmp(pq.read_table(out / "results.parquet"), reference_table)
