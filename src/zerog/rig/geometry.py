@@ -29,18 +29,26 @@ from ..dynamics.rnea import frame_kinematics
 from ..kinematics import as_joint_array, frames, joint_axes
 from .parts import Rig
 
-__all__ = ["RigGeometry", "point_positions", "points_kernel"]
+__all__ = ["RigGeometry", "point_positions", "points_kernel", "points_into"]
 
 
 @njit(cache=True)
 def points_kernel(Q, qd, dh, trig, rev, modified, base, links, points, R, Pf, Z, O, P, V, A, J):
     """Positions, velocities, J̇q̇ and Jacobians of points fixed on links (see points_kin)."""
     n = qd.shape[0]
+    points_into(Q, qd, dh, trig, rev, modified, base, links, points, R, Pf, Z, O,
+                np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)), P, V, A, J)
+
+
+@njit(cache=True)
+def points_into(Q, qd, dh, trig, rev, modified, base, links, points, R, Pf, Z, O, W, AL, VO, AO, P, V, A, J):
+    """:func:`points_kernel` with its workspace given (W, AL, VO, AO: (n, 3) each), for kernels that loop.
+
+    Fills P, V, A (m, 3): position, velocity and bias acceleration J̇q̇ of point i (``points[i]`` in the
+    frame of link ``links[i]``, 0-based), and J (m, 3, n) its Jacobian, zero beyond its link. Q is (1, n).
+    """
+    n = qd.shape[0]
     frame_kinematics(Q, 0, dh, trig, rev, modified, base, R, Pf, Z, O)
-    W = np.zeros((n, 3))
-    AL = np.zeros((n, 3))
-    VO = np.zeros((n, 3))
-    AO = np.zeros((n, 3))
     w0 = w1 = w2 = 0.0
     l0 = l1 = l2 = 0.0
     v0 = v1 = v2 = 0.0
@@ -79,8 +87,10 @@ def points_kernel(Q, qd, dh, trig, rev, modified, base, links, points, R, Pf, Z,
         d0, d1, d2 = l1 * r2 - l2 * r1, l2 * r0 - l0 * r2, l0 * r1 - l1 * r0
         e0, e1, e2 = w1 * c2 - w2 * c1, w2 * c0 - w0 * c2, w0 * c1 - w1 * c0
         A[i, 0], A[i, 1], A[i, 2] = AO[k, 0] + d0 + e0, AO[k, 1] + d1 + e1, AO[k, 2] + d2 + e2
-        for j in range(k + 1):
-            if rev[j]:
+        for j in range(n):
+            if j > k:
+                J[i, 0, j] = J[i, 1, j] = J[i, 2, j] = 0.0
+            elif rev[j]:
                 s0, s1, s2 = P[i, 0] - O[j, 0], P[i, 1] - O[j, 1], P[i, 2] - O[j, 2]
                 J[i, 0, j] = Z[j, 1] * s2 - Z[j, 2] * s1
                 J[i, 1, j] = Z[j, 2] * s0 - Z[j, 0] * s2

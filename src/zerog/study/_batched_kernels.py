@@ -20,6 +20,7 @@ import numpy as np
 from numba import njit
 
 from ..dynamics.kernels import frames_into, recursion
+from ..rig.geometry import points_into
 
 TAU_V = 1e-3  # s, as zerog.rig.sim
 EPS_C = 1e-3  # rad/s, Coulomb smoothing, as zerog.arm.COULOMB_SMOOTHING
@@ -39,60 +40,6 @@ def _servo(w, z, vmax, amax, x, xd, cmd):
         elif a > hi:
             a = hi
     return a
-
-
-@njit(cache=True)
-def _points(Qs, qd, dh, trig, rev, modified, base, links, sus, R, Pf, Z, O, W, AL, VO, AO, P, V, A, J):
-    """Suspension points: position P, velocity V, bias acceleration A (= J̇q̇) (m, 3), Jacobians J (m, 3, n)."""
-    n = qd.shape[0]
-    frames_into(Qs, 0, dh, trig, rev, modified, base, R, Pf, Z, O)
-    w0 = w1 = w2 = 0.0
-    l0 = l1 = l2 = 0.0
-    v0 = v1 = v2 = 0.0
-    a0 = a1 = a2 = 0.0
-    p0 = p1 = p2 = 0.0
-    for k in range(n):
-        r0, r1, r2 = O[k, 0] - p0, O[k, 1] - p1, O[k, 2] - p2
-        c0, c1, c2 = w1 * r2 - w2 * r1, w2 * r0 - w0 * r2, w0 * r1 - w1 * r0
-        v0, v1, v2 = v0 + c0, v1 + c1, v2 + c2
-        d0, d1, d2 = l1 * r2 - l2 * r1, l2 * r0 - l0 * r2, l0 * r1 - l1 * r0
-        e0, e1, e2 = w1 * c2 - w2 * c1, w2 * c0 - w0 * c2, w0 * c1 - w1 * c0
-        a0, a1, a2 = a0 + d0 + e0, a1 + d1 + e1, a2 + d2 + e2
-        z0, z1, z2 = Z[k, 0] * qd[k], Z[k, 1] * qd[k], Z[k, 2] * qd[k]
-        x0, x1, x2 = w1 * z2 - w2 * z1, w2 * z0 - w0 * z2, w0 * z1 - w1 * z0
-        if rev[k]:
-            l0, l1, l2 = l0 + x0, l1 + x1, l2 + x2
-            w0, w1, w2 = w0 + z0, w1 + z1, w2 + z2
-        else:
-            a0, a1, a2 = a0 + 2.0 * x0, a1 + 2.0 * x1, a2 + 2.0 * x2
-            v0, v1, v2 = v0 + z0, v1 + z1, v2 + z2
-        W[k, 0], W[k, 1], W[k, 2] = w0, w1, w2
-        AL[k, 0], AL[k, 1], AL[k, 2] = l0, l1, l2
-        VO[k, 0], VO[k, 1], VO[k, 2] = v0, v1, v2
-        AO[k, 0], AO[k, 1], AO[k, 2] = a0, a1, a2
-        p0, p1, p2 = O[k, 0], O[k, 1], O[k, 2]
-    for i in range(links.shape[0]):
-        k = links[i]
-        for c in range(3):
-            P[i, c] = R[k + 1, c, 0] * sus[i, 0] + R[k + 1, c, 1] * sus[i, 1] + R[k + 1, c, 2] * sus[i, 2] + Pf[k + 1, c]
-        r0, r1, r2 = P[i, 0] - O[k, 0], P[i, 1] - O[k, 1], P[i, 2] - O[k, 2]
-        w0, w1, w2 = W[k, 0], W[k, 1], W[k, 2]
-        l0, l1, l2 = AL[k, 0], AL[k, 1], AL[k, 2]
-        c0, c1, c2 = w1 * r2 - w2 * r1, w2 * r0 - w0 * r2, w0 * r1 - w1 * r0
-        V[i, 0], V[i, 1], V[i, 2] = VO[k, 0] + c0, VO[k, 1] + c1, VO[k, 2] + c2
-        d0, d1, d2 = l1 * r2 - l2 * r1, l2 * r0 - l0 * r2, l0 * r1 - l1 * r0
-        e0, e1, e2 = w1 * c2 - w2 * c1, w2 * c0 - w0 * c2, w0 * c1 - w1 * c0
-        A[i, 0], A[i, 1], A[i, 2] = AO[k, 0] + d0 + e0, AO[k, 1] + d1 + e1, AO[k, 2] + d2 + e2
-        for j in range(n):
-            if j > k:
-                J[i, 0, j] = J[i, 1, j] = J[i, 2, j] = 0.0
-            elif rev[j]:
-                s0, s1, s2 = P[i, 0] - O[j, 0], P[i, 1] - O[j, 1], P[i, 2] - O[j, 2]
-                J[i, 0, j] = Z[j, 1] * s2 - Z[j, 2] * s1
-                J[i, 1, j] = Z[j, 2] * s0 - Z[j, 0] * s2
-                J[i, 2, j] = Z[j, 0] * s1 - Z[j, 1] * s0
-            else:
-                J[i, 0, j], J[i, 1, j], J[i, 2, j] = Z[j, 0], Z[j, 1], Z[j, 2]
 
 
 @njit(cache=True)
@@ -133,7 +80,7 @@ def rhs(b, t, y, qr, qdr, qddr, cmd_psi, cmd_r, continuous, dh, trig, rev, modif
         Qs[0, j] = y[j]
         QDs[0, j] = y[n + j]
     qd = y[n:2 * n]
-    _points(Qs, qd, dh[b], trig[b], rev, modified, base[b], links, sus[b], R, Pf, Z, O, W, AL, VO, AO, P, V, A, J)
+    points_into(Qs, qd, dh[b], trig[b], rev, modified, base[b], links, sus[b], R, Pf, Z, O, W, AL, VO, AO, P, V, A, J)
     psi, psid = y[2 * n], y[2 * n + 1]
     if continuous:
         cpsi = y[0] + psi0
