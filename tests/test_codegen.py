@@ -307,3 +307,48 @@ def test_odd_structures_compile_and_equal_newton_euler(name):
         ref = zerog.inverse_dynamics(arm, field, q, qd, qdd, method="rnea")
         got = zerog.inverse_dynamics(arm, field, q, qd, qdd, method="lagrange")
         assert _rel(got, ref) < 1e-12
+
+
+@pytest.mark.parametrize("n", [2, 3, 5, 6, 8])
+def test_per_sample_kernels_equal_newton_euler_and_the_rigs_point_kinematics(n):
+    """mass_one, inverse_one, bias_one, gravity_one against the numeric Newton–Euler; points_one (world
+    position, velocity, J̇q̇ and Jacobian of the suspension points, general twists, prismatic joints,
+    a turned and moved base) against zerog.rig.geometry's numeric point kinematics, and its velocity
+    against a central difference of its positions along q̇."""
+    from zerog.dynamics.rnea import pack
+    from zerog.fields import loads
+    from zerog.rig.geometry import points_kernel
+
+    arm, field = case(n)
+    dyn = compile_dynamics(arm, field)
+    k = np.ascontiguousarray(dyn.k0)
+    links = np.array(sorted(field.suspended), dtype=np.int64)
+    m = links.size
+    pts = np.array([arm.links[i].com if field.points[i] is None else field.points[i] for i in links], dtype=float)
+    pk = pack(arm, loads(arm, field))
+    R, Pf, Z, O = np.empty((n + 1, 3, 3)), np.empty((n + 1, 3)), np.empty((n, 3)), np.empty((n, 3))
+    q, qd, qdd = _states(arm, np.random.default_rng(40 + n), 20)
+    tau = zerog.inverse_dynamics(arm, field, q, qd, qdd, method="rnea")
+    M = zerog.mass_matrix(arm, field, q)
+    h = zerog.dynamics.bias_torque(arm, field, q, qd)
+    G = zerog.dynamics.gravity_torque(arm, field, q)
+    for i in range(len(q)):
+        out, Mi = np.empty(n), np.empty((n, n))
+        dyn.mass_one(q[i], k, Mi)
+        assert _rel(Mi, M[i]) < 1e-12
+        for name, args, ref in (("inverse_one", (q[i], qd[i], qdd[i]), tau[i]), ("bias_one", (q[i], qd[i]), h[i]),
+                                ("gravity_one", (q[i],), G[i])):
+            getattr(dyn, name)(*args, k, out)
+            assert np.max(np.abs(out - ref)) <= 1e-12 * max(1.0, np.max(np.abs(ref))), name
+        P, V, A, J = (np.empty((m, 3)), np.empty((m, 3)), np.empty((m, 3)), np.empty((m, 3, n)))
+        dyn.points_one(q[i], qd[i], k, P, V, A, J)
+        P2, V2, A2, J2 = (np.empty((m, 3)), np.empty((m, 3)), np.empty((m, 3)), np.zeros((m, 3, n)))
+        points_kernel(q[i][None].copy(), qd[i], pk.dh, pk.trig, pk.rev, pk.modified, pk.base, links, pts,
+                      R, Pf, Z, O, P2, V2, A2, J2)
+        for a, b in ((P, P2), (V, V2), (A, A2), (J, J2)):
+            assert np.max(np.abs(a - b)) < 1e-12 * max(1.0, np.max(np.abs(b)))
+        eps = 1e-6
+        Pp, Pm_ = np.empty((m, 3)), np.empty((m, 3))
+        dyn.points_one(q[i] + eps * qd[i], qd[i], k, Pp, V2, A2, J2)
+        dyn.points_one(q[i] - eps * qd[i], qd[i], k, Pm_, V2, A2, J2)
+        assert np.max(np.abs((Pp - Pm_) / (2 * eps) - V)) < 1e-7 * max(1.0, np.max(np.abs(V)))

@@ -125,10 +125,14 @@ def test_killed_worker_loses_no_row(tmp_path, reference_table):
         cluster.close()
 
 
-def test_sigterm_then_resume_gives_the_same_table(tmp_path, reference_table):
+def test_sigterm_then_resume_gives_the_same_table(tmp_path):
+    """48 one-scenario chunks on one worker: the signal lands while chunks are still running."""
     import pyarrow.parquet as pq
 
-    s = _study(tmp_path)
+    from zerog.study import run
+
+    s = _study(tmp_path, n=48)
+    reference = run(s, tmp_path / "ref", workers=1, analyse=False)
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "zerog.cli", "study", str(s), "--out", str(out), "--workers", "1"]
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -141,11 +145,10 @@ def test_sigterm_then_resume_gives_the_same_table(tmp_path, reference_table):
     assert p.returncode == 143, err
     assert "Run again with --resume" in err
     kept = len(list(chunks.glob("*.parquet")))
-    # the chunks are small: on a fast machine all 8 may be done before the signal lands; then --resume only assembles
-    assert 2 <= kept <= 8 and not (out / "results.parquet").exists()
+    assert 2 <= kept < 48 and not (out / "results.parquet").exists(), (kept, err)
     r = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
-    _cmp(pq.read_table(out / "results.parquet"), reference_table)
+    _cmp(pq.read_table(out / "results.parquet"), reference)
     # without --resume a folder holding this study's chunks is refused, nothing lost
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "--resume" in r.stderr

@@ -42,7 +42,7 @@ from ..errors import (
 from ..fields import Field, Ground, Loads, Offload, Orbit, loads
 from ..validate import require_arm
 from ..kinematics import as_joint_array
-from .lagrange import CompiledDynamics, compile_dynamics
+from .lagrange import CompiledDynamics, compile_dynamics, generated_module
 from .rnea import ExternalWrench, Packed, pack, rnea, rnea_forward, rnea_mass_matrix
 
 __all__ = [
@@ -56,6 +56,7 @@ __all__ = [
     "ExternalWrench",
     "resolved_loads",
     "compile_dynamics",
+    "generated_module",
     "CompiledDynamics",
     "BUILD_BUDGET_S",
     "AUTO_BUILD_AFTER",

@@ -21,8 +21,14 @@ Drivers (flat C-contiguous float64 arrays; N samples, n joints):
 - ``forward_*(Q, QD, TAU, K, OUT, PIVOT)`` — q̈ = M⁻¹(τ − h) by an unrolled
   Cholesky factorisation; PIVOT (N,) gets min/max of the Cholesky diagonal
   (0 where M is not positive definite; q̈ is NaN there);
-- ``forward_one(q, qd, tau, k, qdd) -> pivot`` — one sample, 1-D arrays, for
-  other numba code;
+- per-sample kernels for other numba code (1-D arrays of one sample, k the
+  kernel parameters (nK,)): ``forward_one(q, qd, tau, k, qdd) -> pivot``,
+  ``inverse_one(q, qd, qdd, k, tau)``, ``mass_one(q, k, M)`` (M (n, n)),
+  ``bias_one(q, qd, k, h)``, ``gravity_one(q, k, G)`` and
+  ``points_one(q, qd, k, P, V, A, J)``: the world position, velocity, bias
+  acceleration J̇q̇ (m, 3) and Jacobian (m, 3, n) of an offload field's
+  suspension points, one per suspended link in increasing link order
+  (:mod:`zerog.dynamics._ne_points`; m = 0 for other fields);
 - ``rk4_one(q, qd, tau, k, dt, qn, qdn) -> pivot`` and
   ``rk4_shared(Q, QD, TAU, K, dt, QN, QDN, PIVOT)`` / ``rk4_batched`` — one
   classical fixed-step Runge–Kutta step of (q, q̇) with τ held over the step
@@ -40,9 +46,10 @@ import re
 
 from ._kernel_text import BIG_ANGLE, BLOCK, SINCOS
 from ._ne_model import NEModel
+from ._ne_points import point_outputs
 from .structure import Structure
 
-__all__ = ["generate_source", "estimate", "GENERATOR"]
+__all__ = ["generate_source", "estimate", "per_sample_source", "per_sample_inline", "GENERATOR"]
 
 #: Name of this generator (part of the cache key).
 GENERATOR = "newton-euler"
@@ -105,7 +112,7 @@ class _Gen:
         self.n = st.n
         self.mdl = NEModel(st)
         self._outs = {}
-        every = [x for kind in _KINDS for x in self.outputs(kind)]
+        every = [x for kind in (*_KINDS, "points") for x in self.outputs(kind)]
         self.leaf_nodes = self.mdl.E.leaves(every)
         self.kcode = {node: f"k{r}" for r, node in enumerate(self.leaf_nodes)}
 
@@ -142,6 +149,8 @@ class _Gen:
                 o = m.bias()
             elif kind == "gravity":
                 o = m.gravity()
+            elif kind == "points":
+                o = point_outputs(m)
             else:  # forward: the lower triangle of M, then h
                 low = m.mass_lower()
                 self._low_keys = sorted(low)
@@ -246,14 +255,50 @@ class _Gen:
         return "\n".join(L) + "\n"
 
     # -- per-sample kernels for other numba code ------------------------------
-    def forward_one(self) -> str:
+    def inline(self, kinds) -> tuple[list[str], dict]:
+        """Straight-line lines computing the outputs of several kinds at one sample (shared
+        subexpressions, one sin/cos per joint), reading ``q[j]``, ``qd[j]`` and ``k[r]``; returns
+        (lines, {kind: output texts})."""
         n, st = self.n, self.st
-        slines, outs = self.body("forward")
+        outs = {kind: self.outputs(kind) for kind in kinds}
+        every = [x for kind in kinds for x in outs[kind]]
+        names = {f"{x}{j}": f"{x}{j}" for j in range(n) for x in "csxvwt"}
+        slines, texts = self.mdl.E.emit(every, prefix="e", input_code=names, leaves=self.kcode)
+        used = _idents("\n".join(slines + texts))
+        L = [f"k{r} = k[{r}]" for r in range(len(self.leaf_nodes)) if f"k{r}" in used]
+        for j in range(n):
+            if st.joints[j] == "revolute" and ({f"c{j}", f"s{j}"} & used):
+                th = float(st.theta[j])
+                a = f"q[{j}]" + (f" + {th!r}" if th != 0.0 else "")
+                L += [f"c{j} = math.cos({a})", f"s{j} = math.sin({a})"]
+            elif f"x{j}" in used:
+                L.append(f"x{j} = q[{j}]")
+            if f"v{j}" in used:
+                L.append(f"v{j} = qd[{j}]")
+        by, i = {}, 0
+        for kind in kinds:
+            by[kind] = texts[i:i + len(outs[kind])]
+            i += len(outs[kind])
+        return L + slines, by
+
+    def one(self, kind: str) -> str:
+        """Source of ``<kind>_one``, one sample with 1-D inputs (see the module docstring)."""
+        n, st = self.n, self.st
+        slines, outs = self.body(kind)
         used = _idents("\n".join(slines + outs))
-        L = ["@njit(cache=_CACHE, fastmath=False, error_model='numpy')",
-             "def forward_one(q, qd, tau, k, qdd):",
-             f'{_I1}"""q̈ of one sample into qdd (n,) from q, qd, tau (n,) and kernel parameters k (nK,); returns the',
-             f'{_I1}Cholesky pivot ratio (0 where M is not positive definite; qdd is NaN there)."""']
+        sig, doc = {
+            "forward": ("q, qd, tau, k, qdd", "q̈ of one sample into qdd (n,) from q, qd, tau (n,) and kernel parameters k "
+                        "(nK,); returns the\n    Cholesky pivot ratio (0 where M is not positive definite; qdd is NaN there)."),
+            "inverse": ("q, qd, qdd, k, tau", "τ of one sample into tau (n,)."),
+            "mass": ("q, k, M", "M(q) of one sample into M (n, n)."),
+            "bias": ("q, qd, k, h", "C(q, q̇)q̇ of one sample into h (n,)."),
+            "gravity": ("q, k, G", "G(q) of one sample into G (n,)."),
+            "points": ("q, qd, k, P, V, A, J", "World position, velocity and bias acceleration J̇q̇ (m, 3 each) and "
+                       "Jacobian J (m, 3, n)\n    of the suspension points, one per suspended link in increasing "
+                       "link order, at one sample."),
+        }[kind]
+        em = ", error_model='numpy'" if kind == "forward" else ""
+        L = [f"@njit(cache=_CACHE, fastmath=False{em})", f"def {kind}_one({sig}):", f'{_I1}"""{doc}"""']
         L += [f"{_I1}k{r} = k[{r}]" for r in range(len(self.leaf_nodes)) if f"k{r}" in used]
         for j in range(n):
             if st.joints[j] == "revolute" and ({f"c{j}", f"s{j}"} & used):
@@ -262,13 +307,26 @@ class _Gen:
                 L += [f"{_I1}a = {a}", f"{_I1}c{j} = math.cos(a)", f"{_I1}s{j} = math.sin(a)"]
             elif f"x{j}" in used:
                 L.append(f"{_I1}x{j} = q[{j}]")
-            if f"v{j}" in used:
-                L.append(f"{_I1}v{j} = qd[{j}]")
-            if f"t{j}" in used:
-                L.append(f"{_I1}t{j} = tau[{j}]")
+            for x, arr in (("v", "qd"), ("w", "qdd"), ("t", "tau")):
+                if f"{x}{j}" in used:
+                    L.append(f"{_I1}{x}{j} = {arr}[{j}]")
         L += [f"{_I1}{x}" for x in slines]
-        L += [f"{_I1}qdd[{j}] = {outs[j]}" for j in range(n)]
-        L.append(f"{_I1}return {outs[n]}")
+        if kind == "forward":
+            L += [f"{_I1}qdd[{j}] = {outs[j]}" for j in range(n)]
+            L.append(f"{_I1}return {outs[n]}")
+        elif kind == "mass":
+            L += [f"{_I1}M[{r // n}, {r % n}] = {e}" for r, e in enumerate(outs)]
+        elif kind == "points":
+            per = 9 + 3 * n
+            for i in range(len(outs) // per):
+                o = outs[i * per:(i + 1) * per]
+                for c in range(3):
+                    L += [f"{_I1}P[{i}, {c}] = {o[c]}", f"{_I1}V[{i}, {c}] = {o[3 + c]}", f"{_I1}A[{i}, {c}] = {o[6 + c]}"]
+                L += [f"{_I1}J[{i}, {r // n}, {r % n}] = {e}" for r, e in enumerate(o[9:])]
+            L.append(f"{_I1}return None")
+        else:
+            out = sig.rsplit(", ", 1)[1]
+            L += [f"{_I1}{out}[{j}] = {e}" for j, e in enumerate(outs)]
         return "\n".join(L) + "\n"
 
 
@@ -329,6 +387,17 @@ def estimate(st: Structure) -> dict:
     return {f"ops_{kind}": g.sample_ops(kind) for kind in _KINDS}
 
 
+def per_sample_inline(st: Structure, kinds) -> tuple[list[str], dict]:
+    """(lines, {kind: output texts}) of several kinds at one sample, to be written inline (see _Gen.inline)."""
+    return _Gen(st).inline(kinds)
+
+
+def per_sample_source(st: Structure, kinds) -> str:
+    """Source of the per-sample kernels ``<kind>_one`` of a structure (as in its generated module)."""
+    g = _Gen(st)
+    return "\n\n".join(g.one(kind) for kind in kinds)
+
+
 def generate_source(st: Structure, *, key: str, code_version: str) -> str:
     """The generated Python module (numba kernels) for one structure."""
     g = _Gen(st)
@@ -339,8 +408,9 @@ def generate_source(st: Structure, *, key: str, code_version: str) -> str:
         f'"""zerog compiled dynamics — generated by zerog.dynamics._ne_codegen (code version {code_version}).',
         "",
         "Do not edit: the file name is a hash of the structure key below, and its first line a hash of the rest.",
-        "Drivers: inverse_*, mass_*, bias_*, gravity_*, forward_* (shared or batched parameters), forward_one,",
-        "rk4_one, rk4_shared, rk4_batched; see zerog.dynamics._ne_codegen for their arguments.",
+        "Drivers: inverse_*, mass_*, bias_*, gravity_*, forward_* (shared or batched parameters); per sample:",
+        "forward_one, inverse_one, mass_one, bias_one, gravity_one, points_one; rk4_one, rk4_shared, rk4_batched;",
+        "see zerog.dynamics._ne_codegen for their arguments.",
         '"""',
         "import math",
         "",
@@ -356,5 +426,6 @@ def generate_source(st: Structure, *, key: str, code_version: str) -> str:
         f"BLOCK = {BLOCK}",
         f"STATS = {stats!r}",
     ]
-    parts = ["\n".join(head) + "\n", g.params_function(), SINCOS] + drivers + [g.forward_one(), _RK4]
+    ones = [g.one(kind) for kind in (*_KINDS, "points")]
+    parts = ["\n".join(head) + "\n", g.params_function(), SINCOS] + drivers + ones + [_RK4]
     return "\n\n".join(parts)

@@ -96,6 +96,7 @@ __all__ = [
     "estimated_build_seconds",
     "is_ready",
     "clear_memory_cache",
+    "generated_module",
 ]
 
 #: The largest arm the generator accepts (its build time grows about linearly; see the README).
@@ -276,6 +277,16 @@ def _module_for(st: Structure):
         return got
 
 
+def generated_module(stem: str, make_source, *, check=None):
+    """(module, path) of the generated module ``<stem>.py`` in the kernel cache folder, written from
+    ``make_source()`` when missing or damaged, with the cache's safety rules (:mod:`zerog.dynamics._cache`):
+    for code generators outside this package that embed :meth:`CompiledDynamics.kernel_source`.
+    The source should set ``_CACHE = True`` at module level and pass it to numba's ``cache=``."""
+    from ._cache import load_module
+
+    return load_module(stem, make_source, check=check)
+
+
 def clear_memory_cache() -> None:
     """Forget every compiled module loaded in this process (the next use reads the cache folder again)."""
     with _LOCK:
@@ -324,7 +335,7 @@ class CompiledDynamics:
     source : Path | None
         The generated module in the cache folder (None when it was compiled
         in memory: no usable cache folder).
-    forward_one, rk4_one, rk4_shared, rk4_batched : numba dispatchers
+    forward_one, inverse_one, mass_one, bias_one, gravity_one, points_one, rk4_one, rk4_shared, rk4_batched : numba dispatchers
         The kernels themselves, callable from other numba code:
 
         - ``forward_one(q, qd, tau, k, qdd) -> pivot``: q̈ of one sample into
@@ -335,6 +346,12 @@ class CompiledDynamics:
         - ``rk4_one(q, qd, tau, k, dt, qn, qdn) -> pivot``: one classical
           Runge–Kutta step of (q, q̇) over ``dt`` with ``tau`` held, into
           ``qn``, ``qdn``; returns the smallest pivot ratio of its 4 stages;
+        - ``mass_one(q, k, M)``: M(q) of one sample into ``M`` (n, n);
+          ``inverse_one(q, qd, qdd, k, tau)``, ``bias_one(q, qd, k, h)``,
+          ``gravity_one(q, k, G)``: τ, C q̇ and G of one sample;
+          ``points_one(q, qd, k, P, V, A, J)``: world position, velocity and
+          J̇q̇ (m, 3) and Jacobian (m, 3, n) of an offload field's suspension
+          points, one per suspended link in increasing link order;
         - ``rk4_shared(Q, QD, TAU, K, dt, QN, QDN, PIVOT)``: that step for N
           samples, 2-D C-contiguous (N, n) arrays, ``K`` (nK,) shared,
           ``PIVOT`` (N,); ``rk4_batched``: the same with ``K`` (N, nK) per sample.
@@ -376,6 +393,44 @@ class CompiledDynamics:
     @property
     def rk4_one(self):
         return self._mod.rk4_one
+
+    @property
+    def mass_one(self):
+        return self._mod.mass_one
+
+    @property
+    def points_one(self):
+        return self._mod.points_one
+
+    @property
+    def inverse_one(self):
+        return self._mod.inverse_one
+
+    @property
+    def bias_one(self):
+        return self._mod.bias_one
+
+    @property
+    def gravity_one(self):
+        return self._mod.gravity_one
+
+    def kernel_source(self, *kinds: str) -> str:
+        """Source of the per-sample kernels ``<kind>_one`` (kinds among forward, inverse, mass, bias, gravity,
+        points), as in this structure's module, for another generated module to embed: they need the globals
+        ``math``, ``np``, ``njit`` and ``_CACHE`` and take this structure's kernel parameters (:meth:`kernel_params`)."""
+        from ._ne_codegen import per_sample_source
+
+        return per_sample_source(self._st, kinds)
+
+    def kernel_inline(self, *kinds: str) -> tuple[list[str], dict]:
+        """Straight-line code of several kinds (mass, bias, gravity, inverse, points) at one sample, for another
+        generated module to write inline: (lines, {kind: output expressions}); the lines read ``q[j]``,
+        ``qd[j]`` (joint arrays) and ``k[r]`` (this structure's kernel parameters) and define names
+        ``c<j>``, ``s<j>``, ``v<j>``, ``x<j>``, ``k<r>`` and ``e<i>``. The outputs are in the order of the
+        ``*_one`` kernels (mass row-major; points per suspended link: P, V, A, J row-major)."""
+        from ._ne_codegen import per_sample_inline
+
+        return per_sample_inline(self._st, kinds)
 
     @property
     def rk4_shared(self):

@@ -1,4 +1,7 @@
-"""Numba kernels of the batched arm + rig integrator (see :mod:`zerog.study.batched` for the model).
+"""Numba kernels of the batched arm + rig integrator (see :mod:`zerog.study.batched` for the model):
+the right-hand side on the generic Newton–Euler kernels, and ``record``, which evaluates everything at the
+output samples with it (the integration itself runs on the arm's generated kernels,
+:mod:`zerog.study._compiled_rig`).
 
 Array layout, B scenarios, n joints, m cables:
 
@@ -27,7 +30,7 @@ EPS_C = 1e-3  # rad/s, Coulomb smoothing, as zerog.arm.COULOMB_SMOOTHING
 
 
 @njit(cache=True)
-def _servo(w, z, vmax, amax, x, xd, cmd):
+def servo_accel(w, z, vmax, amax, x, xd, cmd):
     a = w * w * (cmd - x) - 2.0 * z * w * xd
     if a > amax:
         a = amax
@@ -40,19 +43,6 @@ def _servo(w, z, vmax, amax, x, xd, cmd):
         elif a > hi:
             a = hi
     return a
-
-
-@njit(cache=True)
-def _positions(Qs, dh, trig, rev, modified, base, links, sus, R, Pf, Z, O, P):
-    frames_into(Qs, 0, dh, trig, rev, modified, base, R, Pf, Z, O)
-    for i in range(links.shape[0]):
-        k = links[i]
-        for c in range(3):
-            P[i, c] = R[k + 1, c, 0] * sus[i, 0] + R[k + 1, c, 1] * sus[i, 1] + R[k + 1, c, 2] * sus[i, 2] + Pf[k + 1, c]
-
-
-class _WS:  # pragma: no cover - documentation of the scratch tuple below
-    pass
 
 
 @njit(cache=True)
@@ -90,14 +80,14 @@ def rhs(b, t, y, qr, qdr, qddr, cmd_psi, cmd_r, continuous, dh, trig, rev, modif
         cmd_psi_v = cpsi
     else:
         cmd_psi_v = cmd_psi
-    psidd = _servo(servo[b, 0], servo[b, 1], servo[b, 2], servo[b, 3], psi, psid, cmd_psi_v)
+    psidd = servo_accel(servo[b, 0], servo[b, 1], servo[b, 2], servo[b, 3], psi, psid, cmd_psi_v)
     dy[2 * n] = psid
     dy[2 * n + 1] = psidd
     ce, se = math.cos(psi), math.sin(psi)
     for i in range(m):
         r = y[2 * n + 2 + i]
         rd = y[2 * n + 2 + m + i]
-        rdd = _servo(servo[b, 4], servo[b, 5], servo[b, 6], servo[b, 7], r, rd, cmd_r[i])
+        rdd = servo_accel(servo[b, 4], servo[b, 5], servo[b, 6], servo[b, 7], r, rd, cmd_r[i])
         dy[2 * n + 2 + i] = rd
         dy[2 * n + 2 + m + i] = rdd
         if ideal:
@@ -187,113 +177,6 @@ def rhs(b, t, y, qr, qdr, qddr, cmd_psi, cmd_r, continuous, dh, trig, rev, modif
         for j in range(n):
             s += uCJ[i, j] * dy[n + j]
         T[i] = T0[i] + sus[b, i, 4] * s
-
-
-@njit(cache=True)
-def integrate(y0, dt, nsteps, qr, qdr, qddr, traj_of, out_steps, nsub, latency, noise, sampled, dh, trig, rev,
-              modified, base, links, mass, com, inertia, vmass, vpoint, lift, lpoint, geo, servo, sus, gains,
-              Y, CMD):
-    """RK4 with fixed step dt over every scenario; states at the output steps into Y (B, K, ny).
-
-    qr, qdr, qddr (NT, 2·nsteps + 1, n): each trajectory on the half-step grid; traj_of (B,) picks one.
-    Sampled measurement (sampled[b]): a measurement interval is nsub[b] steps; at its start the
-    commands come from q(t − latency[b]) (cubic Hermite over the interval holding it, from the
-    states at its ends, as zerog.rig.sim) plus noise[b, interval]; they hold to its end.
-    CMD (B, K, 1 + m): the commands in force at each output step.
-    """
-    B, ny = y0.shape
-    n = dh.shape[1]
-    m = links.shape[0]
-    K = out_steps.shape[0]
-    ws = make_ws(n, m)
-    k1 = np.empty(ny)
-    k2 = np.empty(ny)
-    k3 = np.empty(ny)
-    k4 = np.empty(ny)
-    yt = np.empty(ny)
-    tau = np.empty(n)
-    tauf = np.empty(n)
-    cr = np.empty(m)
-    qm = np.empty((1, n))
-    Pm = np.empty((m, 3))
-    for b in range(B):
-        y = y0[b].copy()
-        tr = traj_of[b]
-        ns = nsub[b]
-        nint = (nsteps + ns - 1) // ns
-        edges = np.empty((nint + 1, ny))
-        edges[0] = y
-        cpsi = 0.0
-        ko = 0
-        cont = not sampled[b]
-        for s in range(nsteps + 1):
-            if not cont and s % ns == 0 and s < nsteps:
-                it = s // ns
-                edges[it] = y
-                ta = s * dt
-                tq = ta - latency[b]
-                if tq <= 0.0:
-                    for j in range(n):
-                        qm[0, j] = y0[b, j]
-                else:
-                    ia = int(tq / (ns * dt))
-                    if ia >= it:
-                        ia = it - 1
-                    while ia > 0 and ia * ns * dt > tq:
-                        ia -= 1
-                    while ia < it - 1 and (ia + 1) * ns * dt < tq:
-                        ia += 1
-                    h = ns * dt
-                    sa = (tq - ia * h) / h
-                    h00, h10 = 2 * sa ** 3 - 3 * sa ** 2 + 1, sa ** 3 - 2 * sa ** 2 + sa
-                    h01, h11 = -2 * sa ** 3 + 3 * sa ** 2, sa ** 3 - sa ** 2
-                    for j in range(n):
-                        qm[0, j] = (h00 * edges[ia, j] + h10 * h * edges[ia, n + j] + h01 * edges[ia + 1, j]
-                                    + h11 * h * edges[ia + 1, n + j])
-                for j in range(n):
-                    qm[0, j] += noise[b, it, j]
-                cpsi = qm[0, 0] + geo[b, 4]
-                _positions(qm, dh[b], trig[b], rev, modified, base[b], links, sus[b], ws[0], ws[1], ws[2], ws[3], Pm)
-                ce, se = math.cos(cpsi), math.sin(cpsi)
-                for i in range(m):
-                    cr[i] = (Pm[i, 0] - geo[b, 2]) * ce + (Pm[i, 1] - geo[b, 3]) * se
-            if ko < K and out_steps[ko] == s:
-                Y[b, ko] = y
-                if cont:  # the commands of the true posture, as the right-hand side computes them
-                    rhs(b, s * dt, y, qr[tr, 2 * s], qdr[tr, 2 * s], qddr[tr, 2 * s], 0.0, cr, True, dh, trig, rev,
-                        modified, base, links, mass, com, inertia, vmass, vpoint, lift, lpoint, geo, servo, sus,
-                        gains, ws, k1, tau, tauf)
-                    CMD[b, ko, 0] = y[0] + geo[b, 4]
-                else:
-                    CMD[b, ko, 0] = cpsi
-                for i in range(m):
-                    CMD[b, ko, 1 + i] = cr[i]
-                ko += 1
-            if s == nsteps:
-                break
-            t = s * dt
-            i0, i1, i2 = 2 * s, 2 * s + 1, 2 * s + 2
-            rhs(b, t, y, qr[tr, i0], qdr[tr, i0], qddr[tr, i0], cpsi, cr, cont, dh, trig, rev, modified, base,
-                links, mass, com, inertia, vmass, vpoint, lift, lpoint, geo, servo, sus, gains, ws, k1, tau, tauf)
-            for j in range(ny):
-                yt[j] = y[j] + 0.5 * dt * k1[j]
-            rhs(b, t + 0.5 * dt, yt, qr[tr, i1], qdr[tr, i1], qddr[tr, i1], cpsi, cr, cont, dh, trig, rev, modified,
-                base, links, mass, com, inertia, vmass, vpoint, lift, lpoint, geo, servo, sus, gains, ws, k2, tau, tauf)
-            for j in range(ny):
-                yt[j] = y[j] + 0.5 * dt * k2[j]
-            rhs(b, t + 0.5 * dt, yt, qr[tr, i1], qdr[tr, i1], qddr[tr, i1], cpsi, cr, cont, dh, trig, rev, modified,
-                base, links, mass, com, inertia, vmass, vpoint, lift, lpoint, geo, servo, sus, gains, ws, k3, tau, tauf)
-            for j in range(ny):
-                yt[j] = y[j] + dt * k3[j]
-            rhs(b, t + dt, yt, qr[tr, i2], qdr[tr, i2], qddr[tr, i2], cpsi, cr, cont, dh, trig, rev, modified,
-                base, links, mass, com, inertia, vmass, vpoint, lift, lpoint, geo, servo, sus, gains, ws, k4, tau, tauf)
-            for j in range(ny):
-                y[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-            if not np.isfinite(y[0]):
-                for kk in range(ko, K):
-                    for j in range(ny):
-                        Y[b, kk, j] = np.nan
-                break
 
 
 @njit(cache=True)

@@ -18,6 +18,17 @@ What differs is only the integrator:
   (``numpy.random.default_rng(seed).normal``, one draw of n per interval), as
   the reference does; so the sample interval must be a whole number of steps.
 
+Compiled per structure. The integration runs in a module generated for the
+arm's structure (:mod:`zerog.study._compiled_rig`): the arm's mass matrix and
+the suspension points' kinematics come from its generated dynamics
+(:func:`zerog.dynamics.compile_dynamics` of the arm with its hooks, written
+inline), and the rig around them is unrolled over joints and cables, scalars
+only. Scenarios whose parameters fit one compiled structure share it (a
+parameter that is zero in one scenario and not in another splits the batch).
+The values at the output samples (τ, the budget, tensions) are recomputed from
+the stored states with the Newton–Euler right-hand side of
+:mod:`zerog.study._batched_kernels`.
+
 The physical parameters are arrays over the batch (link masses, centres of
 mass, inertias and D-H rows; each suspension's point, static tension, reflected
 mass and hook mass; both servos' bandwidth, damping and limits; gravity; the
@@ -116,6 +127,7 @@ def _setup(sc, dt):
         noise = rng.normal(0.0, meas.noise_rad, (nint, n)) if meas.noise_rad else np.zeros((nint, n))
     rot, lin = rig.rotation, rig.linear
     return dict(
+        arm=arm, hook_field=hook_field,
         dh=packs[0].dh, trig=packs[0].trig, base=packs[0].base, rev=packs[0].rev, modified=packs[0].modified,
         links=np.array(links, dtype=np.int64), packs=packs, y0=y0, nsteps=nsteps, ns=ns, noise=noise,
         latency=meas.latency_s if sampled else 0.0, sampled=sampled,
@@ -170,6 +182,8 @@ def run_batch(scenarios, *, dt: float = 1e-3) -> BatchRun:
     dh, trig, base, geo, servo, sus, gains = (stack(k) for k in ("dh", "trig", "base", "geo", "servo", "sus", "gains"))
     L = {f: np.ascontiguousarray(np.stack([[getattr(p, f) for p in s["packs"]] for s in S]), dtype=float)
          for f in ("mass", "com", "inertia", "vmass", "vpoint", "lift", "lpoint")}
+    if np.any(L["vmass"][:, 0] != 0.0):
+        raise ValueError("the batched integrator takes comoving hooks only (the plant has no vertical-only mass)")
     y0 = stack("y0")
     nint = max(s["noise"].shape[0] for s in S)
     noise = np.zeros((B, nint, n))
@@ -183,9 +197,14 @@ def run_batch(scenarios, *, dt: float = 1e-3) -> BatchRun:
     ny = y0.shape[1]
     Y = np.full((B, Kn, ny), np.nan)
     CMD = np.zeros((B, Kn, 1 + m))
+    for idx, KP, mod in _compiled_groups(S):
+        sel = lambda a: np.ascontiguousarray(a[idx])  # noqa: E731
+        Yg, Cg = sel(Y), sel(CMD)
+        mod.integrate(sel(y0), dt, nsteps, qr, qdr, qddr, sel(traj_of), out_steps, sel(nsub), sel(latency),
+                      sel(noise), sel(sampled), KP, sel(geo), sel(servo), sel(sus), sel(gains), Yg, Cg)
+        Y[idx], CMD[idx] = Yg, Cg
     args = (dh, trig, rev, modified, base, links, L["mass"], L["com"], L["inertia"], L["vmass"], L["vpoint"],
             L["lift"], L["lpoint"], geo, servo, sus, gains)
-    K.integrate(y0, dt, nsteps, qr, qdr, qddr, traj_of, out_steps, nsub, latency, noise, sampled, *args, Y, CMD)
     QDD, TAU, TAUF, TORB = (np.full((B, Kn, n), np.nan) for _ in range(4))
     PARTS = np.full((B, Kn, 5, n), np.nan)
     TEN, UZ = np.full((B, Kn, m), np.nan), np.full((B, Kn, m), np.nan)
@@ -194,6 +213,30 @@ def run_batch(scenarios, *, dt: float = 1e-3) -> BatchRun:
     return BatchRun(t=t, Y=Y, CMD=CMD, q=Y[:, :, :n], qd=Y[:, :, n:2 * n], qdd=QDD, tau=TAU, tau_f=TAUF,
                     tau_orbit=TORB, parts=PARTS, tension=TEN, uz=UZ, acc=ACC, q_ref=qr_o[traj_of],
                     n=n, m=m, rigs=[sc.rig for sc in scenarios])
+
+
+def _compiled_groups(S):
+    """[(indices, kernel parameters (b, nK), generated module)] : the batch split by compiled structure
+    (scenarios whose parameters fit one compiled structure share its module)."""
+    from ..dynamics import compile_dynamics
+    from ..errors import StructureMismatchError
+    from ._compiled_rig import rig_module
+
+    groups: list = []  # [dyn, [indices], [params]]
+    for b, s in enumerate(S):
+        for g in groups:
+            try:
+                p = g[0].params(s["arm"], s["hook_field"])
+            except StructureMismatchError:
+                continue
+            g[1].append(b)
+            g[2].append(p)
+            break
+        else:
+            dyn = compile_dynamics(s["arm"], s["hook_field"])
+            groups.append([dyn, [b], [dyn.p0]])
+    return [(np.array(ix, dtype=np.int64), dyn.kernel_params(np.array(ps)), rig_module(dyn, S[0]["links"]))
+            for dyn, ix, ps in groups]
 
 
 def budget_of(br: BatchRun, b: int):

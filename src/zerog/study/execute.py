@@ -190,9 +190,23 @@ def run(study: Study | str | Path, out: str | Path | None = None, *, workers: in
     if rec_old is not None and not resume and done_chunks(out):
         raise StudyError(f"{out}: holds {len(done_chunks(out))} completed chunk(s) of this study; expected "
                          "--resume to finish it (nothing is recomputed), or another --out DIR")
-    from ..report.files import check_writable_dir, write_json
+    from ..report.files import check_writable_dir
 
     check_writable_dir(out)
+    state = {"done": 0}
+    try:
+        return _run_in(st, out, workers, scheduler, rec_old, ids, vals, N, n, cables, cols, progress, analyse, say,
+                       state)
+    except StudyStopped:
+        raise
+    except KeyboardInterrupt as e:  # running, assembling or analysing: every completed chunk is kept
+        raise StudyStopped(state["done"], N, out, getattr(e, "signame", "Ctrl-C")) from None
+
+
+def _run_in(st, out, workers, scheduler, rec_old, ids, vals, N, n, cables, cols, progress, analyse, say, state):
+    """The body of :func:`run` once the folder is checked; ``state["done"]`` counts the completed scenarios."""
+    from ..report.files import write_json
+
     cl = _Cluster(workers, scheduler)
     try:
         chunk = int(rec_old["chunk"]) if rec_old is not None and "chunk" in rec_old else (
@@ -206,7 +220,7 @@ def run(study: Study | str | Path, out: str | Path | None = None, *, workers: in
                 for k in range(nchunks) if k not in have}
         done = N - sum(len(v[0]) for v in todo.values())
         bar = _progress(progress, N, done)
-        state = {"done": done}
+        state["done"] = done
 
         def on_done(k, cols_k):
             write_chunk(out, k, cols_k)
@@ -217,8 +231,6 @@ def run(study: Study | str | Path, out: str | Path | None = None, *, workers: in
         try:
             if todo:
                 _submit_all(cl, st, todo, n, cables, on_done)
-        except KeyboardInterrupt as e:
-            raise StudyStopped(state["done"], N, out, getattr(e, "signame", "Ctrl-C")) from None
         finally:
             if bar is not None:
                 bar.stop()
@@ -227,10 +239,7 @@ def run(study: Study | str | Path, out: str | Path | None = None, *, workers: in
         if analyse:
             from .analysis import bisection_runs
 
-            try:
-                extra = bisection_runs(st, table, lambda pts, r: _run_extra(cl, st, out, pts, r, n, cables, N), say)
-            except KeyboardInterrupt as e:
-                raise StudyStopped(N, N, out, getattr(e, "signame", "Ctrl-C")) from None
+            extra = bisection_runs(st, table, lambda pts, r: _run_extra(cl, st, out, pts, r, n, cables, N), say)
     finally:
         cl.close()
     import pyarrow as pa

@@ -1,0 +1,312 @@
+"""The batched integrator's per-structure module: the rig's right-hand side on the arm's generated code.
+
+One generated module per arm structure (joint types, twists, base, suspended links, which parameters
+are exact zeros) and cable order: :func:`rhs_source` writes the right-hand side as straight-line
+scalar code, unrolled over joints and cables: first the arm's mass matrix M_p(q) (the arm with its
+comoving hooks) and the suspension points' world position, velocity, J̇q̇ and Jacobian, inline from
+:meth:`zerog.dynamics.CompiledDynamics.kernel_inline` (shared subexpressions, one sin/cos per
+joint); then the servos, the carriages, the cables and the solve for q̈, the model of
+:func:`zerog.study._batched_kernels.rhs` term for term. :data:`INTEGRATE` is the RK4 loop over the
+batch (with ``points_one`` for the sampled measurement's commands). The module lives in zerog's
+kernel cache folder (:func:`zerog.dynamics.generated_module`: hash-checked, compiled by numba once
+and cached on disk).
+
+Two identities keep the right-hand side short (exact in exact arithmetic, so the result equals the
+Newton–Euler form to rounding):
+
+- the controller's model is the plant's arm (same masses and hooks) plus, at each suspension point,
+  a lift T_s + M_r g and a vertical mass M_r that weighs. So its computed torque is
+  τ_c = M_p v + h_p + Σ_i J_z,iᵀ [M_r,i (J_z,i v + (J̇q̇)_z,i) − T_s,i];
+- the plant is M_p q̈ + h_p = τ_c − τ_f + Σ_i J_u,iᵀ T_i with T_i = T_0,i + M_r,i (u C J)_i q̈, so
+  h_p cancels: (M_p − Σ M_r,i J_u,i (u C J)_iᵀ) q̈ = M_p v + Σ_i J_z,iᵀ [...] − τ_f + Σ_i J_u,iᵀ T_0,i.
+
+The right-hand side therefore needs M_p(q) and the points' kinematics only, instead of n + 2
+Newton–Euler passes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+import threading
+
+__all__ = ["rig_module", "TEMPLATE_VERSION"]
+
+TEMPLATE_VERSION = "1"
+
+_LOADED: dict = {}  # (cache folder, stem) -> module, for this process
+_LOCK = threading.Lock()
+
+
+INTEGRATE = """
+@njit(cache=_CACHE, error_model="numpy")
+def integrate(y0, dt, nsteps, qr, qdr, qddr, traj_of, out_steps, nsub, latency, noise, sampled, KP, geo,
+              servo, sus, gains, Y, CMD):
+    \"\"\"RK4 with fixed step dt over every scenario; states at the output steps into Y (B, K, ny).
+
+    qr, qdr, qddr (NT, 2·nsteps + 1, n): each trajectory on the half-step grid; traj_of (B,) picks one.
+    Sampled measurement (sampled[b]): a measurement interval is nsub[b] steps; at its start the
+    commands come from q(t − latency[b]) (cubic Hermite over the interval holding it, from the
+    states at its ends, as zerog.rig.sim) plus noise[b, interval]; they hold to its end.
+    CMD (B, K, 1 + m): the commands in force at each output step.
+    \"\"\"
+    B, ny = y0.shape
+    n = N_JOINTS
+    m = N_CABLES
+    K = out_steps.shape[0]
+    k1 = np.empty(ny)
+    k2 = np.empty(ny)
+    k3 = np.empty(ny)
+    k4 = np.empty(ny)
+    yt = np.empty(ny)
+    cr = np.empty(m)
+    qm = np.empty(n)
+    zq = np.zeros(n)
+    Pm, Vm, Am, Jm = np.empty((NROW, 3)), np.empty((NROW, 3)), np.empty((NROW, 3)), np.zeros((NROW, 3, n))
+    for b in range(B):
+        y = y0[b].copy()
+        kb, gb, sb, ub, hb = KP[b], geo[b], servo[b], sus[b], gains[b]
+        tr = traj_of[b]
+        ns = nsub[b]
+        nint = (nsteps + ns - 1) // ns
+        edges = np.empty((nint + 1, ny))
+        edges[0] = y
+        cpsi = 0.0
+        ko = 0
+        cont = not sampled[b]
+        for s in range(nsteps + 1):
+            if not cont and s % ns == 0 and s < nsteps:
+                it = s // ns
+                edges[it] = y
+                ta = s * dt
+                tq = ta - latency[b]
+                if tq <= 0.0:
+                    for j in range(n):
+                        qm[j] = y0[b, j]
+                else:
+                    ia = int(tq / (ns * dt))
+                    if ia >= it:
+                        ia = it - 1
+                    while ia > 0 and ia * ns * dt > tq:
+                        ia -= 1
+                    while ia < it - 1 and (ia + 1) * ns * dt < tq:
+                        ia += 1
+                    h = ns * dt
+                    sa = (tq - ia * h) / h
+                    h00, h10 = 2 * sa ** 3 - 3 * sa ** 2 + 1, sa ** 3 - 2 * sa ** 2 + sa
+                    h01, h11 = -2 * sa ** 3 + 3 * sa ** 2, sa ** 3 - sa ** 2
+                    for j in range(n):
+                        qm[j] = (h00 * edges[ia, j] + h10 * h * edges[ia, n + j] + h01 * edges[ia + 1, j]
+                                 + h11 * h * edges[ia + 1, n + j])
+                for j in range(n):
+                    qm[j] += noise[b, it, j]
+                cpsi = qm[0] + gb[4]
+                points_one(qm, zq, kb, Pm, Vm, Am, Jm)
+                ce, se = math.cos(cpsi), math.sin(cpsi)
+                for i in range(m):
+                    cr[i] = (Pm[PROW[i], 0] - gb[2]) * ce + (Pm[PROW[i], 1] - gb[3]) * se
+            if ko < K and out_steps[ko] == s:
+                Y[b, ko] = y
+                if cont:  # the commands of the true posture, as the right-hand side computes them
+                    rhs(y, qr, qdr, qddr, tr, 2 * s, 0.0, cr, True, kb, gb, sb, ub, hb, k1)
+                    CMD[b, ko, 0] = y[0] + gb[4]
+                else:
+                    CMD[b, ko, 0] = cpsi
+                for i in range(m):
+                    CMD[b, ko, 1 + i] = cr[i]
+                ko += 1
+            if s == nsteps:
+                break
+            i0, i1, i2 = 2 * s, 2 * s + 1, 2 * s + 2
+            rhs(y, qr, qdr, qddr, tr, i0, cpsi, cr, cont, kb, gb, sb, ub, hb, k1)
+            for j in range(ny):
+                yt[j] = y[j] + 0.5 * dt * k1[j]
+            rhs(yt, qr, qdr, qddr, tr, i1, cpsi, cr, cont, kb, gb, sb, ub, hb, k2)
+            for j in range(ny):
+                yt[j] = y[j] + 0.5 * dt * k2[j]
+            rhs(yt, qr, qdr, qddr, tr, i1, cpsi, cr, cont, kb, gb, sb, ub, hb, k3)
+            for j in range(ny):
+                yt[j] = y[j] + dt * k3[j]
+            rhs(yt, qr, qdr, qddr, tr, i2, cpsi, cr, cont, kb, gb, sb, ub, hb, k4)
+            for j in range(ny):
+                y[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+            if not np.isfinite(y[0]):
+                for kk in range(ko, K):
+                    for j in range(ny):
+                        Y[b, kk, j] = np.nan
+                break
+"""
+
+SERVO = """
+@njit(cache=_CACHE, error_model="numpy", inline="always")
+def servo_accel(w, z, vmax, amax, x, xd, cmd):
+    \"\"\"A saturating second-order servo loop's acceleration (as zerog.rig.sim; speed limit through TAU_V).\"\"\"
+    a = w * w * (cmd - x) - 2.0 * z * w * xd
+    if a > amax:
+        a = amax
+    elif a < -amax:
+        a = -amax
+    if vmax < math.inf:
+        lo, hi = (-vmax - xd) / TAU_V, (vmax - xd) / TAU_V
+        if a < lo:
+            a = lo
+        elif a > hi:
+            a = hi
+    return a
+"""
+
+
+class _Lin:
+    """Names of scalars, with known zeros folded out of the sums written with them."""
+
+    def __init__(self):
+        self.zero: set = set()
+
+    def term(self, *factors) -> str | None:
+        if any(f in self.zero or f == "0.0" for f in factors):
+            return None
+        return " * ".join(factors)
+
+    def sum(self, terms, empty="0.0") -> str:
+        ts = [t for t in terms if t is not None]
+        return " + ".join(ts) if ts else empty
+
+
+def rhs_source(dyn, links) -> str:
+    """The rig's right-hand side for this structure, unrolled over joints and cables (scalars only)."""
+    n, m = dyn.n, len(links)
+    rows = {k: r for r, k in enumerate(sorted(links))}
+    lines, outs = dyn.kernel_inline("mass", "points")
+    Z = _Lin()
+    L: list[str] = []
+
+    def put(name, expr):
+        if expr in ("0.0", "(-0.0)", "-0.0"):
+            Z.zero.add(name)
+        L.append(f"{name} = {expr}")
+
+    for x in lines:
+        x = re.sub(r"\bqd\[(\d+)\]", lambda mt: f"y[{n + int(mt.group(1))}]", x)
+        L.append(re.sub(r"\bq\[(\d+)\]", lambda mt: f"y[{mt.group(1)}]", x))
+    for r, e in enumerate(outs["mass"]):
+        put(f"M{r // n}_{r % n}", e)
+    per = 9 + 3 * n
+    for r in range(len(outs["points"]) // per):
+        o = outs["points"][r * per:(r + 1) * per]
+        for c in range(3):
+            put(f"P{r}_{c}", o[c])
+            put(f"V{r}_{c}", o[3 + c])
+            put(f"A{r}_{c}", o[6 + c])
+        for x in range(3 * n):
+            put(f"J{r}_{x // n}_{x % n}", o[9 + x])
+    L += ["top, pvx, pvy, psi0, ideal = geo[1], geo[2], geo[3], geo[4], geo[5] > 0.5",
+          f"psi, psid = y[{2 * n}], y[{2 * n + 1}]",
+          "if continuous:", "    cpsi = y[0] + psi0", "    ce, cf = math.cos(cpsi), math.sin(cpsi)"]
+    L += [f"    cmd_r[{i}] = (P{rows[k]}_0 - pvx) * ce + (P{rows[k]}_1 - pvy) * cf" for i, k in enumerate(links)]
+    L += ["    cmd_psi_v = cpsi", "else:", "    cmd_psi_v = cmd_psi",
+          "psidd = servo_accel(servo[0], servo[1], servo[2], servo[3], psi, psid, cmd_psi_v)",
+          f"dy[{2 * n}] = psid", f"dy[{2 * n + 1}] = psidd", "ce, se = math.cos(psi), math.sin(psi)"]
+    for i, k in enumerate(links):
+        r = rows[k]
+        ir, ird = 2 * n + 2 + i, 2 * n + 2 + m + i
+        L += [f"r{i} = y[{ir}]", f"rd{i} = y[{ird}]",
+              f"rdd{i} = servo_accel(servo[4], servo[5], servo[6], servo[7], r{i}, rd{i}, cmd_r[{i}])",
+              f"dy[{ir}] = rd{i}", f"dy[{ird}] = rdd{i}",
+              "if ideal:",
+              f"    cx{i}, cy{i}, cz{i} = P{r}_0, P{r}_1, top",
+              f"    cdx{i}, cdy{i} = V{r}_0, V{r}_1",
+              f"    cax{i}, cay{i} = A{r}_0, A{r}_1",
+              "else:",
+              f"    yl = sus[{i}, 5]",
+              f"    cx{i} = r{i} * ce - yl * se + pvx",
+              f"    cy{i} = r{i} * se + yl * ce + pvy",
+              f"    cz{i} = top",
+              f"    va, vf = rd{i} - yl * psid, r{i} * psid",
+              f"    cdx{i}, cdy{i} = va * ce - vf * se, va * se + vf * ce",
+              f"    aa = rdd{i} - r{i} * psid * psid - yl * psidd",
+              f"    af = 2.0 * rd{i} * psid + r{i} * psidd - yl * psid * psid",
+              f"    cax{i}, cay{i} = aa * ce - af * se, aa * se + af * ce",
+              f"d0, d1, d2 = cx{i} - P{r}_0, cy{i} - P{r}_1, cz{i} - P{r}_2",
+              "Li = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)",
+              f"u{i}_0, u{i}_1, u{i}_2 = d0 / Li, d1 / Li, d2 / Li",
+              f"dv0, dv1, dv2 = cdx{i} - V{r}_0, cdy{i} - V{r}_1, -V{r}_2",
+              f"Ld = u{i}_0 * dv0 + u{i}_1 * dv1 + u{i}_2 * dv2",
+              "vp2 = dv0 * dv0 + dv1 * dv1 + dv2 * dv2 - Ld * Ld",
+              f"ua = u{i}_0 * (cax{i} - A{r}_0) + u{i}_1 * (cay{i} - A{r}_1) - u{i}_2 * A{r}_2",
+              f"T0{i} = sus[{i}, 3] + sus[{i}, 4] * (ua + vp2 / Li)"]
+        for j in range(n):
+            put(f"Ju{i}_{j}", Z.sum([Z.term(f"J{r}_{c}_{j}", f"u{i}_{c}") for c in range(3)]))
+            if f"J{r}_2_{j}" in Z.zero:
+                put(f"uCJ{i}_{j}", f"0.0 if ideal else -Ju{i}_{j}")
+                Z.zero.discard(f"uCJ{i}_{j}")
+            else:
+                put(f"uCJ{i}_{j}", f"-u{i}_2 * J{r}_2_{j} if ideal else -Ju{i}_{j}")
+    # controller v = q̈_ref + Kd·ė + Kp·e; right-hand side M_p v + Σ J_zᵀ[M_r (J_z v + A_z) − T_s] − τ_f + Σ J_uᵀ T_0
+    for j in range(n):
+        L.append(f"vc{j} = qddr[tr, ih, {j}] + gains[{j}, 1] * (qdr[tr, ih, {j}] - y[{n + j}]) "
+                 f"+ gains[{j}, 0] * (qr[tr, ih, {j}] - y[{j}])")
+    for i, k in enumerate(links):
+        r = rows[k]
+        s = Z.sum([f"A{r}_2" if f"A{r}_2" not in Z.zero else None]
+                  + [Z.term(f"J{r}_2_{j}", f"vc{j}") for j in range(n)])
+        L.append(f"az{i} = sus[{i}, 4] * ({s}) - sus[{i}, 3]")
+    for j in range(n):
+        terms = [Z.term(f"M{j}_{c}", f"vc{c}") for c in range(n)]
+        for i, k in enumerate(links):
+            terms += [Z.term(f"J{rows[k]}_2_{j}", f"az{i}"), Z.term(f"Ju{i}_{j}", f"T0{i}")]
+        L += [f"tf = gains[{j}, 2] * y[{n + j}]", f"if gains[{j}, 3] != 0.0:",
+              f"    tf += gains[{j}, 3] * math.tanh(y[{n + j}] / EPS_C)", f"b{j} = {Z.sum(terms)} - tf"]
+    # (M_p − Σ M_r J_u (uCJ)ᵀ) q̈ = b, by LU without pivoting (the matrix is M_p plus a positive
+    # semi-definite M_r J_u J_uᵀ-like term: symmetric positive definite for vertical cables)
+    for i in range(n):
+        for j in range(n):
+            t = [Z.term(f"sus[{c}, 4]", f"Ju{c}_{i}", f"uCJ{c}_{j}") for c in range(m)]
+            L.append(f"a{i}_{j} = M{i}_{j} - ({Z.sum(t)})")
+    for col in range(n):
+        for i in range(col + 1, n):
+            L.append(f"f = a{i}_{col} / a{col}_{col}")
+            L += [f"a{i}_{j} -= f * a{col}_{j}" for j in range(col + 1, n)]
+            L.append(f"b{i} -= f * b{col}")
+    for i in range(n - 1, -1, -1):
+        t = " - ".join([f"b{i}"] + [f"a{i}_{j} * qa{j}" for j in range(i + 1, n)])
+        L.append(f"qa{i} = ({t}) / a{i}_{i}")
+    L += [f"dy[{n + j}] = qa{j}" for j in range(n)] + [f"dy[{j}] = y[{n + j}]" for j in range(n)]
+    head = ['@njit(cache=_CACHE, error_model="numpy", inline="always")',
+            "def rhs(y, qr, qdr, qddr, tr, ih, cmd_psi, cmd_r, continuous, k, geo, servo, sus, gains, dy):",
+            '    """ẏ at y (one scenario: k its kernel parameters, geo, servo, sus, gains its rig); reference',
+            "    qr[tr, ih] (and rates); commands cmd_psi, cmd_r unless ``continuous`` (then cmd_r is written).\"\"\""]
+    return "\n".join(head + ["    " + x for x in L]) + "\n"
+
+
+def rig_module(dyn, links):
+    """The generated module (``integrate``) for the compiled dynamics ``dyn`` of an arm with its hooks and
+    cables on ``links`` (0-based, in the rig's order)."""
+    from ..dynamics import generated_module
+    from ..dynamics.lagrange import cache_dir
+
+    links = [int(k) for k in links]
+    rows = tuple(sorted(links).index(k) for k in links)
+    digest = hashlib.sha256(f"{TEMPLATE_VERSION}\n{links}\n{dyn.structure_key}\n{INTEGRATE}{SERVO}".encode())
+    stem = f"rigbatch_{digest.hexdigest()[:24]}"
+
+    def source() -> str:
+        head = ['"""zerog batched rig integrator — generated by zerog.study._compiled_rig; do not edit."""',
+                "import math", "", "import numpy as np", "from numba import njit", "",
+                "from zerog.study._batched_kernels import EPS_C, TAU_V", "",
+                "_CACHE = True  # numba's on-disk cache (False when zerog compiles this module in memory)",
+                f"STRUCTURE_KEY = {dyn.structure_key!r}", f"TEMPLATE_VERSION = {TEMPLATE_VERSION!r}",
+                f"LINKS = {tuple(links)!r}", f"N_JOINTS = {dyn.n}", f"N_CABLES = {len(links)}",
+                f"NROW = {len(links)}", f"PROW = {rows!r}", ""]
+        return "\n".join(head) + "\n" + "\n\n".join(
+            [dyn.kernel_source("points"), SERVO, rhs_source(dyn, links), INTEGRATE])
+
+    def check(mod) -> bool:
+        return getattr(mod, "STRUCTURE_KEY", None) == dyn.structure_key and getattr(mod, "LINKS", None) == tuple(links)
+
+    key = (str(cache_dir()), stem)
+    with _LOCK:
+        mod = _LOADED.get(key)
+        if mod is None:
+            mod, _ = generated_module(stem, source, check=check)
+            _LOADED[key] = mod
+    return mod
