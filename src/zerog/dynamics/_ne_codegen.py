@@ -257,7 +257,7 @@ class _Gen:
     # -- per-sample kernels for other numba code ------------------------------
     def inline(self, kinds) -> tuple[list[str], dict]:
         """Straight-line lines computing the outputs of several kinds at one sample (shared
-        subexpressions, one sin/cos per joint), reading ``q[j]``, ``qd[j]`` and ``k[r]``; returns
+        subexpressions, one sin/cos per joint), reading ``q[j]``, ``qd[j]``, ``qdd[j]`` and ``k[r]``; returns
         (lines, {kind: output texts})."""
         n, st = self.n, self.st
         outs = {kind: self.outputs(kind) for kind in kinds}
@@ -275,6 +275,8 @@ class _Gen:
                 L.append(f"x{j} = q[{j}]")
             if f"v{j}" in used:
                 L.append(f"v{j} = qd[{j}]")
+            if f"w{j}" in used:
+                L.append(f"w{j} = qdd[{j}]")
         by, i = {}, 0
         for kind in kinds:
             by[kind] = texts[i:i + len(outs[kind])]

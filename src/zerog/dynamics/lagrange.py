@@ -425,8 +425,9 @@ class CompiledDynamics:
     def kernel_inline(self, *kinds: str) -> tuple[list[str], dict]:
         """Straight-line code of several kinds (mass, bias, gravity, inverse, points) at one sample, for another
         generated module to write inline: (lines, {kind: output expressions}); the lines read ``q[j]``,
-        ``qd[j]`` (joint arrays) and ``k[r]`` (this structure's kernel parameters) and define names
-        ``c<j>``, ``s<j>``, ``v<j>``, ``x<j>``, ``k<r>`` and ``e<i>``. The outputs are in the order of the
+        ``qd[j]``, ``qdd[j]`` (joint arrays) and ``k[r]`` (this structure's kernel parameters) and define
+        names ``c<j>``, ``s<j>``, ``v<j>``, ``w<j>``, ``x<j>``, ``k<r>`` and ``e<i>`` (an ``e<i>`` always
+        names the same value, whichever call wrote it). The outputs are in the order of the
         ``*_one`` kernels (mass row-major; points per suspended link: P, V, A, J row-major)."""
         from ._ne_codegen import per_sample_inline
 

@@ -6,8 +6,10 @@ scalar code, unrolled over joints and cables: first the arm's mass matrix M_p(q)
 comoving hooks) and the suspension points' world position, velocity, J̇q̇ and Jacobian, inline from
 :meth:`zerog.dynamics.CompiledDynamics.kernel_inline` (shared subexpressions, one sin/cos per
 joint); then the servos, the carriages, the cables and the solve for q̈, the model of
-:func:`zerog.study._batched_kernels.rhs` term for term. :data:`INTEGRATE` is the RK4 loop over the
-batch (with ``points_one`` for the sampled measurement's commands). The module lives in zerog's
+:mod:`zerog.rig.sim` term for term. :data:`INTEGRATE` is the RK4 loop over the batch (with
+``points_one`` for the sampled measurement's commands), :data:`RECORD` evaluates ``rhs_record`` (the
+same right-hand side, plus τ, the plant's gravity and inertial torques, the tensions and the cables'
+Jacobians) at the output samples. The module lives in zerog's
 kernel cache folder (:func:`zerog.dynamics.generated_module`: hash-checked, compiled by numba once
 and cached on disk).
 
@@ -137,6 +139,37 @@ def integrate(y0, dt, nsteps, qr, qdr, qddr, traj_of, out_steps, nsub, latency, 
                 break
 """
 
+RECORD = """
+@njit(cache=_CACHE, error_model="numpy")
+def record(Y, CMD, sampled, qr_o, qdr_o, qddr_o, traj_of, KP, geo, servo, sus, gains, QDD, TAU, TAUF, G, MH,
+           TEN, UZ, JU, JZ, ACC):
+    \"\"\"Everything at the output samples (B, K, ...) from the states Y and commands CMD: q̈, τ, τ_f, the
+    plant's G and M q̈ + C q̇ without gravity, tensions, u_z, J_u and J_z (B, K, m, n), and the servo
+    accelerations ACC (B, K, 1 + m). Rows whose state is not finite are left as they are.\"\"\"
+    B, K, ny = Y.shape
+    n = N_JOINTS
+    m = N_CABLES
+    dy = np.empty(ny)
+    cr = np.empty(m)
+    for b in range(B):
+        kb, gb, sb, ub, hb = KP[b], geo[b], servo[b], sus[b], gains[b]
+        tr = traj_of[b]
+        cont = not sampled[b]
+        for k in range(K):
+            y = Y[b, k]
+            if not np.isfinite(y[0]):
+                continue
+            for i in range(m):
+                cr[i] = CMD[b, k, 1 + i]
+            rhs_record(y, qr_o, qdr_o, qddr_o, tr, k, CMD[b, k, 0], cr, cont, kb, gb, sb, ub, hb, dy, TAU[b, k],
+                       TAUF[b, k], G[b, k], MH[b, k], TEN[b, k], UZ[b, k], JU[b, k], JZ[b, k])
+            for j in range(n):
+                QDD[b, k, j] = dy[n + j]
+            ACC[b, k, 0] = dy[2 * n + 1]
+            for i in range(m):
+                ACC[b, k, 1 + i] = dy[2 * n + 2 + m + i]
+"""
+
 SERVO = """
 @njit(cache=_CACHE, error_model="numpy", inline="always")
 def servo_accel(w, z, vmax, amax, x, xd, cmd):
@@ -172,8 +205,23 @@ class _Lin:
         return " + ".join(ts) if ts else empty
 
 
-def rhs_source(dyn, links) -> str:
-    """The rig's right-hand side for this structure, unrolled over joints and cables (scalars only)."""
+def _inline(lines, n, qdd=None):
+    """Inline lines with the joint arrays read from the state y (and q̈ from the names ``qdd``)."""
+    out = []
+    for x in lines:
+        if qdd is not None:
+            x = re.sub(r"\bqdd\[(\d+)\]", lambda mt: qdd[int(mt.group(1))], x)
+        x = re.sub(r"\bqd\[(\d+)\]", lambda mt: f"y[{n + int(mt.group(1))}]", x)
+        out.append(re.sub(r"\bq\[(\d+)\]", lambda mt: f"y[{mt.group(1)}]", x))
+    return out
+
+
+def rhs_source(dyn, links, *, record: bool = False) -> str:
+    """The rig's right-hand side for this structure, unrolled over joints and cables (scalars only).
+
+    ``record``: ``rhs_record``, which also writes, at that state, the controller's torque τ, the friction
+    τ_f, the plant's G(q) and M q̈ + C q̇ without gravity (kernel parameters with δ = −1: no lift), the
+    cable tensions T, u_z, and J_u, J_z (m, n) of each cable."""
     n, m = dyn.n, len(links)
     rows = {k: r for r, k in enumerate(sorted(links))}
     lines, outs = dyn.kernel_inline("mass", "points")
@@ -185,9 +233,7 @@ def rhs_source(dyn, links) -> str:
             Z.zero.add(name)
         L.append(f"{name} = {expr}")
 
-    for x in lines:
-        x = re.sub(r"\bqd\[(\d+)\]", lambda mt: f"y[{n + int(mt.group(1))}]", x)
-        L.append(re.sub(r"\bq\[(\d+)\]", lambda mt: f"y[{mt.group(1)}]", x))
+    L += _inline(lines, n)
     for r, e in enumerate(outs["mass"]):
         put(f"M{r // n}_{r % n}", e)
     per = 9 + 3 * n
@@ -254,8 +300,8 @@ def rhs_source(dyn, links) -> str:
         terms = [Z.term(f"M{j}_{c}", f"vc{c}") for c in range(n)]
         for i, k in enumerate(links):
             terms += [Z.term(f"J{rows[k]}_2_{j}", f"az{i}"), Z.term(f"Ju{i}_{j}", f"T0{i}")]
-        L += [f"tf = gains[{j}, 2] * y[{n + j}]", f"if gains[{j}, 3] != 0.0:",
-              f"    tf += gains[{j}, 3] * math.tanh(y[{n + j}] / EPS_C)", f"b{j} = {Z.sum(terms)} - tf"]
+        L += [f"tf{j} = gains[{j}, 2] * y[{n + j}]", f"if gains[{j}, 3] != 0.0:",
+              f"    tf{j} += gains[{j}, 3] * math.tanh(y[{n + j}] / EPS_C)", f"b{j} = {Z.sum(terms)} - tf{j}"]
     # (M_p − Σ M_r J_u (uCJ)ᵀ) q̈ = b, by LU without pivoting (the matrix is M_p plus a positive
     # semi-definite M_r J_u J_uᵀ-like term: symmetric positive definite for vertical cables)
     for i in range(n):
@@ -271,8 +317,22 @@ def rhs_source(dyn, links) -> str:
         t = " - ".join([f"b{i}"] + [f"a{i}_{j} * qa{j}" for j in range(i + 1, n)])
         L.append(f"qa{i} = ({t}) / a{i}_{i}")
     L += [f"dy[{n + j}] = qa{j}" for j in range(n)] + [f"dy[{j}] = y[{n + j}]" for j in range(n)]
+    name, extra = "rhs", ""
+    if record:
+        name, extra = "rhs_record", ", TAU, TAUF, G, MH, TEN, UZ, JU, JZ"
+        lines2, outs2 = dyn.kernel_inline("inverse", "gravity")
+        L += _inline(lines2, n, qdd=[f"qa{j}" for j in range(n)])
+        for i, k in enumerate(links):
+            t = [Z.term(f"uCJ{i}_{j}", f"qa{j}") for j in range(n)]
+            L += [f"T{i} = T0{i} + sus[{i}, 4] * ({Z.sum(t)})", f"TEN[{i}] = T{i}", f"UZ[{i}] = u{i}_2"]
+            L += [f"JU[{i}, {j}] = Ju{i}_{j}" for j in range(n)]
+            L += [f"JZ[{i}, {j}] = J{rows[k]}_2_{j}" for j in range(n)]
+        for j in range(n):
+            t = [Z.term(f"Ju{i}_{j}", f"T{i}") for i in range(m)]
+            L += [f"inv{j} = {outs2['inverse'][j]}", f"G[{j}] = {outs2['gravity'][j]}",
+                  f"MH[{j}] = inv{j} - G[{j}]", f"TAUF[{j}] = tf{j}", f"TAU[{j}] = inv{j} + tf{j} - ({Z.sum(t)})"]
     head = ['@njit(cache=_CACHE, error_model="numpy", inline="always")',
-            "def rhs(y, qr, qdr, qddr, tr, ih, cmd_psi, cmd_r, continuous, k, geo, servo, sus, gains, dy):",
+            f"def {name}(y, qr, qdr, qddr, tr, ih, cmd_psi, cmd_r, continuous, k, geo, servo, sus, gains, dy{extra}):",
             '    """ẏ at y (one scenario: k its kernel parameters, geo, servo, sus, gains its rig); reference',
             "    qr[tr, ih] (and rates); commands cmd_psi, cmd_r unless ``continuous`` (then cmd_r is written).\"\"\""]
     return "\n".join(head + ["    " + x for x in L]) + "\n"
@@ -281,24 +341,28 @@ def rhs_source(dyn, links) -> str:
 def rig_module(dyn, links):
     """The generated module (``integrate``) for the compiled dynamics ``dyn`` of an arm with its hooks and
     cables on ``links`` (0-based, in the rig's order)."""
+    from ..arm import COULOMB_SMOOTHING
     from ..dynamics import generated_module
     from ..dynamics.lagrange import cache_dir
+    from ..rig.sim import SPEED_LIMIT_TAU
 
     links = [int(k) for k in links]
     rows = tuple(sorted(links).index(k) for k in links)
-    digest = hashlib.sha256(f"{TEMPLATE_VERSION}\n{links}\n{dyn.structure_key}\n{INTEGRATE}{SERVO}".encode())
+    digest = hashlib.sha256(f"{TEMPLATE_VERSION}\n{links}\n{dyn.structure_key}\n{INTEGRATE}{SERVO}{RECORD}".encode())
     stem = f"rigbatch_{digest.hexdigest()[:24]}"
 
     def source() -> str:
         head = ['"""zerog batched rig integrator — generated by zerog.study._compiled_rig; do not edit."""',
                 "import math", "", "import numpy as np", "from numba import njit", "",
-                "from zerog.study._batched_kernels import EPS_C, TAU_V", "",
+                f"TAU_V = {SPEED_LIMIT_TAU!r}  # zerog.rig.sim.SPEED_LIMIT_TAU",
+                f"EPS_C = {COULOMB_SMOOTHING!r}  # zerog.arm.COULOMB_SMOOTHING", "",
                 "_CACHE = True  # numba's on-disk cache (False when zerog compiles this module in memory)",
                 f"STRUCTURE_KEY = {dyn.structure_key!r}", f"TEMPLATE_VERSION = {TEMPLATE_VERSION!r}",
                 f"LINKS = {tuple(links)!r}", f"N_JOINTS = {dyn.n}", f"N_CABLES = {len(links)}",
                 f"NROW = {len(links)}", f"PROW = {rows!r}", ""]
         return "\n".join(head) + "\n" + "\n\n".join(
-            [dyn.kernel_source("points"), SERVO, rhs_source(dyn, links), INTEGRATE])
+            [dyn.kernel_source("points"), SERVO, rhs_source(dyn, links), rhs_source(dyn, links, record=True),
+             INTEGRATE, RECORD])
 
     def check(mod) -> bool:
         return getattr(mod, "STRUCTURE_KEY", None) == dyn.structure_key and getattr(mod, "LINKS", None) == tuple(links)

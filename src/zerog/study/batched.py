@@ -25,9 +25,9 @@ the suspension points' kinematics come from its generated dynamics
 inline), and the rig around them is unrolled over joints and cables, scalars
 only. Scenarios whose parameters fit one compiled structure share it (a
 parameter that is zero in one scenario and not in another splits the batch).
-The values at the output samples (τ, the budget, tensions) are recomputed from
-the stored states with the Newton–Euler right-hand side of
-:mod:`zerog.study._batched_kernels`.
+The values at the output samples (τ, the budget parts, tensions) come from the
+same generated right-hand side at the stored states, the bare arm's orbit
+torques from zerog's Newton–Euler.
 
 The physical parameters are arrays over the batch (link masses, centres of
 mass, inertias and D-H rows; each suspension's point, static tension, reflected
@@ -45,7 +45,7 @@ limit), the budget closing to 1e-9 N·m.
 from __future__ import annotations
 
 import math
-from dataclasses import fields, is_dataclass, replace
+from dataclasses import fields, is_dataclass
 
 import numpy as np
 
@@ -67,8 +67,7 @@ class BatchRun:
 
 def _setup(sc, dt):
     """Per-scenario arrays (the same quantities zerog.rig.sim's model precomputes)."""
-    from ..dynamics.rnea import pack
-    from ..fields import Offload, Orbit, loads
+    from ..fields import Offload
     from ..kinematics import frames, joint_axes
 
     arm, rig = sc.arm, sc.rig
@@ -85,13 +84,8 @@ def _setup(sc, dt):
     for s, p in zip(sus, points):
         hooks[s.link] = s.hook_mass
         pts[s.link] = tuple(p)
+    # the plant: the arm with its hooks (comoving added masses at the suspension points)
     hook_field = Offload(added_mass=tuple(hooks), unloading_error=0.0, g=g, suspended=tuple(links), points=tuple(pts))
-    plant_ld = loads(arm, hook_field)
-    vm, lift, vp = np.zeros(n), np.zeros(n), np.zeros((n, 3))
-    for k, p, ts, mr in zip(links, points, Ts, Mr):
-        vm[k], lift[k], vp[k] = mr, ts + mr * g, p
-    ctrl_ld = replace(plant_ld, vmass=vm, vpoint=vp, lift=lift, lpoint=vp.copy())
-    packs = [pack(arm, plant_ld), pack(arm, ctrl_ld), pack(arm, loads(arm, Orbit()))]
     zeros = np.zeros(n)
     pivot = joint_axes(arm, zeros)[1][0, :2].copy()
     x1 = frames(arm, zeros)[1, :3, 0]
@@ -128,8 +122,8 @@ def _setup(sc, dt):
     rot, lin = rig.rotation, rig.linear
     return dict(
         arm=arm, hook_field=hook_field,
-        dh=packs[0].dh, trig=packs[0].trig, base=packs[0].base, rev=packs[0].rev, modified=packs[0].modified,
-        links=np.array(links, dtype=np.int64), packs=packs, y0=y0, nsteps=nsteps, ns=ns, noise=noise,
+        n=n, rev=tuple(lk.revolute for lk in arm.links), modified=arm.convention == "modified",
+        links=np.array(links, dtype=np.int64), y0=y0, nsteps=nsteps, ns=ns, noise=noise,
         latency=meas.latency_s if sampled else 0.0, sampled=sampled,
         geo=np.array([g, top, pivot[0], pivot[1], psi_off, 1.0 if rig.ideal else 0.0]),
         servo=np.array([rot.omega, rot.damping, rot.v_max, rot.a_max, lin.omega, lin.damping, lin.v_max, lin.a_max]),
@@ -151,14 +145,12 @@ def _traj_key(tr):
 def run_batch(scenarios, *, dt: float = 1e-3) -> BatchRun:
     """Integrate ``scenarios`` (validated :class:`zerog.scenario.Scenario` with a rig, one structure, one
     time grid) together; the arrays at their sample times."""
-    from . import _batched_kernels as K
-
     S = [_setup(sc, dt) for sc in scenarios]
     s0 = S[0]
-    B, n, m = len(S), s0["dh"].shape[0], s0["links"].size
+    B, n, m = len(S), s0["n"], s0["links"].size
     t = np.asarray(scenarios[0].t, dtype=float)
     for sc, s in zip(scenarios, S):
-        if (s["dh"].shape[0] != n or s["links"].tolist() != s0["links"].tolist() or s["rev"].tolist() != s0["rev"].tolist()
+        if (s["n"] != n or s["links"].tolist() != s0["links"].tolist() or s["rev"] != s0["rev"]
                 or s["modified"] != s0["modified"] or sc.t.shape != t.shape or not np.array_equal(sc.t, t)):
             raise ValueError("scenarios in one batch must share the arm's structure, the suspended links and the "
                              "sample times")
@@ -179,11 +171,7 @@ def run_batch(scenarios, *, dt: float = 1e-3) -> BatchRun:
     qr, qdr, qddr = (np.ascontiguousarray(np.stack([r[i] for r in ref_h]), dtype=float) for i in range(3))
     qr_o, qdr_o, qddr_o = (np.ascontiguousarray(np.stack([r[i] for r in ref_o]), dtype=float) for i in range(3))
     stack = lambda key: np.ascontiguousarray(np.stack([s[key] for s in S]), dtype=float)  # noqa: E731
-    dh, trig, base, geo, servo, sus, gains = (stack(k) for k in ("dh", "trig", "base", "geo", "servo", "sus", "gains"))
-    L = {f: np.ascontiguousarray(np.stack([[getattr(p, f) for p in s["packs"]] for s in S]), dtype=float)
-         for f in ("mass", "com", "inertia", "vmass", "vpoint", "lift", "lpoint")}
-    if np.any(L["vmass"][:, 0] != 0.0):
-        raise ValueError("the batched integrator takes comoving hooks only (the plant has no vertical-only mass)")
+    geo, servo, sus, gains = (stack(k) for k in ("geo", "servo", "sus", "gains"))
     y0 = stack("y0")
     nint = max(s["noise"].shape[0] for s in S)
     noise = np.zeros((B, nint, n))
@@ -192,32 +180,62 @@ def run_batch(scenarios, *, dt: float = 1e-3) -> BatchRun:
     sampled = np.array([s["sampled"] for s in S], dtype=np.bool_)
     nsub = np.array([s["ns"] for s in S], dtype=np.int64)
     latency = np.array([s["latency"] for s in S], dtype=float)
-    rev, modified, links = s0["rev"], bool(s0["modified"]), s0["links"]
     Kn = t.size
     ny = y0.shape[1]
     Y = np.full((B, Kn, ny), np.nan)
     CMD = np.zeros((B, Kn, 1 + m))
-    for idx, KP, mod in _compiled_groups(S):
+    groups = _compiled_groups(S)
+    for idx, KP, mod in groups:
         sel = lambda a: np.ascontiguousarray(a[idx])  # noqa: E731
         Yg, Cg = sel(Y), sel(CMD)
         mod.integrate(sel(y0), dt, nsteps, qr, qdr, qddr, sel(traj_of), out_steps, sel(nsub), sel(latency),
                       sel(noise), sel(sampled), KP, sel(geo), sel(servo), sel(sus), sel(gains), Yg, Cg)
         Y[idx], CMD[idx] = Yg, Cg
-    args = (dh, trig, rev, modified, base, links, L["mass"], L["com"], L["inertia"], L["vmass"], L["vpoint"],
-            L["lift"], L["lpoint"], geo, servo, sus, gains)
-    QDD, TAU, TAUF, TORB = (np.full((B, Kn, n), np.nan) for _ in range(4))
-    PARTS = np.full((B, Kn, 5, n), np.nan)
+    QDD, TAU, TAUF, G, MH = (np.full((B, Kn, n), np.nan) for _ in range(5))
     TEN, UZ = np.full((B, Kn, m), np.nan), np.full((B, Kn, m), np.nan)
+    JU, JZ = np.full((B, Kn, m, n), np.nan), np.full((B, Kn, m, n), np.nan)
     ACC = np.full((B, Kn, 1 + m), np.nan)
-    K.record(Y, CMD, sampled, qr_o, qdr_o, qddr_o, traj_of, *args, QDD, TAU, TAUF, TORB, PARTS, TEN, UZ, ACC)
+    for idx, KP, mod in groups:
+        sel = lambda a: np.ascontiguousarray(a[idx])  # noqa: E731
+        outs = [sel(a) for a in (QDD, TAU, TAUF, G, MH, TEN, UZ, JU, JZ, ACC)]
+        mod.record(sel(Y), sel(CMD), sel(sampled), qr_o, qdr_o, qddr_o, sel(traj_of), KP, sel(geo), sel(servo),
+                   sel(sus), sel(gains), *outs)
+        for a, o in zip((QDD, TAU, TAUF, G, MH, TEN, UZ, JU, JZ, ACC), outs):
+            a[idx] = o
+    TORB, BARE = _orbit_torques(scenarios, traj_of, qr_o, qdr_o, qddr_o, Y[:, :, :n], Y[:, :, n:2 * n], QDD)
+    # the budget (zerog.rig.sim): residual gravity G − Σ T_s J_z; added inertia [M q̈ + C q̇]_plant − bare
+    # − Σ (T − T_s) J_u; cable angle −Σ T_s (J_u − J_z); friction τ_f; remainder bare − τ_orbit
+    Ts = sus[:, None, :, 3, None]
+    PARTS = np.stack([G - np.sum(Ts * JZ, axis=2), MH - BARE - np.sum((TEN[..., None] - Ts) * JU, axis=2),
+                      -np.sum(Ts * (JU - JZ), axis=2), TAUF, BARE - TORB], axis=2)
     return BatchRun(t=t, Y=Y, CMD=CMD, q=Y[:, :, :n], qd=Y[:, :, n:2 * n], qdd=QDD, tau=TAU, tau_f=TAUF,
                     tau_orbit=TORB, parts=PARTS, tension=TEN, uz=UZ, acc=ACC, q_ref=qr_o[traj_of],
                     n=n, m=m, rigs=[sc.rig for sc in scenarios])
 
 
+def _orbit_torques(scenarios, traj_of, qr_o, qdr_o, qddr_o, q, qd, qdd):
+    """(τ_orbit at the reference, the bare arm in orbit at the actual motion), (B, K, n) each, by RNEA."""
+    from ..dynamics import inverse_dynamics
+    from ..fields import Orbit
+
+    torb, bare = np.full(q.shape, np.nan), np.full(q.shape, np.nan)
+    ref: dict = {}
+    for b, sc in enumerate(scenarios):
+        key = (sc.arm, int(traj_of[b]))
+        if key not in ref:
+            tr = key[1]
+            ref[key] = inverse_dynamics(sc.arm, Orbit(), qr_o[tr], qdr_o[tr], qddr_o[tr], method="rnea")
+        torb[b] = ref[key]
+        ok = np.all(np.isfinite(q[b]), axis=1) & np.all(np.isfinite(qdd[b]), axis=1)
+        if ok.any():
+            bare[b, ok] = inverse_dynamics(sc.arm, Orbit(), q[b, ok], qd[b, ok], qdd[b, ok], method="rnea")
+    return torb, bare
+
+
 def _compiled_groups(S):
-    """[(indices, kernel parameters (b, nK), generated module)] : the batch split by compiled structure
-    (scenarios whose parameters fit one compiled structure share its module)."""
+    """[(indices, kernel parameters (b, nK), generated module)]: the batch split by compiled structure
+    (scenarios whose parameters fit one compiled structure share its module). The structure is the arm with
+    its hooks as comoving added masses at the suspension points, the parameters with δ = −1 (no lift)."""
     from ..dynamics import compile_dynamics
     from ..errors import StructureMismatchError
     from ._compiled_rig import rig_module
@@ -235,8 +253,12 @@ def _compiled_groups(S):
         else:
             dyn = compile_dynamics(s["arm"], s["hook_field"])
             groups.append([dyn, [b], [dyn.p0]])
-    return [(np.array(ix, dtype=np.int64), dyn.kernel_params(np.array(ps)), rig_module(dyn, S[0]["links"]))
-            for dyn, ix, ps in groups]
+    out = []
+    for dyn, ix, ps in groups:
+        P = np.array(ps)
+        P[:, dyn.param_index("delta")] = -1.0  # no lift: the plant's gravity is the arm's and the hooks' weight
+        out.append((np.array(ix, dtype=np.int64), dyn.kernel_params(P), rig_module(dyn, S[0]["links"])))
+    return out
 
 
 def budget_of(br: BatchRun, b: int):
