@@ -39,7 +39,10 @@ sample times.
 Agreement with :func:`zerog.rig.simulate_rig` (tests/test_study_batched.py): the
 joint torques at every sample within ``AGREEMENT`` (1e-6) of each joint's peak
 torque at 1 ms steps (``AGREEMENT_SATURATED``, 1e-5, where a servo runs into a
-limit), the budget closing to 1e-9 N·m.
+limit), the budget closing to 1e-9 N·m. Coulomb friction (smoothed by tanh over
+``zerog.arm.COULOMB_SMOOTHING`` = 1e-3 rad/s) is stiff near rest: on a 4-joint
+test arm with 0.1 N·m of it RK4 at 1 ms measured 1.7e-5 of peak, at 0.25 ms
+3e-8; a study of such an arm sets ``[engine] dt = 0.00025``.
 """
 
 from __future__ import annotations
