@@ -255,10 +255,11 @@ class _Gen:
         return "\n".join(L) + "\n"
 
     # -- per-sample kernels for other numba code ------------------------------
-    def inline(self, kinds) -> tuple[list[str], dict]:
+    def inline(self, kinds, sincos: str | None = None) -> tuple[list[str], dict]:
         """Straight-line lines computing the outputs of several kinds at one sample (shared
         subexpressions, one sin/cos per joint), reading ``q[j]``, ``qd[j]``, ``qdd[j]`` and ``k[r]``; returns
-        (lines, {kind: output texts})."""
+        (lines, {kind: output texts}). ``sincos``: the name of a function giving (sin, cos) of an angle, used
+        instead of math.sin and math.cos."""
         n, st = self.n, self.st
         outs = {kind: self.outputs(kind) for kind in kinds}
         every = [x for kind in kinds for x in outs[kind]]
@@ -270,7 +271,7 @@ class _Gen:
             if st.joints[j] == "revolute" and ({f"c{j}", f"s{j}"} & used):
                 th = float(st.theta[j])
                 a = f"q[{j}]" + (f" + {th!r}" if th != 0.0 else "")
-                L += [f"c{j} = math.cos({a})", f"s{j} = math.sin({a})"]
+                L += [f"s{j}, c{j} = {sincos}({a})"] if sincos else [f"c{j} = math.cos({a})", f"s{j} = math.sin({a})"]
             elif f"x{j}" in used:
                 L.append(f"x{j} = q[{j}]")
             if f"v{j}" in used:
@@ -389,9 +390,9 @@ def estimate(st: Structure) -> dict:
     return {f"ops_{kind}": g.sample_ops(kind) for kind in _KINDS}
 
 
-def per_sample_inline(st: Structure, kinds) -> tuple[list[str], dict]:
+def per_sample_inline(st: Structure, kinds, sincos: str | None = None) -> tuple[list[str], dict]:
     """(lines, {kind: output texts}) of several kinds at one sample, to be written inline (see _Gen.inline)."""
-    return _Gen(st).inline(kinds)
+    return _Gen(st).inline(kinds, sincos)
 
 
 def per_sample_source(st: Structure, kinds) -> str:

@@ -74,6 +74,7 @@ from ..errors import (
     ZerogError,
 )
 from ._cache import cache_dir
+from ._kernel_text import BIG_ANGLE, SINCOS
 from .structure import (
     CODE_VERSION,
     Structure,
@@ -97,6 +98,8 @@ __all__ = [
     "is_ready",
     "clear_memory_cache",
     "generated_module",
+    "SINCOS_SOURCE",
+    "BIG_ANGLE_SINCOS",
 ]
 
 #: The largest arm the generator accepts (its build time grows about linearly; see the README).
@@ -277,6 +280,11 @@ def _module_for(st: Structure):
         return got
 
 
+#: Source of ``_sincos(x)`` (sin, cos to ≤ 1 ulp for |x| < BIG_ANGLE, branch-free), for generated modules.
+SINCOS_SOURCE = SINCOS
+BIG_ANGLE_SINCOS = BIG_ANGLE
+
+
 def generated_module(stem: str, make_source, *, check=None):
     """(module, path) of the generated module ``<stem>.py`` in the kernel cache folder, written from
     ``make_source()`` when missing or damaged, with the cache's safety rules (:mod:`zerog.dynamics._cache`):
@@ -422,16 +430,18 @@ class CompiledDynamics:
 
         return per_sample_source(self._st, kinds)
 
-    def kernel_inline(self, *kinds: str) -> tuple[list[str], dict]:
+    def kernel_inline(self, *kinds: str, sincos: str | None = None) -> tuple[list[str], dict]:
         """Straight-line code of several kinds (mass, bias, gravity, inverse, points) at one sample, for another
         generated module to write inline: (lines, {kind: output expressions}); the lines read ``q[j]``,
         ``qd[j]``, ``qdd[j]`` (joint arrays) and ``k[r]`` (this structure's kernel parameters) and define
         names ``c<j>``, ``s<j>``, ``v<j>``, ``w<j>``, ``x<j>``, ``k<r>`` and ``e<i>`` (an ``e<i>`` always
         names the same value, whichever call wrote it). The outputs are in the order of the
-        ``*_one`` kernels (mass row-major; points per suspended link: P, V, A, J row-major)."""
+        ``*_one`` kernels (mass row-major; points per suspended link: P, V, A, J row-major). ``sincos``
+        names a function of the generated module giving (sin, cos) of an angle (e.g. one defined from
+        :data:`SINCOS_SOURCE`), used instead of math.sin and math.cos."""
         from ._ne_codegen import per_sample_inline
 
-        return per_sample_inline(self._st, kinds)
+        return per_sample_inline(self._st, kinds, sincos)
 
     @property
     def rk4_shared(self):

@@ -177,14 +177,15 @@ def check_rig_along(r, rig: Rig, arm: Arm, q: np.ndarray, t: np.ndarray, g: floa
     vertical acceleration, from the sampled motion); T ≤ 0 means a slack or
     pushing cable, a rig that cannot follow the motion.
     """
-    from ..kinematics import frames
+    from .geometry import point_heights
 
-    F = frames(arm, q)  # (K, n + 1, 4, 4)
     top = float(np.array(arm.base)[2, 3]) + rig.boom_height
+    links = [sp.link for sp in rig.suspensions]
+    Zs = point_heights(arm, q, links, [arm.links[k].com if sp.point is None else sp.point
+                                       for k, sp in zip(links, rig.suspensions)])
     for i, sp in enumerate(rig.suspensions, start=1):
         k = sp.link
-        pt = np.asarray(arm.links[k].com if sp.point is None else sp.point, dtype=float)
-        z = F[:, k + 1, 2, :3] @ pt + F[:, k + 1, 2, 3]
+        z = Zs[:, i - 1]
         j = int(np.argmax(z))
         if not z[j] < top:
             raise r.bad("rig.boom_height", rig.boom_height,

@@ -29,7 +29,7 @@ from ..dynamics.rnea import frame_kinematics
 from ..kinematics import as_joint_array, frames, joint_axes
 from .parts import Rig
 
-__all__ = ["RigGeometry", "point_positions", "points_kernel", "points_into"]
+__all__ = ["RigGeometry", "point_positions", "point_heights", "points_kernel", "points_into"]
 
 
 @njit(cache=True)
@@ -97,6 +97,33 @@ def points_into(Q, qd, dh, trig, rev, modified, base, links, points, R, Pf, Z, O
                 J[i, 2, j] = Z[j, 0] * s1 - Z[j, 1] * s0
             else:
                 J[i, 0, j], J[i, 1, j], J[i, 2, j] = Z[j, 0], Z[j, 1], Z[j, 2]
+
+
+@njit(cache=True)
+def _heights(Q, dh, trig, rev, modified, base, links, points, Z_OUT):
+    n = Q.shape[1]
+    R, Pf = np.empty((n + 1, 3, 3)), np.empty((n + 1, 3))
+    Z, O = np.empty((n, 3)), np.empty((n, 3))
+    for b in range(Q.shape[0]):
+        frame_kinematics(Q, b, dh, trig, rev, modified, base, R, Pf, Z, O)
+        for i in range(links.shape[0]):
+            k = links[i]
+            Z_OUT[b, i] = R[k + 1, 2, 0] * points[i, 0] + R[k + 1, 2, 1] * points[i, 1] + R[k + 1, 2, 2] * points[i, 2] \
+                + Pf[k + 1, 2]
+
+
+def point_heights(arm: Arm, q, links, points) -> np.ndarray:
+    """World heights (K, m) of the points ``points`` (m, 3; link-frame coordinates, m) of links ``links`` at the
+    postures q (K, n): the vertical component of :func:`point_positions`, computed sample by sample in numba."""
+    from ..dynamics.rnea import pack
+    from ..fields import Orbit, loads
+
+    pk = pack(arm, loads(arm, Orbit()))
+    Q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
+    out = np.empty((Q.shape[0], len(links)))
+    _heights(Q, pk.dh, pk.trig, pk.rev, pk.modified, pk.base, np.asarray(links, dtype=np.int64),
+             np.ascontiguousarray(points, dtype=float).reshape(len(links), 3), out)
+    return out
 
 
 def point_positions(arm: Arm, q, links, points) -> np.ndarray:

@@ -153,15 +153,34 @@ def _run_section(r: _Reader, data: dict, base: Path | None):
     return method, tuple(compare), crosscheck, out
 
 
+#: (arm, field, shape, digest of the postures) of motions whose mass matrix passed, most recent last: a
+#: study's scenarios often share the arm, the field and the motion (only the rig's servos differ).
+_MASS_OK: dict = {}
+_MASS_OK_SIZE = 64
+
+
 def _check_mass_matrix(r: _Reader, arm: Arm, field: Field, traj, t: np.ndarray, data: dict) -> None:
     """The forward runs need M(q) positive definite along the motion: check it at (up to 2001 of) the samples."""
+    import hashlib
+
     from ..dynamics import forward_dynamics, mass_matrix, singular_joint
 
     ts = t if t.size <= 2001 else np.unique(np.concatenate([t[:: max(1, t.size // 2000)], t[-1:]]))
-    q = traj(ts)[0]
+    q = np.ascontiguousarray(traj(ts)[0], dtype=float)
+    try:
+        key = (arm, field, q.shape, hashlib.blake2b(q.tobytes(), digest_size=16).digest())
+        hash(key)
+    except TypeError:  # an unhashable field or arm: no memory
+        key = None
+    if key is not None and key in _MASS_OK:
+        return
     z = np.zeros_like(q)
     try:
         forward_dynamics(arm, field, q, z, z)
+        if key is not None:
+            _MASS_OK[key] = True
+            while len(_MASS_OK) > _MASS_OK_SIZE:
+                _MASS_OK.pop(next(iter(_MASS_OK)))
         return
     except SingularMassMatrixError:
         pass

@@ -170,6 +170,15 @@ def record(Y, CMD, sampled, qr_o, qdr_o, qddr_o, traj_of, KP, geo, servo, sus, g
                 ACC[b, k, 1 + i] = dy[2 * n + 2 + m + i]
 """
 
+SINCOS = """
+@njit(cache=_CACHE, error_model="numpy", inline="always")
+def sincos(x):
+    \"\"\"(sin x, cos x): the generated kernels' ≤ 1 ulp kernel, math.sin/cos beyond BIG_ANGLE or for NaN.\"\"\"
+    if abs(x) < BIG_ANGLE:
+        return _sincos(x)
+    return math.sin(x), math.cos(x)
+"""
+
 SERVO = """
 @njit(cache=_CACHE, error_model="numpy", inline="always")
 def servo_accel(w, z, vmax, amax, x, xd, cmd):
@@ -180,7 +189,7 @@ def servo_accel(w, z, vmax, amax, x, xd, cmd):
     elif a < -amax:
         a = -amax
     if vmax < math.inf:
-        lo, hi = (-vmax - xd) / TAU_V, (vmax - xd) / TAU_V
+        lo, hi = (-vmax - xd) * INV_TAU_V, (vmax - xd) * INV_TAU_V
         if a < lo:
             a = lo
         elif a > hi:
@@ -224,7 +233,7 @@ def rhs_source(dyn, links, *, record: bool = False) -> str:
     cable tensions T, u_z, and J_u, J_z (m, n) of each cable."""
     n, m = dyn.n, len(links)
     rows = {k: r for r, k in enumerate(sorted(links))}
-    lines, outs = dyn.kernel_inline("mass", "points")
+    lines, outs = dyn.kernel_inline("mass", "points", sincos="sincos")
     Z = _Lin()
     L: list[str] = []
 
@@ -247,11 +256,11 @@ def rhs_source(dyn, links, *, record: bool = False) -> str:
             put(f"J{r}_{x // n}_{x % n}", o[9 + x])
     L += ["top, pvx, pvy, psi0, ideal = geo[1], geo[2], geo[3], geo[4], geo[5] > 0.5",
           f"psi, psid = y[{2 * n}], y[{2 * n + 1}]",
-          "if continuous:", "    cpsi = y[0] + psi0", "    ce, cf = math.cos(cpsi), math.sin(cpsi)"]
+          "if continuous:", "    cpsi = y[0] + psi0", "    cf, ce = sincos(cpsi)"]
     L += [f"    cmd_r[{i}] = (P{rows[k]}_0 - pvx) * ce + (P{rows[k]}_1 - pvy) * cf" for i, k in enumerate(links)]
     L += ["    cmd_psi_v = cpsi", "else:", "    cmd_psi_v = cmd_psi",
           "psidd = servo_accel(servo[0], servo[1], servo[2], servo[3], psi, psid, cmd_psi_v)",
-          f"dy[{2 * n}] = psid", f"dy[{2 * n + 1}] = psidd", "ce, se = math.cos(psi), math.sin(psi)"]
+          f"dy[{2 * n}] = psid", f"dy[{2 * n + 1}] = psidd", "se, ce = sincos(psi)"]
     for i, k in enumerate(links):
         r = rows[k]
         ir, ird = 2 * n + 2 + i, 2 * n + 2 + m + i
@@ -274,12 +283,13 @@ def rhs_source(dyn, links, *, record: bool = False) -> str:
               f"    cax{i}, cay{i} = aa * ce - af * se, aa * se + af * ce",
               f"d0, d1, d2 = cx{i} - P{r}_0, cy{i} - P{r}_1, cz{i} - P{r}_2",
               "Li = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)",
-              f"u{i}_0, u{i}_1, u{i}_2 = d0 / Li, d1 / Li, d2 / Li",
+              "iL = 1.0 / Li",
+              f"u{i}_0, u{i}_1, u{i}_2 = d0 * iL, d1 * iL, d2 * iL",
               f"dv0, dv1, dv2 = cdx{i} - V{r}_0, cdy{i} - V{r}_1, -V{r}_2",
               f"Ld = u{i}_0 * dv0 + u{i}_1 * dv1 + u{i}_2 * dv2",
               "vp2 = dv0 * dv0 + dv1 * dv1 + dv2 * dv2 - Ld * Ld",
               f"ua = u{i}_0 * (cax{i} - A{r}_0) + u{i}_1 * (cay{i} - A{r}_1) - u{i}_2 * A{r}_2",
-              f"T0{i} = sus[{i}, 3] + sus[{i}, 4] * (ua + vp2 / Li)"]
+              f"T0{i} = sus[{i}, 3] + sus[{i}, 4] * (ua + vp2 * iL)"]
         for j in range(n):
             put(f"Ju{i}_{j}", Z.sum([Z.term(f"J{r}_{c}_{j}", f"u{i}_{c}") for c in range(3)]))
             if f"J{r}_2_{j}" in Z.zero:
@@ -309,18 +319,19 @@ def rhs_source(dyn, links, *, record: bool = False) -> str:
             t = [Z.term(f"sus[{c}, 4]", f"Ju{c}_{i}", f"uCJ{c}_{j}") for c in range(m)]
             L.append(f"a{i}_{j} = M{i}_{j} - ({Z.sum(t)})")
     for col in range(n):
+        L.append(f"ip{col} = 1.0 / a{col}_{col}")
         for i in range(col + 1, n):
-            L.append(f"f = a{i}_{col} / a{col}_{col}")
+            L.append(f"f = a{i}_{col} * ip{col}")
             L += [f"a{i}_{j} -= f * a{col}_{j}" for j in range(col + 1, n)]
             L.append(f"b{i} -= f * b{col}")
     for i in range(n - 1, -1, -1):
         t = " - ".join([f"b{i}"] + [f"a{i}_{j} * qa{j}" for j in range(i + 1, n)])
-        L.append(f"qa{i} = ({t}) / a{i}_{i}")
+        L.append(f"qa{i} = ({t}) * ip{i}")
     L += [f"dy[{n + j}] = qa{j}" for j in range(n)] + [f"dy[{j}] = y[{n + j}]" for j in range(n)]
     name, extra = "rhs", ""
     if record:
         name, extra = "rhs_record", ", TAU, TAUF, G, MH, TEN, UZ, JU, JZ"
-        lines2, outs2 = dyn.kernel_inline("inverse", "gravity")
+        lines2, outs2 = dyn.kernel_inline("inverse", "gravity", sincos="sincos")
         L += _inline(lines2, n, qdd=[f"qa{j}" for j in range(n)])
         for i, k in enumerate(links):
             t = [Z.term(f"uCJ{i}_{j}", f"qa{j}") for j in range(n)]
@@ -338,39 +349,46 @@ def rhs_source(dyn, links, *, record: bool = False) -> str:
     return "\n".join(head + ["    " + x for x in L]) + "\n"
 
 
-def rig_module(dyn, links):
-    """The generated module (``integrate``) for the compiled dynamics ``dyn`` of an arm with its hooks and
-    cables on ``links`` (0-based, in the rig's order)."""
+def rig_source(dyn, links) -> str:
+    """The whole generated module's source for the compiled dynamics ``dyn`` and cables on ``links``."""
     from ..arm import COULOMB_SMOOTHING
-    from ..dynamics import generated_module
-    from ..dynamics.lagrange import cache_dir
+    from ..dynamics.lagrange import BIG_ANGLE_SINCOS, SINCOS_SOURCE
     from ..rig.sim import SPEED_LIMIT_TAU
 
-    links = [int(k) for k in links]
     rows = tuple(sorted(links).index(k) for k in links)
-    digest = hashlib.sha256(f"{TEMPLATE_VERSION}\n{links}\n{dyn.structure_key}\n{INTEGRATE}{SERVO}{RECORD}".encode())
-    stem = f"rigbatch_{digest.hexdigest()[:24]}"
+    head = ['"""zerog batched rig integrator — generated by zerog.study._compiled_rig; do not edit."""',
+            "import math", "", "import numpy as np", "from numba import njit", "",
+            f"INV_TAU_V = {1.0 / SPEED_LIMIT_TAU!r}  # 1 / zerog.rig.sim.SPEED_LIMIT_TAU",
+            f"EPS_C = {COULOMB_SMOOTHING!r}  # zerog.arm.COULOMB_SMOOTHING",
+            f"BIG_ANGLE = {BIG_ANGLE_SINCOS!r}", "",
+            "_CACHE = True  # numba's on-disk cache (False when zerog compiles this module in memory)",
+            f"STRUCTURE_KEY = {dyn.structure_key!r}", f"TEMPLATE_VERSION = {TEMPLATE_VERSION!r}",
+            f"LINKS = {tuple(links)!r}", f"N_JOINTS = {dyn.n}", f"N_CABLES = {len(links)}",
+            f"NROW = {len(links)}", f"PROW = {rows!r}", ""]
+    parts = [dyn.kernel_source("points"), SINCOS_SOURCE, SINCOS, SERVO, rhs_source(dyn, links),
+             rhs_source(dyn, links, record=True), INTEGRATE, RECORD]
+    return "\n".join(head) + "\n" + "\n\n".join(parts)
 
-    def source() -> str:
-        head = ['"""zerog batched rig integrator — generated by zerog.study._compiled_rig; do not edit."""',
-                "import math", "", "import numpy as np", "from numba import njit", "",
-                f"TAU_V = {SPEED_LIMIT_TAU!r}  # zerog.rig.sim.SPEED_LIMIT_TAU",
-                f"EPS_C = {COULOMB_SMOOTHING!r}  # zerog.arm.COULOMB_SMOOTHING", "",
-                "_CACHE = True  # numba's on-disk cache (False when zerog compiles this module in memory)",
-                f"STRUCTURE_KEY = {dyn.structure_key!r}", f"TEMPLATE_VERSION = {TEMPLATE_VERSION!r}",
-                f"LINKS = {tuple(links)!r}", f"N_JOINTS = {dyn.n}", f"N_CABLES = {len(links)}",
-                f"NROW = {len(links)}", f"PROW = {rows!r}", ""]
-        return "\n".join(head) + "\n" + "\n\n".join(
-            [dyn.kernel_source("points"), SERVO, rhs_source(dyn, links), rhs_source(dyn, links, record=True),
-             INTEGRATE, RECORD])
 
-    def check(mod) -> bool:
-        return getattr(mod, "STRUCTURE_KEY", None) == dyn.structure_key and getattr(mod, "LINKS", None) == tuple(links)
+def rig_module(dyn, links):
+    """The generated module (``integrate``, ``record``) for the compiled dynamics ``dyn`` of an arm with its
+    hooks and cables on ``links`` (0-based, in the rig's order); named by the hash of its source, so any
+    change to the generator makes a new module."""
+    from ..dynamics import generated_module
+    from ..dynamics.lagrange import cache_dir
 
-    key = (str(cache_dir()), stem)
+    links = tuple(int(k) for k in links)
+    key0 = (str(cache_dir()), dyn.structure_key, links)
     with _LOCK:
-        mod = _LOADED.get(key)
-        if mod is None:
-            mod, _ = generated_module(stem, source, check=check)
-            _LOADED[key] = mod
+        mod = _LOADED.get(key0)
+        if mod is not None:
+            return mod
+        src = rig_source(dyn, list(links))
+        stem = f"rigbatch_{hashlib.sha256(src.encode()).hexdigest()[:24]}"
+
+        def check(m) -> bool:
+            return getattr(m, "STRUCTURE_KEY", None) == dyn.structure_key and getattr(m, "LINKS", None) == links
+
+        mod, _ = generated_module(stem, lambda: src, check=check)
+        _LOADED[key0] = mod
     return mod
