@@ -4,7 +4,8 @@ Run:  .venv/bin/python benchmarks/dynamics.py      (needs the `bench` extra)
 
 It first checks that every engine gives the same torques, then prints
 ns/sample, the ratio to `pin.rnea` called per sample from Python, and the
-target of issue 3 beside each figure. One core: numba runs single-threaded
+target of issue 3 beside each figure (for zerog's RNEA the target of issue 11
+item 4: within 2× of the generated kernels). One core: numba runs single-threaded
 here (NUMBA_NUM_THREADS=1) and the Python loops are serial anyway.
 """
 
@@ -62,7 +63,7 @@ def bench_arm(label, arm, target_ns):
 
     # 1. same torques
     k = 2000
-    ref = zerog.inverse_dynamics(arm, field, q[:k], qd[:k], qdd[:k])
+    ref = zerog.inverse_dynamics(arm, field, q[:k], qd[:k], qdd[:k], method="rnea")
     scale = np.max(np.abs(ref))
     checks = {
         "zerog lagrange": lag.inverse(q[:k], qd[:k], qdd[:k]),
@@ -77,7 +78,7 @@ def bench_arm(label, arm, target_ns):
         assert err < 1e-9, name
     # MuJoCo also under the paper's offload field (Pinocchio has no unloading forces here)
     off = zerog.Offload.paper(arm)
-    r2 = zerog.inverse_dynamics(arm, off, q[:k], qd[:k], qdd[:k])
+    r2 = zerog.inverse_dynamics(arm, off, q[:k], qd[:k], qdd[:k], method="rnea")
     e2 = np.max(np.abs(zm.inverse(zm.build(arm, off), q[:k], qd[:k], qdd[:k]) - r2)) / np.max(np.abs(r2))
     l2 = np.max(np.abs(compile_dynamics(arm, off).inverse(q[:k], qd[:k], qdd[:k]) - r2)) / np.max(np.abs(r2))
     print(f"  offload field: mujoco {e2:.2e}, lagrange {l2:.2e}")
@@ -86,19 +87,29 @@ def bench_arm(label, arm, target_ns):
     zerog.inverse_dynamics(arm, field, q[:10], qd[:10], qdd[:10])  # compiled already; warm
     lag.inverse(q[:10], qd[:10], qdd[:10])
     rows = []
-    t = best_of(lambda: zerog.inverse_dynamics(arm, field, q, qd, qdd))
+    t = best_of(lambda: zerog.inverse_dynamics(arm, field, q, qd, qdd, method="rnea"))
     rows.append(("zerog rnea (numba, batched)", t / N_BATCH))
+    t = best_of(lambda: zerog.inverse_dynamics(arm, field, q, qd, qdd))
+    rows.append(("zerog method='auto' (compiled ready)", t / N_BATCH))
     t = best_of(lambda: lag.inverse(q, qd, qdd))
     rows.append(("zerog lagrange (numba, batched)", t / N_BATCH))
     t = best_of(lambda: pin_loop(pin_model, q[:N_LOOP], qd[:N_LOOP], qdd[:N_LOOP]), repeat=2)
     rows.append(("pinocchio pin.rnea, Python loop", t / N_LOOP))
     t = best_of(lambda: zm.inverse(mj, q[:N_LOOP], qd[:N_LOOP], qdd[:N_LOOP]), repeat=2)
     rows.append(("mujoco mj_inverse, Python loop", t / N_LOOP))
-    pin_t = rows[2][1]
-    print(f"{'engine':<34s}{'ns/sample':>12s}{'vs pin.rnea':>14s}{'target':>12s}")
+    pin_t = rows[3][1]
+    lag_ns = rows[2][1] * 1e9
+    print(f"{'engine':<38s}{'ns/sample':>12s}{'vs pin.rnea':>14s}{'target':>14s}")
     for name, per in rows:
-        tgt = f"≤ {target_ns:g}" if name.startswith("zerog") else ""
-        print(f"{name:<34s}{per * 1e9:>12.1f}{pin_t / per:>13.1f}×{tgt:>12s}")
+        ns = per * 1e9
+        if name.startswith("zerog rnea"):  # issue 11 item 4: the numeric RNEA within 2x of the generated kernels
+            lim, tgt = 2 * lag_ns, f"≤ {2 * lag_ns:.0f} (2×)"
+        elif name.startswith("zerog"):
+            lim, tgt = target_ns, f"≤ {target_ns:g}"
+        else:
+            lim, tgt = None, ""
+        miss = "  TARGET MISSED" if lim is not None and ns > lim else ""
+        print(f"{name:<38s}{ns:>12.1f}{pin_t / per:>13.1f}×{tgt:>14s}{miss}")
     print(f"(lagrange set-up in this process: {t_lag_setup:.2f} s)")
 
 
