@@ -56,10 +56,7 @@ def integrate(y0, dt, nsteps, qr, qdr, qddr, traj_of, out_steps, nsub, latency, 
     n = N_JOINTS
     m = N_CABLES
     K = out_steps.shape[0]
-    k1 = np.empty(ny)
-    k2 = np.empty(ny)
-    k3 = np.empty(ny)
-    k4 = np.empty(ny)
+    KS = np.empty((4, ny))
     yt = np.empty(ny)
     cr = np.empty(m)
     qm = np.empty(n)
@@ -107,31 +104,32 @@ def integrate(y0, dt, nsteps, qr, qdr, qddr, traj_of, out_steps, nsub, latency, 
                 ce, se = math.cos(cpsi), math.sin(cpsi)
                 for i in range(m):
                     cr[i] = (Pm[PROW[i], 0] - gb[2]) * ce + (Pm[PROW[i], 1] - gb[3]) * se
-            if ko < K and out_steps[ko] == s:
-                Y[b, ko] = y
-                if cont:  # the commands of the true posture, as the right-hand side computes them
-                    rhs(y, qr, qdr, qddr, tr, 2 * s, 0.0, cr, True, kb, gb, sb, ub, hb, k1)
-                    CMD[b, ko, 0] = y[0] + gb[4]
+            # the four RK4 stages through one call site (one inlined copy of the right-hand side); after
+            # stage 0 (at y itself, which also gives the continuous commands) the output step is recorded
+            for stg in range(4):
+                if stg == 0:
+                    src = y
+                    ih = 2 * s
                 else:
-                    CMD[b, ko, 0] = cpsi
-                for i in range(m):
-                    CMD[b, ko, 1 + i] = cr[i]
-                ko += 1
+                    h = dt if stg == 3 else 0.5 * dt
+                    for j in range(ny):
+                        yt[j] = y[j] + h * KS[stg - 1, j]
+                    src = yt
+                    ih = 2 * s + (2 if stg == 3 else 1)
+                rhs(src, qr, qdr, qddr, tr, ih, cpsi, cr, cont, kb, gb, sb, ub, hb, KS[stg])
+                if stg == 0:
+                    if ko < K and out_steps[ko] == s:
+                        Y[b, ko] = y
+                        CMD[b, ko, 0] = y[0] + gb[4] if cont else cpsi
+                        for i in range(m):
+                            CMD[b, ko, 1 + i] = cr[i]
+                        ko += 1
+                    if s == nsteps:
+                        break
             if s == nsteps:
                 break
-            i0, i1, i2 = 2 * s, 2 * s + 1, 2 * s + 2
-            rhs(y, qr, qdr, qddr, tr, i0, cpsi, cr, cont, kb, gb, sb, ub, hb, k1)
             for j in range(ny):
-                yt[j] = y[j] + 0.5 * dt * k1[j]
-            rhs(yt, qr, qdr, qddr, tr, i1, cpsi, cr, cont, kb, gb, sb, ub, hb, k2)
-            for j in range(ny):
-                yt[j] = y[j] + 0.5 * dt * k2[j]
-            rhs(yt, qr, qdr, qddr, tr, i1, cpsi, cr, cont, kb, gb, sb, ub, hb, k3)
-            for j in range(ny):
-                yt[j] = y[j] + dt * k3[j]
-            rhs(yt, qr, qdr, qddr, tr, i2, cpsi, cr, cont, kb, gb, sb, ub, hb, k4)
-            for j in range(ny):
-                y[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+                y[j] += dt / 6.0 * (KS[0, j] + 2.0 * KS[1, j] + 2.0 * KS[2, j] + KS[3, j])
             if not np.isfinite(y[0]):
                 for kk in range(ko, K):
                     for j in range(ny):
