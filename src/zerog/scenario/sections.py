@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -104,6 +105,12 @@ def _arm(r: _Reader, data: dict) -> Arm:
         raise r.err("arm", str(e)) from None
 
 
+@lru_cache(maxsize=256)
+def _paper_arm(kw: tuple) -> Arm:
+    """paper_arm(**kw), built once per set of overrides (an Arm is immutable; a study builds many scenarios)."""
+    return paper_arm(**dict(kw))
+
+
 def _catalogue_arm(r: _Reader, sec: dict) -> Arm:
     name = r.string(sec, "arm.catalogue")
     if "convention" in sec:
@@ -121,7 +128,7 @@ def _catalogue_arm(r: _Reader, sec: dict) -> Arm:
                 continue
             kw[k] = r.number(params, f"arm.parameters.{k}")
         try:
-            arm = paper_arm(**kw)
+            arm = _paper_arm(tuple(sorted(kw.items())))
         except ZerogError as e:
             raise r.err("arm.parameters", str(e)) from None
     else:
