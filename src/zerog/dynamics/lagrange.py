@@ -323,6 +323,11 @@ def estimated_build_seconds(arm: Arm, field) -> float:
     return 2.0 + 2e-3 * estimate(structure_of(arm, field))["ops_inverse"]
 
 
+def _kernel(name: str) -> property:
+    """A read-only attribute: the generated module's numba kernel ``name`` (see CompiledDynamics)."""
+    return property(lambda self: getattr(self._mod, name), doc=f"The numba kernel ``{name}`` of this structure.")
+
+
 class CompiledDynamics:
     """Batched, compiled Lagrange dynamics of one arm structure.
 
@@ -394,33 +399,15 @@ class CompiledDynamics:
         where = self.source.name if self.source is not None else "in memory"
         return f"CompiledDynamics(n={self.n}, params={len(self.param_names)}, source={where!r})"
 
-    @property
-    def forward_one(self):
-        return self._mod.forward_one
-
-    @property
-    def rk4_one(self):
-        return self._mod.rk4_one
-
-    @property
-    def mass_one(self):
-        return self._mod.mass_one
-
-    @property
-    def points_one(self):
-        return self._mod.points_one
-
-    @property
-    def inverse_one(self):
-        return self._mod.inverse_one
-
-    @property
-    def bias_one(self):
-        return self._mod.bias_one
-
-    @property
-    def gravity_one(self):
-        return self._mod.gravity_one
+    forward_one = _kernel("forward_one")
+    inverse_one = _kernel("inverse_one")
+    mass_one = _kernel("mass_one")
+    bias_one = _kernel("bias_one")
+    gravity_one = _kernel("gravity_one")
+    points_one = _kernel("points_one")
+    rk4_one = _kernel("rk4_one")
+    rk4_shared = _kernel("rk4_shared")
+    rk4_batched = _kernel("rk4_batched")
 
     def kernel_source(self, *kinds: str) -> str:
         """Source of the per-sample kernels ``<kind>_one`` (kinds among forward, inverse, mass, bias, gravity,
@@ -442,14 +429,6 @@ class CompiledDynamics:
         from ._ne_codegen import per_sample_inline
 
         return per_sample_inline(self._st, kinds, sincos)
-
-    @property
-    def rk4_shared(self):
-        return self._mod.rk4_shared
-
-    @property
-    def rk4_batched(self):
-        return self._mod.rk4_batched
 
     def _call(self, name, *args):
         """Call kernel ``name``; if numba's cache files of a disk module cannot be read, drop them and
