@@ -187,23 +187,19 @@ def run_batch(scenarios, *, dt: float = 1e-3) -> BatchRun:
     ny = y0.shape[1]
     Y = np.full((B, Kn, ny), np.nan)
     CMD = np.zeros((B, Kn, 1 + m))
-    groups = _compiled_groups(S)
-    for idx, KP, mod in groups:
-        sel = lambda a: np.ascontiguousarray(a[idx])  # noqa: E731
-        Yg, Cg = sel(Y), sel(CMD)
-        mod.integrate(sel(y0), dt, nsteps, qr, qdr, qddr, sel(traj_of), out_steps, sel(nsub), sel(latency),
-                      sel(noise), sel(sampled), KP, sel(geo), sel(servo), sel(sus), sel(gains), Yg, Cg)
-        Y[idx], CMD[idx] = Yg, Cg
     QDD, TAU, TAUF, G, MH = (np.full((B, Kn, n), np.nan) for _ in range(5))
     TEN, UZ = np.full((B, Kn, m), np.nan), np.full((B, Kn, m), np.nan)
     JU, JZ = np.full((B, Kn, m, n), np.nan), np.full((B, Kn, m, n), np.nan)
     ACC = np.full((B, Kn, 1 + m), np.nan)
-    for idx, KP, mod in groups:
+    outs = (Y, CMD, QDD, TAU, TAUF, G, MH, TEN, UZ, JU, JZ, ACC)
+    for idx, KP, mod in _compiled_groups(S):
         sel = lambda a: np.ascontiguousarray(a[idx])  # noqa: E731
-        outs = [sel(a) for a in (QDD, TAU, TAUF, G, MH, TEN, UZ, JU, JZ, ACC)]
-        mod.record(sel(Y), sel(CMD), sel(sampled), qr_o, qdr_o, qddr_o, sel(traj_of), KP, sel(geo), sel(servo),
-                   sel(sus), sel(gains), *outs)
-        for a, o in zip((QDD, TAU, TAUF, G, MH, TEN, UZ, JU, JZ, ACC), outs):
+        Yg, Cg, *rec = (sel(a) for a in outs)
+        tr, smp, par = sel(traj_of), sel(sampled), (KP, sel(geo), sel(servo), sel(sus), sel(gains))
+        mod.integrate(sel(y0), dt, nsteps, qr, qdr, qddr, tr, out_steps, sel(nsub), sel(latency), sel(noise), smp,
+                      *par, Yg, Cg)
+        mod.record(Yg, Cg, smp, qr_o, qdr_o, qddr_o, tr, *par, *rec)
+        for a, o in zip(outs, (Yg, Cg, *rec)):
             a[idx] = o
     TORB, BARE = _orbit_torques(scenarios, traj_of, qr_o, qdr_o, qddr_o, Y[:, :, :n], Y[:, :, n:2 * n], QDD)
     # the budget (zerog.rig.sim): residual gravity G − Σ T_s J_z; added inertia [M q̈ + C q̇]_plant − bare
