@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -157,6 +158,7 @@ def _run_section(r: _Reader, data: dict, base: Path | None):
 #: study's scenarios often share the arm, the field and the motion (only the rig's servos differ).
 _MASS_OK: dict = {}
 _MASS_OK_SIZE = 64
+_MASS_OK_LOCK = threading.Lock()
 
 
 def _check_mass_matrix(r: _Reader, arm: Arm, field: Field, traj, t: np.ndarray, data: dict) -> None:
@@ -172,15 +174,17 @@ def _check_mass_matrix(r: _Reader, arm: Arm, field: Field, traj, t: np.ndarray, 
         hash(key)
     except TypeError:  # an unhashable field or arm: no memory
         key = None
-    if key is not None and key in _MASS_OK:
-        return
+    with _MASS_OK_LOCK:
+        if key is not None and key in _MASS_OK:
+            return
     z = np.zeros_like(q)
     try:
         forward_dynamics(arm, field, q, z, z)
         if key is not None:
-            _MASS_OK[key] = True
-            while len(_MASS_OK) > _MASS_OK_SIZE:
-                _MASS_OK.pop(next(iter(_MASS_OK)))
+            with _MASS_OK_LOCK:
+                _MASS_OK[key] = True
+                while len(_MASS_OK) > _MASS_OK_SIZE:
+                    _MASS_OK.pop(next(iter(_MASS_OK)))
         return
     except SingularMassMatrixError:
         pass
