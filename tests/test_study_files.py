@@ -87,3 +87,30 @@ def test_cli_check_exit_2(tmp_path):
     assert r.returncode == 2, r.stderr
     assert f"{p}:6: parameter[1].key" in r.stderr and "did you mean trajectory.duration?" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_an_invalid_sample_is_refused_by_check_and_a_row_of_a_run(tmp_path):
+    """One of two bandwidths is out of its bounds (> 0 Hz): `zerog study check` exits 2 naming that
+    scenario; `zerog study` validates the first before it starts and runs the study, the invalid sample
+    a row whose status gives the scenario reader's message, the valid one a row that is ok."""
+    import csv
+
+    p = tmp_path / "s.toml"
+    p.write_text(HEAD.replace("1.0", "0.2").replace("11", "21")
+                 + '[[parameter]]\nkey = "rig.linear.bandwidth_hz"\nvalues = [3.0, -1.0]\n')
+    base = [sys.executable, "-m", "zerog.cli", "study"]
+    r = subprocess.run(base + ["check", str(p)], capture_output=True, text=True)
+    assert r.returncode == 2 and "scenario 1 (rig.linear.bandwidth_hz = -1) is invalid" in r.stderr, r.stderr
+    out = tmp_path / "out"
+    r = subprocess.run(base + [str(p), "--out", str(out), "--workers", "1"], capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader((out / "results.csv").open(encoding="utf-8")))
+    assert [x["status"] for x in rows][0] == "ok"
+    assert rows[1]["status"].startswith("invalid scenario: ") and "rig.linear.bandwidth_hz = -1.0" in rows[1]["status"]
+    assert "expected a number > 0" in rows[1]["status"]
+    # with the invalid sample first, the run is refused before it starts
+    p.write_text(p.read_text().replace("[3.0, -1.0]", "[-1.0, 3.0]"))
+    r = subprocess.run(base + [str(p), "--out", str(tmp_path / "out2"), "--workers", "1"], capture_output=True,
+                       text=True, timeout=600)
+    assert r.returncode == 2 and "scenario 0" in r.stderr and not (tmp_path / "out2").exists(), r.stderr

@@ -24,8 +24,11 @@ __all__ = ["run", "StudyStopped", "Study", "Parameter", "Distribution", "load_st
            "builtin_studies", "OBJECTIVES", "Requirement", "check"]
 
 
-def check(study) -> tuple[Study, int]:
+def check(study, *, first_only: bool = False) -> tuple[Study, int]:
     """Load and validate a study and every one of its scenarios; (study, number of scenarios).
+
+    ``first_only``: validate the first scenario only (what ``zerog study`` does before it runs: the
+    workers build every scenario anyway, and one that is invalid becomes a row with its message).
 
     Raises :class:`zerog.errors.StudyError` naming the first invalid sample.
     """
@@ -35,7 +38,7 @@ def check(study) -> tuple[Study, int]:
 
     st = study if isinstance(study, Study) else load_study(study)
     vals = sample_values(st)
-    for i, v in enumerate(vals):
+    for i, v in enumerate(vals[:1] if first_only else vals):
         try:
             scenario_of(st, v)
         except ZerogError as e:

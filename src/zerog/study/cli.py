@@ -46,7 +46,8 @@ def study(
 ) -> None:
     """Run a study: many scenarios from one file, on Dask; results.parquet, results.csv, summary.json, figures.
 
-    `zerog study check STUDY` validates the study and every scenario it makes, without running any.
+    `zerog study check STUDY` validates the study and every scenario it makes, without running any; a run
+    checks the first before it starts, and an invalid one among the rest is a row with its message.
     """
     from ..errors import ZerogError
 
@@ -72,7 +73,7 @@ def study(
     from .execute import StudyStopped, run
 
     try:
-        st, n = check_study(target)
+        st, n = check_study(target, first_only=True)
     except ZerogError as err:
         _fail(err, debug, 2)
 
