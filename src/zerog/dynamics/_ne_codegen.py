@@ -255,29 +255,34 @@ class _Gen:
         return "\n".join(L) + "\n"
 
     # -- per-sample kernels for other numba code ------------------------------
-    def inline(self, kinds, sincos: str | None = None) -> tuple[list[str], dict]:
-        """Straight-line lines computing the outputs of several kinds at one sample (shared
-        subexpressions, one sin/cos per joint), reading ``q[j]``, ``qd[j]``, ``qdd[j]`` and ``k[r]``; returns
-        (lines, {kind: output texts}). ``sincos``: the name of a function giving (sin, cos) of an angle, used
-        instead of math.sin and math.cos."""
-        n, st = self.n, self.st
-        outs = {kind: self.outputs(kind) for kind in kinds}
-        every = [x for kind in kinds for x in outs[kind]]
-        names = {f"{x}{j}": f"{x}{j}" for j in range(n) for x in "csxvwt"}
-        slines, texts = self.mdl.E.emit(every, prefix="e", input_code=names, leaves=self.kcode)
-        used = _idents("\n".join(slines + texts))
+    def _input_lines(self, used: set, sincos: str | None = None) -> list[str]:
+        """Lines reading one sample's inputs that the code ``used``: k<r> = k[r], c<j>/s<j> of q[j] (+ θ_j)
+        (by ``sincos`` if given, else math.cos/math.sin), x<j> = q[j], v<j> = qd[j], w<j> = qdd[j], t<j> = tau[j]."""
+        st = self.st
         L = [f"k{r} = k[{r}]" for r in range(len(self.leaf_nodes)) if f"k{r}" in used]
-        for j in range(n):
+        for j in range(self.n):
             if st.joints[j] == "revolute" and ({f"c{j}", f"s{j}"} & used):
                 th = float(st.theta[j])
                 a = f"q[{j}]" + (f" + {th!r}" if th != 0.0 else "")
                 L += [f"s{j}, c{j} = {sincos}({a})"] if sincos else [f"c{j} = math.cos({a})", f"s{j} = math.sin({a})"]
             elif f"x{j}" in used:
                 L.append(f"x{j} = q[{j}]")
-            if f"v{j}" in used:
-                L.append(f"v{j} = qd[{j}]")
-            if f"w{j}" in used:
-                L.append(f"w{j} = qdd[{j}]")
+            for x, arr in (("v", "qd"), ("w", "qdd"), ("t", "tau")):
+                if f"{x}{j}" in used:
+                    L.append(f"{x}{j} = {arr}[{j}]")
+        return L
+
+    def inline(self, kinds, sincos: str | None = None) -> tuple[list[str], dict]:
+        """Straight-line lines computing the outputs of several kinds at one sample (shared
+        subexpressions, one sin/cos per joint), reading ``q[j]``, ``qd[j]``, ``qdd[j]`` and ``k[r]``; returns
+        (lines, {kind: output texts}). ``sincos``: the name of a function giving (sin, cos) of an angle, used
+        instead of math.sin and math.cos."""
+        n = self.n
+        outs = {kind: self.outputs(kind) for kind in kinds}
+        every = [x for kind in kinds for x in outs[kind]]
+        names = {f"{x}{j}": f"{x}{j}" for j in range(n) for x in "csxvwt"}
+        slines, texts = self.mdl.E.emit(every, prefix="e", input_code=names, leaves=self.kcode)
+        L = self._input_lines(_idents("\n".join(slines + texts)), sincos)
         by, i = {}, 0
         for kind in kinds:
             by[kind] = texts[i:i + len(outs[kind])]
@@ -286,7 +291,7 @@ class _Gen:
 
     def one(self, kind: str) -> str:
         """Source of ``<kind>_one``, one sample with 1-D inputs (see the module docstring)."""
-        n, st = self.n, self.st
+        n = self.n
         slines, outs = self.body(kind)
         used = _idents("\n".join(slines + outs))
         sig, doc = {
@@ -302,18 +307,7 @@ class _Gen:
         }[kind]
         em = ", error_model='numpy'" if kind == "forward" else ""
         L = [f"@njit(cache=_CACHE, fastmath=False{em})", f"def {kind}_one({sig}):", f'{_I1}"""{doc}"""']
-        L += [f"{_I1}k{r} = k[{r}]" for r in range(len(self.leaf_nodes)) if f"k{r}" in used]
-        for j in range(n):
-            if st.joints[j] == "revolute" and ({f"c{j}", f"s{j}"} & used):
-                th = float(st.theta[j])
-                a = f"q[{j}]" + (f" + {th!r}" if th != 0.0 else "")
-                L += [f"{_I1}a = {a}", f"{_I1}c{j} = math.cos(a)", f"{_I1}s{j} = math.sin(a)"]
-            elif f"x{j}" in used:
-                L.append(f"{_I1}x{j} = q[{j}]")
-            for x, arr in (("v", "qd"), ("w", "qdd"), ("t", "tau")):
-                if f"{x}{j}" in used:
-                    L.append(f"{_I1}{x}{j} = {arr}[{j}]")
-        L += [f"{_I1}{x}" for x in slines]
+        L += [f"{_I1}{x}" for x in self._input_lines(used) + slines]
         if kind == "forward":
             L += [f"{_I1}qdd[{j}] = {outs[j]}" for j in range(n)]
             L.append(f"{_I1}return {outs[n]}")
