@@ -32,6 +32,7 @@ Units: SI. q (rad | m), q̇, q̈: (..., n); torques (N·m | N): (..., n).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -104,6 +105,14 @@ class Packed:
     lpoint: np.ndarray
     g: float
 
+    @functools.cached_property
+    def links(self):
+        """(joint, link, base rotation): the constants of the link-coordinate kernel
+        (:func:`zerog.dynamics._rnea_blocked.pack_links`), made once per pack."""
+        from ._rnea_blocked import pack_links
+
+        return pack_links(self)
+
 
 def pack(arm: Arm, ld: Loads) -> Packed:
     """Flatten ``arm`` and ``ld`` into contiguous float arrays for the kernels."""
@@ -156,15 +165,22 @@ def rnea(arm: Arm, ld: Loads | Packed, q, qd, qdd, *, gravity: bool = True, lift
     lift : include the field's unloading forces.
     external : optional extra applied wrenches.
     """
-    from . import _rnea_kernels as K
-
     pk = ld if isinstance(ld, Packed) else pack(arm, ld)
     n = arm.n
     batch, (Q, QD, QDD) = _flat((as_joint_array(arm, q), as_joint_array(arm, qd, "qd"), as_joint_array(arm, qdd, "qdd")), n)
-    f, p, m, has = _ext_arrays(pk, external, batch, n)
     out = np.empty_like(Q)
-    K._rnea_batch(Q, QD, QDD, pk.dh, pk.trig, pk.rev, pk.modified, pk.base, pk.mass, pk.com, pk.inertia,
-                pk.vmass, pk.vpoint, pk.lift, pk.lpoint, pk.g if gravity else 0.0, lift, f, p, m, has, out)
+    gacc = pk.g if gravity else 0.0
+    if external is None:  # link coordinates, blocks of samples (zerog.dynamics._rnea_blocked)
+        from ._rnea_blocked import rnea_blocked
+
+        joint, links, rb = pk.links
+        rnea_blocked(Q, QD, QDD, joint, links, rb, gacc, lift, out)
+    else:  # world axes, one sample at a time
+        from . import _rnea_kernels as K
+
+        f, p, m, has = _ext_arrays(pk, external, batch, n)
+        K._rnea_batch(Q, QD, QDD, pk.dh, pk.trig, pk.rev, pk.modified, pk.base, pk.mass, pk.com, pk.inertia,
+                      pk.vmass, pk.vpoint, pk.lift, pk.lpoint, gacc, lift, f, p, m, has, out)
     return out.reshape(batch + (n,))
 
 
