@@ -14,6 +14,7 @@ from __future__ import annotations
 import os
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # (the input checks call BLAS: one core throughout)
 
 import time  # noqa: E402
 

@@ -340,3 +340,39 @@ def test_nan_joint_values_and_nan_torques_are_caught():
         forward(arm, zerog.Orbit(), np.zeros(3), np.zeros(3), (0.0, 1.0), ctrl, t_eval=np.linspace(0, 1, 11))
     part = info.value.partial
     assert part is not None and part.t[-1] < 0.5 and part.status == "failed"
+
+
+@pytest.mark.parametrize("method", ["auto", "rnea", "lagrange"])
+def test_nan_or_inf_in_any_input_is_named_by_every_method(method):
+    """Every path names the input and the index of its NaN or inf (the compiled kernels used to call a NaN
+    q an overflow "from finite inputs"); large batches are tested through their output first."""
+    import numpy as np
+
+    import zerog
+
+    arm = zerog.paper_arm()
+    for name, idx, bad in (("q", (2, 1), np.nan), ("qd", (4000, 2), np.inf), ("qdd", (9999, 0), -np.inf)):
+        arrays = {k: np.zeros((10_000, 3)) for k in ("q", "qd", "qdd")}
+        arrays[name][idx] = bad
+        with pytest.raises(zerog.NonFiniteError,
+                           match=rf"{name} holds {bad!r} at index \({idx[0]}, {idx[1]}\); expected finite joint values"):
+            zerog.inverse_dynamics(arm, zerog.Ground(), arrays["q"], arrays["qd"], arrays["qdd"], method=method)
+
+
+def test_all_finite_fast_path_and_its_fallback():
+    """The BLAS sum of squares decides only when it is finite: finite 1e200s overflow it and still pass;
+    one NaN or inf anywhere fails, contiguous or not, small or large."""
+    import numpy as np
+
+    from zerog.kinematics import all_finite
+
+    big = np.full((5000, 3), 1e200)
+    assert all_finite(big) and all_finite(np.zeros((5000, 3))) and all_finite(np.ones(3))
+    for bad in (np.nan, np.inf, -np.inf):
+        for shape, idx in (((5000, 3), (4321, 2)), ((3,), (1,))):
+            a = np.zeros(shape)
+            a[idx] = bad
+            assert not all_finite(a)
+        a = big.copy()
+        a[17, 0] = bad
+        assert not all_finite(a) and not all_finite(a[:, ::2])  # a strided view takes the element-wise test

@@ -41,7 +41,7 @@ from ..errors import (
 )
 from ..fields import Field, Ground, Loads, Offload, Orbit, loads
 from ..validate import require_arm
-from ..kinematics import as_joint_array
+from ..kinematics import all_finite, as_joint_array, require_finite
 from .lagrange import CompiledDynamics, compile_dynamics, generated_module
 from .rnea import ExternalWrench, Packed, pack, rnea, rnea_forward, rnea_mass_matrix
 
@@ -176,9 +176,12 @@ def _call(fn, names, arrays, *args, **kw):
 
 
 def _finite_out(out: np.ndarray, what: str, names, arrays) -> np.ndarray:
-    """``out``, or a NonFiniteError if finite inputs gave NaN or inf (an overflow)."""
-    if np.isfinite(out).all():
+    """``out``, or a NonFiniteError: naming the input's NaN or inf that made it non-finite, or, from finite
+    inputs, the overflow. (The inputs are tested only here: NaN or inf in any input reaches the output.)"""
+    if all_finite(out):
         return out
+    for nm, a in zip(names, arrays):
+        require_finite(np.asarray(a, dtype=float), nm)
     bad = np.argwhere(~np.isfinite(out))[0]
     where = f" at index {tuple(int(i) for i in bad)}" if out.ndim > 1 else f" for joint {int(bad[-1]) + 1}"
     big = ", ".join(f"{nm} up to {float(np.max(np.abs(a))):.3g}" for nm, a in zip(names, arrays))
@@ -227,7 +230,7 @@ def inverse_dynamics(arm: Arm, field: Field, q, qd, qdd, *, method: str = "auto"
         if dyn is not None:
             tau = _call(dyn.inverse, names, arrays)
         else:
-            tau = _call(rnea, names, arrays, arm, pk, external=external)
+            tau = _call(rnea, names, arrays, arm, pk, external=external, check_finite=False)
     return _finite_out(tau, "the torque", names, arrays)
 
 

@@ -152,7 +152,7 @@ def _flat(arrs, n):
 
 
 def rnea(arm: Arm, ld: Loads | Packed, q, qd, qdd, *, gravity: bool = True, lift: bool = True,
-         external: ExternalWrench | None = None) -> np.ndarray:
+         external: ExternalWrench | None = None, check_finite: bool = True) -> np.ndarray:
     """Joint torques τ (..., n) that produce q̈ at (q, q̇) under the loads ``ld``.
 
     Parameters
@@ -164,10 +164,14 @@ def rnea(arm: Arm, ld: Loads | Packed, q, qd, qdd, *, gravity: bool = True, lift
     gravity : include the weight of every mass (g of ``ld``).
     lift : include the field's unloading forces.
     external : optional extra applied wrenches.
+    check_finite : refuse NaN and inf in q, q̇, q̈ before computing (False: the caller tests τ instead,
+        as :func:`zerog.inverse_dynamics` does; a NaN or inf input gives NaN or inf torques).
     """
     pk = ld if isinstance(ld, Packed) else pack(arm, ld)
     n = arm.n
-    batch, (Q, QD, QDD) = _flat((as_joint_array(arm, q), as_joint_array(arm, qd, "qd"), as_joint_array(arm, qdd, "qdd")), n)
+    f = check_finite
+    batch, (Q, QD, QDD) = _flat((as_joint_array(arm, q, finite=f), as_joint_array(arm, qd, "qd", finite=f),
+                                 as_joint_array(arm, qdd, "qdd", finite=f)), n)
     out = np.empty_like(Q)
     gacc = pk.g if gravity else 0.0
     if external is None:  # link coordinates, blocks of samples (zerog.dynamics._rnea_blocked)
@@ -178,9 +182,9 @@ def rnea(arm: Arm, ld: Loads | Packed, q, qd, qdd, *, gravity: bool = True, lift
     else:  # world axes, one sample at a time
         from . import _rnea_kernels as K
 
-        f, p, m, has = _ext_arrays(pk, external, batch, n)
+        ef, ep, em, has = _ext_arrays(pk, external, batch, n)
         K._rnea_batch(Q, QD, QDD, pk.dh, pk.trig, pk.rev, pk.modified, pk.base, pk.mass, pk.com, pk.inertia,
-                      pk.vmass, pk.vpoint, pk.lift, pk.lpoint, gacc, lift, f, p, m, has, out)
+                      pk.vmass, pk.vpoint, pk.lift, pk.lpoint, gacc, lift, ef, ep, em, has, out)
     return out.reshape(batch + (n,))
 
 
