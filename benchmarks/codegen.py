@@ -11,8 +11,9 @@ processes, as a user would meet them:
    plus the first ``inverse`` call (numba's JIT);
 2. *cached*: a new process on that folder: the same two steps (import of
    the module, numba's cached machine code);
-3. *speed*: ns/sample of ``inverse`` over 10⁶ random states (best of 5, one
-   core) in that process, beside zerog's RNEA on the same states;
+3. *speed*: ns/sample of ``inverse`` over 10⁶ random states (best of 7, one
+   core) in that process, beside zerog's RNEA on the same states (the two
+   interleaved);
 
 and, where benchmarks/dynamics.py already compares engines (paper arm,
 PUMA 560, Ground field), ``pin.rnea`` and ``mj_inverse`` called per sample
@@ -22,7 +23,8 @@ not figures.
 
 Targets (issue 11): 6 joints < 20 s first and < 1 s cached; 12 joints < 60 s
 first; source size at most linear in n; inverse dynamics ≤ 150 ns/sample for
-a general 6-joint arm, ≤ 20 ns for the paper arm, ≤ 300 ns for 12 joints.
+a general 6-joint arm, ≤ 20 ns for the paper arm, ≤ 300 ns for 12 joints;
+the numeric RNEA (``method="rnea"``) within 2× of the generated kernel on every arm.
 """
 
 from __future__ import annotations
@@ -88,15 +90,15 @@ CHILD = ARM_CODE + textwrap.dedent(
         q, qd, qdd = (rng.uniform(-np.pi, np.pi, size=(N, arm.n)) for _ in range(3))
         ref = zerog.inverse_dynamics(arm, field, q[:2000], qd[:2000], qdd[:2000], method="rnea")
         err = float(np.max(np.abs(dyn.inverse(q[:2000], qd[:2000], qdd[:2000]) - ref)) / np.max(np.abs(ref)))
-        def best(f):
-            b = float("inf")
-            for _ in range(5):
+        fns = {"ns": lambda: dyn.inverse(q, qd, qdd),
+               "rnea_ns": lambda: zerog.inverse_dynamics(arm, field, q, qd, qdd, method="rnea")}
+        b = dict.fromkeys(fns, float("inf"))
+        for _ in range(7):  # the two interleaved, best of 7 each: the machine's speed drifts between runs
+            for k, f in fns.items():
                 t = time.perf_counter()
                 f()
-                b = min(b, time.perf_counter() - t)
-            return b / N * 1e9
-        out["ns"] = best(lambda: dyn.inverse(q, qd, qdd))
-        out["rnea_ns"] = best(lambda: zerog.inverse_dynamics(arm, field, q, qd, qdd, method="rnea"))
+                b[k] = min(b[k], time.perf_counter() - t)
+        out.update({k: v / N * 1e9 for k, v in b.items()})
         out["rel_err_vs_rnea"] = err
     print(json.dumps(out))
     """
@@ -105,10 +107,11 @@ CHILD = ARM_CODE + textwrap.dedent(
 TARGET_NS = {"paper": 20.0, "general-6": 150.0, "general-12": 300.0}
 TARGET_FIRST = {"general-6": 20.0, "general-12": 60.0}
 TARGET_CACHED = {"general-6": 1.0}
+RNEA_RATIO = 2.0  # item 4: the numeric RNEA (through inverse_dynamics) within 2× of the generated kernel
 
 
 def child(name: str, cache: str, speed: bool, n: int) -> dict:
-    env = dict(os.environ, ZEROG_CACHE_DIR=cache, NUMBA_NUM_THREADS="1")
+    env = dict(os.environ, ZEROG_CACHE_DIR=cache, NUMBA_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
     res = subprocess.run([sys.executable, "-c", CHILD, name, "1" if speed else "0", str(n)], env=env,
                          capture_output=True, text=True)
     if res.returncode:
@@ -156,7 +159,7 @@ def main() -> int:
     N = 10_000 if quick else 1_000_000
     print("Compiled dynamics (issue 11), one core; first = empty cache (generate + JIT), cached = new process")
     hdr = (f"{'arm':<12s}{'n':>3s}{'first s':>9s}{'target':>8s}{'cached s':>10s}{'target':>8s}{'source kB':>11s}"
-           f"{'kB/joint':>9s}{'ns/sample':>11s}{'target':>8s}{'RNEA ns':>9s}{'vs RNEA':>9s}")
+           f"{'kB/joint':>9s}{'ns/sample':>11s}{'target':>8s}{'RNEA ns':>9s}{'RNEA/compiled':>15s}")
     print(hdr)
     ok = True
     for name in names:
@@ -171,10 +174,12 @@ def main() -> int:
         tf, tc, tn = TARGET_FIRST.get(name), TARGET_CACHED.get(name), TARGET_NS.get(name)
         ok &= (tf is None or t_first < tf) and (tc is None or t_cached < tc) and (tn is None or cached["ns"] <= tn)
         ok &= cached["rel_err_vs_rnea"] < 1e-12 and not cached["sympy"]
+        ratio = cached["rnea_ns"] / cached["ns"]
+        ok &= ratio <= RNEA_RATIO
         fmt = lambda t, pre: f"{pre} {t:g}" if t is not None else "—"  # noqa: E731
         print(f"{name:<12s}{first['n']:>3d}{t_first:>9.2f}{fmt(tf, '<'):>8s}{t_cached:>10.3f}{fmt(tc, '<'):>8s}"
               f"{kb:>11.0f}{kb / first['n']:>9.0f}{cached['ns']:>11.1f}{fmt(tn, '≤'):>8s}{cached['rnea_ns']:>9.1f}"
-              f"{cached['rnea_ns'] / cached['ns']:>8.1f}×")
+              f"{ratio:>6.2f}× (≤ {RNEA_RATIO:g}×){'' if ratio <= RNEA_RATIO else '  MISSED'}")
         print(f"{'':<15s}(first: generate {first['build_s']:.2f} s + JIT {first['jit_s']:.2f} s, process {wall:.1f} s; "
               f"per-sample ops of τ {first['stats']['ops_inverse']}, of M {first['stats']['ops_mass']}; "
               f"|Δτ|/|τ| vs RNEA {cached['rel_err_vs_rnea']:.1e}; sympy imported on a cache hit: {cached['sympy']})")

@@ -121,6 +121,11 @@ def test_block_edges(batch, rng):
         assert rel(tau, world_kernel(arm, field, q, qd, qdd)) < 1e-13
         one = zerog.inverse_dynamics(arm, field, q[-1], qd[-1], qdd[-1], method="rnea")
         assert np.max(np.abs(one - tau[-1])) <= 1e-13 * np.max(np.abs(tau))
+        pk = R.pack(arm, loads(arm, field))
+        qdd[-1, 2] = math.inf  # in the last block (padded, if partial): the kernel counts what it writes
+        out = np.empty_like(q)
+        count = rnea_blocked(q, qd, qdd, *pk.links, pk.g, True, out)
+        assert count == np.count_nonzero(~np.isfinite(out)) > 0 and np.all(np.isfinite(out[:-1]))
 
 
 def test_huge_angles_and_nan_stay_in_their_sample(rng):
@@ -141,7 +146,7 @@ def test_huge_angles_and_nan_stay_in_their_sample(rng):
     pk = R.pack(arm, loads(arm, field))
     joint, links, rb = pk.links
     tau2 = np.empty_like(q)
-    rnea_blocked(q, qd, qdd, joint, links, rb, pk.g, True, tau2)
+    assert rnea_blocked(q, qd, qdd, joint, links, rb, pk.g, True, tau2) == 3  # it counts what it writes
     assert np.all(np.isnan(tau2[7]))
     others = np.arange(len(q)) != 7
     assert np.all(np.isfinite(tau2[others]))  # (its block took the library's sin/cos: equal to rounding)

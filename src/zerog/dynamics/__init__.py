@@ -43,7 +43,7 @@ from ..fields import Field, Ground, Loads, Offload, Orbit, loads
 from ..validate import require_arm
 from ..kinematics import all_finite, as_joint_array, require_finite
 from .lagrange import CompiledDynamics, compile_dynamics, generated_module
-from .rnea import ExternalWrench, Packed, pack, rnea, rnea_forward, rnea_mass_matrix
+from .rnea import ExternalWrench, Packed, _rnea_counted, pack, rnea, rnea_forward, rnea_mass_matrix
 
 __all__ = [
     "inverse_dynamics",
@@ -230,7 +230,9 @@ def inverse_dynamics(arm: Arm, field: Field, q, qd, qdd, *, method: str = "auto"
         if dyn is not None:
             tau = _call(dyn.inverse, names, arrays)
         else:
-            tau = _call(rnea, names, arrays, arm, pk, external=external, check_finite=False)
+            tau, finite = _call(_rnea_counted, names, arrays, arm, pk, external=external, check_finite=False)
+            if finite:  # (counted by the kernel as it wrote them)
+                return tau
     return _finite_out(tau, "the torque", names, arrays)
 
 

@@ -50,6 +50,7 @@ from ._sincos import _sincos
 NB = 32
 #: Beyond this |angle| (rad) a block uses math.sin / math.cos (the polynomial kernel's range).
 _BIG = 1.0e5
+_MAX = 1.7976931348623157e308  # the largest double: |x| <= _MAX is False for NaN and ±inf
 
 # Fields of a slot, each NB samples long (offsets in units of NB): the state after joint k.
 _W, _L, _A, _E, _S, _C, _D, _F, _N, _QD, _QDD = 0, 3, 6, 9, 12, 13, 14, 15, 18, 21, 22
@@ -126,8 +127,10 @@ def _own(V, j, m, c0_, c1_, c2_, I00, I01, I02, I10, I11, I12, I20, I21, I22):
 
 @njit(cache=True, fastmath={"contract"})
 def _block(Q, QD, QDD, OUT, joint, link, use_lift, need_e, BUF):
-    """τ of NB samples (rows of Q, QD, QDD) into OUT; slot 0 of BUF holds the base's state."""
+    """τ of NB samples (rows of Q, QD, QDD) into OUT, and how many of them are NaN or ±inf; slot 0 of BUF
+    holds the base's state."""
     n = joint.shape[0]
+    bad = 0
     # forward
     for k in range(n):
         a_, ca, sa, th0, d0, rv = joint[k, 0], joint[k, 1], joint[k, 2], joint[k, 3], joint[k, 4], joint[k, 5]
@@ -256,12 +259,16 @@ def _block(Q, QD, QDD, OUT, joint, link, use_lift, need_e, BUF):
                 V[(_N + 2) * NB + j] -= u0_ * G1 - u1_ * G0
         r = (_N + 2) * NB if joint[k, 5] != 0.0 else (_F + 2) * NB
         for j in range(NB):
-            OUT[j, k] = V[r + j]
+            x = V[r + j]
+            OUT[j, k] = x
+            bad += 0 if abs(x) <= _MAX else 1
+    return bad
 
 
 @njit(cache=True)
 def rnea_blocked(Q, QD, QDD, joint, link, rb, gacc, use_lift, out):
-    """τ (B, n) into ``out`` for (B, n) contiguous Q, QD, QDD; constants from :func:`pack_links`."""
+    """τ (B, n) into ``out`` for (B, n) contiguous Q, QD, QDD; constants from :func:`pack_links`. Returns the
+    number of torques that came out NaN or ±inf (0: every one is finite; counted as they are written)."""
     B, n = Q.shape
     BUF = np.zeros((n + 1) * _SL)
     for i in range(3):  # the base: at rest, accelerating upward at g; the vertical in base coordinates
@@ -272,8 +279,10 @@ def rnea_blocked(Q, QD, QDD, joint, link, rb, gacc, use_lift, out):
     for k in range(n):
         need_e = need_e or link[k, 13] != 0.0 or (use_lift and link[k, 17] != 0.0)
     full = B - B % NB
+    bad = 0
     for b0 in range(0, full, NB):
-        _block(Q[b0:b0 + NB], QD[b0:b0 + NB], QDD[b0:b0 + NB], out[b0:b0 + NB], joint, link, use_lift, need_e, BUF)
+        bad += _block(Q[b0:b0 + NB], QD[b0:b0 + NB], QDD[b0:b0 + NB], out[b0:b0 + NB], joint, link, use_lift, need_e,
+                      BUF)
     if full < B:  # the last, partial block, through zero-padded copies
         nb = B - full
         Qp, QDp, QDDp, Op = np.zeros((NB, n)), np.zeros((NB, n)), np.zeros((NB, n)), np.empty((NB, n))
@@ -282,3 +291,7 @@ def rnea_blocked(Q, QD, QDD, joint, link, rb, gacc, use_lift, out):
         QDDp[:nb] = QDD[full:]
         _block(Qp, QDp, QDDp, Op, joint, link, use_lift, need_e, BUF)
         out[full:] = Op[:nb]
+        for i in range(nb):  # (the padding rows are not counted)
+            for k in range(n):
+                bad += 0 if abs(Op[i, k]) <= _MAX else 1
+    return bad

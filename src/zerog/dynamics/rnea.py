@@ -1,8 +1,17 @@
 """Recursive Newton–Euler inverse dynamics of any serial arm, batched and compiled.
 
-Everything is computed in world axes, one sample after another inside numba
-kernels (:mod:`zerog.dynamics._rnea_kernels`, ``@njit(cache=True)``; compiled
-on first use, then cached on disk).
+Two numba kernels (``@njit(cache=True)``; compiled on first use, then cached
+on disk) compute the same recursion:
+
+- :func:`rnea` without external wrenches runs it in link coordinates, a block
+  of samples at a time with the samples innermost, so that LLVM vectorises it
+  (:mod:`zerog.dynamics._rnea_blocked`: about 30 ns a sample on the paper arm,
+  60 on the PUMA 560, within 1.1–2× of the generated kernels;
+  ``benchmarks/codegen.py``);
+- with external wrenches, and for other kernels (:func:`frame_kinematics`,
+  ``rnea_batch_kernel``, the mass matrix and forward dynamics), in world axes
+  one sample after another (:mod:`zerog.dynamics._rnea_kernels`), as below.
+
 For link k with joint axis (unit z_k through point o_k; see
 :func:`zerog.kinematics.joint_axes`):
 
@@ -167,6 +176,14 @@ def rnea(arm: Arm, ld: Loads | Packed, q, qd, qdd, *, gravity: bool = True, lift
     check_finite : refuse NaN and inf in q, q̇, q̈ before computing (False: the caller tests τ instead,
         as :func:`zerog.inverse_dynamics` does; a NaN or inf input gives NaN or inf torques).
     """
+    return _rnea_counted(arm, ld, q, qd, qdd, gravity=gravity, lift=lift, external=external,
+                        check_finite=check_finite)[0]
+
+
+def _rnea_counted(arm: Arm, ld: Loads | Packed, q, qd, qdd, *, gravity: bool = True, lift: bool = True,
+                 external: ExternalWrench | None = None, check_finite: bool = True):
+    """(τ, finite) as :func:`rnea`; ``finite`` is True when the kernel saw every torque come out finite as it
+    wrote them, None when that was not counted (external wrenches): the caller then tests τ itself."""
     pk = ld if isinstance(ld, Packed) else pack(arm, ld)
     n = arm.n
     f = check_finite
@@ -178,14 +195,15 @@ def rnea(arm: Arm, ld: Loads | Packed, q, qd, qdd, *, gravity: bool = True, lift
         from ._rnea_blocked import rnea_blocked
 
         joint, links, rb = pk.links
-        rnea_blocked(Q, QD, QDD, joint, links, rb, gacc, lift, out)
+        finite = rnea_blocked(Q, QD, QDD, joint, links, rb, gacc, lift, out) == 0
     else:  # world axes, one sample at a time
         from . import _rnea_kernels as K
 
         ef, ep, em, has = _ext_arrays(pk, external, batch, n)
         K._rnea_batch(Q, QD, QDD, pk.dh, pk.trig, pk.rev, pk.modified, pk.base, pk.mass, pk.com, pk.inertia,
                       pk.vmass, pk.vpoint, pk.lift, pk.lpoint, gacc, lift, ef, ep, em, has, out)
-    return out.reshape(batch + (n,))
+        finite = None
+    return out.reshape(batch + (n,)), (True if finite else None)
 
 
 def rnea_mass_matrix(arm: Arm, ld: Loads | Packed, q) -> np.ndarray:
