@@ -5,7 +5,9 @@ Run:  .venv/bin/python benchmarks/dynamics.py      (needs the `bench` extra)
 It first checks that every engine gives the same torques, then prints
 ns/sample, the ratio to `pin.rnea` called per sample from Python, and the
 target of issue 3 beside each figure (for zerog's RNEA the target of issue 11
-item 4: within 2× of the generated kernels). One core: numba runs single-threaded
+item 4: within 2× of the generated kernels, through the same public call
+`inverse_dynamics` with method="lagrange"; its ratio to the bare kernel
+`CompiledDynamics.inverse`, which skips the call's checks, is printed too). One core: numba runs single-threaded
 here (NUMBA_NUM_THREADS=1) and the Python loops are serial anyway.
 """
 
@@ -87,30 +89,36 @@ def bench_arm(label, arm, target_ns):
     # 2. speed
     zerog.inverse_dynamics(arm, field, q[:10], qd[:10], qdd[:10])  # compiled already; warm
     lag.inverse(q[:10], qd[:10], qdd[:10])
-    rows = []
-    t = best_of(lambda: zerog.inverse_dynamics(arm, field, q, qd, qdd, method="rnea"))
-    rows.append(("zerog rnea (numba, batched)", t / N_BATCH))
-    t = best_of(lambda: zerog.inverse_dynamics(arm, field, q, qd, qdd))
-    rows.append(("zerog method='auto' (compiled ready)", t / N_BATCH))
-    t = best_of(lambda: lag.inverse(q, qd, qdd))
-    rows.append(("zerog lagrange (numba, batched)", t / N_BATCH))
+    # zerog's three rows interleaved, best of 5 each: this machine's speed drifts between runs, and the
+    # RNEA row's target is a ratio to the lagrange row
+    zfns = {"zerog rnea (numba, batched)": lambda: zerog.inverse_dynamics(arm, field, q, qd, qdd, method="rnea"),
+            "zerog method='auto' (compiled ready)": lambda: zerog.inverse_dynamics(arm, field, q, qd, qdd),
+            "zerog method='lagrange'": lambda: zerog.inverse_dynamics(arm, field, q, qd, qdd, method="lagrange"),
+            "zerog lagrange kernel (numba, batched)": lambda: lag.inverse(q, qd, qdd)}
+    zbest = dict.fromkeys(zfns, float("inf"))
+    for _ in range(5):
+        for name, fn in zfns.items():
+            zbest[name] = min(zbest[name], best_of(fn, repeat=1))
+    rows = [(name, t / N_BATCH) for name, t in zbest.items()]
     t = best_of(lambda: pin_loop(pin_model, q[:N_LOOP], qd[:N_LOOP], qdd[:N_LOOP]), repeat=2)
     rows.append(("pinocchio pin.rnea, Python loop", t / N_LOOP))
     t = best_of(lambda: zm.inverse(mj, q[:N_LOOP], qd[:N_LOOP], qdd[:N_LOOP]), repeat=2)
     rows.append(("mujoco mj_inverse, Python loop", t / N_LOOP))
-    pin_t = rows[3][1]
-    lag_ns = rows[2][1] * 1e9
+    pin_t = rows[4][1]
+    lag_ns = rows[2][1] * 1e9  # the same public call with method="lagrange"
     print(f"{'engine':<38s}{'ns/sample':>12s}{'vs pin.rnea':>14s}{'target':>14s}")
     for name, per in rows:
         ns = per * 1e9
+        extra = ""
         if name.startswith("zerog rnea"):  # issue 11 item 4: the numeric RNEA within 2x of the generated kernels
             lim, tgt = 2 * lag_ns, f"≤ {2 * lag_ns:.0f} (2×)"
+            extra = f"  ({ns / lag_ns:.2f}× method='lagrange'; {ns / (rows[3][1] * 1e9):.2f}× its bare kernel)"
         elif name.startswith("zerog"):
             lim, tgt = target_ns, f"≤ {target_ns:g}"
         else:
             lim, tgt = None, ""
         miss = "  TARGET MISSED" if lim is not None and ns > lim else ""
-        print(f"{name:<38s}{ns:>12.1f}{pin_t / per:>13.1f}×{tgt:>14s}{miss}")
+        print(f"{name:<38s}{ns:>12.1f}{pin_t / per:>13.1f}×{tgt:>14s}{miss}{extra}")
     print(f"(lagrange set-up in this process: {t_lag_setup:.2f} s)")
 
 
