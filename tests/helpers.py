@@ -22,7 +22,7 @@ from functools import lru_cache
 import numpy as np
 
 import zerog
-from zerog import Arm, Link, Offload, Orbit
+from zerog import Arm, Ground, Link, Offload, Orbit
 
 # ---------------------------------------------------------------------------
 # draws
@@ -88,6 +88,20 @@ def random_arm(rng, n: int, convention: str = "standard", *, prismatic=None, den
         base[:3, :3] = random_rotation(rng)
         base[:3, 3] = rng.uniform(-1, 1, size=3)
     return Arm(links, convention=convention, base=base)
+
+
+def random_fields(rng, arm) -> dict:
+    """Every kind of field on a random arm: orbit, ground (g = 9.5), and offloads with random added masses
+    at random points, comoving and vertical-only."""
+    n = arm.n
+    M = tuple(rng.uniform(0, 2, n))
+    pts = tuple(tuple(rng.uniform(-0.2, 0.2, 3)) for _ in range(n))
+    return {
+        "orbit": Orbit(),
+        "ground": Ground(9.5),
+        "comoving": Offload(added_mass=M, unloading_error=-0.02, points=pts),
+        "vertical": Offload(added_mass=M, unloading_error=0.03, points=pts, added_mass_model="vertical"),
+    }
 
 
 # ---------------------------------------------------------------------------

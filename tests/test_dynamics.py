@@ -17,7 +17,8 @@ from zerog import Arm, Ground, Link, Offload, Orbit
 from zerog.arms import PAPER_DEFAULTS
 from zerog.arms.paper import paper_torques
 
-from helpers import holding_torque, numeric_lagrangian_tau, paper_printed_torques, potential_energy, random_arm
+from helpers import (holding_torque, numeric_lagrangian_tau, paper_printed_torques, potential_energy, random_arm,
+                     random_fields)
 
 G = 9.81
 P = PAPER_DEFAULTS
@@ -109,18 +110,6 @@ def test_d3_coupling_term(rng):
         expected = printed(q, qd, qdd, M2, M3, a) + delta
         assert rel_err(tau, expected) < 1e-10, field_name
         assert np.max(np.abs(delta)) > 1e-2  # the term is really there
-
-
-def random_fields(rng, arm):
-    n = arm.n
-    M = tuple(rng.uniform(0, 2, n))
-    pts = tuple(tuple(rng.uniform(-0.2, 0.2, 3)) for _ in range(n))
-    return {
-        "orbit": Orbit(),
-        "ground": Ground(9.5),
-        "comoving": Offload(added_mass=M, unloading_error=-0.02, points=pts),
-        "vertical": Offload(added_mass=M, unloading_error=0.03, points=pts, added_mass_model="vertical"),
-    }
 
 
 @pytest.mark.parametrize("n,convention", [(2, "standard"), (3, "modified"), (4, "standard"), (5, "modified"), (6, "standard")])

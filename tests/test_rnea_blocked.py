@@ -16,12 +16,12 @@ import numpy as np
 import pytest
 
 import zerog
-from zerog import Ground, Offload, Orbit
+from zerog import Ground, Offload
 from zerog.crosscheck import mujoco as zm
 from zerog.dynamics._rnea_blocked import NB, rnea_blocked
 from zerog.fields import loads
 
-from helpers import numeric_lagrangian_tau, paper_printed_torques, random_arm
+from helpers import numeric_lagrangian_tau, paper_printed_torques, random_arm, random_fields
 
 G = 9.81
 R = importlib.import_module("zerog.dynamics.rnea")  # the module (zerog.dynamics.rnea is also a function)
@@ -39,16 +39,7 @@ def world_kernel(arm, field, q, qd, qdd, *, gravity=True, lift=True):
 
 
 def fields(rng, arm):
-    n = arm.n
-    M = tuple(rng.uniform(0.1, 2, n))
-    pts = tuple(tuple(rng.uniform(-0.2, 0.2, 3)) for _ in range(n))
-    return {
-        "orbit": Orbit(),
-        "ground": Ground(9.5),
-        "paper": Offload.paper(arm),
-        "comoving": Offload(added_mass=M, unloading_error=-0.02, points=pts),
-        "vertical": Offload(added_mass=M, unloading_error=0.03, points=pts, added_mass_model="vertical"),
-    }
+    return {**random_fields(rng, arm), "paper": Offload.paper(arm)}
 
 
 def rel(a, b):

@@ -92,6 +92,17 @@ def pack_links(pk):
 
 
 @njit(cache=True, inline="always")
+def _point_acc(a0, a1, a2, w0, w1, w2, l0, l1, l2, p0, p1, p2):
+    """Acceleration a + α × p + ω × (ω × p) of the body point at offset p from a point accelerating at a."""
+    x0 = w1 * p2 - w2 * p1
+    x1 = w2 * p0 - w0 * p2
+    x2 = w0 * p1 - w1 * p0
+    return (a0 + (l1 * p2 - l2 * p1) + (w1 * x2 - w2 * x1),
+            a1 + (l2 * p0 - l0 * p2) + (w2 * x0 - w0 * x2),
+            a2 + (l0 * p1 - l1 * p0) + (w0 * x1 - w1 * x0))
+
+
+@njit(cache=True, inline="always")
 def _rot_in(v0, v1, v2, ca, sa, c, s):
     """Rz(θ)ᵀ·Rx(α)ᵀ·v: a parent-frame vector in the child frame."""
     u1 = ca * v1 + sa * v2
@@ -110,12 +121,9 @@ def _own(V, j, m, c0_, c1_, c2_, I00, I01, I02, I10, I11, I12, I20, I21, I22):
     """Link k's own m·a_c and moment about its origin c × m·a_c + I·α + ω × I·ω (slot V at sample j)."""
     w0, w1, w2 = V[_W * NB + j], V[(_W + 1) * NB + j], V[(_W + 2) * NB + j]
     l0, l1, l2 = V[_L * NB + j], V[(_L + 1) * NB + j], V[(_L + 2) * NB + j]
-    x0 = w1 * c2_ - w2 * c1_
-    x1 = w2 * c0_ - w0 * c2_
-    x2 = w0 * c1_ - w1 * c0_
-    F0 = m * (V[_A * NB + j] + (l1 * c2_ - l2 * c1_) + (w1 * x2 - w2 * x1))
-    F1 = m * (V[(_A + 1) * NB + j] + (l2 * c0_ - l0 * c2_) + (w2 * x0 - w0 * x2))
-    F2 = m * (V[(_A + 2) * NB + j] + (l0 * c1_ - l1 * c0_) + (w0 * x1 - w1 * x0))
+    y0, y1, y2 = _point_acc(V[_A * NB + j], V[(_A + 1) * NB + j], V[(_A + 2) * NB + j],
+                            w0, w1, w2, l0, l1, l2, c0_, c1_, c2_)
+    F0, F1, F2 = m * y0, m * y1, m * y2
     h0 = I00 * w0 + I01 * w1 + I02 * w2
     h1 = I10 * w0 + I11 * w1 + I12 * w2
     h2 = I20 * w0 + I21 * w1 + I22 * w2
@@ -170,12 +178,8 @@ def _block(Q, QD, QDD, OUT, joint, link, use_lift, need_e, BUF):
             p0, p1, p2 = a_, -sa * d, ca * d
             w0, w1, w2 = V[_W * NB + j], V[(_W + 1) * NB + j], V[(_W + 2) * NB + j]
             l0, l1, l2 = V[_L * NB + j], V[(_L + 1) * NB + j], V[(_L + 2) * NB + j]
-            x0 = w1 * p2 - w2 * p1
-            x1 = w2 * p0 - w0 * p2
-            x2 = w0 * p1 - w1 * p0
-            b0 = V[_A * NB + j] + (l1 * p2 - l2 * p1) + (w1 * x2 - w2 * x1)
-            b1 = V[(_A + 1) * NB + j] + (l2 * p0 - l0 * p2) + (w2 * x0 - w0 * x2)
-            b2 = V[(_A + 2) * NB + j] + (l0 * p1 - l1 * p0) + (w0 * x1 - w1 * x0)
+            b0, b1, b2 = _point_acc(V[_A * NB + j], V[(_A + 1) * NB + j], V[(_A + 2) * NB + j],
+                                    w0, w1, w2, l0, l1, l2, p0, p1, p2)
             w0, w1, w2 = _rot_in(w0, w1, w2, ca, sa, c, s)
             l0, l1, l2 = _rot_in(l0, l1, l2, ca, sa, c, s)
             b0, b1, b2 = _rot_in(b0, b1, b2, ca, sa, c, s)
@@ -232,12 +236,8 @@ def _block(Q, QD, QDD, OUT, joint, link, use_lift, need_e, BUF):
                 w0, w1, w2 = V[_W * NB + j], V[(_W + 1) * NB + j], V[(_W + 2) * NB + j]
                 l0, l1, l2 = V[_L * NB + j], V[(_L + 1) * NB + j], V[(_L + 2) * NB + j]
                 e0, e1, e2 = V[_E * NB + j], V[(_E + 1) * NB + j], V[(_E + 2) * NB + j]
-                x0 = w1 * v2_ - w2 * v1_
-                x1 = w2 * v0_ - w0 * v2_
-                x2 = w0 * v1_ - w1 * v0_
-                y0 = V[_A * NB + j] + (l1 * v2_ - l2 * v1_) + (w1 * x2 - w2 * x1)
-                y1 = V[(_A + 1) * NB + j] + (l2 * v0_ - l0 * v2_) + (w2 * x0 - w0 * x2)
-                y2 = V[(_A + 2) * NB + j] + (l0 * v1_ - l1 * v0_) + (w0 * x1 - w1 * x0)
+                y0, y1, y2 = _point_acc(V[_A * NB + j], V[(_A + 1) * NB + j], V[(_A + 2) * NB + j],
+                                        w0, w1, w2, l0, l1, l2, v0_, v1_, v2_)
                 t = vm * (y0 * e0 + y1 * e1 + y2 * e2)
                 G0, G1, G2 = t * e0, t * e1, t * e2
                 V[_F * NB + j] += G0
