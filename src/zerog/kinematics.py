@@ -35,9 +35,9 @@ __all__ = [
 def all_finite(arr: np.ndarray) -> bool:
     """True if every element of the float array ``arr`` is finite.
 
-    A large contiguous array is first summed in squares by BLAS (about 0.15 ns an element here,
-    against 0.8 for ``np.isfinite(arr).all()``): the sum is finite when every element is, unless
-    it overflows (elements beyond about 1e154), and then the element-wise test decides.
+    A large contiguous array is first summed in squares by BLAS, one pass that allocates nothing
+    (``np.isfinite(arr).all()`` writes a boolean array first): the sum is finite when every element
+    is, unless it overflows (elements beyond about 1e154), and then the element-wise test decides.
     """
     if arr.size >= 4096 and arr.flags.c_contiguous:
         v = arr.reshape(-1)

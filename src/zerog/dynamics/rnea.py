@@ -5,9 +5,10 @@ on disk) compute the same recursion:
 
 - :func:`rnea` without external wrenches runs it in link coordinates, a block
   of samples at a time with the samples innermost, so that LLVM vectorises it
-  (:mod:`zerog.dynamics._rnea_blocked`: about 30 ns a sample on the paper arm,
-  60 on the PUMA 560, within 1.1–2× of the generated kernels;
-  ``benchmarks/codegen.py``);
+  (:mod:`zerog.dynamics._rnea_blocked`: 32–36 ns a sample on the paper arm and
+  67–74 on the PUMA 560 through :func:`zerog.inverse_dynamics`, 1.0–1.8× the
+  generated kernels through the same call; ``benchmarks/codegen.py``,
+  ``benchmarks/dynamics.py``);
 - with external wrenches, and for other kernels (:func:`frame_kinematics`,
   ``rnea_batch_kernel``, the mass matrix and forward dynamics), in world axes
   one sample after another (:mod:`zerog.dynamics._rnea_kernels`), as below.
@@ -182,8 +183,9 @@ def rnea(arm: Arm, ld: Loads | Packed, q, qd, qdd, *, gravity: bool = True, lift
 
 def _rnea_counted(arm: Arm, ld: Loads | Packed, q, qd, qdd, *, gravity: bool = True, lift: bool = True,
                  external: ExternalWrench | None = None, check_finite: bool = True):
-    """(τ, finite) as :func:`rnea`; ``finite`` is True when the kernel saw every torque come out finite as it
-    wrote them, None when that was not counted (external wrenches): the caller then tests τ itself."""
+    """(τ, finite) as :func:`rnea`. ``finite`` is True when the kernel counted every torque finite as it wrote
+    them, else None (some were not, or, with external wrenches, they were not counted): the caller then
+    tests τ itself."""
     pk = ld if isinstance(ld, Packed) else pack(arm, ld)
     n = arm.n
     f = check_finite
