@@ -345,18 +345,26 @@ def test_nan_joint_values_and_nan_torques_are_caught():
 @pytest.mark.parametrize("method", ["auto", "rnea", "lagrange"])
 def test_nan_or_inf_in_any_input_is_named_by_every_method(method):
     """Every path names the input and the index of its NaN or inf (the compiled kernels used to call a NaN
-    q an overflow "from finite inputs"); large batches are tested through their output first."""
+    q an overflow "from finite inputs"), also where τ does not depend on that input: joint 1's angle of the
+    paper arm (its axis is vertical) and q̇ of a lone prismatic joint (τ = m·(q̈ + g) by hand)."""
     import numpy as np
 
     import zerog
+    from zerog import Arm, Link
 
-    arm = zerog.paper_arm()
-    for name, idx, bad in (("q", (2, 1), np.nan), ("qd", (4000, 2), np.inf), ("qdd", (9999, 0), -np.inf)):
-        arrays = {k: np.zeros((10_000, 3)) for k in ("q", "qd", "qdd")}
+    paper = zerog.paper_arm()
+    slider = Arm([Link(a=0.0, alpha=0.0, d=0.0, theta=0.0, joint="prismatic", mass=2.0, com=(0.0, 0.0, 0.1),
+                       inertia=((0.01, 0, 0), (0, 0.01, 0), (0, 0, 0.01)), limits=(-1.0, 1.0))])
+    cases = [(paper, "q", (2, 1), np.nan), (paper, "qd", (4000, 2), np.inf), (paper, "qdd", (9999, 0), -np.inf),
+             (paper, "q", (5, 0), np.nan), (slider, "qd", (7, 0), np.nan), (slider, "qd", (9998, 0), np.inf)]
+    for arm, name, idx, bad in cases:
+        arrays = {k: np.zeros((10_000, arm.n)) for k in ("q", "qd", "qdd")}
         arrays[name][idx] = bad
         with pytest.raises(zerog.NonFiniteError,
                            match=rf"{name} holds {bad!r} at index \({idx[0]}, {idx[1]}\); expected finite joint values"):
             zerog.inverse_dynamics(arm, zerog.Ground(), arrays["q"], arrays["qd"], arrays["qdd"], method=method)
+    tau = zerog.inverse_dynamics(slider, zerog.Ground(), [0.3], [5.0], [1.5], method=method)
+    assert abs(tau[0] - 2.0 * (1.5 + 9.81)) < 1e-12  # the slider's axis is vertical: τ = m (q̈ + g)
 
 
 def test_all_finite_fast_path_and_its_fallback():

@@ -113,10 +113,10 @@ def test_block_edges(batch, rng):
         one = zerog.inverse_dynamics(arm, field, q[-1], qd[-1], qdd[-1], method="rnea")
         assert np.max(np.abs(one - tau[-1])) <= 1e-13 * np.max(np.abs(tau))
         pk = R.pack(arm, loads(arm, field))
-        qdd[-1, 2] = math.inf  # in the last block (padded, if partial): the kernel counts what it writes
+        qdd[-1, 2] = math.inf  # in the last block (padded, if partial): the kernel counts what it reads and writes
         out = np.empty_like(q)
         count = rnea_blocked(q, qd, qdd, *pk.links, pk.g, True, out)
-        assert count == np.count_nonzero(~np.isfinite(out)) > 0 and np.all(np.isfinite(out[:-1]))
+        assert count == 1 + np.count_nonzero(~np.isfinite(out)) and np.all(np.isfinite(out[:-1]))
 
 
 def test_huge_angles_and_nan_stay_in_their_sample(rng):
@@ -137,7 +137,7 @@ def test_huge_angles_and_nan_stay_in_their_sample(rng):
     pk = R.pack(arm, loads(arm, field))
     joint, links, rb = pk.links
     tau2 = np.empty_like(q)
-    assert rnea_blocked(q, qd, qdd, joint, links, rb, pk.g, True, tau2) == 3  # it counts what it writes
+    assert rnea_blocked(q, qd, qdd, joint, links, rb, pk.g, True, tau2) == 1 + 3  # what it reads and writes
     assert np.all(np.isnan(tau2[7]))
     others = np.arange(len(q)) != 7
     assert np.all(np.isfinite(tau2[others]))  # (its block took the library's sin/cos: equal to rounding)

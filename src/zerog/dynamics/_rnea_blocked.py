@@ -61,12 +61,12 @@ def pack_links(pk):
     """Per-joint constants for :func:`rnea_blocked` from a :class:`zerog.dynamics.rnea.Packed`.
 
     Returns (joint, link, rb): ``joint`` (n, 6) = a', cos α', sin α', θ₀, d₀, revolute (1.0 | 0.0);
-    ``link`` (n, 22) = m, c (3), I (9, row-major), vertical mass, its point (3), lift, its point (3),
+    ``link`` (n, 21) = m, c (3), I (9, row-major), vertical mass, its point (3), lift, its point (3),
     all in frame A_k; ``rb`` (3, 3) the base rotation.
     """
     dh, trig, n = pk.dh, pk.trig, pk.dh.shape[0]
     joint = np.zeros((n, 6))
-    link = np.zeros((n, 22))
+    link = np.zeros((n, 21))
     for k in range(n):
         if pk.modified:
             a_, ca, sa = dh[k, 0], trig[k, 0], trig[k, 1]
@@ -89,6 +89,12 @@ def pack_links(pk):
         link[k, 17] = pk.lift[k]
         link[k, 18:21] = rot @ pk.lpoint[k] + off
     return np.ascontiguousarray(joint), np.ascontiguousarray(link), np.ascontiguousarray(pk.base[:3, :3])
+
+
+@njit(cache=True, inline="always")
+def _nonfinite(x):
+    """1 if x is NaN or ±inf, else 0."""
+    return 0 if abs(x) <= _MAX else 1
 
 
 @njit(cache=True, inline="always")
@@ -135,8 +141,8 @@ def _own(V, j, m, c0_, c1_, c2_, I00, I01, I02, I10, I11, I12, I20, I21, I22):
 
 @njit(cache=True, fastmath={"contract"})
 def _block(Q, QD, QDD, OUT, joint, link, use_lift, need_e, BUF):
-    """τ of NB samples (rows of Q, QD, QDD) into OUT, and how many of them are NaN or ±inf; slot 0 of BUF
-    holds the base's state."""
+    """τ of NB samples (rows of Q, QD, QDD) into OUT, and how many inputs and torques were NaN or ±inf; slot 0
+    of BUF holds the base's state."""
     n = joint.shape[0]
     bad = 0
     # forward
@@ -146,9 +152,11 @@ def _block(Q, QD, QDD, OUT, joint, link, use_lift, need_e, BUF):
         o = _SL
         if rv != 0.0:
             for j in range(NB):  # (strided reads: this loop stays scalar, so sin/cos get their own)
-                V[o + _D * NB + j] = th0 + Q[j, k]
-                V[o + _QD * NB + j] = QD[j, k]
-                V[o + _QDD * NB + j] = QDD[j, k]
+                q, qd, qdd = Q[j, k], QD[j, k], QDD[j, k]
+                V[o + _D * NB + j] = th0 + q
+                V[o + _QD * NB + j] = qd
+                V[o + _QDD * NB + j] = qdd
+                bad += _nonfinite(q) + _nonfinite(qd) + _nonfinite(qdd)
             big = 0  # an integer count (a floating-point max would keep the loop scalar)
             for j in range(NB):
                 th = V[o + _D * NB + j]
@@ -166,11 +174,13 @@ def _block(Q, QD, QDD, OUT, joint, link, use_lift, need_e, BUF):
         else:
             s0, c0 = math.sin(th0), math.cos(th0)
             for j in range(NB):
+                q, qd, qdd = Q[j, k], QD[j, k], QDD[j, k]
                 V[o + _S * NB + j] = s0
                 V[o + _C * NB + j] = c0
-                V[o + _D * NB + j] = d0 + Q[j, k]
-                V[o + _QD * NB + j] = QD[j, k]
-                V[o + _QDD * NB + j] = QDD[j, k]
+                V[o + _D * NB + j] = d0 + q
+                V[o + _QD * NB + j] = qd
+                V[o + _QDD * NB + j] = qdd
+                bad += _nonfinite(q) + _nonfinite(qd) + _nonfinite(qdd)
         for j in range(NB):
             s = V[o + _S * NB + j]
             c = V[o + _C * NB + j]
@@ -261,14 +271,15 @@ def _block(Q, QD, QDD, OUT, joint, link, use_lift, need_e, BUF):
         for j in range(NB):
             x = V[r + j]
             OUT[j, k] = x
-            bad += 0 if abs(x) <= _MAX else 1
+            bad += _nonfinite(x)
     return bad
 
 
 @njit(cache=True)
 def rnea_blocked(Q, QD, QDD, joint, link, rb, gacc, use_lift, out):
-    """τ (B, n) into ``out`` for (B, n) contiguous Q, QD, QDD; constants from :func:`pack_links`. Returns the
-    number of torques that came out NaN or ±inf (0: every one is finite; counted as they are written)."""
+    """τ (B, n) into ``out`` for (B, n) contiguous Q, QD, QDD; constants from :func:`pack_links`. Returns how
+    many inputs and torques were NaN or ±inf, counted as they are read and written (0: all were finite; a
+    NaN input need not reach the torque, e.g. q̇ of a lone prismatic joint, hence the inputs too)."""
     B, n = Q.shape
     BUF = np.zeros((n + 1) * _SL)
     for i in range(3):  # the base: at rest, accelerating upward at g; the vertical in base coordinates
@@ -289,9 +300,6 @@ def rnea_blocked(Q, QD, QDD, joint, link, rb, gacc, use_lift, out):
         Qp[:nb] = Q[full:]
         QDp[:nb] = QD[full:]
         QDDp[:nb] = QDD[full:]
-        _block(Qp, QDp, QDDp, Op, joint, link, use_lift, need_e, BUF)
+        bad += _block(Qp, QDp, QDDp, Op, joint, link, use_lift, need_e, BUF)  # (zero padding counts nothing)
         out[full:] = Op[:nb]
-        for i in range(nb):  # (the padding rows are not counted)
-            for k in range(n):
-                bad += 0 if abs(Op[i, k]) <= _MAX else 1
     return bad

@@ -63,7 +63,8 @@ def __getattr__(name: str):
     arguments are those of :class:`Packed`.
 
     ``rnea_batch_kernel(Q, QD, QDD, dh, trig, rev, modified, base, mass, com, inertia, vmass, vpoint, lift, lpoint,
-    g, use_lift, f, p, m, has_external, out)``: the kernel behind :func:`rnea` on (B, n) contiguous float arrays
+    g, use_lift, f, p, m, has_external, out)``: the world-axes kernel (behind :func:`rnea` with external
+    wrenches) on (B, n) contiguous float arrays
     (f, p, m: (1 or B, n, 3) external forces, points, moments), for callers that evaluate one sample many
     times (a control callback) and cannot afford :func:`rnea`'s checks and broadcasting each time.
 
@@ -174,8 +175,9 @@ def rnea(arm: Arm, ld: Loads | Packed, q, qd, qdd, *, gravity: bool = True, lift
     gravity : include the weight of every mass (g of ``ld``).
     lift : include the field's unloading forces.
     external : optional extra applied wrenches.
-    check_finite : refuse NaN and inf in q, q̇, q̈ before computing (False: the caller tests τ instead,
-        as :func:`zerog.inverse_dynamics` does; a NaN or inf input gives NaN or inf torques).
+    check_finite : refuse NaN and inf in q, q̇, q̈ before computing (False: the caller tests instead, as
+        :func:`zerog.inverse_dynamics` does; a NaN or inf input then gives NaN or inf torques, or, where
+        τ does not depend on it (q̇ of a lone prismatic joint), no sign at all).
     """
     return _rnea_counted(arm, ld, q, qd, qdd, gravity=gravity, lift=lift, external=external,
                         check_finite=check_finite)[0]
@@ -183,9 +185,9 @@ def rnea(arm: Arm, ld: Loads | Packed, q, qd, qdd, *, gravity: bool = True, lift
 
 def _rnea_counted(arm: Arm, ld: Loads | Packed, q, qd, qdd, *, gravity: bool = True, lift: bool = True,
                  external: ExternalWrench | None = None, check_finite: bool = True):
-    """(τ, finite) as :func:`rnea`. ``finite`` is True when the kernel counted every torque finite as it wrote
-    them, else None (some were not, or, with external wrenches, they were not counted): the caller then
-    tests τ itself."""
+    """(τ, finite) as :func:`rnea`. ``finite`` is True when the kernel counted every input and torque finite as
+    it read and wrote them, else None (some were not, or, with external wrenches, they were not counted): the
+    caller then tests the inputs and τ itself."""
     pk = ld if isinstance(ld, Packed) else pack(arm, ld)
     n = arm.n
     f = check_finite
