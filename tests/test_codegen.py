@@ -352,3 +352,30 @@ def test_per_sample_kernels_equal_newton_euler_and_the_rigs_point_kinematics(n):
         dyn.points_one(q[i] + eps * qd[i], qd[i], k, Pp, V2, A2, J2)
         dyn.points_one(q[i] - eps * qd[i], qd[i], k, Pm_, V2, A2, J2)
         assert np.max(np.abs((Pp - Pm_) / (2 * eps) - V)) < 1e-7 * max(1.0, np.max(np.abs(V)))
+
+
+def test_a_nan_in_any_input_column_reaches_every_compiled_result():
+    """Every input column of every block driver (inverse, mass, bias, gravity, forward), NaN in one sample,
+    shows as NaN in that sample's result, and only there, also a column the result does not depend on
+    (joint 1's angle of the paper arm, about the vertical; the angles of any arm in orbit): the drivers
+    add 0·x for those, 0 for finite x. Callers that test the result for NaN (inverse_dynamics) rely on it."""
+    from zerog.dynamics.lagrange import compile_dynamics
+
+    arms = [(zerog.paper_arm(), Ground()), (zerog.paper_arm(), Orbit()), case(3)]
+    for arm, field in arms:
+        dyn = compile_dynamics(arm, field)
+        n = arm.n
+        calls = {"inverse": (dyn.inverse, 3), "mass": (dyn.mass_matrix, 1), "bias": (dyn.bias, 2),
+                 "gravity": (dyn.gravity, 1), "forward": (dyn.forward, 3)}
+        for kind, (fn, k) in calls.items():
+            for i in range(k):
+                for c in range(n):
+                    x = [np.full((3, n), 0.3) for _ in range(k)]
+                    x[i][1, c] = np.nan
+                    try:
+                        out = fn(*x).reshape(3, -1)
+                    except zerog.SingularMassMatrixError as e:  # forward: a NaN Cholesky pivot, at that sample
+                        assert kind == "forward" and "at sample (1,)" in str(e), (kind, i, c)
+                        continue
+                    assert np.isnan(out[1]).any(), (kind, i, c)
+                    assert np.isfinite(out[[0, 2]]).all(), (kind, i, c)

@@ -177,8 +177,8 @@ def _call(fn, names, arrays, *args, **kw):
 
 def _finite_out(out: np.ndarray, what: str, names, arrays) -> np.ndarray:
     """``out``, or a NonFiniteError: naming the input's NaN or inf that made it non-finite, or, from finite
-    inputs, the overflow. (A NaN or inf in an input the output does not depend on is not seen here: the
-    callers test those themselves.)"""
+    inputs, the overflow. (The compiled kernels carry a NaN or inf of an input the result does not depend
+    on into it as 0·x; the RNEA kernel counts its inputs instead.)"""
     if all_finite(out):
         return out
     for nm, a in zip(names, arrays):
@@ -218,9 +218,7 @@ def inverse_dynamics(arm: Arm, field: Field, q, qd, qdd, *, method: str = "auto"
             raise OptionError("external wrenches are supported by method='rnea' only")
         if type(arm) is not Arm:
             require_arm(arm)
-        dyn = compile_dynamics(arm, field)
-        tau = _call(dyn.inverse, names, arrays)
-        _require_read_finite(dyn, names, arrays)
+        tau = _call(compile_dynamics(arm, field).inverse, names, arrays)
     else:
         pk = _pk(arm, field)
         dyn = None
@@ -232,7 +230,6 @@ def inverse_dynamics(arm: Arm, field: Field, q, qd, qdd, *, method: str = "auto"
             dyn = _auto_compiled(arm, field, max(N, 1)) if N or all(np.ndim(a) == 1 for a in arrays) else None
         if dyn is not None:
             tau = _call(dyn.inverse, names, arrays)
-            _require_read_finite(dyn, names, arrays)
         else:
             tau, finite = _call(_rnea_counted, names, arrays, arm, pk, external=external, check_finite=False)
             if finite:  # (the kernel counted its inputs and torques as it read and wrote them)
@@ -240,16 +237,6 @@ def inverse_dynamics(arm: Arm, field: Field, q, qd, qdd, *, method: str = "auto"
             for nm, a in zip(names, arrays):
                 require_finite(np.asarray(a, dtype=float), nm)
     return _finite_out(tau, "the torque", names, arrays)
-
-
-def _require_read_finite(dyn, names, arrays) -> None:
-    """A NonFiniteError for a NaN or inf in an input column the compiled τ does not depend on (where it would
-    not show in τ; every other column's NaN or inf does, and :func:`_finite_out` names it)."""
-    for nm, a, cols in zip(names, arrays, dyn.unread_inputs()):
-        if cols:
-            a = np.asarray(a, dtype=float)
-            if not all_finite(np.ascontiguousarray(a[..., list(cols)])):
-                require_finite(a, nm)
 
 
 def mass_matrix(arm: Arm, field: Field, q) -> np.ndarray:

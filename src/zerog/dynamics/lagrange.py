@@ -374,7 +374,6 @@ class CompiledDynamics:
         self._mod = module
         self._st = st
         self._path = path
-        self._unread = None
         self.n = st.n
         self.param_names = tuple(module.PARAM_NAMES)
         self.structure_key = st.key
@@ -524,25 +523,6 @@ class CompiledDynamics:
     def inverse(self, q, qd, qdd, p=None) -> np.ndarray:
         """τ = M(q) q̈ + C(q, q̇) q̇ + G(q), (..., n)."""
         return self._run("inverse", (("q", q), ("qd", qd), ("qdd", qdd)), p)
-
-    def unread_inputs(self) -> tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]]:
-        """The columns of q, q̇, q̈ that :meth:`inverse` never lets reach τ (a NaN there gives a finite τ), e.g.
-        the angle of a first joint about the vertical under gravity alone: found once, by putting a NaN in
-        each column of one sample in turn. A caller that refuses non-finite inputs by testing τ tests these
-        columns itself."""
-        if self._unread is None:
-            n = self.n
-            found = []
-            for i in range(3):
-                cols = []
-                for c in range(n):
-                    x = [np.full(n, 0.3), np.full(n, 0.2), np.full(n, 0.1)]
-                    x[i][c] = np.nan
-                    if np.isfinite(self.inverse(*x)).all():
-                        cols.append(c)
-                found.append(tuple(cols))
-            self._unread = tuple(found)
-        return self._unread
 
     def mass_matrix(self, q, p=None) -> np.ndarray:
         """M(q), (..., n, n), symmetric."""

@@ -33,7 +33,7 @@ __all__ = ["Structure", "structure_of", "structure_key", "key_difference", "link
            "exact_cos_sin", "INERTIA_ENTRIES"]
 
 #: Bump whenever a derivation or the generated code changes: it is part of every cache file name.
-CODE_VERSION = "6"
+CODE_VERSION = "7"
 
 INERTIA_ENTRIES = (((0, 0), "xx"), ((1, 1), "yy"), ((2, 2), "zz"), ((0, 1), "xy"), ((1, 2), "yz"), ((0, 2), "xz"))
 _INERTIA_ENTRIES = INERTIA_ENTRIES
