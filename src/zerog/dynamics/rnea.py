@@ -5,8 +5,8 @@ on disk) compute the same recursion:
 
 - :func:`rnea` without external wrenches runs it in link coordinates, a block
   of samples at a time with the samples innermost, so that LLVM vectorises it
-  (:mod:`zerog.dynamics._rnea_blocked`: 32–36 ns a sample on the paper arm and
-  67–74 on the PUMA 560 through :func:`zerog.inverse_dynamics`, 1.0–1.8× the
+  (:mod:`zerog.dynamics._rnea_blocked`: 30–36 ns a sample on the paper arm and
+  67–74 on the PUMA 560 through :func:`zerog.inverse_dynamics`, 0.95–1.8× the
   generated kernels through the same call; ``benchmarks/codegen.py``,
   ``benchmarks/dynamics.py``);
 - with external wrenches, and for other kernels (:func:`frame_kinematics`,
