@@ -181,8 +181,7 @@ def _finite_out(out: np.ndarray, what: str, names, arrays) -> np.ndarray:
     on into it as 0·x; the RNEA kernel counts its inputs instead.)"""
     if all_finite(out):
         return out
-    for nm, a in zip(names, arrays):
-        require_finite(np.asarray(a, dtype=float), nm)
+    _require_inputs_finite(names, arrays)
     bad = np.argwhere(~np.isfinite(out))[0]
     where = f" at index {tuple(int(i) for i in bad)}" if out.ndim > 1 else f" for joint {int(bad[-1]) + 1}"
     big = ", ".join(f"{nm} up to {float(np.max(np.abs(a))):.3g}" for nm, a in zip(names, arrays))
@@ -234,9 +233,14 @@ def inverse_dynamics(arm: Arm, field: Field, q, qd, qdd, *, method: str = "auto"
             tau, finite = _call(_rnea_counted, names, arrays, arm, pk, external=external, check_finite=False)
             if finite:  # (the kernel counted its inputs and torques as it read and wrote them)
                 return tau
-            for nm, a in zip(names, arrays):
-                require_finite(np.asarray(a, dtype=float), nm)
+            _require_inputs_finite(names, arrays)  # (τ may not depend on the input that is not)
     return _finite_out(tau, "the torque", names, arrays)
+
+
+def _require_inputs_finite(names, arrays) -> None:
+    """A NonFiniteError naming the first input array (in order) that holds a NaN or inf, and where."""
+    for nm, a in zip(names, arrays):
+        require_finite(np.asarray(a, dtype=float), nm)
 
 
 def mass_matrix(arm: Arm, field: Field, q) -> np.ndarray:

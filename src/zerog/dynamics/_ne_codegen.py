@@ -247,18 +247,18 @@ class _Gen:
         L += [f"{_I3}{O(r)} = {e}" for r, e in enumerate(outs)]
         L += [f"{_I2}for t in range(nb):", f"{_I3}i = b0 + t"]
         if kind == "mass":
-            L += [f"{_I3}OUT[i, {r // n}, {r % n}] = {O(r)}" for r in range(n * n)]
+            writes = [f"{_I3}OUT[i, {r // n}, {r % n}] = {O(r)}" for r in range(n * n)]
         elif kind == "forward":
-            L += [f"{_I3}OUT[i, {r}] = {O(r)}" for r in range(n)] + [f"{_I3}PIVOT[i] = {O(n)}"]
+            writes = [f"{_I3}OUT[i, {r}] = {O(r)}" for r in range(n)] + [f"{_I3}PIVOT[i] = {O(n)}"]
         else:
-            L += [f"{_I3}OUT[i, {r}] = {O(r)}" for r in range(n)]
+            writes = [f"{_I3}OUT[i, {r}] = {O(r)}" for r in range(n)]
         # inputs the result does not depend on (joint 1's angle about the vertical, say): 0·x is 0 for finite x
         # and NaN for NaN or ±inf, so a caller that tests the output for NaN also sees theirs
         used_cols = {"Q": set(rev) | set(pri), "QD": set(vs), "QDD": set(ws), "TAU": set(ts)}
         unread = [f"0.0 * {a}[i, {j}]" for a in inputs for j in range(n) if j not in used_cols[a]]
         if unread:
-            L[-n * n if kind == "mass" else -(n + 1) if kind == "forward" else -n] += " + " + " + ".join(unread)
-        return "\n".join(L) + "\n"
+            writes[0] += " + " + " + ".join(unread)
+        return "\n".join(L + writes) + "\n"
 
     # -- per-sample kernels for other numba code ------------------------------
     def _input_lines(self, used: set, sincos: str | None = None) -> list[str]:

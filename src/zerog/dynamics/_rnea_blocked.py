@@ -46,7 +46,8 @@ from numba import njit
 
 from ._sincos import _sincos
 
-#: Samples per block (measured best of 16, 32 and 64 on the paper arm and the PUMA 560).
+#: Samples per block (of 16, 32, 64 and 128 measured on the paper arm and the PUMA 560, 16 was 2× slower and
+#: the others equal within the machine's noise).
 NB = 32
 #: Beyond this |angle| (rad) a block uses math.sin / math.cos (the polynomial kernel's range).
 _BIG = 1.0e5

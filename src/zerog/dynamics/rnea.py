@@ -186,7 +186,7 @@ def rnea(arm: Arm, ld: Loads | Packed, q, qd, qdd, *, gravity: bool = True, lift
 def _rnea_counted(arm: Arm, ld: Loads | Packed, q, qd, qdd, *, gravity: bool = True, lift: bool = True,
                  external: ExternalWrench | None = None, check_finite: bool = True):
     """(τ, finite) as :func:`rnea`. ``finite`` is True when the kernel counted every input and torque finite as
-    it read and wrote them, else None (some were not, or, with external wrenches, they were not counted): the
+    it read and wrote them, else False (some were not, or, with external wrenches, they were not counted): the
     caller then tests the inputs and τ itself."""
     pk = ld if isinstance(ld, Packed) else pack(arm, ld)
     n = arm.n
@@ -206,8 +206,8 @@ def _rnea_counted(arm: Arm, ld: Loads | Packed, q, qd, qdd, *, gravity: bool = T
         ef, ep, em, has = _ext_arrays(pk, external, batch, n)
         K._rnea_batch(Q, QD, QDD, pk.dh, pk.trig, pk.rev, pk.modified, pk.base, pk.mass, pk.com, pk.inertia,
                       pk.vmass, pk.vpoint, pk.lift, pk.lpoint, gacc, lift, ef, ep, em, has, out)
-        finite = None
-    return out.reshape(batch + (n,)), (True if finite else None)
+        finite = False
+    return out.reshape(batch + (n,)), finite
 
 
 def rnea_mass_matrix(arm: Arm, ld: Loads | Packed, q) -> np.ndarray:
