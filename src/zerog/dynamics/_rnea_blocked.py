@@ -154,7 +154,7 @@ def _block(Q, QD, QDD, OUT, joint, link, use_lift, need_e, BUF):
         if rv != 0.0:
             for j in range(NB):  # (strided reads: this loop stays scalar, so sin/cos get their own)
                 q, qd, qdd = Q[j, k], QD[j, k], QDD[j, k]
-                V[o + _D * NB + j] = th0 + q
+                V[o + _D * NB + j] = th0 + q  # θ, in d's field until sin/cos are taken; d is filled in after
                 V[o + _QD * NB + j] = qd
                 V[o + _QDD * NB + j] = qdd
                 bad += _nonfinite(q) + _nonfinite(qd) + _nonfinite(qdd)
