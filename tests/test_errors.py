@@ -54,11 +54,22 @@ def test_error_classes_live_in_errors_and_old_imports_still_work():
     assert outside == []
 
 
-@pytest.mark.parametrize("module", ["dynamics/__init__.py", "dynamics/lagrange.py", "arms/paper.py",
-                                    "arms/puma560.py", "export.py", "simulate.py"])
+MODULES = sorted(str(p.relative_to(SRC)) for p in SRC.rglob("*.py"))
+
+
+def test_the_source_rules_see_every_module():
+    """The parsed rules below run on every module of the package, the ones added later included."""
+    assert len(MODULES) > 60 and "study/engine.py" in MODULES and "testdata/identification.py" in MODULES
+
+
+@pytest.mark.parametrize("module", MODULES)
 def test_no_bare_builtin_or_base_error_raised_on_purpose(module):
-    """Parsed, not grepped: every ``raise X(...)`` in these modules names a specific zerog error."""
-    bare = {"ValueError", "TypeError", "KeyError", "IndexError", "RuntimeError", "ZerogError"}
+    """Parsed, not grepped: every ``raise X(...)`` in every module names a specific zerog error.
+
+    (An ``OSError`` of a system call wrapper, ``report/outdir.py``, is the builtin a system call raises.)
+    """
+    bare = {"ValueError", "TypeError", "KeyError", "IndexError", "RuntimeError", "ZerogError", "Exception",
+            "ArithmeticError", "LookupError", "AssertionError"}
     tree = ast.parse((SRC / module).read_text(encoding="utf-8"))
     found = [f"{module}:{n.lineno} {n.exc.func.id}" for n in ast.walk(tree)
              if isinstance(n, ast.Raise) and isinstance(n.exc, ast.Call) and isinstance(n.exc.func, ast.Name)
@@ -233,3 +244,51 @@ def test_the_ground_comparison_keeps_the_fields_own_g_and_orbit_says_standard_gr
     jr = job.compute(sc, forward_check=False)
     assert jr.compare["ground"].field.g == zerog.fields.G_STANDARD
     assert job.summary(jr)["ground"]["g_m_s2"] == 9.81
+
+
+def _gravity_defaults(tree: ast.AST) -> list[tuple[int, str]]:
+    """Where a module makes up a gravity: ``getattr(x, "g", ...)``, ``... or 9.81`` / ``or G_STANDARD``,
+    a literal 9.81, or a function parameter ``g``/``gravity`` with a default."""
+    def is_standard(node):
+        return ((isinstance(node, ast.Constant) and isinstance(node.value, float) and abs(node.value - 9.81) < 0.01)
+                or (isinstance(node, ast.Name) and node.id == "G_STANDARD")
+                or (isinstance(node, ast.Attribute) and node.attr == "G_STANDARD"))
+
+    found = []
+    for n in ast.walk(tree):
+        if (isinstance(n, ast.Call) and isinstance(n.func, ast.Name) and n.func.id == "getattr" and len(n.args) == 3
+                and isinstance(n.args[1], ast.Constant) and n.args[1].value in ("g", "gravity")):
+            found.append((n.lineno, "getattr with a default g"))
+        elif isinstance(n, ast.BoolOp) and isinstance(n.op, ast.Or) and any(is_standard(v) for v in n.values):
+            found.append((n.lineno, "'or' standard gravity"))
+        elif isinstance(n, ast.Constant) and isinstance(n.value, float) and abs(n.value - 9.81) < 0.01:
+            found.append((n.lineno, "literal 9.81"))
+        elif isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            pos = n.args.posonlyargs + n.args.args
+            pairs = list(zip(pos[len(pos) - len(n.args.defaults):], n.args.defaults))
+            pairs += [(a, d) for a, d in zip(n.args.kwonlyargs, n.args.kw_defaults) if d is not None]
+            found += [(n.lineno, f"{n.name}({a.arg}=...)") for a, d in pairs
+                      if a.arg in ("g", "gravity", "g_m_s2") and not (isinstance(d, ast.Constant) and d.value in (True, False, None))]
+    return found
+
+
+#: The one home of standard gravity: G_STANDARD's definition, the field classes' documented default
+#: (``Ground()``, ``Offload()`` are 1 g unless set, DESIGN.md) and ``Offload.paper`` (the paper's field on Earth).
+GRAVITY_HOME = {("fields.py", "literal 9.81"), ("fields.py", "paper(g=...)")}
+
+
+@pytest.mark.parametrize("module", MODULES)
+def test_no_module_defaults_gravity(module):
+    """Parsed, not grepped: no module substitutes a gravity for the one the field (or the caller) gives."""
+    found = _gravity_defaults(ast.parse((SRC / module).read_text(encoding="utf-8")))
+    assert [f"{module}:{line} {what}" for line, what in found if (module, what) not in GRAVITY_HOME] == []
+
+
+def test_the_gravity_rule_sees_what_it_forbids():
+    """The rule itself catches each form (the regression of issue 19: ``getattr(sc.field, "g", 9.81) or 9.81``)."""
+    src = ('g = getattr(sc.field, "g", 9.81) or 9.81\n'
+           'def f(arm, g=G_STANDARD):\n    return g\n'
+           'h = field.g or G_STANDARD\n')
+    what = [w for _, w in _gravity_defaults(ast.parse(src))]
+    assert "getattr with a default g" in what and "'or' standard gravity" in what and "literal 9.81" in what
+    assert "f(g=...)" in what and what.count("'or' standard gravity") == 2

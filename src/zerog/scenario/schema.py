@@ -31,6 +31,8 @@ from pydantic import BaseModel, ConfigDict, Field
 from typing_extensions import Annotated
 
 from ..arm import WAIVABLE_CHECKS
+from ..errors import NameLookupError
+from ..fields import G_STANDARD
 from ..arms import CATALOGUE, PAPER_DEFAULTS
 
 __all__ = ["ScenarioFile", "KeySpec", "spec", "allowed", "variants", "tables", "json_schema", "MAX_SAMPLES"]
@@ -136,14 +138,14 @@ class GroundField(_Table):
     """Plain ground: gravity −g·z0."""
 
     type: Literal["ground"] = Field(description="what acts on the links: orbit, ground or offload")
-    g: float = _num("gravity", "m/s²", 9.81, ge=0, le=ACC_G)
+    g: float = _num("gravity", "m/s²", G_STANDARD, ge=0, le=ACC_G)
 
 
 class OffloadField(_Table):
     """The paper's compound force field: gravity, the unloading force (1 + δ)(m + M)·g up, the added mass M."""
 
     type: Literal["offload"] = Field(description="what acts on the links: orbit, ground or offload")
-    g: float = _num("gravity", "m/s²", 9.81, ge=0, le=ACC_G)
+    g: float = _num("gravity", "m/s²", G_STANDARD, ge=0, le=ACC_G)
     unloading_error: float = _num("the unloading error δ as a fraction (-0.005 for -0.5 %); with a [rig], "
                                   "derived from it", "", gt=-1, lt=1)
     added_mass: Union[Literal["match"], list[Annotated[float, Field(ge=0, le=KG)]]] = Field(
@@ -516,7 +518,7 @@ def spec(key: str, variant: str = "") -> KeySpec:
     for (k, _v), s in specs.items():  # a key the same in every variant
         if k == key:
             return s
-    raise KeyError(key)
+    raise NameLookupError(f"no scenario key {key!r}")
 
 
 def allowed(table: str, variant: str = "") -> set[str]:

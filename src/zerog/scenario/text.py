@@ -117,7 +117,7 @@ class _Locator:
         j = self.i + 1
         while s[j] != '"':
             if s[j] == "\n":
-                raise ValueError("newline in a basic string")
+                raise ScenarioError("newline in a basic string")
             j += 2 if s[j] == "\\" else 1
         raw = s[self.i: j + 1]
         self.i = j + 1
@@ -159,7 +159,7 @@ class _Locator:
             else:
                 m = _BARE.match(self.s, self.i)
                 if m is None:
-                    raise ValueError("not a key")
+                    raise ScenarioError("not a key")
                 parts.append(m.group())
                 self.i = m.end()
             self._ws()
@@ -171,7 +171,7 @@ class _Locator:
     def _expect(self, tok: str) -> None:
         self._ws()
         if not self.s.startswith(tok, self.i):
-            raise ValueError(f"expected {tok!r}")
+            raise ScenarioError(f"expected {tok!r}")
         self.i += len(tok)
 
     @staticmethod
@@ -216,7 +216,7 @@ class _Locator:
                 self._pair(cur)
             self._ws()
             if self.i == start:
-                raise ValueError("no progress")
+                raise ScenarioError("no progress")
 
     def _pair(self, prefix: str) -> None:
         keys = self._key()
@@ -258,7 +258,7 @@ class _Locator:
                 if s[self.i] == ",":
                     self.i += 1
                 elif self.i == start:
-                    raise ValueError("no progress")
+                    raise ScenarioError("no progress")
         else:
             self.i = _SCALAR.match(s, self.i).end()
 

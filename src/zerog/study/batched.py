@@ -52,6 +52,8 @@ from dataclasses import fields, is_dataclass
 
 import numpy as np
 
+from ..errors import StudyError
+
 __all__ = ["simulate_batch", "run_batch", "BatchRun", "AGREEMENT", "AGREEMENT_SATURATED"]
 
 #: stated tolerance of the batched integrator against simulate_rig, relative to each joint's peak torque (1 ms)
@@ -74,7 +76,7 @@ def _setup(sc, dt):
     from ..kinematics import frames, joint_axes
 
     arm, rig = sc.arm, sc.rig
-    g = getattr(sc.field, "g", 9.81) or 9.81
+    g = sc.field.g  # the rig's own field (Rig.field): the loader checked its g > 0
     rig.check(arm)
     n = arm.n
     sus = rig.suspensions
@@ -110,13 +112,13 @@ def _setup(sc, dt):
     span = float(sc.t[-1] - sc.t[0])
     nsteps = int(round(span / dt))
     if abs(nsteps * dt - span) > 1e-9 * max(1.0, span):
-        raise ValueError(f"the run of {span:g} s is not a whole number of {dt:g} s steps; expected a duration that is")
+        raise StudyError(f"the run of {span:g} s is not a whole number of {dt:g} s steps; expected a duration that is")
     ns = 1
     noise = np.zeros((1, n))
     if sampled:
         ns = int(round(1.0 / meas.rate_hz / dt))
         if ns < 1 or abs(ns * dt - 1.0 / meas.rate_hz) > 1e-9:
-            raise ValueError(f"rig.measurement.rate_hz = {meas.rate_hz:g}: its interval {1 / meas.rate_hz:g} s is not "
+            raise StudyError(f"rig.measurement.rate_hz = {meas.rate_hz:g}: its interval {1 / meas.rate_hz:g} s is not "
                              f"a whole number of the batched integrator's {dt:g} s steps; expected a rate that "
                              f"divides {1 / dt:g} Hz (or engine.type = \"reference\")")
         nint = (nsteps + ns - 1) // ns
@@ -155,12 +157,12 @@ def run_batch(scenarios, *, dt: float = 1e-3) -> BatchRun:
     for sc, s in zip(scenarios, S):
         if (s["n"] != n or s["links"].tolist() != s0["links"].tolist() or s["rev"] != s0["rev"]
                 or s["modified"] != s0["modified"] or sc.t.shape != t.shape or not np.array_equal(sc.t, t)):
-            raise ValueError("scenarios in one batch must share the arm's structure, the suspended links and the "
+            raise StudyError("scenarios in one batch must share the arm's structure, the suspended links and the "
                              "sample times")
     nsteps = s0["nsteps"]
     out_steps = np.rint((t - t[0]) / dt).astype(np.int64)
     if np.any(np.abs(out_steps * dt - (t - t[0])) > 1e-9 * max(1.0, t[-1] - t[0])):
-        raise ValueError(f"the sample times are not on the {dt:g} s step grid; expected samples whose spacing is a "
+        raise StudyError(f"the sample times are not on the {dt:g} s step grid; expected samples whose spacing is a "
                          "whole number of steps")
     # the reference trajectories, on the half-step grid and at the samples, once per distinct trajectory
     keys: dict = {}

@@ -22,6 +22,8 @@ import time
 
 import numpy as np
 
+from ..errors import StudyError
+
 from .objectives import OBJECTIVES, columns
 
 __all__ = ["run_chunk", "objective_columns", "scenario_of", "engine_for"]
@@ -63,7 +65,7 @@ def _message(e: BaseException) -> str:
 
 
 def _g(sc) -> float:
-    return getattr(sc.field, "g", 9.81) or 9.81
+    return sc.field.g  # a rig scenario's field is the rig's own (Rig.field), whose g > 0 the loader checked
 
 
 def _inverse_rows(scs):
@@ -143,7 +145,7 @@ def run_chunk(st, ids, values, n: int, cables: tuple[int, ...]) -> dict:
         try:
             sc = scenario_of(st, v)
             if structure(sc) != (n, cables):
-                raise ValueError(f"the sample changes the arm's joints or the suspended links {structure(sc)}; "
+                raise StudyError(f"the sample changes the arm's joints or the suspended links {structure(sc)}; "
                                  f"expected those of the base {(n, cables)}")
             scs[j] = sc
         except Exception as e:  # noqa: BLE001

@@ -42,6 +42,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import StudyError
+
 __all__ = ["OBJECTIVES", "BUDGET_PARTS", "Requirement", "parse_requirement", "columns", "from_rig_arrays",
            "from_inverse", "from_rig_result", "LIMIT_REL_A", "LIMIT_REL_V"]
 
@@ -108,13 +110,13 @@ _REQ = re.compile(r"\s*([A-Za-z][A-Za-z0-9_]*)\s*(<=|>=|<|>)\s*([-+]?(?:\d+\.?\d
 
 
 def parse_requirement(text: str) -> Requirement:
-    """Read ``"peak_error_fraction <= 0.01"``; ValueError with what was expected otherwise."""
+    """Read ``"peak_error_fraction <= 0.01"``; StudyError (a ValueError) with what was expected otherwise."""
     m = _REQ.fullmatch(text) if isinstance(text, str) else None
     if not m:
-        raise ValueError("expected OBJECTIVE OP NUMBER, e.g. \"peak_error_fraction <= 0.01\" (OP one of <=, <, >=, >)")
+        raise StudyError("expected OBJECTIVE OP NUMBER, e.g. \"peak_error_fraction <= 0.01\" (OP one of <=, <, >=, >)")
     name, op, lim = m.group(1), m.group(2), float(m.group(3))
     if not math.isfinite(lim):
-        raise ValueError("expected a finite limit")
+        raise StudyError("expected a finite limit")
     if name in OBJECTIVES:
         return Requirement(text.strip(), name, None, op, lim)
     base = re.fullmatch(r"(.+?)_(j\d+|link\d+|rotation)", name)
@@ -124,7 +126,7 @@ def parse_requirement(text: str) -> Requirement:
 
     close = difflib.get_close_matches(name, list(OBJECTIVES), n=1, cutoff=0.6)
     hint = f" (did you mean {close[0]}?)" if close else ""
-    raise ValueError(f"unknown objective {name!r}{hint}; expected one of: {', '.join(OBJECTIVES)}")
+    raise StudyError(f"unknown objective {name!r}{hint}; expected one of: {', '.join(OBJECTIVES)}")
 
 
 def _peak(x):

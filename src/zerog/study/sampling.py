@@ -20,6 +20,8 @@ import warnings
 
 import numpy as np
 
+from ..errors import StudyError
+
 from .spec import Parameter, Study
 
 __all__ = ["unit_points", "to_values", "sample_values"]
@@ -44,7 +46,7 @@ def unit_points(plan: str, d: int, samples: int, seed: int) -> np.ndarray:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             return salib_sobol.sample(problem, samples, calc_second_order=False, scramble=True, seed=seed)
-    raise ValueError(f"unknown plan {plan!r}")  # pragma: no cover - the study reader checks it
+    raise StudyError(f"unknown plan {plan!r}")  # pragma: no cover - the study reader checks it
 
 
 def to_values(p: Parameter, u: np.ndarray) -> np.ndarray:

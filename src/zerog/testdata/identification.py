@@ -57,7 +57,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..arm import COULOMB_SMOOTHING, Arm
-from ..errors import IdentificationError
+from ..errors import IdentificationError, NameLookupError
 from ..fields import Ground, Loads, Offload, loads
 
 __all__ = ["RigDesign", "Parameter", "Identification", "regressor", "identify", "JOINT_PARAMS", "SUSPENSION_PARAMS"]
@@ -149,7 +149,7 @@ class RigDesign:
     @classmethod
     def from_scenario(cls, sc) -> "RigDesign":
         if sc.rig is not None:
-            return cls.from_rig(sc.arm, sc.rig, getattr(sc.field, "g", 9.81) or 9.81)
+            return cls.from_rig(sc.arm, sc.rig, sc.field.g)
         return cls.from_field(sc.arm, sc.field)
 
     @property
@@ -369,7 +369,7 @@ class Identification:
         for p in self.parameters:
             if p.key == key or p.name == key:
                 return p
-        raise KeyError(key)
+        raise NameLookupError(f"no parameter {key!r}; expected one of: {', '.join(p.key for p in self.parameters)}")
 
     def linear(self, c: np.ndarray) -> tuple[float, float]:
         """Value and std of the linear combination c·θ."""
