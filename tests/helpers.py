@@ -28,6 +28,10 @@ from zerog import Arm, Ground, Link, Offload, Orbit
 # draws
 # ---------------------------------------------------------------------------
 
+#: The timeout of a subprocess a test starts, s: a guard against a hang, never a speed limit. Sized for a
+#: 2-core machine at load 8, where a first numba compilation alone can take minutes (issue 19 item 7).
+HANG_S = 1800
+
 
 def random_q(arm, rng, shape=()):
     """Joint values drawn uniformly inside the limits (±π where a joint has none)."""

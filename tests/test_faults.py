@@ -42,6 +42,7 @@ from zerog.errors import (
 from zerog.fields import FieldError
 from zerog.scenario import load
 from zerog.simulate import IntegrationError, OpenLoop, forward
+from helpers import HANG_S
 
 HERE = Path(__file__).parent
 PNG_END = b"IEND\xaeB`\x82"
@@ -225,7 +226,7 @@ def _snapshot(folder: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
 
 
-def _zerog(args, cwd, where="none", marker=None, timeout=120):
+def _zerog(args, cwd, where="none", marker=None, timeout=HANG_S):
     driver = Path(cwd) / "driver.py"
     driver.write_text(DRIVER)
     # SIGINT as at a terminal: a shell that starts the suite in the background passes SIGINT on ignored,
@@ -237,14 +238,14 @@ def _zerog(args, cwd, where="none", marker=None, timeout=120):
 
 def _interrupt(args, cwd, where, sig, marker):
     proc = _zerog(args, cwd, where, marker)
-    deadline = time.monotonic() + 90
+    deadline = time.monotonic() + HANG_S
     while not marker.exists():
         assert proc.poll() is None, proc.communicate()
         assert time.monotonic() < deadline, "the run never reached the pause"
         time.sleep(0.02)
     proc.send_signal(sig)
     try:
-        out, err = proc.communicate(timeout=60)
+        out, err = proc.communicate(timeout=HANG_S)
     except subprocess.TimeoutExpired:
         proc.kill()  # the PID this test started, so that it holds no lock for the next test
         proc.communicate()
@@ -260,7 +261,7 @@ def runs(tmp_path_factory):
     (cwd / "new.toml").write_text(SMALL.format(delta=-0.05))
     for scen, folder in (("old.toml", "out"), ("new.toml", "reference")):
         proc = _zerog(["run", scen, "--out", folder], cwd)
-        out, err = proc.communicate(timeout=120)
+        out, err = proc.communicate(timeout=HANG_S)
         assert proc.returncode == 0, out + err
     return cwd, _snapshot(cwd / "out"), _snapshot(cwd / "reference")
 
@@ -307,7 +308,7 @@ def test_sigterm_while_writing_leaves_the_earlier_run_whole_and_says_so(runs):
 def test_a_failed_forward_check_keeps_the_torques_and_the_partial_run(tmp_path):
     (tmp_path / "s.toml").write_text(SMALL.format(delta=-0.005))
     proc = _zerog(["run", "s.toml", "--out", "out"], tmp_path, "fail-forward")
-    out, err = proc.communicate(timeout=120)
+    out, err = proc.communicate(timeout=HANG_S)
     assert proc.returncode == 1, out + err
     lines = err.splitlines()
     assert lines[0] == ("error: the forward check under the model torques failed: the state blew up at t = 1 s "

@@ -36,7 +36,7 @@ import zerog
 from zerog.fields import Ground, Offload, Orbit
 
 import sympy as sp
-from helpers import numeric_lagrangian_tau, paper_printed_torques, potential_energy, random_arm
+from helpers import HANG_S, numeric_lagrangian_tau, paper_printed_torques, potential_energy, random_arm
 
 from zerog.dynamics.lagrange import (
     StructureMismatchError,
@@ -406,23 +406,20 @@ def test_second_process_imports_the_cached_module_without_sympy(cache_dir):
     assert not list(cache_dir.glob("*.tmp"))
     code = textwrap.dedent(
         """
-        import json, sys, time
+        import json, sys
         import zerog
         from zerog.dynamics.lagrange import compile_dynamics
         had_sympy = "sympy" in sys.modules
-        t = time.perf_counter()
         dyn = compile_dynamics(zerog.paper_arm(d3=0.0), zerog.Ground())
         tau = dyn.inverse([0.1, 0.2, 0.3], [0.4, 0.5, 0.6], [0.7, 0.8, 0.9])
-        dt = time.perf_counter() - t
-        print(json.dumps(tau.tolist()), dt, had_sympy or "sympy" not in sys.modules)
+        print(json.dumps(tau.tolist()), had_sympy or "sympy" not in sys.modules)
         """
     )
     env = dict(os.environ, ZEROG_CACHE_DIR=str(cache_dir))
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120, check=True)
-    tau_s, dt, no_sympy = out.stdout.rsplit(maxsplit=2)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=HANG_S, check=True)
+    tau_s, no_sympy = out.stdout.rsplit(maxsplit=1)
     assert np.array_equal(np.array(json.loads(tau_s)), want)
-    assert no_sympy == "True", "a cache hit must not import sympy"
-    assert float(dt) < 5.0  # generous for CI; the benchmark measures the < 1 s target
+    assert no_sympy == "True", "a cache hit must not import sympy"  # (its time: benchmarks/derivation.py)
 
 
 @pytest.mark.parametrize("name", sorted(_random_arm_cases()))

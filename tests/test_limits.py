@@ -21,6 +21,7 @@ from zerog.cli import app
 from zerog.errors import ZerogError
 from zerog.scenario import builtin_path, from_data, schema
 from zerog.scenario.limits import check_limits
+from helpers import HANG_S
 
 runner = CliRunner()
 PAPER = builtin_path("paper").read_text(encoding="utf-8")
@@ -116,7 +117,7 @@ def test_run_refuses_before_computing(tmp_path):
 # ---------------------------------------------------------------------------
 
 MEMORY_LIMIT = 6 * 1024**3  # address space of one `zerog run` (numba and MuJoCo reserve some)
-TIMEOUT_S = 240
+TIMEOUT_S = HANG_S
 
 
 def _numeric_leaves(d, path=()):

@@ -24,6 +24,7 @@ from zerog.cli import app
 from zerog.errors import MujocoWarning, OutputError
 from zerog.report import outdir
 from zerog.report.files import write_bytes
+from helpers import HANG_S
 
 runner = CliRunner()
 
@@ -236,7 +237,7 @@ def test_a_second_writer_is_refused_while_the_first_writes(tmp_path):
         assert not out.exists()
     finally:
         holder.send_signal(signal.SIGTERM)
-        holder.wait(timeout=30)
+        holder.wait(timeout=HANG_S)
     assert runner.invoke(app, ["run", str(path), "--out", str(out)]).exit_code == 0  # free again
 
 
@@ -349,7 +350,7 @@ def test_ctrl_c_while_starting_is_one_line_and_exit_130():
     from importlib.metadata import entry_points
 
     assert [e.value for e in entry_points(group="console_scripts") if e.name == "zerog"] == ["zerog_launch:main"]
-    proc = subprocess.run([sys.executable, "-c", SIGINT_WHILE_IMPORTING], capture_output=True, text=True, timeout=120)
+    proc = subprocess.run([sys.executable, "-c", SIGINT_WHILE_IMPORTING], capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 130, proc.stderr
     assert proc.stderr == "interrupted by Ctrl-C (SIGINT) while starting: nothing was done.\n" and proc.stdout == ""
 

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import zerog
+from helpers import HANG_S
 
 SRC = Path(zerog.__file__).parent
 
@@ -16,7 +17,7 @@ def test_simulate_and_point_motion_come_with_import_zerog():
     code = ("import zerog\n"
             "print(callable(zerog.simulate.inverse), callable(zerog.simulate.forward), callable(zerog.point_motion),\n"
             "      zerog.Result is zerog.simulate.Result)")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["True"] * 4
     for name in ("simulate", "Result", "point_motion"):

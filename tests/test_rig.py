@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import zerog
-from helpers import holding_torque
+from helpers import HANG_S, holding_torque
 from zerog.rig import (BalanceBeam, ConstantForce, Measurement, Rig, RigError, Servo, Suspension,
                        servo_acceleration, simulate_rig)
 
@@ -68,9 +68,18 @@ def test_arm_at_rest_on_the_rig_feels_the_static_tensions():
     Ts = [s.unloader.static_force(G) for s in rig.suspensions]
     assert np.allclose(r.tension, Ts, rtol=1e-12)
     assert np.max(np.degrees(r.cable_angle)) < 1e-9
-    # residual gravity alone, −δ·(1 g holding torque of the links), δ = −0.5 %
+    # residual gravity alone, −δ·(1 g holding torque of the links), δ = −0.5 %. The arm is held by the
+    # computed-torque controller v = q̈_r + kd·ė + kp·e, τ = M(q)·v + ...: the integrator's own error in
+    # the state (e, ė ~ its atol) comes back as ‖M‖·(kp·|e| + kd·|ė|), with M at most the arm's inertia
+    # plus the unloaders' reflected masses at the farthest point (below), and the subtraction of 42 N·m
+    # of lift from 42 N·m of weight rounds at ~eps of those 42 N·m.
     hold_1g = zerog.gravity_torque(ARM, zerog.Ground(), r.q)
-    assert np.allclose(r.tau[:, 1:], 0.005 * hold_1g[:, 1:], rtol=1e-9, atol=1e-12)
+    reach = sum(abs(link.a) + abs(link.d) for link in ARM.links)
+    m_bound = np.max(np.abs(zerog.mass_matrix(ARM, zerog.Orbit(), r.q))) + sum(s.unloader.reflected_mass for s in rig.suspensions) * reach**2
+    loop = m_bound * (400.0 * np.max(np.abs(r.q - TRAJ.q0)) + 40.0 * np.max(np.abs(r.qd)))
+    tol = 3 * loop + 64 * np.finfo(float).eps * np.max(np.abs(hold_1g))
+    assert np.max(np.abs(r.tau[:, 1:] - 0.005 * hold_1g[:, 1:])) <= tol
+    assert tol < 1e-6 * np.max(np.abs(0.005 * hold_1g))  # and that bound still pins the residual to 1e-6 of itself
 
 
 def test_ideal_rig_equals_orbit():
@@ -241,7 +250,7 @@ def test_paper_rig_scenario_end_to_end(tmp_path):
     assert sc.rig is not None and len(sc.rig.suspensions) == 2 and sc.crosscheck
     out = tmp_path / "out"
     proc = subprocess.run([sys.executable, "-m", "zerog.cli", "run", "paper-rig", "--out", str(out)],
-                          capture_output=True, text=True, timeout=600)
+                          capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     files = {p.name for p in out.iterdir()}
     assert {"budget_joint1.png", "budget_joint2.png", "budget_joint3.png", "cable_angles.png", "servos.png",
@@ -280,6 +289,6 @@ def test_cli_rig_size():
     import sys
 
     proc = subprocess.run([sys.executable, "-m", "zerog.cli", "rig", "size", "paper-rig", "--max-cable-angle-deg", "0.1"],
-                          capture_output=True, text=True, timeout=300)
+                          capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 0, proc.stderr
     assert "bandwidth" in proc.stdout and "unloading accuracy: |δ| ≤" in proc.stdout

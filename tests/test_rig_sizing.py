@@ -10,6 +10,7 @@ import pytest
 import zerog
 from zerog.rig import BalanceBeam, Measurement, Rig, Servo, Suspension, simulate_rig
 from zerog.rig.sizing import size_rig
+from helpers import HANG_S
 
 G = 9.81
 ARM = zerog.paper_arm()
@@ -47,7 +48,7 @@ def test_cli_rig_size_names_the_unloaded_link(tmp_path):
     path = tmp_path / "one-cable.toml"
     path.write_text((head + "[[rig.suspension]]" + rest).replace("suspended_links = [2, 3]", "suspended_links = [3]"))
     proc = subprocess.run([sys.executable, "-m", "zerog.cli", "rig", "size", str(path), "--max-cable-angle-deg", "0.1"],
-                          capture_output=True, text=True, timeout=300)
+                          capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 0, proc.stderr
     out = " ".join(proc.stdout.split())
     assert "joint 2 carries up to 14.7 N·m of gravity from link 2 (arm 1), which no cable holds" in out

@@ -12,6 +12,7 @@ import zerog
 from zerog import job
 from zerog.report import figures as F
 from zerog.scenario import load, loads_text
+from helpers import HANG_S
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -22,7 +23,7 @@ def paper_run(tmp_path_factory):
     cwd = tmp_path_factory.mktemp("run")
     out = cwd / "out"
     proc = subprocess.run([sys.executable, "-m", "zerog.cli", "run", "--out", str(out)], cwd=cwd,
-                          capture_output=True, text=True, timeout=600)
+                          capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     return out, proc.stdout
 
@@ -145,7 +146,7 @@ def test_cli_error_exit_status(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[arm]\ncatalogue = 'paper'\n[field]\ntype = 'vacuum'\n")
     proc = subprocess.run([sys.executable, "-m", "zerog.cli", "run", str(bad), "--out", str(tmp_path / "o")],
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 2
     assert 'field.type = "vacuum": expected one of' in proc.stderr and "Traceback" not in proc.stdout + proc.stderr
     assert not (tmp_path / "o").exists()
@@ -157,7 +158,7 @@ def test_cli_export_round_trip(tmp_path):
 
     target = tmp_path / "ur5.urdf"
     proc = subprocess.run([sys.executable, "-m", "zerog.cli", "export", "ur5", "--format", "urdf", "--out", str(target)],
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     model = mujoco.MjModel.from_xml_string(target.read_text())
     assert model.njnt == 6
@@ -168,6 +169,6 @@ def test_help_imports_nothing_heavy():
     code = ("import sys, runpy; sys.argv = ['zerog', '--help']\n"
             "try:\n    runpy.run_module('zerog.cli', run_name='__main__')\nexcept SystemExit:\n    pass\n"
             "print(sorted(m for m in ('numba', 'sympy', 'mujoco', 'scipy', 'matplotlib') if m in sys.modules))")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().splitlines()[-1] == "[]"

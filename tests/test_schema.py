@@ -19,6 +19,7 @@ import zerog
 from zerog.errors import ScenarioError
 from zerog.scenario import builtin_path, from_data, key_lines, load, loads_text
 from zerog.scenario import docs, schema
+from helpers import HANG_S
 
 ROOT = Path(__file__).resolve().parents[1]
 RIG_TEXT = builtin_path("paper-rig").read_text(encoding="utf-8")
@@ -106,7 +107,7 @@ def test_zerog_help_does_not_import_pydantic():
 
     code = ("import sys; from typer.testing import CliRunner; from zerog.cli import app; "
             "CliRunner().invoke(app, ['--help']); print('pydantic' in sys.modules, 'zerog.scenario.schema' in sys.modules)")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=HANG_S, check=True)
     assert out.stdout.split()[-1] == "False"
 
 

@@ -9,6 +9,7 @@ import pytest
 from zerog.errors import StudyError, ZerogError
 from zerog.study import loads_study
 from zerog.study.sampling import sample_values
+from helpers import HANG_S
 
 HEAD = 'base = "paper-rig"\n[set]\n"trajectory.duration" = 1.0\n"trajectory.samples" = 11\n'
 DELTA = ('[[parameter]]\nname = "delta"\nkeys = ["rig.suspension[1].unloading_error", '
@@ -103,7 +104,7 @@ def test_an_invalid_sample_is_refused_by_check_and_a_row_of_a_run(tmp_path):
     assert r.returncode == 2 and "scenario 1 (rig.linear.bandwidth_hz = -1) is invalid" in r.stderr, r.stderr
     out = tmp_path / "out"
     r = subprocess.run(base + [str(p), "--out", str(out), "--workers", "1"], capture_output=True, text=True,
-                       timeout=600)
+                       timeout=HANG_S)
     assert r.returncode == 0, r.stderr
     rows = list(csv.DictReader((out / "results.csv").open(encoding="utf-8")))
     assert [x["status"] for x in rows][0] == "ok"
@@ -112,5 +113,5 @@ def test_an_invalid_sample_is_refused_by_check_and_a_row_of_a_run(tmp_path):
     # with the invalid sample first, the run is refused before it starts
     p.write_text(p.read_text().replace("[3.0, -1.0]", "[-1.0, 3.0]"))
     r = subprocess.run(base + [str(p), "--out", str(tmp_path / "out2"), "--workers", "1"], capture_output=True,
-                       text=True, timeout=600)
+                       text=True, timeout=HANG_S)
     assert r.returncode == 2 and "scenario 0" in r.stderr and not (tmp_path / "out2").exists(), r.stderr

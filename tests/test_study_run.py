@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import HANG_S
 
 STUDY = '''
 base = "paper-rig"
@@ -81,7 +82,7 @@ def reference_table(tmp_path_factory):
             p.terminate()
         for p in (worker, sched):
             try:
-                p.wait(20)
+                p.wait(HANG_S)
             except subprocess.TimeoutExpired:
                 p.kill()
     return table
@@ -114,7 +115,7 @@ def test_killed_worker_loses_no_row(tmp_path, reference_table):
         th.start()
         chunks = tmp_path / "out" / "chunks"
         t0 = time.time()
-        while not (chunks.is_dir() and any(chunks.iterdir())) and time.time() - t0 < 120:
+        while not (chunks.is_dir() and any(chunks.iterdir())) and time.time() - t0 < HANG_S:
             time.sleep(0.05)
         os.kill(pids[0], signal.SIGKILL)  # a worker process this test's cluster started
         th.join(300)
@@ -138,17 +139,17 @@ def test_sigterm_then_resume_gives_the_same_table(tmp_path):
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     chunks = out / "chunks"
     t0 = time.time()
-    while not (chunks.is_dir() and len(list(chunks.glob("*.parquet"))) >= 2) and time.time() - t0 < 120:
+    while not (chunks.is_dir() and len(list(chunks.glob("*.parquet"))) >= 2) and time.time() - t0 < HANG_S:
         time.sleep(0.05)
     p.send_signal(signal.SIGTERM)
-    _, err = p.communicate(timeout=120)
+    _, err = p.communicate(timeout=HANG_S)
     assert p.returncode == 143, err
     assert "Run again with --resume" in err
     kept = len(list(chunks.glob("*.parquet")))
     assert 2 <= kept < 48 and not (out / "results.parquet").exists(), (kept, err)
-    r = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=300)
+    r = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=HANG_S)
     assert r.returncode == 0, r.stderr
     _cmp(pq.read_table(out / "results.parquet"), reference)
     # without --resume a folder holding this study's chunks is refused, nothing lost
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=HANG_S)
     assert r.returncode == 2 and "--resume" in r.stderr

@@ -32,6 +32,7 @@ import zerog
 from zerog.cli import app
 from zerog.errors import OutputError, ScenarioError, SingularMassMatrixError, ZerogError
 from zerog.scenario import builtin_path, builtin_scenarios, describe, key_lines, load, loads_text
+from helpers import HANG_S
 
 HERE = Path(__file__).parent
 BAD = HERE / "bad_scenarios"
@@ -73,7 +74,7 @@ CORPUS = {
         "{f}:9: trajectory.q0_deg[3] = 190.0: joint 3 ('arm 2') is outside its limits at the first sample, "
         "t = 0 s: q = 190° > upper limit 180°; expected a start inside the limits, -180° … 180° for joint 3"),
     "unknown_key.toml": (ScenarioError, "{f}:6: field.unloading_eror: unknown key (did you mean unloading_error?); "
-                                        "expected one of: added_mass, added_mass_model, g, suspended_links, type, "
+                                        "expected one of: added_mass, added_mass_model, g, large_unloading_error, suspended_links, type, "
                                         "unloading_error"),
     "delta_as_percent.toml": (ScenarioError, "{f}:6: field.unloading_error = 1.5: expected a number > -1 and < 1 "
                                              "(δ is a fraction, not a percentage: for 1.5 % write 0.015)"),
@@ -184,15 +185,34 @@ def test_cli_check_names_a_mujoco_refusal_and_the_way_out(tmp_path):
     assert runner.invoke(app, ["check", str(f), "--no-crosscheck"]).exit_code == 0
 
 
-def test_notes_for_values_that_look_like_slips(tmp_path):
+def test_a_delta_that_reads_as_a_percentage_is_refused_unless_meant(tmp_path):
+    """δ = −0.5 typed for −0.5 % is −50 %: refused with the fraction it likely means (issue 19 item 7);
+    ``large_unloading_error = true`` says −50 % is meant, and −0.05 (−5 %) is plausible as it is."""
     text = builtin_path("paper").read_text().replace("unloading_error = -0.005", "unloading_error = -0.5")
     f = tmp_path / "half.toml"
     f.write_text(text)
     res = runner.invoke(app, ["check", str(f), "--no-crosscheck"])
-    assert res.exit_code == 0 and res.stdout.startswith("ok: paper — ")
     line = text.splitlines().index("unloading_error = -0.5") + 1
-    assert res.stderr == (f"note: {f}:{line}: field.unloading_error: δ = -0.5 means -50 % (a fraction, not a "
-                          "percentage); for -0.5 % write -0.005\n")
+    assert res.exit_code == 2
+    assert res.stderr == (f"error: {f}:{line}: field.unloading_error = -0.5: expected a fraction within ±0.1 (±10 %) "
+                          "(δ is a fraction, not a percentage: -0.5 means -50 %; for -0.5 % write -0.005, or set "
+                          "field.large_unloading_error = true if you mean -50 %)\n")
+    f.write_text(text.replace("unloading_error = -0.5", "unloading_error = -0.5\nlarge_unloading_error = true"))
+    res = runner.invoke(app, ["check", str(f), "--no-crosscheck"])
+    assert res.exit_code == 0 and "δ = -50 %" in res.stdout, res.output
+    f.write_text(text.replace("unloading_error = -0.5", "unloading_error = -0.05"))
+    assert runner.invoke(app, ["check", str(f), "--no-crosscheck"]).exit_code == 0
+
+
+def test_a_rig_suspensions_delta_follows_the_same_rule(tmp_path):
+    text = builtin_path("paper-rig").read_text()
+    bad = text.replace("unloading_error = -0.005\n\n[[rig.suspension]]", "unloading_error = -0.3\n\n[[rig.suspension]]")
+    assert bad != text
+    f = tmp_path / "rig.toml"
+    f.write_text(bad)
+    res = runner.invoke(app, ["check", str(f), "--no-crosscheck"])
+    assert res.exit_code == 2 and "rig.suspension[1].unloading_error = -0.3: expected a fraction within ±0.1" in res.stderr
+    assert "rig.suspension[1].large_unloading_error = true" in res.stderr
 
 
 # ---------------------------------------------------------------------------
@@ -799,7 +819,7 @@ def test_a_fifo_is_refused_without_hanging(tmp_path):
         load(fifo)
     assert str(e.value) == f"{fifo}: is a named pipe (FIFO), not a regular file; expected a scenario .toml file"
     res = subprocess.run([sys.executable, "-m", "zerog.cli", "check", str(fifo)], capture_output=True, text=True,
-                         timeout=120, cwd=tmp_path)
+                         timeout=HANG_S, cwd=tmp_path)
     assert res.returncode == 2, res.stderr
     assert res.stderr.startswith("error: ") and "named pipe" in res.stderr and "Traceback" not in res.stderr
 

@@ -125,7 +125,7 @@ def parse_rig(r, data: dict, arm: Arm, g: float) -> Rig | None:
             if "force" in sd:
                 force = r.number(sd, f"{p}.force")
             else:
-                delta = r.number(sd, f"{p}.unloading_error")
+                delta = r.unloading_error(sd, p)
                 force = (1.0 + delta) * load * g
             unloader = ConstantForce(force)
         else:
@@ -141,7 +141,7 @@ def parse_rig(r, data: dict, arm: Arm, g: float) -> Rig | None:
                                            beam_inertia=r.number(sd, f"{p}.beam_inertia"))
                 else:
                     refl = r.number(sd, f"{p}.reflected_mass", default=arm.links[k].mass)
-                    delta = r.number(sd, f"{p}.unloading_error")
+                    delta = r.unloading_error(sd, p)
                     if load <= 0:
                         raise r.bad(f"{p}.link", link, "a link with mass to suspend (this one carries none)")
                     if "reflected_mass" not in sd and not refl > 0:

@@ -20,6 +20,11 @@ MAX_FILE_BYTES = 4 * 1024 * 1024
 #: Most sample times a scenario may ask for (declared in :mod:`.schema`).
 MAX_SAMPLES = 1_000_001
 
+#: The largest |δ| (unloading error, a fraction) a scenario may state without saying it means it
+#: (``large_unloading_error = true``): a real unloader is set within a few per cent, while −0.5 typed for
+#: −0.5 % would be −50 % (issue 19 item 7).
+PLAUSIBLE_DELTA = 0.1
+
 
 class _Required:
     def __repr__(self) -> str:  # pragma: no cover - debugging aid
@@ -338,6 +343,27 @@ class _Reader:
                 hint += " Craig's convention is called \"modified\" here"
             raise self.bad(key, v, expected, hint=hint)
         return v
+
+    def unloading_error(self, sec: dict, prefix: str) -> float:
+        """``{prefix}.unloading_error`` (default as declared), refused where it reads as a percentage.
+
+        |δ| ≥ 1 cannot be a fraction (said with the fraction it likely means); PLAUSIBLE_DELTA < |δ| < 1
+        is refused unless ``{prefix}.large_unloading_error = true`` says it is meant.
+        """
+        key = f"{prefix}.unloading_error"
+        raw = sec.get("unloading_error")
+        if (isinstance(raw, (int, float)) and not isinstance(raw, bool) and math.isfinite(raw)
+                and 1 <= abs(raw) < 100):
+            raise self.bad(key, raw, "a number > -1 and < 1",
+                           hint=f"δ is a fraction, not a percentage: for {raw:g} % write {raw / 100:g}")
+        delta = self.number(sec, key)
+        meant = self.boolean(sec, f"{prefix}.large_unloading_error", default=False)
+        if abs(delta) > PLAUSIBLE_DELTA and not meant:
+            raise self.bad(key, raw, f"a fraction within ±{PLAUSIBLE_DELTA:g} (±{PLAUSIBLE_DELTA * 100:g} %)",
+                           hint=f"δ is a fraction, not a percentage: {delta:g} means {delta * 100:g} %; for "
+                                f"{delta:g} % write {delta / 100:g}, or set {prefix}.large_unloading_error = true "
+                                f"if you mean {delta * 100:g} %")
+        return delta
 
     def boolean(self, data: dict, key: str, *, default: bool | None = None) -> bool:
         """true or false; the default as declared for ``key`` unless given."""

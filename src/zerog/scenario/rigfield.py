@@ -54,7 +54,7 @@ def rig_field(r: _Reader, data: dict, arm: Arm) -> tuple[Offload, object]:
                                  f"the rig: leave {key} out or make the two agree", hint="")
 
     if "unloading_error" in sec:
-        given = r.number(sec, "field.unloading_error")
+        given = r.unloading_error(sec, "field")
         d = f.unloading_error
         ds = [d] * arm.n if isinstance(d, float) else list(d)
         for k in f.suspended:

@@ -148,6 +148,8 @@ class OffloadField(_Table):
     g: float = _num("gravity", "m/s²", G_STANDARD, ge=0, le=ACC_G)
     unloading_error: float = _num("the unloading error δ as a fraction (-0.005 for -0.5 %); with a [rig], "
                                   "derived from it", "", gt=-1, lt=1)
+    large_unloading_error: bool = Field(False, description="true to mean a |unloading_error| above 0.1 (10 %); "
+                                        "refused otherwise, as the likelier slip is a percentage written as a fraction")
     added_mass: Union[Literal["match"], list[Annotated[float, Field(ge=0, le=KG)]]] = Field(
         "match", description='added mass of each link\'s unloading device: "match" (M_i = m_i on the suspended '
         'links) or one mass per link', json_schema_extra={"x-unit": "kg"})
@@ -341,6 +343,8 @@ class SuspensionTable(_Table):
                                  "link's mass", "kg", None, gt=0, le=KG)
     unloading_error: float = _num("δ of the unloader's static force (1 + δ)(m + hook)·g; default 0", "", 0.0,
                                   gt=-1, lt=1)
+    large_unloading_error: bool = Field(False, description="true to mean a |unloading_error| above 0.1 (10 %); "
+                                        "refused otherwise, as the likelier slip is a percentage written as a fraction")
     counterweight: float = _num("balance beam given as a beam: the counterweight (with cable_arm, weight_arm)",
                                 "kg", None, gt=0, le=KG)
     cable_arm: float = _num("balance beam: the cable's lever arm about the pivot", "m", None, gt=0, le=M)

@@ -240,15 +240,7 @@ def _field(r: _Reader, data: dict, arm: Arm) -> Field:
     g = r.number(sec, "field.g")
     if kind == "ground":
         return Ground(g)
-    raw = sec.get("unloading_error")
-    if (isinstance(raw, (int, float)) and not isinstance(raw, bool) and math.isfinite(raw)
-            and 1 <= abs(raw) < 100):
-        raise r.bad("field.unloading_error", raw, "a number > -1 and < 1",
-                    hint=f"δ is a fraction, not a percentage: for {raw:g} % write {raw / 100:g}")
-    delta = r.number(sec, "field.unloading_error")
-    if abs(delta) >= 0.1:
-        r.note("field.unloading_error", f"δ = {delta:g} means {delta * 100:g} % (a fraction, not a percentage); "
-                                        f"for {delta:g} % write {delta / 100:g}")
+    delta = r.unloading_error(sec, "field")
     key = "field.suspended_links"
     if key.split(".")[1] in sec:
         s = sec["suspended_links"]
