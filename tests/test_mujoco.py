@@ -201,3 +201,37 @@ def test_a_wrong_loads_is_caught_by_the_crosscheck(fault, monkeypatch, fresh_dyn
     # MuJoCo's side did not move: the fault shows in the model alone
     mj_after = zm.inverse(zm.build(sc.arm, sc.field), *sc.trajectory(sc.t[:50]))
     assert np.array_equal(mj_before, mj_after)
+
+
+def test_forward_with_the_torques_tabled_in_advance_equals_evaluating_them_at_every_stage():
+    """The MuJoCo forward check gets its torques in one batched call, at the k·h/2 times RK4's stages
+    ask for (issue 22 item 1). Reference: the same RK4 run with the model evaluated inside MuJoCo's
+    control callback at each stage's own ``data.time`` (the way it was done before), written here.
+    They differ only in the stage times' rounding (d.time accumulates h: ~1e-16·t), so q agrees to
+    far below 1e-12 rad over 400 steps."""
+    import mujoco
+
+    from zerog.simulate import Feedforward
+
+    arm = zerog.paper_arm()
+    field = Offload.paper(arm)
+    traj = zerog.UniformAcceleration(q0=np.radians([-50, 40, -100]), qdd=np.radians([5, -5, 10]), duration=2.0)
+    ff = Feedforward(arm, field, traj)
+    mj = zm.build(arm, field, timestep=5e-3)
+    q0, qd0, _ = traj(0.0)
+    t, q, _ = zm.forward(mj, q0, qd0, lambda tt: ff(tt, None, None), 2.0)
+
+    m = mj.model
+    d = mujoco.MjData(m)
+    d.qpos[:], d.qvel[:] = q0, qd0
+    zm._apply_lifts(mj, d)
+    mujoco.set_mjcb_control(lambda model, data: data.qfrc_applied.__setitem__(slice(None), ff(data.time, None, None)))
+    try:
+        ref = []
+        for _ in range(400):
+            mujoco.mj_step(m, d)
+            ref.append(d.qpos.copy())
+    finally:
+        mujoco.set_mjcb_control(None)
+    assert t.shape == (401,) and np.max(np.abs(q[1:] - np.array(ref))) <= 1e-12
+    assert np.max(np.abs(q[-1] - traj(2.0)[0])) < 1e-3  # and the run follows the motion it replays

@@ -228,13 +228,15 @@ def inverse(mj: MujocoArm, q, qd, qdd) -> np.ndarray:
     return out.reshape(batch + (m.nv,))
 
 
-def forward(mj: MujocoArm, q0, qd0, tau_of_t, t_end: float, *, timestep: float | None = None):
-    """Integrate with ``mj_step`` (RK4) under joint torques ``tau_of_t(t) -> (n,)``.
+def forward(mj: MujocoArm, q0, qd0, tau_at, t_end: float, *, timestep: float | None = None):
+    """Integrate with ``mj_step`` (RK4) under joint torques given as a function of time.
 
-    The torque is evaluated at every Runge–Kutta stage (through MuJoCo's
-    control callback, which runs inside each stage's ``mj_forward`` with the
-    stage's time), not held over the step. Returns (t, q, qd) with shapes
-    (K,), (K, n), (K, n).
+    ``tau_at(times) -> (K, n)`` (or ``(n,)`` for a constant torque) is called **once**, with every
+    time a Runge–Kutta stage will ask for: the step's start, its middle and its end, ``k·h/2`` for
+    k = 0 … 2·steps (s from the start). MuJoCo's control callback, which runs inside each stage's
+    ``mj_forward`` with the stage's time, then only copies that stage's row into ``qfrc_applied``:
+    the torque varies within a step as before, and no model is evaluated inside MuJoCo's loop.
+    Returns (t, q, qd) with shapes (K,), (K, n), (K, n).
     """
     import mujoco
 
@@ -245,11 +247,15 @@ def forward(mj: MujocoArm, q0, qd0, tau_of_t, t_end: float, *, timestep: float |
     d.qpos[:] = q0
     d.qvel[:] = qd0
     _apply_lifts(mj, d)
+    steps = int(round(t_end / m.opt.timestep))
+    half = 0.5 * m.opt.timestep
+    stage_t = np.arange(2 * steps + 1) * half
+    table = np.ascontiguousarray(np.broadcast_to(np.asarray(tau_at(stage_t), dtype=float), (stage_t.size, m.nv)))
+    last = stage_t.size - 1
 
     def control(model, data):
-        data.qfrc_applied[:] = tau_of_t(data.time)
+        data.qfrc_applied[:] = table[min(int(data.time / half + 0.5), last)]
 
-    steps = int(round(t_end / m.opt.timestep))
     ts = np.empty(steps + 1)
     qs = np.empty((steps + 1, m.nv))
     vs = np.empty((steps + 1, m.nv))
