@@ -281,6 +281,19 @@ def test_auto_method_uses_ready_kernels_and_says_once_when_it_will_not_build(mon
         assert np.array_equal(zerog.inverse_dynamics(other, Ground(), q, qd, qdd), ref)
 
 
+
+def test_auto_method_finds_a_kernel_built_later_in_the_process():
+    """method="auto" remembers that a structure had no kernel (looking costs ~2 ms a call), but a
+    kernel built since in this process (here by method="lagrange") is used from the next call on:
+    the same numbers as the compiled kernel's, not RNEA's rounding."""
+    other = general_arm(998, 2, "standard")
+    q, qd, qdd = _states(other, np.random.default_rng(5), 10)
+    rnea = zerog.inverse_dynamics(other, Ground(), q, qd, qdd, method="rnea")
+    assert np.array_equal(zerog.inverse_dynamics(other, Ground(), q, qd, qdd), rnea)  # absent: RNEA
+    dyn = compile_dynamics(other, Ground())
+    assert not np.array_equal(dyn.inverse(q, qd, qdd), rnea)  # the two round differently here (7e-15 N·m)
+    assert np.array_equal(zerog.inverse_dynamics(other, Ground(), q, qd, qdd), dyn.inverse(q, qd, qdd))
+
 ODD_ARMS = {
     "one prismatic joint, no mass moment": zerog.Arm([zerog.Link(joint="prismatic", alpha=0.7, mass=1.5,
                                                                   inertia=(0.0, 0.0, 0.0), limits=(-1, 1))]),

@@ -339,7 +339,10 @@ def forward(arm: Arm, field: Field, q0, qd0, t_span, control: Controller, *, t_e
 def _result_from_states(arm, field, t, y, control, kind, status, message) -> Result:
     n = arm.n
     q, qd = y[:, :n], y[:, n:]
-    tau = np.array([control(ti, qi, qdi) for ti, qi, qdi in zip(t, q, qd)]).reshape(len(t), n)
+    if isinstance(control, Feedforward):  # a function of time alone, whose reference takes every sample at once
+        tau = np.asarray(control(np.asarray(t, dtype=float), None, None), dtype=float).reshape(len(t), n)
+    else:
+        tau = np.array([control(ti, qi, qdi) for ti, qi, qdi in zip(t, q, qd)]).reshape(len(t), n)
     qdd = forward_dynamics(arm, field, q, qd, tau)
     parts = decompose(arm, field, q, qd, qdd)
     return Result(np.asarray(t), q, qd, qdd, tau, parts, arm, field, kind, status, message)

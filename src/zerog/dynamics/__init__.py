@@ -101,6 +101,7 @@ class _Auto:
         self.samples = 0
         self.compiled = None
         self.refused = False
+        self.absent_at = -1  # len(lagrange._BUILT) when the structure was last found neither loaded nor on disk
 
 
 @lru_cache(maxsize=256)
@@ -126,7 +127,14 @@ def _auto_compiled(arm: Arm, field: Field, nsamples: int):
         return None
     a.samples += nsamples
     try:
+        # Looking for the structure costs ~2 ms (its key, then the cache folder), more than a one-sample
+        # call's RNEA: once it was absent, look again only when this process has built a module since
+        # (another process filling the cache folder meanwhile is seen at the build threshold).
+        if a.absent_at == len(lagrange._BUILT) and a.samples < AUTO_BUILD_AFTER:
+            return None
         ready = lagrange.is_ready(arm, field)
+        if not ready:
+            a.absent_at = len(lagrange._BUILT)
         if not ready and a.samples < AUTO_BUILD_AFTER:
             return None
         if not ready:
