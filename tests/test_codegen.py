@@ -392,3 +392,38 @@ def test_a_nan_in_any_input_column_reaches_every_compiled_result():
                         continue
                     assert np.isnan(out[1]).any(), (kind, i, c)
                     assert np.isfinite(out[[0, 2]]).all(), (kind, i, c)
+
+
+@pytest.mark.parametrize("n", [2, 3, 4])
+def test_mass_matrix_and_forward_dynamics_by_either_method(n):
+    """``method=`` on zerog.mass_matrix and zerog.forward_dynamics (issue 22 item 2): the compiled kernels
+    (energies through sympy) and Newton–Euler (the columns of M from unit accelerations) are independent
+    derivations. M's entries are sums of O(n²) products of terms of size max|M|, so they agree to a few
+    hundred ulps of max|M|; q̈ = M⁻¹(τ − h) then to cond(M) times that, relative to |q̈|."""
+    arm, field = case(n)
+    q, qd, tau = _states(arm, np.random.default_rng(40 + n), 50)
+    M_l = zerog.mass_matrix(arm, field, q, method="lagrange")
+    M_r = zerog.mass_matrix(arm, field, q, method="rnea")
+    eps = np.finfo(float).eps
+    scale = np.max(np.abs(M_r), axis=(-2, -1), keepdims=True)
+    assert np.max(np.abs(M_l - M_r) / scale) <= 256 * eps
+    a_l = zerog.forward_dynamics(arm, field, q, qd, tau, method="lagrange")
+    a_r = zerog.forward_dynamics(arm, field, q, qd, tau, method="rnea")
+    cond = np.linalg.cond(M_r)[:, None]
+    rhs = np.abs(tau) + np.abs(zerog.inverse_dynamics(arm, field, q, qd, 0 * tau, method="rnea"))
+    bound = 256 * eps * cond * (np.abs(a_r) + np.max(rhs, axis=-1, keepdims=True) / np.min(np.linalg.eigvalsh(M_r), axis=-1)[:, None])
+    assert np.all(np.abs(a_l - a_r) <= bound)
+    # "auto" takes the compiled kernel once it is ready (it is now): the same numbers as "lagrange"
+    assert np.array_equal(zerog.mass_matrix(arm, field, q), M_l)
+    assert np.array_equal(zerog.forward_dynamics(arm, field, q, qd, tau), a_l)
+    with pytest.raises(zerog.OptionError, match="method = 'bogus'"):
+        zerog.mass_matrix(arm, field, q, method="bogus")
+
+
+def test_compiled_forward_dynamics_still_names_the_joint_that_moves_no_mass():
+    """m3 = 0: joint 3 of the paper arm moves a massless point (hand: M[2,2] = m3·(l3/2)² = 0); the compiled
+    Cholesky finds the zero pivot, and the message is the Newton–Euler path's, naming joint and sample."""
+    arm = zerog.paper_arm(m3=0.0)
+    with pytest.raises(zerog.SingularMassMatrixError, match=r"at sample \(0,\) .*joint 3 moves \(almost\) no mass"):
+        zerog.forward_dynamics(arm, Orbit(), [[0.0, 0.0, 0.0], [0.1, 0.2, 0.3]], np.zeros(3), np.zeros(3),
+                               method="lagrange")

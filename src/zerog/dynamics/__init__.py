@@ -197,6 +197,15 @@ def _finite_out(out: np.ndarray, what: str, names, arrays) -> np.ndarray:
                          "numbers overflow the floating-point range; expected inputs of physical size")
 
 
+def _auto_for(arm: Arm, field: Field, arrays):
+    """The compiled dynamics method="auto" takes for a call on ``arrays`` (..., n), or None for RNEA."""
+    try:
+        N = int(np.prod(np.broadcast_shapes(*(np.shape(a) for a in arrays))[:-1], dtype=np.int64))
+    except ValueError:
+        return None  # shapes that do not broadcast: RNEA's checks say what is wrong
+    return _auto_compiled(arm, field, max(N, 1)) if N or all(np.ndim(a) == 1 for a in arrays) else None
+
+
 def inverse_dynamics(arm: Arm, field: Field, q, qd, qdd, *, method: str = "auto",
                      external: ExternalWrench | None = None) -> np.ndarray:
     """Joint torques (N·m, or N for prismatic joints) that realise q̈ at (q, q̇).
@@ -228,13 +237,7 @@ def inverse_dynamics(arm: Arm, field: Field, q, qd, qdd, *, method: str = "auto"
         tau = _call(compile_dynamics(arm, field).inverse, names, arrays)
     else:
         pk = _pk(arm, field)
-        dyn = None
-        if method == "auto" and external is None:
-            try:
-                N = int(np.prod(np.broadcast_shapes(*(np.shape(a) for a in arrays))[:-1], dtype=np.int64))
-            except ValueError:
-                N = 0  # shapes that do not broadcast: RNEA's checks say what is wrong
-            dyn = _auto_compiled(arm, field, max(N, 1)) if N or all(np.ndim(a) == 1 for a in arrays) else None
+        dyn = _auto_for(arm, field, arrays) if method == "auto" and external is None else None
         if dyn is not None:
             tau = _call(dyn.inverse, names, arrays)
         else:
@@ -251,9 +254,23 @@ def _require_inputs_finite(names, arrays) -> None:
         require_finite(np.asarray(a, dtype=float), nm)
 
 
-def mass_matrix(arm: Arm, field: Field, q) -> np.ndarray:
-    """Joint-space inertia M(q) (..., n, n), including the field's added masses."""
-    return rnea_mass_matrix(arm, _pk(arm, field), q)
+def mass_matrix(arm: Arm, field: Field, q, *, method: str = "auto") -> np.ndarray:
+    """Joint-space inertia M(q) (..., n, n), including the field's added masses.
+
+    ``method`` as for :func:`inverse_dynamics`: "lagrange" the compiled kernel of this structure
+    (built if needed), "rnea" the Newton–Euler columns, "auto" the compiled kernel where it is ready.
+    """
+    _check_method(method)
+    if method == "lagrange":
+        if type(arm) is not Arm:
+            require_arm(arm)
+        return _finite_out(_call(compile_dynamics(arm, field).mass_matrix, ("q",), (q,)), "the mass matrix",
+                           ("q",), (q,))
+    pk = _pk(arm, field)
+    dyn = _auto_for(arm, field, (q,)) if method == "auto" else None
+    if dyn is not None:
+        return _finite_out(_call(dyn.mass_matrix, ("q",), (q,)), "the mass matrix", ("q",), (q,))
+    return rnea_mass_matrix(arm, pk, q)
 
 
 def bias_torque(arm: Arm, field: Field, q, qd) -> np.ndarray:
@@ -312,8 +329,12 @@ def decompose(arm: Arm, field: Field, q, qd, qdd, *, external: ExternalWrench | 
     return TorqueParts(b(inertial), b(coriolis), b(gravity), b(ext))
 
 
-def forward_dynamics(arm: Arm, field: Field, q, qd, tau, *, external: ExternalWrench | None = None) -> np.ndarray:
+def forward_dynamics(arm: Arm, field: Field, q, qd, tau, *, method: str = "auto",
+                     external: ExternalWrench | None = None) -> np.ndarray:
     """Joint accelerations q̈ (..., n) from torques τ: solves M(q)·q̈ = τ − h(q, q̇).
+
+    ``method`` as for :func:`inverse_dynamics` ("lagrange": the compiled kernel's unrolled Cholesky
+    solve; external wrenches need "rnea", and "auto" then uses it).
 
     Raises
     ------
@@ -323,8 +344,20 @@ def forward_dynamics(arm: Arm, field: Field, q, qd, tau, *, external: ExternalWr
     NonFiniteError
         If finite but huge inputs overflow to NaN or inf.
     """
+    _check_method(method)
     names, arrays = ("q", "qd", "tau"), (q, qd, tau)
+    if method == "lagrange" and external is not None:
+        raise OptionError("external wrenches are supported by method='rnea' only")
+    if method == "lagrange" and type(arm) is not Arm:
+        require_arm(arm)
     pk = _pk(arm, field)
+    dyn = (compile_dynamics(arm, field) if method == "lagrange"
+           else _auto_for(arm, field, arrays) if method == "auto" and external is None else None)
+    if dyn is not None:
+        try:
+            return _finite_out(_call(dyn.forward, names, arrays), "the joint acceleration", names, arrays)
+        except SingularMassMatrixError:
+            pass  # the Newton–Euler path below names the joint that moves no mass
     qdd, pivot = _call(rnea_forward, names, arrays, arm, pk, external=external)
     if pivot.ndim:
         if (pivot <= SINGULAR_PIVOT_RATIO).any():
