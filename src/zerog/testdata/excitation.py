@@ -127,7 +127,9 @@ class Excitation:
     """A designed excitation: the trajectory, its regressor condition number, and every limit with its value.
 
     ``limits``: name → (largest value along the motion, limit, unit); ``within_limits``: all of them hold.
-    ``reference_condition``: the condition number of the scenario's own motion, same parameters.
+    ``condition``: the condition number of the regressor (columns scaled to unit norm) at the
+    4·samples evenly spaced instants of one period where the limits are checked again;
+    ``reference_condition``: the condition number of the scenario's own motion at its samples, same parameters.
     """
 
     trajectory: FourierTrajectory
