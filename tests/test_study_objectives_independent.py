@@ -3,11 +3,13 @@
 The scenario is the paper-rig arm and rig on a short, faster motion (0.3 s, 31 samples, uniform
 accelerations 30, −20, 40 °/s²) with the servos' acceleration limits lowered (boom 5 °/s², carriages
 0.05 m/s²) so that they run at their limits and ``servo_limit_time_s`` is not zero. The study's row
-comes from :func:`zerog.study.engine.run_chunk` with the reference engine (zerog.rig.simulate_rig, then
-the objectives code); the raw series from running simulate_rig on the same scenario here. The batched
-engine (the study's default) feeds the same objectives code from its own arrays; it is not run here
-(its compile alone would exceed this file's budget), tests/test_study_batched.py compares its arrays
-with simulate_rig's.
+comes from :func:`zerog.study.engine.run_chunk`, once per engine: ``reference`` (zerog.rig.simulate_rig,
+then the objectives code) and ``auto`` (the study's default: the batched integrator, its arrays handed to
+the objectives code by :func:`zerog.study.batched.simulate_batch`). The raw series come from running the
+same engine on the same scenario here: simulate_rig's RigResult, or :func:`zerog.study.batched.run_batch`'s
+arrays (state y = (q, q̇, ψ, ψ̇, r, ṙ), the servos' accelerations, the cables' direction cosine u_z, the
+budget parts). The batched run shares the compiled kernel of tests/test_study_batched.py's scenarios
+(the paper arm with hooks); compiled cold it costs ~20 s of CPU once.
 
 Independent values, with their units:
 
@@ -58,26 +60,46 @@ base = "paper-rig"
 [plan]
 type = "grid"
 [engine]
-type = "reference"
+type = "{{engine}}"
 [[parameter]]
 key = "rig.suspension[1].unloading_error"
 values = [-0.01]
 '''
 
 
-@pytest.fixture(scope="module")
-def run():
+def _raw_batched(sc, dt):
+    """run_batch's arrays of one scenario under RigResult's names (the state's layout: batched's docstring)."""
+    from types import SimpleNamespace
+
+    from zerog.study.batched import budget_of, run_batch
+
+    br = run_batch([sc], dt=dt)
+    n, m = br.n, br.m
+    Y = br.Y[0]
+    parts, _, _ = budget_of(br, 0)
+    return SimpleNamespace(t=br.t, q=br.q[0], qd=br.qd[0], qdd=br.qdd[0], q_ref=br.q_ref[0], tau=br.tau[0],
+                           boom=Y[:, 2 * n], boom_rate=Y[:, 2 * n + 1], boom_acc=br.acc[0, :, 0],
+                           carriage=Y[:, 2 * n + 2:2 * n + 2 + m], carriage_rate=Y[:, 2 * n + 2 + m:],
+                           carriage_acc=br.acc[0, :, 1:], cable_angle=np.arccos(np.clip(br.uz[0], -1.0, 1.0)),
+                           parts=parts)
+
+
+@pytest.fixture(scope="module", params=["reference", "auto"])
+def run(request):
     from zerog.rig import simulate_rig
     from zerog.study.engine import run_chunk, scenario_of, structure
     from zerog.study.spec import loads_study
 
-    st = loads_study(STUDY)
+    st = loads_study(STUDY.replace("{engine}", request.param))
     sc = scenario_of(st, [-0.01])
     n, cables = structure(sc)
     row = run_chunk(st, [0], [[-0.01]], n, cables)
-    assert row["status"] == ["ok"] and row["engine"] == ["reference"]
-    rr = simulate_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=sc.field.g)
-    return st, sc, {k: v[0] for k, v in row.items()}, rr
+    assert row["status"] == ["ok"] and row["engine"] == [{"reference": "reference", "auto": "batched"}[request.param]]
+    if request.param == "reference":
+        raw = simulate_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=sc.field.g)
+    else:
+        raw = _raw_batched(sc, st.dt)
+    return st, sc, {k: v[0] for k, v in row.items()}, raw
 
 
 def _peak(x):
@@ -168,7 +190,7 @@ def test_torque_objectives(run):
     np.testing.assert_allclose(rr.q_ref, q_ref, rtol=0, atol=8 * EPS * 2)
     tau_orbit = inverse_dynamics(arm, Orbit(), q_ref, qd_ref, qdd_ref, method="rnea")
     d = rr.tau - tau_orbit
-    parts = dict(rr.budget.parts)
+    parts = dict(rr.budget.parts) if hasattr(rr, "budget") else dict(rr.parts)
     # two parts recomputed from the run's motion: friction (none on the paper arm) and the remainder
     np.testing.assert_array_equal(friction_torque(arm, rr.qd), 0.0)
     remainder = inverse_dynamics(arm, Orbit(), rr.q, rr.qd, rr.qdd, method="rnea") - tau_orbit
