@@ -173,7 +173,8 @@ def test_columns_are_the_documented_ones(run):
                "budget_closure_Nm": [""]}.get(o, joints)
         expect += [o + s for s in per]
     assert [c for c in row if c not in ("id", "status", "wall_time_s", "engine", st.parameters[0].name)] == expect
-    assert len(st.objectives) == 19  # every objective of a rig scenario
+    # every objective of a rig scenario; a new one needs its independent check in this file
+    assert len(st.objectives) == 19, st.objectives
 
 
 def test_torque_objectives(run):
