@@ -14,7 +14,11 @@ dynamics is reused:
 - for an offload field, one extra body per suspended link, welded to it at the
   suspension point, carrying the device's added mass M_k (comoving model), and
   the unloading force (1 + δ)(m_k + M_k)·g applied there through
-  ``xfrc_applied`` (at that body's centre of mass, so with no moment);
+  ``xfrc_applied`` (at that body's centre of mass, so with no moment); where
+  MuJoCo holds a stand-in mass instead of a zero m_k or M_k (1e-12 kg, below),
+  the force carries the stand-in too, so that its weight is not left over as
+  a load the model does not have (about 1e-12 kg · g · reach ≈ 1e-11 N·m, all
+  there was of MuJoCo's torque on a hold offloaded exactly);
 - the field's numbers (δ, g, M_k, the suspended links and their points) are
   read from the field's own attributes and the force is written out here
   (:func:`unloading_forces`), not taken from :func:`zerog.fields.loads`, which
@@ -139,18 +143,22 @@ def unloading_forces(arm: Arm, field: Field) -> list[tuple[int, tuple[float, flo
     """
     if not isinstance(field, Offload):
         return []
-    delta, g = field.unloading_error, field.g
+    g = field.g
     suspended = range(arm.n) if field.suspended is None else field.suspended
     out = []
     for k in sorted(suspended):
-        if isinstance(field.unloading_error, tuple):  # one δ per link (e.g. a rig's beams set one by one)
-            delta = field.unloading_error[k]
+        delta = _delta(field, k)
         m_k = arm.links[k].mass
         M_k = field.added_mass[k]
         given = None if field.points is None else field.points[k]
         point = tuple(float(c) for c in (arm.links[k].com if given is None else given))
         out.append((k, point, float(M_k), (1.0 + delta) * (m_k + M_k) * g))
     return out
+
+
+def _delta(field: Offload, k: int) -> float:
+    """The field's δ of link k (0-based): one for every link, or the link's own (a rig's beams set one by one)."""
+    return field.unloading_error[k] if isinstance(field.unloading_error, tuple) else field.unloading_error
 
 
 def build(arm: Arm, field: Field, *, timestep: float = 1e-3) -> MujocoArm:
@@ -190,6 +198,8 @@ def build(arm: Arm, field: Field, *, timestep: float = 1e-3) -> MujocoArm:
         dev.mass = M if M > 0 else POINT_INERTIA
         dev.ipos = [0.0, 0.0, 0.0]
         dev.fullinertia = [POINT_INERTIA] * 3 + [0.0] * 3
+        if dev.mass != M or bodies[k].mass != arm.links[k].mass:  # a stand-in mass hangs on the cable: it carries it
+            F = (1.0 + _delta(field, k)) * (bodies[k].mass + dev.mass) * field.g
         device_bodies.append((f"device{k + 1}", F))
     model = spec.compile()
     ids = tuple(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name) for name, _ in device_bodies)
