@@ -119,14 +119,16 @@ def test_a_noiseless_rig_has_no_noise_bands():
 
 
 def test_relative_error_of_a_static_hold_in_orbit_is_not_one():
-    """A hold in orbit needs no torque: MuJoCo's ~1e-16 N·m against zerog's 0 is taken relative to the stated
-    1e-6 N·m floor, not to a zero peak (which printed 1.0 before)."""
+    """A hold in orbit needs no torque and is made of nothing (no weight, no motion: its scale is 0): MuJoCo's
+    ~1e-16 N·m against zerog's 0 is taken relative to the stated 1e-6 N·m floor, not to a zero peak (which
+    printed 1.0 before)."""
     data = tomllib.loads(builtin_path("paper").read_text())
     data["field"] = {"type": "orbit"}
     data["trajectory"]["qdd_deg_s2"] = [0.0, 0.0, 0.0]
     data["trajectory"]["samples"] = 11
     data.setdefault("run", {})["crosscheck"] = True
     s = job.summary(job.compute(from_data(data), forward_check=False))
-    assert s["crosscheck"]["relative_to"].startswith("max(peak |tau_mujoco|, 1e-06")
+    assert s["crosscheck"]["relative_to"].startswith("max(scale_Nm, 1e-06")
+    assert s["crosscheck"]["scale_Nm"] == [0.0, 0.0, 0.0]
     assert max(s["crosscheck"]["max_abs_error_Nm"]) < 1e-12
     assert max(s["crosscheck"]["max_rel_error"]) < 1e-6

@@ -46,12 +46,16 @@ def test_files_exist_and_parse(paper_run):
 
 
 def test_summary_keys_and_acceptance(paper_run):
-    """Issue 4's acceptance: model vs MuJoCo ≤ 1e-9 of each joint's peak torque; the forward
-    run under the model torques within 1e-8 rad of the motion over 20 s."""
+    """Issue 4's acceptance: model vs MuJoCo ≤ 1e-9 of each joint's peak torque (from the summary's absolute
+    figures and peaks; its judged figure, of each joint's scale, is smaller still: the scale is never below
+    the peak); the forward run under the model torques within 1e-8 rad of the motion over 20 s."""
     out, _ = paper_run
     s = json.loads((out / "summary.json").read_text())
     cc = s["crosscheck"]
     assert len(cc["max_rel_error"]) == 3 and max(cc["max_rel_error"]) <= 1e-9
+    of_peak = np.array(cc["max_abs_error_Nm"]) / np.array(s["offload"]["peak_torque_Nm"])
+    assert np.all(of_peak <= 1e-9) and np.all(np.array(cc["max_rel_error"]) <= of_peak)
+    assert np.all(np.array(cc["scale_Nm"]) >= np.array(s["offload"]["peak_torque_Nm"]))
     assert len(cc["max_abs_error_Nm"]) == 3
     assert max(cc["forward_max_angle_error_rad"]) <= 1e-8
     for key in ("offload", "orbit", "ground"):

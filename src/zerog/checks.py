@@ -5,8 +5,12 @@ A run computes its torques with zerog's model and checks them three ways
 
 ``inverse_vs_mujoco``
     zerog's joint torques against MuJoCo's ``mj_inverse`` on the same motion:
-    the largest difference on each joint relative to that joint's peak
-    torque. The two engines share no code; they agree to rounding.
+    the largest difference on each joint relative to that joint's torque
+    scale (``crosscheck.scale_Nm``, :func:`zerog.job.crosscheck_scale`): the
+    peak over the motion of the sum of the magnitudes of the torque's parts
+    (inertial, Coriolis, weight, unloading, external). The two engines share
+    no code; they agree to the rounding of those parts, which the scale
+    bounds, also where the parts cancel (a hold offloaded exactly).
 ``forward_mujoco_vs_motion``
     MuJoCo's RK4 run under zerog's torques, from the motion's first state:
     the largest joint-angle distance from the motion (rad, or m for a
@@ -43,7 +47,7 @@ TOLERANCES = {
 }
 
 UNITS = {
-    "inverse_vs_mujoco": "of each joint's peak torque",
+    "inverse_vs_mujoco": "of each joint's torque scale (crosscheck.scale_Nm)",
     "rig_torque_vs_mujoco": "of each joint's peak torque",
     "rig_cable_angle_vs_mujoco": "rad",
     "forward_mujoco_vs_motion": "rad (m for prismatic joints)",
@@ -117,10 +121,10 @@ def confirm(summary: dict) -> None:
     """Raise :class:`~zerog.errors.CrosscheckFailure` if a check in a run's ``summary`` (``summary["checks"]``) failed.
 
     >>> confirm({"checks": {"items": [{"name": "inverse_vs_mujoco", "value": 2e-6, "joint": 2, "tolerance": 1e-6,
-    ...                                "unit": "of each joint's peak torque", "passed": False}]}})
+    ...                                "unit": "of each joint's torque scale", "passed": False}]}})
     Traceback (most recent call last):
     ...
-    zerog.errors.CrosscheckFailure: inverse_vs_mujoco: 2e-06 on joint 2, BEYOND its tolerance 1e-06 of each joint's peak torque
+    zerog.errors.CrosscheckFailure: inverse_vs_mujoco: 2e-06 on joint 2, BEYOND its tolerance 1e-06 of each joint's torque scale
     """
     bad = [Check(c["name"], c["value"], c.get("joint", c.get("cable", 0)), c["tolerance"], c["unit"],
                  "joint" if "joint" in c else "cable")

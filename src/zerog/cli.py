@@ -394,6 +394,9 @@ def _print_run(sc, summ: dict, folder, written, elapsed: float) -> None:
         t.add_column(escape(f"ground test ({key})"), justify="right")
     if "crosscheck" in summ:
         t.add_column("MuJoCo rel. error" + (" (rig run)" if rig else ""), justify="right")
+    scaled = "scale_Nm" in summ.get("crosscheck", {})  # the relative error's stated scale, per joint
+    if scaled:
+        t.add_column("its scale", justify="right")
     if "orbit" in summ:
         t.add_column("orbit", justify="right")
     if "ground" in summ and key != "ground":
@@ -415,6 +418,8 @@ def _print_run(sc, summ: dict, folder, written, elapsed: float) -> None:
         if "crosscheck" in summ:
             v = summ['crosscheck']['max_torque_rel_diff' if rig else 'max_rel_error'][j]
             row.append(f"{v:.1e}" + ("" if v <= inv_tol else " [red]FAILED[/red]"))
+        if scaled:
+            row.append(f"{summ['crosscheck']['scale_Nm'][j]:.4g}")
         if "orbit" in summ:
             row.append(f"{summ['orbit']['peak_torque_Nm'][j]:.4g}")
         if "ground" in summ and key != "ground":
@@ -429,6 +434,8 @@ def _print_run(sc, summ: dict, folder, written, elapsed: float) -> None:
         cc = summ["crosscheck"]
         if "relative_to" in cc:
             console.print(escape(f"MuJoCo rel. error: max |difference| / {cc['relative_to']}."))
+        if "scale_is" in cc:
+            console.print(escape(f"Its scale [N·m]: {cc['scale_is']}."))
         if "max_cable_angle_diff_rad" in cc:
             console.print(escape(f"MuJoCo rig run: max cable-angle difference {max(cc['max_cable_angle_diff_rad']):.1e} rad "
                                  f"(tolerance {cc['tolerance']['cable_angle_rad']:g} rad), torques within "

@@ -2,18 +2,37 @@
 
 All functions take (K, n) arrays sampled at the same K times and return (n,)
 arrays, one figure per joint, in N·m (N for prismatic joints).
+
+A relative error needs a scale. The peak of the result alone is the wrong one
+where the result is a small sum of large parts: an arm held still with every
+link offloaded exactly needs no torque, its 42 N·m of weight cancelled by
+42 N·m of lift, and any engine's answer is 0 plus the rounding of 42 N·m.
+:func:`magnitude_scale` gives the scale of what a torque is made of (the peak
+over the motion of the sum of its parts' magnitudes), which bounds that
+rounding; :func:`crosscheck_scale` takes it over the physical parts of an arm's
+torque in a field (:data:`SCALE_IS`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["peak", "rms", "max_abs_diff", "max_rel_diff", "TORQUE_FLOOR"]
+__all__ = ["peak", "rms", "max_abs_diff", "max_rel_diff", "magnitude_scale", "static_moments", "torque_magnitudes",
+           "crosscheck_scale", "TORQUE_FLOOR", "SCALE_IS", "MAGNITUDE_PARTS"]
 
-#: Absolute floor of the reference in a relative error, N·m (N): a difference is taken relative to
-#: max(peak |reference|, TORQUE_FLOOR), so a reference that is (almost) zero, e.g. a static hold in
-#: orbit, gives the difference over 1 µN·m instead of a meaningless 0/0 or 1.0.
+#: Absolute floor of the scale of a relative error, N·m (N): a difference is taken relative to
+#: max(scale, TORQUE_FLOOR), so a torque made of nothing at all (a hold in orbit, where every part is 0)
+#: gives the difference over 1 µN·m instead of a meaningless 0/0.
 TORQUE_FLOOR = 1e-6
+
+#: The parts :func:`torque_magnitudes` splits a torque into, in its order.
+MAGNITUDE_PARTS = ("inertial", "coriolis", "weight", "unloading", "external")
+
+#: In words, the scale :func:`crosscheck_scale` gives (summary.json's ``crosscheck.scale_is``).
+SCALE_IS = ("per joint, the peak over the motion of |inertial| + |Coriolis| + weight + lift + |external| torque: "
+            "zerog's parts of the torque (zerog.decompose), with the residual gravity replaced by the weight and the "
+            "lift it nets, each the sum over the links the joint moves of force × distance from the joint "
+            "(zerog.compare.static_moments); the magnitudes the torque is the sum of, which bound its rounding")
 
 
 def peak(tau: np.ndarray) -> np.ndarray:
@@ -35,12 +54,91 @@ def max_abs_diff(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.max(np.abs(a - b), axis=0)
 
 
-def max_rel_diff(a: np.ndarray, b: np.ndarray, *, floor: float = TORQUE_FLOOR) -> np.ndarray:
-    """max |a_j − b_j| relative to max(peak |b_j|, ``floor``) of the reference b, per joint.
+def max_rel_diff(a: np.ndarray, b: np.ndarray, *, floor: float = TORQUE_FLOOR,
+                 scale: np.ndarray | None = None) -> np.ndarray:
+    """max |a_j − b_j| relative to max(``scale``_j, ``floor``) per joint.
+
+    ``scale`` (n,): the stated scale of each joint (e.g. :func:`crosscheck_scale`); without it, the peak
+    |b_j| of the reference b. A NaN anywhere gives NaN (which fails a check).
 
     >>> max_rel_diff(np.array([[1.0], [2.1]]), np.array([[1.0], [2.0]])).round(6).tolist()
     [0.05]
     >>> max_rel_diff(np.array([[1e-15]]), np.array([[0.0]])).tolist()  # a hold in orbit: 1e-15 over the 1e-6 floor
     [1e-09]
+    >>> max_rel_diff(np.array([[0.0]]), np.array([[2e-14]]), scale=np.array([84.0])).tolist()  # 42 N·m up, 42 down
+    [2.380952380952381e-16]
     """
-    return max_abs_diff(a, b) / np.maximum(peak(b), floor)
+    ref = peak(b) if scale is None else np.asarray(scale, dtype=float)
+    return max_abs_diff(a, b) / np.maximum(ref, floor)
+
+
+def magnitude_scale(parts) -> np.ndarray:
+    """max over the samples of Σ_p |part_p(t)|, per joint: the size of what a sum of parts is made of.
+
+    ``parts``: (K, n) arrays that add up to the quantity. Never below the peak of their sum (triangle
+    inequality); far above it where the parts cancel.
+
+    >>> magnitude_scale([np.array([[42.0], [41.0]]), np.array([[-42.0], [-41.0]])]).tolist()
+    [84.0]
+    """
+    parts = [np.abs(np.asarray(p, dtype=float)) for p in parts]
+    return np.max(sum(parts[1:], parts[0]), axis=0)
+
+
+def static_moments(arm, field, q) -> tuple[np.ndarray, np.ndarray]:
+    """Sizes of the weight and of the lift each joint carries, (K, n) each, N·m (N for a prismatic joint).
+
+    For joint j and every mass and force on the links it moves (links j..n): each link's weight with its
+    comoving device's (m_k + M_k)·g at their centre of mass, a vertical-only mass's weight at its point, and
+    each cable's lift at its suspension point (:func:`zerog.fields.loads`), the force times its distance
+    from the joint's origin (:func:`zerog.kinematics.joint_axes`), summed; for a prismatic joint the
+    forces alone. Each term bounds that force's moment about *any* axis through the joint, so the sums
+    bound the joint's weight and unloading torques and the rounding of their axial components, also for
+    a joint whose axis a force has no moment about (the weight about a vertical joint 1).
+    """
+    from .dynamics import resolved_loads
+    from .kinematics import frames
+
+    ld = resolved_loads(arm, field)
+    q = np.asarray(q, dtype=float)
+    F = frames(arm, q)
+    R, t = F[..., 1:, :3, :3], F[..., 1:, :3, 3]  # link frames 1..n in the world
+
+    def world(points):  # (n, 3) in link frames -> (K, n, 3)
+        return np.einsum("...kij,kj->...ki", R, np.asarray(points, dtype=float)) + t
+
+    axes = F[..., :-1, :, :] if arm.convention == "standard" else F[..., 1:, :, :]
+    origin = axes[..., :3, 3]  # (K, n, 3): joint j's origin
+    carried = np.triu(np.ones((arm.n, arm.n)))  # [j, k] = 1 where joint j moves link k
+    revolute = np.array(arm.revolute, dtype=bool)
+
+    def moments(points, forces):  # Σ_k |p_k − o_j|·|F_k| over the links joint j moves (|F_k| for prismatic j)
+        lever = np.linalg.norm(world(points)[..., None, :, :] - origin[..., :, None, :], axis=-1)  # (K, j, k)
+        lever = np.where(revolute[:, None], lever, 1.0)
+        return np.einsum("...jk,jk,k->...j", lever, carried, np.abs(np.asarray(forces, dtype=float)))
+
+    weight = moments(ld.com, ld.mass * ld.g) + moments(ld.vpoint, ld.vmass * ld.g)
+    return weight, moments(ld.lpoint, ld.lift)
+
+
+def torque_magnitudes(arm, field, q, parts) -> dict:
+    """The magnitudes an arm's torque in ``field`` is made of, each (K, n) ≥ 0, named as :data:`MAGNITUDE_PARTS`.
+
+    ``parts`` is the torque's :class:`zerog.dynamics.TorqueParts` at the joint values ``q`` (K, n) (e.g.
+    ``Result.parts``): |inertial|, |Coriolis| and |external| are its parts' magnitudes; in place of its
+    residual gravity, which is weight less lift and vanishes where they cancel (δ = 0), stand the weight
+    and the lift separately, each as :func:`static_moments` bounds it.
+    """
+    weight, unloading = static_moments(arm, field, q)
+    return {"inertial": np.abs(parts.inertial), "coriolis": np.abs(parts.coriolis), "weight": weight,
+            "unloading": unloading, "external": np.abs(parts.external)}
+
+
+def crosscheck_scale(arm, field, q, parts) -> np.ndarray:
+    """The scale (n,) of a cross-check of an arm's torques: :func:`magnitude_scale` of :func:`torque_magnitudes`.
+
+    See :data:`SCALE_IS`. A relative error against it measures a disagreement against the magnitudes the
+    torque is made of (so a result made of cancelling parts is not judged on their rounding alone), and
+    a model error of relative size ε in one of them moves the figure by at most ε.
+    """
+    return magnitude_scale(torque_magnitudes(arm, field, q, parts).values())

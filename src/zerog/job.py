@@ -17,7 +17,7 @@ from .fields import Ground, Offload, Orbit, describe, ground_g
 from .scenario import Scenario
 from .simulate import Feedforward, Result, forward, inverse
 
-__all__ = ["JobResult", "compute", "write", "summary", "FIELD_KEYS"]
+__all__ = ["JobResult", "compute", "write", "summary", "crosscheck_scale", "FIELD_KEYS"]
 
 #: summary.json key of each field type
 FIELD_KEYS = {Offload: "offload", Ground: "ground", Orbit: "orbit"}
@@ -112,6 +112,19 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
                      dict(tolerances or {}))
 
 
+def crosscheck_scale(jr: JobResult) -> np.ndarray:
+    """The scale (n,) N·m (N) of the run's cross-check against MuJoCo, per joint (:data:`zerog.compare.SCALE_IS`).
+
+    The peak over the motion of the sum of the magnitudes of the model torque's parts (inertial, Coriolis,
+    weight, unloading, external), so that a torque made of parts that cancel (a hold with every link
+    offloaded exactly: 42 N·m of weight against 42 N·m of lift) is judged against what it is made of,
+    not against the rounding left of their sum. ``max_rel_error`` is max |τ_model − τ_MuJoCo| over
+    max(scale, :data:`zerog.compare.TORQUE_FLOOR`).
+    """
+    test = jr.test
+    return compare.crosscheck_scale(jr.scenario.arm, jr.scenario.field, test.q, test.parts)
+
+
 def _lst(a) -> list[float]:
     return [float(x) for x in np.asarray(a).ravel()]
 
@@ -128,10 +141,13 @@ def summary(jr: JobResult) -> dict:
         "units": "torques in N·m (N for prismatic joints), angles in rad",
     }
     if jr.mujoco_tau is not None:
+        scale = crosscheck_scale(jr)
         cc = {
             "engine": f"mujoco {jr.mujoco_version}",
-            "max_rel_error": _lst(compare.max_rel_diff(test.tau, jr.mujoco_tau)),
-            "relative_to": f"max(peak |tau_mujoco|, {compare.TORQUE_FLOOR:g} N·m) per joint",
+            "max_rel_error": _lst(compare.max_rel_diff(test.tau, jr.mujoco_tau, scale=scale)),
+            "relative_to": f"max(scale_Nm, {compare.TORQUE_FLOOR:g} N·m) per joint",
+            "scale_Nm": _lst(scale),
+            "scale_is": compare.SCALE_IS,
             "max_abs_error_Nm": _lst(compare.max_abs_diff(test.tau, jr.mujoco_tau)),
         }
         if jr.forward_mujoco is not None:
@@ -223,10 +239,12 @@ def write(jr: JobResult, out_dir: str | Path, *, extra=()) -> list[Path]:
     rev = sc.arm.revolute
     figs: list[tuple[str, object]] = []
     if jr.mujoco_tau is not None:
+        scale = crosscheck_scale(jr)
         for j in range(sc.arm.n):
             figs.append((f"joint{j + 1}_crosscheck.png",
                          F.crosscheck_figure(test.t, test.tau[:, j], jr.mujoco_tau[:, j], joint=j, name=names[j],
-                                             revolute=bool(rev[j]), field_label=FIELD_LABELS[key])))
+                                             revolute=bool(rev[j]), field_label=FIELD_LABELS[key],
+                                             scale=float(scale[j]))))
     if jr.rig is not None:  # the ground test is the rig in the loop, the paper's model of the rig beside it
         from .rig import report as rig_report
 

@@ -37,8 +37,12 @@ def _unit(revolute: bool) -> str:
 
 
 def crosscheck_figure(t, tau_model, tau_ref, *, joint: int, name: str, revolute: bool, field_label: str,
-                      ref_label: str = "MuJoCo"):
-    """Joint ``joint`` (0-based): model and reference torque overlaid (top), their difference (bottom)."""
+                      ref_label: str = "MuJoCo", scale: float | None = None):
+    """Joint ``joint`` (0-based): model and reference torque overlaid (top), their difference (bottom).
+
+    The title gives the largest difference relative to max(``scale``, the torque floor), the run's stated
+    scale of this joint (:func:`zerog.job.crosscheck_scale`), or without one to the reference's peak.
+    """
     plt = _plt()
     u = _unit(revolute)
     fig, (ax, ax2) = plt.subplots(2, 1, figsize=(7.5, 5.0), sharex=True, height_ratios=(3, 1.4))
@@ -55,9 +59,13 @@ def crosscheck_figure(t, tau_model, tau_ref, *, joint: int, name: str, revolute:
     ax2.set_xlabel("time [s]")
     from ..compare import TORQUE_FLOOR
 
-    peak = max(float(np.max(np.abs(tau_ref))), TORQUE_FLOOR)  # relative to max(peak, the stated floor)
+    if scale is None:
+        ref, of = max(float(np.max(np.abs(tau_ref))), TORQUE_FLOOR), "of peak"  # max(peak, the stated floor)
+    else:
+        ref = max(float(scale), TORQUE_FLOOR)
+        of = f"of its scale {ref:.3g} {u}"
     ax.set_title(f"Joint {joint + 1} ({name}) in the {field_label}: max |difference| = "
-                 f"{np.max(np.abs(diff)):.2g} {u} ({np.max(np.abs(diff)) / peak:.1e} of peak)", fontsize=10)
+                 f"{np.max(np.abs(diff)):.2g} {u} ({np.max(np.abs(diff)) / ref:.1e} {of})", fontsize=10)
     fig.tight_layout()
     return fig
 
