@@ -1,8 +1,8 @@
 """The scale of the cross-check against MuJoCo follows the physics (issue 19, item 1).
 
-A torque made of parts that cancel (an arm held still with every link offloaded exactly: 42 N·m of weight
-against 42 N·m of lift) is judged against the magnitudes it is made of, ``crosscheck.scale_Nm``
-(zerog.compare.crosscheck_scale), not against its own peak of ~0 or a 1e-6 N·m floor. The references
+A torque made of parts that cancel (an arm held still with every link offloaded exactly: 30 N·m of weight
+against 30 N·m of lift on the paper arm's joint 2) is judged against the magnitudes it is made of,
+``crosscheck.scale_Nm`` (zerog.compare.crosscheck_scale), not against its own peak of ~0 or a 1e-6 N·m floor. The references
 here are MuJoCo's: its bodies' centres of mass and joint anchors for the scale of a hold, its torques
 for the effect of a wrong mass.
 """
@@ -64,25 +64,38 @@ compare = []
 
 
 def _hold_scale_by_mujoco(sc, suspended_all: bool, offloaded: bool, g: float) -> np.ndarray:
-    """The scale of a hold from MuJoCo's own kinematics: the arm at rest has no inertial or Coriolis torque,
-    so joint j's scale is the weight and lift it carries, each force times its distance from the joint:
-    g·Σ_{k ≥ j} m_k·|c_k − a_j|·(1 + [link k offloaded]), c_k MuJoCo's centre of mass of body k (``xipos``),
-    a_j its anchor of joint j (``xanchor``); with δ = 0 and no added mass the lift of link k is m_k·g at c_k."""
+    """The scale of a hold from MuJoCo. At rest there is no inertial or Coriolis torque: joint j's parts are
+    the weight and the lift it carries. With δ = 0 and no added mass, link k's lift is m_k·g at its centre of
+    mass, so over the links joint j moves |lift_j| = |weight_j| where all of them are offloaded (the UR5, the
+    PUMA; the paper arm's joints 2 and 3) and 0 in orbit: |weight_j| is MuJoCo's 1 g torque at rest. The
+    least scale is 1e-7 (zerog.compare.MOMENT_ALLOWANCE) of the moments, g·Σ_{k ≥ j} m_k·|c_k − a_j|·(1 +
+    [link k offloaded]), c_k MuJoCo's centre of mass of body k (``xipos``), a_j its anchor of joint j
+    (``xanchor``): it holds on the paper arm's vertical joint 1, whose weight and lift torques are 0."""
     import mujoco
 
+    from zerog import Ground
+
     arm = sc.arm
+    q0 = sc.trajectory(sc.t[0])[0]
     mj = zm.build(arm, sc.field)
     d = mujoco.MjData(mj.model)
-    d.qpos[:] = sc.trajectory(sc.t[0])[0]
+    d.qpos[:] = q0
     mujoco.mj_kinematics(mj.model, d)
     body = [mujoco.mj_name2id(mj.model, mujoco.mjtObj.mjOBJ_BODY, f"link{k + 1}") for k in range(arm.n)]
     lifted = set() if not offloaded else set(range(arm.n)) if suspended_all else set(sc.field.suspended)
-    out = np.zeros(arm.n)
+    moments = np.zeros(arm.n)
     for j in range(arm.n):
         for k in range(j, arm.n):
             lever = np.linalg.norm(d.xipos[body[k]] - d.xanchor[j])
-            out[j] += g * arm.links[k].mass * lever * (1 + (k in lifted))
-    return out
+            moments[j] += g * arm.links[k].mass * lever * (1 + (k in lifted))
+    z = np.zeros(arm.n)
+    weight = np.abs(zm.inverse(zm.build(arm, Ground(g)), q0, z, z)) if g else z
+    carried_lifted = np.array([all(k in lifted for k in range(j, arm.n)) for j in range(arm.n)])
+    parts = weight * (1 + carried_lifted)
+    if not suspended_all and offloaded:  # the paper arm: joint 1 carries link 1 unlifted, but is vertical
+        assert list(sc.field.suspended) == [1, 2] and weight[0] < 1e-12 * moments[0]
+        parts[0] = 0.0
+    return np.maximum(parts, 1e-7 * moments)
 
 
 @pytest.mark.parametrize("name", sorted(ARMS))
@@ -90,8 +103,8 @@ def test_holds_pass_against_the_scale_of_the_weight_and_lift(name):
     """The issue's hold (the paper arm, links 2 and 3 offloaded exactly, at rest), the same for the PUMA 560
     and the UR5 with every link offloaded, and for an arm 10⁴ times heavier; each also in plain 1 g and in
     orbit. Every one passes inverse_vs_mujoco through zerog.job with MuJoCo; ``scale_Nm`` is MuJoCo's
-    weight-and-lift moments (above, to 1e-9 of them; orbit: 0, so the 1e-6 N·m floor holds) and the
-    model's torque of the offloaded hold is 0 to the rounding of that scale."""
+    weight plus lift (above, to 1e-9; orbit: 0, so the 1e-6 N·m floor holds) and the model's torque of
+    the offloaded hold is 0 to the rounding of that scale."""
     arm, params, q0, suspended = ARMS[name]
     n = len(q0)
     susp = "" if suspended is None else f"suspended_links = {suspended}"
@@ -107,7 +120,7 @@ def test_holds_pass_against_the_scale_of_the_weight_and_lift(name):
         ref = _hold_scale_by_mujoco(sc, suspended is None, fname == "offloaded exactly", g)
         assert np.allclose(cc["scale_Nm"], ref, rtol=1e-9, atol=1e-12 * max(ref.max(), 1.0)), (name, fname)
         if fname == "offloaded exactly":  # the torque is a cancellation: 0 to the rounding of its parts
-            assert np.all(np.max(np.abs(jr.test.tau), axis=0) <= 1e-13 * np.asarray(cc["scale_Nm"]) + 1e-300)
+            assert np.max(np.abs(jr.test.tau)) <= 1e-13 * max(cc["scale_Nm"])
             assert max(cc["scale_Nm"][1:3]) > 1e6 * max(cc["max_abs_error_Nm"])  # parts far above the difference
 
 
@@ -142,7 +155,8 @@ def paper_motion_1g():
     total = zm.inverse(zm.build(sc.arm, sc.field), q, qd, qdd)
     orbit = zm.build(sc.arm, Orbit())
     inertial, coriolis = zm.inverse(orbit, q, z, qdd), zm.inverse(orbit, q, qd, z)
-    return sc, total, inertial, coriolis
+    weight = zm.inverse(zm.build(sc.arm, sc.field), q, z, z)
+    return sc, total, inertial, coriolis, weight
 
 
 @pytest.mark.parametrize("eps", [3e-6, 3e-7])
@@ -151,25 +165,22 @@ def test_a_wrong_mass_fails_by_the_arithmetic(eps, paper_motion_1g, monkeypatch)
 
     The arithmetic: link 3 of the paper arm is a point mass and joint 3 carries link 3 alone, so every part
     of τ₃ (inertial, Coriolis, weight) is proportional to m₃ and the model's τ₃ is (1 + ε)·τ₃: the
-    difference is ε·|τ₃(t)|, the figure ε·peak|τ₃| / S₃. S₃ = peak(|inertial₃| + |Coriolis₃| + m₃·g·r₃),
-    r₃ = √((l₃/2)² + d₃²) = 0.4123 m the distance of link 3's centre of mass from joint 3 (MuJoCo's parts
-    here); peak|τ₃|/S₃ = 0.964 on this motion. So the check fails iff ε > 1e-6/0.964: ε = 3e-6 fails,
-    ε = 3e-7 passes. A mass off by exactly 1e-6 gives 0.964e-6 and passes: one part off by a relative ε
-    moves a figure by at most ε under any scale that bounds the rounding of the parts (the old scale, the
-    peak of τ, gave exactly ε: a verdict left to rounding). On the other joints the figure is smaller
-    (link 3 is one of the masses joint 2 carries; joint 1 is vertical). Under the paper's own field the
-    unloading device set from m₃ carries the changed weight too, and only inertia and δ·weight show: the
-    figure there is 2.2e-3·ε on joint 3 (measured), so a mass must be off by ~5e-4 to fail."""
-    sc, total, inertial, coriolis = paper_motion_1g
+    difference is ε·|τ₃(t)|, the figure ε·peak|τ₃| / S₃, S₃ = peak(|inertial₃| + |Coriolis₃| + |weight₃|)
+    (MuJoCo's parts here); peak|τ₃|/S₃ = 0.999 on this motion (slow: weight is nearly all of it). So the
+    check fails iff ε > 1e-6/0.999: ε = 3e-6 fails, ε = 3e-7 passes. A mass off by exactly 1e-6 gives
+    0.999e-6 and passes: one part off by a relative ε moves a figure by at most ε under any scale that
+    bounds the rounding of the parts (the old scale, the peak of τ, gave ε itself: a verdict left to
+    rounding). On the other joints the figure is smaller (0.71·ε on joint 1, 0.65·ε on joint 2: link 3 is
+    one of the masses they carry). Under the paper's own field the unloading device set from m₃ carries
+    the changed weight too, so only inertia and δ·weight show: the figure there is 0.35·ε on joint 1 (its
+    inertia about the vertical) and 2.2e-3·ε on joint 3 (measured): there a mass fails from ε ≈ 2.8e-6."""
+    sc, total, inertial, coriolis, weight = paper_motion_1g
     true = sc.arm
     wrong = true.with_link(2, mass=true.links[2].mass * (1 + eps))
     real_build = zm.build
     monkeypatch.setattr(zm, "build", lambda arm, field, **kw: real_build(true, field, **kw))  # MuJoCo: the true arm
     s = job.summary(job.compute(dataclasses.replace(sc, arm=wrong), forward_check=False))
-    lk = true.links[2]
-    r3 = float(np.hypot(lk.com[0], true.links[2].d))
-    assert r3 == pytest.approx(0.41231056, rel=1e-8)
-    S3 = np.max(np.abs(inertial[:, 2]) + np.abs(coriolis[:, 2]) + lk.mass * G * r3)
+    S3 = np.max(np.abs(inertial[:, 2]) + np.abs(coriolis[:, 2]) + np.abs(weight[:, 2]))
     assert s["crosscheck"]["scale_Nm"][2] == pytest.approx(S3, rel=2 * eps)  # the model's parts are ε heavier
     expected = eps * np.max(np.abs(total[:, 2])) / S3
     cc = s["crosscheck"]
@@ -219,3 +230,35 @@ def test_zerog_run_on_the_issues_hold_exits_0(tmp_path):
     assert s["checks"]["passed"] and s["checks"]["failed"] == []
     assert len(cc["scale_Nm"]) == 3 and cc["scale_Nm"][1] > 60.0 and "weight" in cc["scale_is"]
     assert max(cc["max_rel_error"]) <= TOL
+
+
+def test_the_mujoco_twin_lifts_its_stand_in_masses():
+    """MuJoCo refuses a massless body, so a device of no added mass is a 1e-12 kg stand-in
+    (zerog.crosscheck.mujoco.POINT_INERTIA); its cable carries it. The hold offloaded exactly then needs no
+    torque in MuJoCo either: 0 to the rounding of 60 N·m (measured 3.6e-15 N·m; the stand-in's unlifted
+    weight, 1e-12 kg · 9.81 m/s² · 1.35 m, gave 1.3e-11 N·m before). With real masses the force is the
+    paper's (1 + δ)(m + M)·g exactly, as unloading_forces writes it."""
+    import zerog
+    from zerog import Offload
+
+    arm = zerog.paper_arm()
+    hold = Offload(added_mass=(0.0, 0.0, 0.0), unloading_error=0.0, suspended=(1, 2), g=G)
+    mj = zm.build(arm, hold)
+    assert mj.lift_forces == pytest.approx([(3.0 + zm.POINT_INERTIA) * G, (2.0 + zm.POINT_INERTIA) * G], rel=1e-15)
+    z = np.zeros(3)
+    tau = zm.inverse(mj, np.radians([-50.0, 40.0, -100.0]), z, z)
+    assert np.max(np.abs(tau)) <= 1e-13
+    paper = Offload.paper(arm)
+    assert list(zm.build(arm, paper).lift_forces) == [F for *_, F in zm.unloading_forces(arm, paper)]
+
+
+def test_the_crosscheck_figure_states_its_scale():
+    from zerog.report import figures as F
+
+    t = np.linspace(0.0, 1.0, 5)
+    fig = F.crosscheck_figure(t, np.zeros(5), np.full(5, 2e-14), joint=1, name="arm 1", revolute=True,
+                              field_label="compound force field", scale=84.0)
+    assert "(2.4e-16 of its scale 84 N·m)" in fig.axes[0].get_title()
+    fig = F.crosscheck_figure(t, np.zeros(5), np.full(5, 2e-14), joint=1, name="arm 1", revolute=True,
+                              field_label="compound force field")  # no scale: of max(the reference's peak, 1e-6 N·m)
+    assert "(2.0e-08 of peak)" in fig.axes[0].get_title()

@@ -5,12 +5,16 @@ arrays, one figure per joint, in N·m (N for prismatic joints).
 
 A relative error needs a scale. The peak of the result alone is the wrong one
 where the result is a small sum of large parts: an arm held still with every
-link offloaded exactly needs no torque, its 42 N·m of weight cancelled by
-42 N·m of lift, and any engine's answer is 0 plus the rounding of 42 N·m.
+link offloaded exactly needs no torque, its 30 N·m of weight on joint 2
+cancelled by 30 N·m of lift, and any engine's answer is 0 plus the rounding of
+those.
 :func:`magnitude_scale` gives the scale of what a torque is made of (the peak
 over the motion of the sum of its parts' magnitudes), which bounds that
 rounding; :func:`crosscheck_scale` takes it over the physical parts of an arm's
-torque in a field (:data:`SCALE_IS`).
+torque in a field, weight and lift apart (:func:`torque_magnitudes`), and for a
+joint they have no torque about, over a small fraction of their moments
+(:func:`static_moments`, :data:`MOMENT_ALLOWANCE`); :data:`SCALE_IS` says it in
+words.
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["peak", "rms", "max_abs_diff", "max_rel_diff", "magnitude_scale", "static_moments", "torque_magnitudes",
-           "crosscheck_scale", "TORQUE_FLOOR", "SCALE_IS", "MAGNITUDE_PARTS"]
+           "crosscheck_scale", "TORQUE_FLOOR", "MOMENT_ALLOWANCE", "SCALE_IS", "MAGNITUDE_PARTS"]
 
 #: Absolute floor of the scale of a relative error, N·m (N): a difference is taken relative to
 #: max(scale, TORQUE_FLOOR), so a torque made of nothing at all (a hold in orbit, where every part is 0)
@@ -28,11 +32,20 @@ TORQUE_FLOOR = 1e-6
 #: The parts :func:`torque_magnitudes` splits a torque into, in its order.
 MAGNITUDE_PARTS = ("inertial", "coriolis", "weight", "unloading", "external")
 
+#: The least scale of a joint, as a fraction of the moments of the weight and lift it carries
+#: (:func:`static_moments`): with the 1e-6 tolerance, a difference within 1e-13 of those moments passes
+#: (about 500 machine epsilons). It covers a joint about which those forces have no torque though their
+#: moments are large (a vertical joint 1: its torque is the rounding of the moments' vertical component,
+#: measured 0.01 machine epsilon of them on a 10⁵ N·m arm) and stays far below the parts of any joint
+#: that does carry them (the paper's run: 2e-5 N·m on joint 1 beside its 0.30 N·m of inertia).
+MOMENT_ALLOWANCE = 1e-7
+
 #: In words, the scale :func:`crosscheck_scale` gives (summary.json's ``crosscheck.scale_is``).
-SCALE_IS = ("per joint, the peak over the motion of |inertial| + |Coriolis| + weight + lift + |external| torque: "
-            "zerog's parts of the torque (zerog.decompose), with the residual gravity replaced by the weight and the "
-            "lift it nets, each the sum over the links the joint moves of force × distance from the joint "
-            "(zerog.compare.static_moments); the magnitudes the torque is the sum of, which bound its rounding")
+SCALE_IS = ("per joint, the peak over the motion of |inertial| + |Coriolis| + |weight| + |lift| + |external| torque "
+            "(zerog's parts of the torque, zerog.decompose, with the residual gravity split into the weight and the "
+            "lift it nets), the magnitudes the torque is the sum of, which bound its rounding; at least 1e-7 of the "
+            "weight and lift moments about the joint (force × distance, summed over the links it moves: "
+            "zerog.compare.static_moments), for a joint they exert no torque about (a vertical joint 1)")
 
 
 def peak(tau: np.ndarray) -> np.ndarray:
@@ -65,7 +78,7 @@ def max_rel_diff(a: np.ndarray, b: np.ndarray, *, floor: float = TORQUE_FLOOR,
     [0.05]
     >>> max_rel_diff(np.array([[1e-15]]), np.array([[0.0]])).tolist()  # a hold in orbit: 1e-15 over the 1e-6 floor
     [1e-09]
-    >>> max_rel_diff(np.array([[0.0]]), np.array([[2e-14]]), scale=np.array([84.0])).tolist()  # 42 N·m up, 42 down
+    >>> max_rel_diff(np.array([[0.0]]), np.array([[2e-14]]), scale=np.array([84.0])).tolist()  # 42 N·m down, 42 up
     [2.380952380952381e-16]
     """
     ref = peak(b) if scale is None else np.asarray(scale, dtype=float)
@@ -122,23 +135,35 @@ def static_moments(arm, field, q) -> tuple[np.ndarray, np.ndarray]:
 
 
 def torque_magnitudes(arm, field, q, parts) -> dict:
-    """The magnitudes an arm's torque in ``field`` is made of, each (K, n) ≥ 0, named as :data:`MAGNITUDE_PARTS`.
+    """The magnitudes an arm's torque in ``field`` is the sum of, each (K, n) ≥ 0, named as :data:`MAGNITUDE_PARTS`.
 
     ``parts`` is the torque's :class:`zerog.dynamics.TorqueParts` at the joint values ``q`` (K, n) (e.g.
-    ``Result.parts``): |inertial|, |Coriolis| and |external| are its parts' magnitudes; in place of its
-    residual gravity, which is weight less lift and vanishes where they cancel (δ = 0), stand the weight
-    and the lift separately, each as :func:`static_moments` bounds it.
+    ``Result.parts``): |inertial|, |Coriolis| and |external| are its parts' magnitudes; its residual
+    gravity, weight less lift, which vanishes where they cancel (δ = 0), is split here into |weight| (the
+    gravity of the links and of the devices' masses, lift off) and |unloading| (the lift of the field's
+    unloading forces, gravity off), one Newton–Euler pass each at rest.
     """
-    weight, unloading = static_moments(arm, field, q)
-    return {"inertial": np.abs(parts.inertial), "coriolis": np.abs(parts.coriolis), "weight": weight,
-            "unloading": unloading, "external": np.abs(parts.external)}
+    from .dynamics import resolved_loads
+    from .dynamics.rnea import rnea
+
+    ld = resolved_loads(arm, field)
+    q = np.asarray(q, dtype=float)
+    z = np.zeros_like(q)
+    weight = rnea(arm, ld, q, z, z, lift=False)
+    unloading = rnea(arm, ld, q, z, z, gravity=False)
+    return {"inertial": np.abs(parts.inertial), "coriolis": np.abs(parts.coriolis), "weight": np.abs(weight),
+            "unloading": np.abs(unloading), "external": np.abs(parts.external)}
 
 
 def crosscheck_scale(arm, field, q, parts) -> np.ndarray:
-    """The scale (n,) of a cross-check of an arm's torques: :func:`magnitude_scale` of :func:`torque_magnitudes`.
+    """The scale (n,) of a cross-check of an arm's torques (:data:`SCALE_IS`).
 
-    See :data:`SCALE_IS`. A relative error against it measures a disagreement against the magnitudes the
-    torque is made of (so a result made of cancelling parts is not judged on their rounding alone), and
-    a model error of relative size ε in one of them moves the figure by at most ε.
+    Per joint the larger of :func:`magnitude_scale` of :func:`torque_magnitudes` and
+    :data:`MOMENT_ALLOWANCE` × the peak of :func:`static_moments` (weight and lift together). A relative
+    error against it measures a disagreement against the magnitudes the torque is made of (so a result
+    made of cancelling parts is not judged on their rounding alone), and a model error of relative size
+    ε in one of them moves the figure by at most ε.
     """
-    return magnitude_scale(torque_magnitudes(arm, field, q, parts).values())
+    weight, lift = static_moments(arm, field, q)
+    return np.maximum(magnitude_scale(torque_magnitudes(arm, field, q, parts).values()),
+                      MOMENT_ALLOWANCE * np.max(weight + lift, axis=0))

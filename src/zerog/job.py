@@ -116,10 +116,11 @@ def crosscheck_scale(jr: JobResult) -> np.ndarray:
     """The scale (n,) N·m (N) of the run's cross-check against MuJoCo, per joint (:data:`zerog.compare.SCALE_IS`).
 
     The peak over the motion of the sum of the magnitudes of the model torque's parts (inertial, Coriolis,
-    weight, unloading, external), so that a torque made of parts that cancel (a hold with every link
-    offloaded exactly: 42 N·m of weight against 42 N·m of lift) is judged against what it is made of,
-    not against the rounding left of their sum. ``max_rel_error`` is max |τ_model − τ_MuJoCo| over
-    max(scale, :data:`zerog.compare.TORQUE_FLOOR`).
+    weight, unloading, external), at least 1e-7 of the weight and lift moments about the joint
+    (:func:`zerog.compare.crosscheck_scale`), so that a torque made of parts that cancel (a hold with
+    every link offloaded exactly: the paper arm's 30 N·m of weight on joint 2 against 30 N·m of lift) is
+    judged against what it is made of, not against the rounding left of their sum. ``max_rel_error`` is
+    max |τ_model − τ_MuJoCo| over max(scale, :data:`zerog.compare.TORQUE_FLOOR`).
     """
     test = jr.test
     return compare.crosscheck_scale(jr.scenario.arm, jr.scenario.field, test.q, test.parts)
