@@ -262,3 +262,54 @@ def test_the_crosscheck_figure_states_its_scale():
     fig = F.crosscheck_figure(t, np.zeros(5), np.full(5, 2e-14), joint=1, name="arm 1", revolute=True,
                               field_label="compound force field")  # no scale: of max(the reference's peak, 1e-6 N·m)
     assert "(2.0e-08 of peak)" in fig.axes[0].get_title()
+
+
+def _prismatic_arm(convention):
+    import zerog
+    from zerog import Link
+
+    return zerog.Arm([
+        Link(a=0.3, alpha=1.2, mass=2.0, com=(-0.1, 0.02, 0.01), inertia=(0.05, 0.04, 0.03), name="a"),
+        Link(joint="prismatic", d=0.2, alpha=-0.7, mass=1.5, com=(0, 0.05, -0.1), inertia=(0.02, 0.03, 0.025),
+             limits=(-0.5, 0.5), name="b"),
+        Link(a=0.4, mass=1.0, com=(-0.2, 0, 0), inertia=(0.01, 0.02, 0.02), name="c"),
+    ], convention=convention)
+
+
+@pytest.mark.parametrize("which", ["puma560-mdh", "prismatic-standard", "prismatic-modified"])
+def test_static_moments_are_force_times_distance_by_mujoco(which, rng):
+    """zerog.compare.static_moments against MuJoCo's bodies: per joint j, over the links k ≥ j, the weight
+    (m_k + M_k)·g times the distance of their joint centre of mass (MuJoCo's link and device bodies, mass
+    weighted) from MuJoCo's anchor of joint j, and the lift (1 + δ)(m_k + M_k)·g times the distance of
+    the suspension point (the device body) from it; for a prismatic joint the forces alone. Modified D-H
+    and prismatic joints, added masses, points off the centres of mass, δ ≠ 0."""
+    import mujoco
+
+    import zerog
+    from zerog import Offload
+    from zerog.compare import static_moments
+
+    arm = zerog.puma560("modified", as_published=False) if which == "puma560-mdh" else \
+        _prismatic_arm(which.split("-")[1])
+    n = arm.n
+    field = Offload(added_mass=(0.5,) * n, unloading_error=0.02, g=G,
+                    points=[(0.05, -0.02, 0.03)] * n)
+    q = rng.uniform(-0.4, 0.4, (4, n))
+    weight, lift = static_moments(arm, field, q)
+    mj = zm.build(arm, field)
+    m, d = mj.model, mujoco.MjData(mj.model)
+    bid = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)  # noqa: E731
+    for i in range(q.shape[0]):
+        d.qpos[:] = q[i]
+        mujoco.mj_kinematics(m, d)
+        for j in range(n):
+            w = ll = 0.0
+            for k in range(j, n):
+                lk, dev = bid(f"link{k + 1}"), bid(f"device{k + 1}")
+                mk, Mk = arm.links[k].mass, field.added_mass[k]
+                c = (mk * d.xipos[lk] + Mk * d.xipos[dev]) / (mk + Mk)
+                lever_c = np.linalg.norm(c - d.xanchor[j]) if arm.links[j].revolute else 1.0
+                lever_p = np.linalg.norm(d.xipos[dev] - d.xanchor[j]) if arm.links[j].revolute else 1.0
+                w += (mk + Mk) * G * lever_c
+                ll += (1 + 0.02) * (mk + Mk) * G * lever_p
+            assert weight[i, j] == pytest.approx(w, rel=1e-12) and lift[i, j] == pytest.approx(ll, rel=1e-12)
