@@ -8,9 +8,11 @@ A run computes its torques with zerog's model and checks them three ways
     the largest difference on each joint relative to that joint's torque
     scale (``crosscheck.scale_Nm``, :func:`zerog.job.crosscheck_scale`): the
     peak over the motion of the sum of the magnitudes of the torque's parts
-    (inertial, Coriolis, weight, unloading, external). The two engines share
-    no code; they agree to the rounding of those parts, which the scale
-    bounds, also where the parts cancel (a hold offloaded exactly).
+    (inertial, Coriolis, weight, lift, external), at least 1e-7 of the weight
+    and lift moments about the joint (:data:`zerog.compare.SCALE_IS`). The
+    two engines share no code; they agree to the rounding of those parts,
+    which the scale bounds, also where the parts cancel (a hold offloaded
+    exactly).
 ``forward_mujoco_vs_motion``
     MuJoCo's RK4 run under zerog's torques, from the motion's first state:
     the largest joint-angle distance from the motion (rad, or m for a
