@@ -1,8 +1,9 @@
 """The scale of the cross-check against MuJoCo follows the physics (issue 19, item 1).
 
 A torque made of parts that cancel (an arm held still with every link offloaded exactly: 30 N·m of weight
-against 30 N·m of lift on the paper arm's joint 2) is judged against the magnitudes it is made of,
-``crosscheck.scale_Nm`` (zerog.compare.crosscheck_scale), not against its own peak of ~0 or a 1e-6 N·m floor. The references
+against 30 N·m of lift on the paper arm's joint 2) is judged against 1e-6 of the magnitudes it is made of,
+``crosscheck.scale_Nm`` (zerog.compare.crosscheck_scale), not against its own peak of ~0 or a 1e-6 N·m floor;
+any other torque against its own peak. The references
 here are MuJoCo's: its bodies' centres of mass and joint anchors for the scale of a hold, its torques
 for the effect of a wrong mass.
 """
@@ -68,7 +69,8 @@ def _hold_scale_by_mujoco(sc, suspended_all: bool, offloaded: bool, g: float) ->
     the weight and the lift it carries. With δ = 0 and no added mass, link k's lift is m_k·g at its centre of
     mass, so over the links joint j moves |lift_j| = |weight_j| where all of them are offloaded (the UR5, the
     PUMA; the paper arm's joints 2 and 3) and 0 in orbit: |weight_j| is MuJoCo's 1 g torque at rest. The
-    least scale is 1e-7 (zerog.compare.MOMENT_ALLOWANCE) of the moments, g·Σ_{k ≥ j} m_k·|c_k − a_j|·(1 +
+    scale is the largest of MuJoCo's own |τ_j| in the field, 1e-6 (zerog.compare.CANCELLATION_SHARE) of
+    those parts, and 1e-7 (zerog.compare.MOMENT_ALLOWANCE) of the moments, g·Σ_{k ≥ j} m_k·|c_k − a_j|·(1 +
     [link k offloaded]), c_k MuJoCo's centre of mass of body k (``xipos``), a_j its anchor of joint j
     (``xanchor``): it holds on the paper arm's vertical joint 1, whose weight and lift torques are 0."""
     import mujoco
@@ -95,16 +97,18 @@ def _hold_scale_by_mujoco(sc, suspended_all: bool, offloaded: bool, g: float) ->
     if not suspended_all and offloaded:  # the paper arm: joint 1 carries link 1 unlifted, but is vertical
         assert list(sc.field.suspended) == [1, 2] and weight[0] < 1e-12 * moments[0]
         parts[0] = 0.0
-    return np.maximum(parts, 1e-7 * moments)
+    own = np.abs(zm.inverse(mj, q0, z, z))
+    return np.maximum.reduce([own, 1e-6 * parts, 1e-7 * moments])
 
 
 @pytest.mark.parametrize("name", sorted(ARMS))
 def test_holds_pass_against_the_scale_of_the_weight_and_lift(name):
     """The issue's hold (the paper arm, links 2 and 3 offloaded exactly, at rest), the same for the PUMA 560
     and the UR5 with every link offloaded, and for an arm 10⁴ times heavier; each also in plain 1 g and in
-    orbit. Every one passes inverse_vs_mujoco through zerog.job with MuJoCo; ``scale_Nm`` is MuJoCo's
-    weight plus lift (above, to 1e-9; orbit: 0, so the 1e-6 N·m floor holds) and the model's torque of
-    the offloaded hold is 0 to the rounding of that scale."""
+    orbit. Every one passes inverse_vs_mujoco through zerog.job with MuJoCo; ``scale_Nm`` is as MuJoCo
+    gives it (above, to 1e-9: the 1 g weight itself in 1 g, 1e-6 of weight plus lift where they cancel;
+    orbit: 0, so the 1e-6 N·m floor holds) and the model's torque of the offloaded hold is 0 to the
+    rounding of its parts."""
     arm, params, q0, suspended = ARMS[name]
     n = len(q0)
     susp = "" if suspended is None else f"suspended_links = {suspended}"
@@ -120,19 +124,19 @@ def test_holds_pass_against_the_scale_of_the_weight_and_lift(name):
         ref = _hold_scale_by_mujoco(sc, suspended is None, fname == "offloaded exactly", g)
         assert np.allclose(cc["scale_Nm"], ref, rtol=1e-9, atol=1e-12 * max(ref.max(), 1.0)), (name, fname)
         if fname == "offloaded exactly":  # the torque is a cancellation: 0 to the rounding of its parts
-            assert np.max(np.abs(jr.test.tau)) <= 1e-13 * max(cc["scale_Nm"])
-            assert max(cc["scale_Nm"][1:3]) > 1e6 * max(cc["max_abs_error_Nm"])  # parts far above the difference
+            assert np.max(np.abs(jr.test.tau)) <= 1e-7 * max(cc["scale_Nm"])  # 1e-13 of the parts
+            assert max(cc["scale_Nm"][1:3]) > 1e3 * max(cc["max_abs_error_Nm"])  # 1e-6 of them ≫ the difference
 
 
 def test_an_exactly_offloaded_motion_passes():
     """Offloaded exactly and moving (the issue's arm at 5, -5, 10 °/s²): the torque is the orbit torque, small,
-    beside 60 N·m of weight and lift; the check passes and the scale holds the weight and lift."""
+    beside 60 N·m of weight and lift; the check passes and the scale is at least 1e-6 of the weight and lift."""
     arm, params, q0, suspended = ARMS["paper"]
     field = FIELDS["offloaded exactly"].format(zeros=[0, 0, 0], suspended=f"suspended_links = {suspended}")
     sc = _scenario(arm, field, q0, qdd=[5.0, -5.0, 10.0], samples=5, duration=1.0)
     s = job.summary(job.compute(sc, forward_check=False))
     assert s["checks"]["passed"] and max(s["crosscheck"]["max_rel_error"]) <= TOL
-    ref = _hold_scale_by_mujoco(sc, False, True, G)  # at rest the weight and lift alone; moving adds inertia
+    ref = _hold_scale_by_mujoco(sc, False, True, G)  # at rest 1e-6 of the weight and lift; moving adds inertia
     assert np.all(np.asarray(s["crosscheck"]["scale_Nm"]) >= ref * (1 - 1e-9))
 
 
@@ -159,34 +163,31 @@ def paper_motion_1g():
     return sc, total, inertial, coriolis, weight
 
 
-@pytest.mark.parametrize("eps", [3e-6, 3e-7])
+@pytest.mark.parametrize("eps", [2e-6, 5e-7])
 def test_a_wrong_mass_fails_by_the_arithmetic(eps, paper_motion_1g, monkeypatch):
     """zerog's model with link 3's mass off by ε against MuJoCo with the true arm, on the paper's motion in 1 g.
 
     The arithmetic: link 3 of the paper arm is a point mass and joint 3 carries link 3 alone, so every part
     of τ₃ (inertial, Coriolis, weight) is proportional to m₃ and the model's τ₃ is (1 + ε)·τ₃: the
-    difference is ε·|τ₃(t)|, the figure ε·peak|τ₃| / S₃, S₃ = peak(|inertial₃| + |Coriolis₃| + |weight₃|)
-    (MuJoCo's parts here); peak|τ₃|/S₃ = 0.999 on this motion (slow: weight is nearly all of it). So the
-    check fails iff ε > 1e-6/0.999: ε = 3e-6 fails, ε = 3e-7 passes. A mass off by exactly 1e-6 gives
-    0.999e-6 and passes: one part off by a relative ε moves a figure by at most ε under any scale that
-    bounds the rounding of the parts (the old scale, the peak of τ, gave ε itself: a verdict left to
-    rounding). On the other joints the figure is smaller (0.71·ε on joint 1, 0.65·ε on joint 2: link 3 is
-    one of the masses they carry). Under the paper's own field the unloading device set from m₃ carries
-    the changed weight too, so only inertia and δ·weight show: the figure there is 0.35·ε on joint 1 (its
-    inertia about the vertical) and 2.2e-3·ε on joint 3 (measured): there a mass fails from ε ≈ 2.8e-6."""
+    difference is ε·|τ₃(t)|. τ₃ is no cancellation (it is nearly all weight), so its scale is its own peak,
+    (1 + ε)·peak|τ₃| (MuJoCo's τ₃ here), and the figure is ε/(1 + ε): ε = 2e-6 fails, ε = 5e-7 passes (a
+    mass off by exactly 1e-6 sits on the tolerance itself, its verdict left to rounding). On the other
+    joints the figure is smaller (link 3 is one of the masses they carry)."""
     sc, total, inertial, coriolis, weight = paper_motion_1g
     true = sc.arm
     wrong = true.with_link(2, mass=true.links[2].mass * (1 + eps))
     real_build = zm.build
     monkeypatch.setattr(zm, "build", lambda arm, field, **kw: real_build(true, field, **kw))  # MuJoCo: the true arm
     s = job.summary(job.compute(dataclasses.replace(sc, arm=wrong), forward_check=False))
+    P3 = np.max(np.abs(total[:, 2]))
     S3 = np.max(np.abs(inertial[:, 2]) + np.abs(coriolis[:, 2]) + np.abs(weight[:, 2]))
-    assert s["crosscheck"]["scale_Nm"][2] == pytest.approx(S3, rel=2 * eps)  # the model's parts are ε heavier
-    expected = eps * np.max(np.abs(total[:, 2])) / S3
+    assert P3 > 1e-6 * S3  # no cancellation: the peak is the scale
+    assert s["crosscheck"]["scale_Nm"][2] == pytest.approx((1 + eps) * P3, rel=1e-9)
+    expected = eps / (1 + eps)
     cc = s["crosscheck"]
     assert cc["max_rel_error"][2] == pytest.approx(expected, rel=1e-4)
     assert int(np.argmax(cc["max_rel_error"])) == 2
-    assert expected > 2 * TOL or expected < TOL / 2  # the arithmetic decides, not the rounding
+    assert expected > 1.5 * TOL or expected < TOL / 1.5  # the arithmetic decides, not the rounding
     inv = next(c for c in s["checks"]["items"] if c["name"] == "inverse_vs_mujoco")
     if expected > TOL:
         assert not inv["passed"] and inv["joint"] == 3 and s["checks"]["failed"] == ["inverse_vs_mujoco"]
@@ -228,7 +229,7 @@ def test_zerog_run_on_the_issues_hold_exits_0(tmp_path):
     s = json.loads((out / "summary.json").read_text())
     cc = s["crosscheck"]
     assert s["checks"]["passed"] and s["checks"]["failed"] == []
-    assert len(cc["scale_Nm"]) == 3 and cc["scale_Nm"][1] > 60.0 and "weight" in cc["scale_is"]
+    assert len(cc["scale_Nm"]) == 3 and cc["scale_Nm"][1] > 60e-6 and "weight" in cc["scale_is"]  # 1e-6 of 60 N·m
     assert max(cc["max_rel_error"]) <= TOL
 
 

@@ -3,18 +3,18 @@
 All functions take (K, n) arrays sampled at the same K times and return (n,)
 arrays, one figure per joint, in N·m (N for prismatic joints).
 
-A relative error needs a scale. The peak of the result alone is the wrong one
-where the result is a small sum of large parts: an arm held still with every
-link offloaded exactly needs no torque, its 30 N·m of weight on joint 2
-cancelled by 30 N·m of lift, and any engine's answer is 0 plus the rounding of
-those.
-:func:`magnitude_scale` gives the scale of what a torque is made of (the peak
-over the motion of the sum of its parts' magnitudes), which bounds that
-rounding; :func:`crosscheck_scale` takes it over the physical parts of an arm's
-torque in a field, weight and lift apart (:func:`torque_magnitudes`), and for a
-joint they have no torque about, over a small fraction of their moments
-(:func:`static_moments`, :data:`MOMENT_ALLOWANCE`); :data:`SCALE_IS` says it in
-words.
+A relative error needs a scale. A cross-check's is the torque's own peak,
+which keeps it as sharp as the engines' agreement, except where the torque is
+a small sum of large parts: an arm held still with every link offloaded
+exactly needs no torque, its 30 N·m of weight on joint 2 cancelled by 30 N·m
+of lift, and any engine's answer is 0 plus the rounding of those. So the scale
+is never below :data:`CANCELLATION_SHARE` of what the torque is made of:
+:func:`magnitude_scale` (the peak over the motion of the sum of its parts'
+magnitudes) over the physical parts of an arm's torque in a field, weight and
+lift apart (:func:`torque_magnitudes`), and for a joint they have no torque
+about, a small fraction of their moments (:func:`static_moments`,
+:data:`MOMENT_ALLOWANCE`). :func:`crosscheck_scale` gives it and
+:data:`SCALE_IS` says it in words.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["peak", "rms", "max_abs_diff", "max_rel_diff", "magnitude_scale", "static_moments", "torque_magnitudes",
-           "crosscheck_scale", "TORQUE_FLOOR", "MOMENT_ALLOWANCE", "SCALE_IS", "MAGNITUDE_PARTS"]
+           "crosscheck_scale", "TORQUE_FLOOR", "MOMENT_ALLOWANCE", "CANCELLATION_SHARE", "SCALE_IS", "MAGNITUDE_PARTS"]
 
 #: Absolute floor of the scale of a relative error, N·m (N): a difference is taken relative to
 #: max(scale, TORQUE_FLOOR), so a torque made of nothing at all (a hold in orbit, where every part is 0)
@@ -40,11 +40,20 @@ MAGNITUDE_PARTS = ("inertial", "coriolis", "weight", "unloading", "external")
 #: that does carry them (the paper's run: 2e-5 N·m on joint 1 beside its 0.30 N·m of inertia).
 MOMENT_ALLOWANCE = 1e-7
 
+#: The least scale of a joint, as a fraction of the magnitudes its torque is the sum of: a torque below
+#: this share of its parts is a cancellation of them, which no engine resolves better than their
+#: rounding. With the 1e-6 tolerance a difference within 1e-12 of the parts passes (some 4,500 machine
+#: epsilons; measured: 4e-17 of them on the paper arm's exactly offloaded hold). Above it, the torque's
+#: own peak is the scale, so a model error that moves a large part (a mass off by 1e-6 in 1 g: 1e-6 of
+#: the weight) fails as it did against the peak.
+CANCELLATION_SHARE = 1e-6
+
 #: In words, the scale :func:`crosscheck_scale` gives (summary.json's ``crosscheck.scale_is``).
-SCALE_IS = ("per joint, the peak over the motion of |inertial| + |Coriolis| + |weight| + |lift| + |external| torque "
-            "(zerog's parts of the torque, zerog.decompose, with the residual gravity split into the weight and the "
-            "lift it nets), the magnitudes the torque is the sum of, which bound its rounding; at least 1e-7 of the "
-            "weight and lift moments about the joint (force × distance, summed over the links it moves: "
+SCALE_IS = ("per joint, the peak |torque| over the motion, but at least 1e-6 (zerog.compare.CANCELLATION_SHARE) of "
+            "the peak of |inertial| + |Coriolis| + |weight| + |lift| + |external| torque (zerog's parts of the "
+            "torque, zerog.decompose, with the residual gravity split into the weight and the lift it nets: the "
+            "magnitudes it is the sum of, whose rounding is all that is left where they cancel) and at least 1e-7 of "
+            "the weight and lift moments about the joint (force × distance, summed over the links it moves: "
             "zerog.compare.static_moments), for a joint they exert no torque about (a vertical joint 1)")
 
 
@@ -158,12 +167,13 @@ def torque_magnitudes(arm, field, q, parts) -> dict:
 def crosscheck_scale(arm, field, q, parts) -> np.ndarray:
     """The scale (n,) of a cross-check of an arm's torques (:data:`SCALE_IS`).
 
-    Per joint the larger of :func:`magnitude_scale` of :func:`torque_magnitudes` and
-    :data:`MOMENT_ALLOWANCE` × the peak of :func:`static_moments` (weight and lift together). A relative
-    error against it measures a disagreement against the magnitudes the torque is made of (so a result
-    made of cancelling parts is not judged on their rounding alone), and a model error of relative size
-    ε in one of them moves the figure by at most ε.
+    Per joint the largest of the peak |τ| (``parts.total``), :data:`CANCELLATION_SHARE` × the
+    :func:`magnitude_scale` of :func:`torque_magnitudes`, and :data:`MOMENT_ALLOWANCE` × the peak of
+    :func:`static_moments` (weight and lift together). A relative error against it is the error against
+    the torque's peak wherever the torque is more than a cancellation of its parts, and against what it
+    is made of where it is not (so such a result is not judged on their rounding alone).
     """
     weight, lift = static_moments(arm, field, q)
-    return np.maximum(magnitude_scale(torque_magnitudes(arm, field, q, parts).values()),
-                      MOMENT_ALLOWANCE * np.max(weight + lift, axis=0))
+    return np.maximum.reduce([peak(parts.total),
+                              CANCELLATION_SHARE * magnitude_scale(torque_magnitudes(arm, field, q, parts).values()),
+                              MOMENT_ALLOWANCE * np.max(weight + lift, axis=0)])

@@ -115,11 +115,12 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
 def crosscheck_scale(jr: JobResult) -> np.ndarray:
     """The scale (n,) N·m (N) of the run's cross-check against MuJoCo, per joint (:data:`zerog.compare.SCALE_IS`).
 
-    The peak over the motion of the sum of the magnitudes of the model torque's parts (inertial, Coriolis,
-    weight, unloading, external), at least 1e-7 of the weight and lift moments about the joint
-    (:func:`zerog.compare.crosscheck_scale`), so that a torque made of parts that cancel (a hold with
-    every link offloaded exactly: the paper arm's 30 N·m of weight on joint 2 against 30 N·m of lift) is
-    judged against what it is made of, not against the rounding left of their sum. ``max_rel_error`` is
+    The peak |τ| over the motion, but at least 1e-6 of the peak of the sum of the magnitudes of the model
+    torque's parts (inertial, Coriolis, weight, unloading, external) and 1e-7 of the weight and lift
+    moments about the joint (:func:`zerog.compare.crosscheck_scale`), so that a torque made of parts that
+    cancel (a hold with every link offloaded exactly: the paper arm's 30 N·m of weight on joint 2 against
+    30 N·m of lift) is judged against what it is made of, not against the rounding left of their sum, while
+    every other torque is judged against its own peak. ``max_rel_error`` is
     max |τ_model − τ_MuJoCo| over max(scale, :data:`zerog.compare.TORQUE_FLOOR`).
     """
     test = jr.test
