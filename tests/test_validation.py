@@ -923,6 +923,11 @@ com = [-0.2, 0.0, 0.0]
 a = 0.3
 mass = 1.0
 com = [-0.15, 0.0, 0.0]
+viscous = 0.2
+coulomb = 0.1
+torque_offset = -0.05
+velocity_limit = 2.0
+acceleration_limit = 5.0
 [field]
 type = "ground"
 [trajectory]
@@ -949,6 +954,11 @@ samples = 51
     "uniform-deg": """
 [arm]
 catalogue = "paper"
+viscous = [0.1, 0.2, 0.3]
+coulomb = [0.05, 0.0, 0.1]
+torque_offset = [0.01, -0.02, 0.0]
+velocity_limit = [1.0, 1.0, 2.0]
+acceleration_limit = [2.0, 2.0, 4.0]
 [field]
 type = "orbit"
 [trajectory]
@@ -973,6 +983,7 @@ NEGATIVE_IS_LEGAL = frozenset({
     "trajectory.q0[]", "trajectory.q0_deg[]", "trajectory.q1[]", "trajectory.q1_deg[]",
     "trajectory.qd0[]", "trajectory.qd0_deg_s[]", "trajectory.qdd[]", "trajectory.qdd_deg_s2[]",
     "trajectory.times[]", "trajectory.waypoints[][]", "trajectory.waypoints_deg[][]",
+    "arm.links[].torque_offset", "arm.torque_offset[]",
 })
 #: Reviewed: the keys where NaN or ±inf is a legal value. None: an unbounded joint leaves its limits out.
 NONFINITE_IS_LEGAL = frozenset()

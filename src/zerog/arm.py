@@ -40,7 +40,7 @@ import numpy as np
 from .errors import ArmError
 from .validate import number
 
-__all__ = ["Link", "Arm", "WAIVABLE_CHECKS", "friction_torque", "COULOMB_SMOOTHING"]
+__all__ = ["Link", "Arm", "WAIVABLE_CHECKS", "friction_torque", "joint_torque", "torque_offsets", "COULOMB_SMOOTHING"]
 
 #: Velocity scale ε (rad/s or m/s) of the smooth Coulomb law τc·tanh(q̇/ε).
 COULOMB_SMOOTHING = 1e-3
@@ -124,7 +124,17 @@ class Link:
         (N·m or N). The joint's drive supplies τ_f = b·q̇ + τc·tanh(q̇/ε) on
         top of the rigid-body torque (see :func:`zerog.arm.friction_torque`).
         Rigid-body dynamics (inverse/forward dynamics) exclude it; the rig
-        simulation and its error budget include it.
+        simulation and its error budget include it, and so do the joint
+        torques ``zerog run`` reports for every field (:func:`joint_torque`).
+    velocity_limit, acceleration_limit : float
+        The joint's speed and acceleration limits, > 0 (rad/s, rad/s²; m/s,
+        m/s² for a prismatic joint); inf for none. ``zerog excite`` keeps them.
+    torque_offset : float
+        The joint torque's constant offset o (N·m or N, any sign): what the
+        joint's torque reading holds at rest without load (a sensor bias, or a
+        constant load such as a cable's). It adds to the joint torques
+        ``zerog run`` reports (:func:`joint_torque`); it moves nothing, so the
+        simulations leave it out.
 
     >>> Link(a=0.3, mass=2.0, com=(-0.15, 0, 0)).com
     (-0.15, 0.0, 0.0)
@@ -143,6 +153,9 @@ class Link:
     waive: frozenset[str] = field(default_factory=frozenset)
     viscous: float = 0.0
     coulomb: float = 0.0
+    torque_offset: float = 0.0
+    velocity_limit: float = math.inf
+    acceleration_limit: float = math.inf
 
     def __post_init__(self) -> None:
         _validate_link(self, None)
@@ -258,6 +271,10 @@ def _check_link_fields(link: Link, index: int | None) -> None:
     setf("limits", (lo_f, hi_f))
     for fname, unit in (("viscous", "N·m·s/rad"), ("coulomb", "N·m")):
         setf(fname, _finite(getattr(link, fname), who=who, fname=fname, unit=unit, lo=0))
+    setf("torque_offset", _finite(link.torque_offset, who=who, fname="torque_offset", unit="N·m"))
+    for fname, unit in (("velocity_limit", "rad/s"), ("acceleration_limit", "rad/s²")):
+        setf(fname, number(getattr(link, fname), f"{who}: {fname}", error=ArmError, unit=unit, lo=0, lo_open=True,
+                           allow_inf=True, field=fname, expected=f"a number > 0 in {unit}, or inf for none"))
 
 
 def _as_transform(value, *, what: str) -> tuple[tuple[float, ...], ...]:
@@ -339,6 +356,16 @@ class Arm:
     def qlim(self) -> np.ndarray:
         """(n, 2) joint limits, rad or m (±inf where there is none)."""
         return np.array([lk.limits for lk in self.links], dtype=float)
+
+    @property
+    def qd_max(self) -> np.ndarray:
+        """(n,) joint speed limits, rad/s or m/s (inf where there is none)."""
+        return np.array([lk.velocity_limit for lk in self.links], dtype=float)
+
+    @property
+    def qdd_max(self) -> np.ndarray:
+        """(n,) joint acceleration limits, rad/s² or m/s² (inf where there is none)."""
+        return np.array([lk.acceleration_limit for lk in self.links], dtype=float)
 
     @property
     def masses(self) -> np.ndarray:
@@ -440,3 +467,23 @@ def friction_torque(arm: Arm, qd) -> np.ndarray:
     b = np.array([lk.viscous for lk in arm.links])
     c = np.array([lk.coulomb for lk in arm.links])
     return b * qd + c * np.tanh(qd / COULOMB_SMOOTHING)
+
+
+def torque_offsets(arm: Arm) -> np.ndarray:
+    """(n,) the joints' torque offsets o, N·m (N for a prismatic joint)."""
+    return np.array([lk.torque_offset for lk in arm.links], dtype=float)
+
+
+def joint_torque(arm: Arm, tau_rigid, qd) -> np.ndarray:
+    """The joint torques as the joints read them, (..., n): τ_rb + b·q̇ + τc·tanh(q̇/ε) + o.
+
+    ``tau_rigid``: the rigid-body torques (..., n) of a field (inverse dynamics);
+    ``qd``: the joint velocities (..., n), rad/s or m/s. With no friction and no
+    offset on any link, ``tau_rigid`` itself (a new array).
+
+    >>> arm = Arm([Link(viscous=0.5, coulomb=2.0, torque_offset=-0.25)])
+    >>> joint_torque(arm, [[1.0]], [[1.0]]).round(6).tolist()
+    [[3.25]]
+    """
+    tau = np.array(tau_rigid, dtype=float)
+    return tau + friction_torque(arm, qd) + torque_offsets(arm)

@@ -38,19 +38,37 @@ class JobResult:
     tolerances: dict = dc_field(default_factory=dict)  # check name -> tolerance, over zerog.checks.TOLERANCES
 
 
+def _joint_extra(sc: Scenario, res: Result) -> np.ndarray | None:
+    """(K, n) the joints' friction and torque offsets along ``res`` (:func:`zerog.arm.joint_torque`), None if none."""
+    from .arm import friction_torque, torque_offsets
+
+    arm = sc.arm
+    if not any(lk.viscous or lk.coulomb or lk.torque_offset for lk in arm.links):
+        return None
+    return friction_torque(arm, res.qd) + torque_offsets(arm)
+
+
 def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool = True,
             mujoco_timestep: float = 5e-3, progress=None, tolerances: dict | None = None) -> JobResult:
     """Run ``sc``: inverse dynamics under its field, MuJoCo beside it, orbit and 1 g beside both.
 
-    ``tolerances`` overrides the stated tolerances of the cross-checks
-    (:data:`zerog.checks.TOLERANCES`); :func:`summary` judges them.
+    Every field's torques are those the joints read: the rigid-body torques plus the joints' friction and
+    torque offsets (``arm.links[k].viscous``, ``coulomb``, ``torque_offset``; :func:`zerog.arm.joint_torque`),
+    the same in every field (they depend on q̇ only); MuJoCo's torques get the same terms added, so the
+    cross-check compares the rigid-body dynamics. ``tolerances`` overrides the stated tolerances of the
+    cross-checks (:data:`zerog.checks.TOLERANCES`); :func:`summary` judges them.
     """
+    from dataclasses import replace
+
     say = progress or (lambda msg: None)
     crosscheck = sc.crosscheck if crosscheck is None else crosscheck
     timings = {}
     t0 = time.perf_counter()
     say("model torques")
     test = inverse(sc.arm, sc.field, sc.trajectory, sc.t, method=sc.method)
+    extra = _joint_extra(sc, test)
+    if extra is not None:
+        test = replace(test, tau=test.tau + extra)
     timings["model"] = time.perf_counter() - t0
     comps = {}
     for key in sc.compare:
@@ -59,6 +77,8 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
             comps[key] = test
         else:
             comps[key] = inverse(sc.arm, fld, sc.trajectory, sc.t, method=sc.method)
+            if extra is not None:
+                comps[key] = replace(comps[key], tau=comps[key].tau + extra)
     mj_tau = fw_mj = fw_model = None
     version = ""
     has_rig = getattr(sc, "rig", None) is not None
@@ -72,6 +92,8 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
         t1 = time.perf_counter()
         mj = zm.build(sc.arm, sc.field, timestep=mujoco_timestep)
         mj_tau = zm.inverse(mj, test.q, test.qd, test.qdd)
+        if extra is not None:
+            mj_tau = mj_tau + extra
         timings["mujoco_inverse"] = time.perf_counter() - t1
         if forward_check:
             say("MuJoCo forward run (RK4) under the model torques")
@@ -181,6 +203,10 @@ def _csv(jr: JobResult):
     for part in ("inertial", "coriolis", "gravity", "external"):
         header += [f"tau{j + 1}_{key}_{part}_{tu[j]}" for j in range(n)]
         cols.append(getattr(test.parts, part))
+    extra = _joint_extra(sc, test)
+    if extra is not None:  # the joints' friction and offsets: the parts and these add up to the model's torques
+        header += [f"tau{j + 1}_joint_friction_offset_{tu[j]}" for j in range(n)]
+        cols.append(extra)
     for k, res in jr.compare.items():
         header += [f"tau{j + 1}_{k}_model_{tu[j]}" for j in range(n)]
         cols.append(res.tau)

@@ -20,6 +20,9 @@ Profiles:
 - :class:`Quintic` — piecewise quintic through waypoints with given or
   heuristic velocities and accelerations (C²).
 - :class:`MinimumJerk` — q0 + (q1 − q0)(10s³ − 15s⁴ + 6s⁵) (Flash & Hogan 1985).
+- :class:`Table` — a tabulated motion (rows of t, q and optionally q̇, q̈):
+  a not-a-knot cubic spline through q, or the piecewise quintic meeting q, q̇
+  and q̈ at every row.
 
 Conventions (SI units throughout):
 
@@ -36,8 +39,9 @@ Conventions (SI units throughout):
   q⃛), the value returned is that of the segment that starts there; at
   ``t_end`` itself, that of the last segment.
 
-Only numpy is imported: the clamped spline is solved here (tridiagonal system,
-Thomas algorithm) rather than with scipy, which is not a runtime dependency.
+Only numpy is imported at module level: the clamped spline is solved here
+(tridiagonal system, Thomas algorithm); :class:`Table` builds its not-a-knot
+spline with scipy, imported when one is built.
 """
 
 from __future__ import annotations
@@ -53,7 +57,7 @@ from .arm import Arm
 from .errors import JointLimitError, TrajectoryError
 from .validate import bounded, is_number, number, numbers, show
 
-__all__ = ["Trajectory", "UniformAcceleration", "Trapezoidal", "Cubic", "Quintic", "MinimumJerk"]
+__all__ = ["Trajectory", "UniformAcceleration", "Trapezoidal", "Cubic", "Quintic", "MinimumJerk", "Table"]
 
 _POS = "rad or m"
 _VEL = "rad/s or m/s"
@@ -716,6 +720,73 @@ class Quintic(_ThroughWaypoints):
         object.__setattr__(self, "waypoints", _frozen(w))
         object.__setattr__(self, "_coeffs", (_frozen(c), _frozen(c1), _frozen(c2)))
 
+
+
+@dataclass(frozen=True, eq=False)
+class Table(_ThroughWaypoints):
+    """A tabulated motion: one row of joint values (and optionally velocities and accelerations) per time.
+
+    The interpolation, stated:
+
+    - ``qd`` and ``qdd`` not given: the not-a-knot cubic spline through the rows
+      (``scipy.interpolate.CubicSpline(times, waypoints, bc_type="not-a-knot")``:
+      q⃛ continuous across the second and the last-but-one knots, which fixes
+      the ends). q, q̇ and q̈ are continuous inside [t0, t_end]; q matches the
+      rows, q̇ and q̈ are the spline's. Between rows h apart, for a smooth motion
+      its error is O(h⁴) in q (≤ 5/384·h⁴·max|q⁗| away from the ends), O(h³)
+      in q̇ and O(h²) in q̈.
+    - ``qd`` and ``qdd`` given (both): the piecewise quintic of :class:`Quintic`
+      meeting q, q̇ and q̈ at every row (quintic Hermite interpolation; error
+      ≤ h⁶/23040·max|q⁽⁶⁾| in q between rows: the Hermite remainder
+      f⁽⁶⁾(ξ)/6!·τ³(h−τ)³, largest at τ = h/2).
+
+    Given one of them alone: a TrajectoryError. Outside [t0, t_end] the motion
+    holds its end rows with q̇ = q̈ = 0 (as every profile does): a table that
+    does not start and end at rest makes them jump there.
+
+    Parameters
+    ----------
+    times : (K,) array, s, K ≥ 2, strictly increasing
+    waypoints : (K, n) array, rad or m
+    qd, qdd : (K, n) arrays, rad/s, rad/s² (m/s, m/s²), optional (both or neither)
+
+    ``spline``: "not-a-knot cubic" or "quintic Hermite".
+
+    >>> tb = Table(times=[0.0, 1.0, 2.0, 3.0], waypoints=[[0.0], [1.0], [8.0], [27.0]])  # q = t³: exact
+    >>> [round(float(x), 9) for x in tb(1.5)[0].tolist() + tb(1.5)[1].tolist() + tb(1.5)[2].tolist()]
+    [3.375, 6.75, 9.0]
+    """
+
+    times: np.ndarray
+    waypoints: np.ndarray
+    qd: np.ndarray | None = None
+    qdd: np.ndarray | None = None
+    spline: str = field(init=False)
+    _coeffs: tuple = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        cls = "Table"
+        t, w = _times_and_waypoints(self.times, self.waypoints, cls)
+        if (self.qd is None) != (self.qdd is None):
+            given = "qd" if self.qd is not None else "qdd"
+            raise TrajectoryError(f"{cls} has {given} but not {'qdd' if given == 'qd' else 'qd'}; expected both "
+                                  "(the quintic through q, q̇, q̈) or neither (the cubic spline through q)")
+        if self.qd is not None:
+            qt = Quintic(t, w, qd=self.qd, qdd=self.qdd)
+            coeffs, kind = qt._coeffs, "quintic Hermite"
+            object.__setattr__(self, "qd", qt.qd)
+            object.__setattr__(self, "qdd", qt.qdd)
+        else:
+            from scipy.interpolate import CubicSpline
+
+            cs = CubicSpline(t, w, bc_type="not-a-knot", axis=0)
+            c = np.ascontiguousarray(np.moveaxis(cs.c[::-1], 0, 1))  # (K-1, 4, n), lowest power first
+            c1 = _derivative_coeffs(c)
+            coeffs, kind = (_frozen(c), _frozen(c1), _frozen(_derivative_coeffs(c1))), "not-a-knot cubic"
+        object.__setattr__(self, "times", _frozen(t))
+        object.__setattr__(self, "waypoints", _frozen(w))
+        object.__setattr__(self, "spline", kind)
+        object.__setattr__(self, "_coeffs", coeffs)
 
 
 @dataclass(frozen=True, eq=False)

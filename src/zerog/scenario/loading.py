@@ -17,7 +17,7 @@ import numpy as np
 from ..arm import Arm
 from ..errors import ScenarioError, ZerogError
 from ..fields import Field, Ground, Offload, Orbit
-from .motion import _check_mass_matrix, _run_section, _trajectory
+from .motion import _check_mass_matrix, _log_section, _run_section, _trajectory
 from .reader import MAX_FILE_BYTES, _Reader
 from .rigfield import rig_field
 from .sections import _arm, _field
@@ -44,6 +44,11 @@ class Scenario:
     kind : the trajectory type as written in the file ("uniform-acceleration", ...)
     lines : dotted key -> 1-based line in the file (for messages after loading)
     rig : the suspension rig of a ``[rig]`` section (:mod:`zerog.rig.config`), or None
+    columns : the ``[log] columns`` map (:class:`zerog.testdata.readers.ColumnMap`) ``zerog analyse`` reads a
+        log of this rig with when ``--columns`` is not given, or None (its default columns)
+
+    The joints' friction and torque offsets are the arm's (``arm.links[k].viscous``, ``coulomb``,
+    ``torque_offset``); :meth:`design_joint_params` gives them as the identification's design values.
     """
 
     name: str
@@ -61,6 +66,23 @@ class Scenario:
     kind: str = ""
     lines: dict = dc_field(default_factory=dict, repr=False)
     rig: Any = None
+    columns: Any = None
+
+    def design_joint_params(self) -> dict:
+        """The joints' friction and torque offsets as designed: {("j", j, name): value}, j 0-based, name one of
+        "viscous" (N·m·s/rad), "coulomb" (N·m), "offset" (N·m) (N·s/m, N for a prismatic joint) — the keys
+        :mod:`zerog.testdata.identification` uses.
+
+        >>> sc = load("paper")
+        >>> sc.design_joint_params()[("j", 0, "coulomb")]
+        0.0
+        """
+        out = {}
+        for j, lk in enumerate(self.arm.links):
+            out[("j", j, "viscous")] = float(lk.viscous)
+            out[("j", j, "coulomb")] = float(lk.coulomb)
+            out[("j", j, "offset")] = float(lk.torque_offset)
+        return out
 
 
 def loads_text(text: str, *, file: str = "<text>", base: str | Path | None = None) -> Scenario:
@@ -159,15 +181,16 @@ def from_data(data: dict, *, file: str = "<data>", base: str | Path | None = Non
         field, rig = rig_field(r, data, arm)
     else:
         field = _field(r, data, arm)
-    traj, t, kind = _trajectory(r, data, arm)
+    traj, t, kind = _trajectory(r, data, arm, Path(base) if base is not None else None)
     method, compare, crosscheck, out = _run_section(r, data, Path(base) if base is not None else None)
+    columns = _log_section(r, data, arm)
     if rig is not None:
         from ..rig.config import check_rig_along
 
         check_rig_along(r, rig, arm, traj(t)[0], t, field.g)
     _check_mass_matrix(r, arm, field, traj, t, data)
     return Scenario(name, description, arm, field, traj, t, method, compare, crosscheck, file, out,
-                    tuple(r.notes), kind, r.lines, rig)
+                    tuple(r.notes), kind, r.lines, rig, columns)
 
 
 def builtin_path(name: str):

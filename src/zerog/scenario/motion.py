@@ -17,7 +17,7 @@ from .sections import _joint_key, _joint_unit, _joint_vector
 from .text import show_value
 
 
-def _trajectory(r: _Reader, data: dict, arm: Arm):
+def _trajectory(r: _Reader, data: dict, arm: Arm, base: Path | None = None):
     from .. import trajectory as T
 
     kinds = variants("trajectory")
@@ -33,8 +33,15 @@ def _trajectory(r: _Reader, data: dict, arm: Arm):
     elsewhere = {k: f"a {kind} trajectory has no {k} (only {_and(v)} ones do)" for k, v in elsewhere.items()}
     r.unknown(sec, "trajectory", allowed, elsewhere=elsewhere)
     n = arm.n
-    samples = r.integer(sec, "trajectory.samples")
-    if kind in ("cubic", "quintic"):
+    if kind == "table":
+        traj = _table(r, sec, arm, base)
+        t0, t_end = traj.t0, traj.t_end
+        samples = r.integer(sec, "trajectory.samples", default=0)
+    else:
+        samples = r.integer(sec, "trajectory.samples")
+    if kind == "table":
+        pass
+    elif kind in ("cubic", "quintic"):
         times = r.vector(sec, "trajectory.times", None, per="(one per waypoint)")
         for k in range(1, len(times)):
             if not times[k] > times[k - 1]:
@@ -92,7 +99,7 @@ def _trajectory(r: _Reader, data: dict, arm: Arm):
                 raise
             except ZerogError as e:  # pragma: no cover - every value is checked above
                 raise r.err("trajectory", str(e)) from None
-    t = np.linspace(t0, t_end, samples)
+    t = np.array(traj.times) if kind == "table" and not samples else np.linspace(t0, t_end, samples)
     if not np.all(np.diff(t) > 0):
         raise r.bad("trajectory.samples", samples, f"fewer samples: {samples} times over {t_end - t0:g} s are not "
                                                    "distinct in double precision")
@@ -112,6 +119,9 @@ def _limit_error(r: _Reader, sec: dict, kind: str, arm: Arm, e: JointLimitError)
     lim = f"{show(lo)} … {show(hi)} for joint {j + 1}" + (f" ({src})" if src else "")
     first = "first sample" in str(e)
     q0k = _joint_key(sec, "q0", "pos")
+    if kind == "table":
+        return r.err("trajectory.file", f"{e}; expected a motion within the joint limits, {lim} (the table's "
+                                        f"{'first row' if first else 'rows'})")
     if kind in ("cubic", "quintic"):
         wk = "waypoints_deg" if "waypoints_deg" in sec else "waypoints"
         if first:
@@ -129,6 +139,159 @@ def _limit_error(r: _Reader, sec: dict, kind: str, arm: Arm, e: JointLimitError)
     else:
         fix = f"keep trajectory.{_joint_key(sec, 'q1', 'pos')}[{j + 1}] inside them"
     return r.err("trajectory", f"{e}; expected a motion within the joint limits, {lim} ({fix})")
+
+
+#: Largest motion table a scenario may name, bytes.
+MAX_TABLE_BYTES = 256 * 1024 * 1024
+
+
+def scenario_folder(base: Path | None) -> Path:
+    """The folder a scenario's relative paths are resolved against (its file's; the current one for text)."""
+    return Path(base) if base is not None else Path.cwd()
+
+
+def _inside(r: _Reader, key: str, raw: str, base: Path | None) -> Path:
+    """The path ``raw`` of ``key`` resolved against the scenario's folder, refused if it leads outside it.
+
+    As for ``run.out``, a scenario reaches only into its own folder: a path that is absolute, starts with ~ or
+    climbs out with .. (after symbolic links are followed) is refused.
+    """
+    import os
+
+    if not raw.strip() or any(ord(c) < 32 for c in raw):
+        raise r.bad(key, raw, "a file name or a path relative to the scenario's folder")
+    folder = scenario_folder(base)
+    p = Path(raw).expanduser()
+    p = p if p.is_absolute() else folder / p
+    real, top = Path(os.path.realpath(p)), Path(os.path.realpath(folder))
+    if top not in real.parents:
+        raise r.bad(key, raw, f"a file inside the scenario's folder {top}",
+                    hint=f"it leads to {real}; copy the file into the scenario's folder")
+    return real
+
+
+_TABLE_UNITS = {"pos": (("rad", 1.0, "revolute"), ("deg", DEG, "revolute"), ("m", 1.0, "prismatic")),
+                "vel": (("rad_s", 1.0, "revolute"), ("deg_s", DEG, "revolute"), ("m_s", 1.0, "prismatic")),
+                "acc": (("rad_s2", 1.0, "revolute"), ("deg_s2", DEG, "revolute"), ("m_s2", 1.0, "prismatic"))}
+
+
+def _table(r: _Reader, sec: dict, arm: Arm, base: Path | None):
+    """``[trajectory] type = "table"``: read the CSV (trajectory.Table's docstring states the interpolation)."""
+    import csv
+    import io
+    import os
+    import stat
+
+    from .. import trajectory as T
+
+    key = "trajectory.file"
+    raw = r.string(sec, key)
+    p = _inside(r, key, raw, base)
+    try:
+        st = os.stat(p)
+    except OSError as e:
+        raise r.bad(key, raw, "a CSV file of the motion (t_s, q<k>_rad, ...)", hint=f"{p}: {e.strerror or e}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise r.bad(key, raw, "a regular CSV file", hint=f"{p} is not a regular file")
+    if st.st_size > MAX_TABLE_BYTES:
+        raise r.bad(key, raw, f"a CSV file of at most {MAX_TABLE_BYTES // 2**20} MB", hint=f"{p} holds {st.st_size} bytes")
+    try:
+        text = p.read_bytes().decode("utf-8-sig")
+    except (OSError, UnicodeDecodeError) as e:
+        raise r.bad(key, raw, "a UTF-8 CSV file", hint=f"{p}: {e}") from None
+    rows = [row for row in csv.reader(io.StringIO(text)) if row and not row[0].lstrip().startswith("#")]
+    if len(rows) < 3:
+        raise r.bad(key, raw, "a CSV file with a header row and at least 2 rows of numbers",
+                    hint=f"{p} holds {max(len(rows) - 1, 0)} rows")
+    header = [h.strip() for h in rows[0]]
+    col = {h: i for i, h in enumerate(header)}
+    n = arm.n
+
+    def column(kind: str, prefix: str, j: int, required: bool):
+        """The column of joint j (0-based) in SI, or None; its name chosen by the joint's kind."""
+        joint = "revolute" if arm.links[j].revolute else "prismatic"
+        names = [(f"{prefix}{j + 1}_{u}", f) for u, f, k in _TABLE_UNITS[kind] if k == joint]
+        found = [(nm, f) for nm, f in names if nm in col]
+        if len(found) > 1:
+            raise r.bad(key, raw, f"one column for {prefix}{j + 1}", hint=f"{p} has {found[0][0]} and {found[1][0]}")
+        if not found:
+            if required:
+                raise r.bad(key, raw, f"a CSV with the columns t_s and q1 … q{n} ({', '.join(nm for nm, _ in names)} "
+                                      f"for joint {j + 1})", hint=f"{p} has {', '.join(header[:8])}"
+                                                                    f"{' …' if len(header) > 8 else ''}")
+            return None
+        return found[0]
+
+    if "t_s" not in col:
+        raise r.bad(key, raw, "a CSV whose header names the time column t_s (s)", hint=f"{p} has {', '.join(header[:8])}")
+    plan = {"t": [("t_s", 1.0)], "q": [column("pos", "q", j, True) for j in range(n)],
+            "qd": [column("vel", "qd", j, False) for j in range(n)],
+            "qdd": [column("acc", "qdd", j, False) for j in range(n)]}
+    for name in ("qd", "qdd"):
+        have = [c is not None for c in plan[name]]
+        if any(have) and not all(have):
+            missing = next(j for j, h in enumerate(have) if not h)
+            raise r.bad(key, raw, f"{name} for every joint or for none", hint=f"{p} has no {name}{missing + 1} column")
+        if not any(have):
+            plan[name] = None
+    if (plan["qd"] is None) != (plan["qdd"] is None):
+        has, lacks = ("qd", "qdd") if plan["qd"] is not None else ("qdd", "qd")
+        raise r.bad(key, raw, "both velocity and acceleration columns, or neither",
+                    hint=f"{p} has {has} columns but no {lacks} columns; the quintic needs both")
+    out = {}
+    for name, cols in plan.items():
+        if cols is None:
+            continue
+        arr = np.empty((len(rows) - 1, len(cols)))
+        for jc, (nm, f) in enumerate(cols):
+            ci = col[nm]
+            for i, row in enumerate(rows[1:]):
+                try:
+                    x = float(row[ci])
+                except (IndexError, ValueError):
+                    x = math.nan
+                if not math.isfinite(x):
+                    cell = row[ci] if ci < len(row) else "(missing)"
+                    raise r.bad(key, raw, "finite numbers in every row",
+                                hint=f"{p}:{i + 2}: {nm} = {cell!r}")
+                arr[i, jc] = x * f
+        out[name] = arr
+    t = out["t"][:, 0]
+    bad = np.flatnonzero(np.diff(t) <= 0)
+    if bad.size:
+        i = int(bad[0])
+        raise r.bad(key, raw, "times t_s increasing strictly, row by row",
+                    hint=f"{p}:{i + 3}: t_s = {t[i + 1]!r} after {t[i]!r}")
+    try:
+        return T.Table(t, out["q"], qd=out.get("qd"), qdd=out.get("qdd"))
+    except ZerogError as e:  # pragma: no cover - every value is checked above
+        raise r.err(key, str(e)) from None
+
+
+def _log_section(r: _Reader, data: dict, arm: Arm):
+    """``[log] columns``: the column map ``zerog analyse`` reads a log with (its ``--columns`` format), or None."""
+    log = r.table(data, "log", required=False)
+    r.unknown(log, "log", r.allowed("log"))
+    if "columns" not in log:
+        return None
+    cols = log["columns"]
+    if not isinstance(cols, dict):
+        raise r.bad("log.columns", cols, 'a table of KEY = "CHANNEL[UNIT]", e.g. [log.columns] q1 = "enc1[deg]"')
+    from ..errors import LogError
+    from ..testdata.readers import ColumnMap
+
+    n = arm.n
+    names = ["t"] + [f"q{k}" for k in range(1, n + 1)] + [f"tau{k}" for k in range(1, n + 1)] + ["topic", "group"]
+    r.unknown(cols, "log.columns", names)
+    for k, v in cols.items():
+        if not isinstance(v, str) or not v.strip() or any(c in v for c in ",\n=") or any(ord(c) < 32 for c in v):
+            raise r.bad(f"log.columns.{k}", v, 'a channel name as text, "NAME" or "NAME[UNIT]" (without , or =)')
+        try:
+            ColumnMap.parse(f"{k}={v}", n, where=f"log.columns.{k}")
+        except LogError as e:
+            msg = str(e).split(": ", 1)[-1]
+            raise r.bad(f"log.columns.{k}", v, msg.split("expected ", 1)[-1] if "expected " in msg else msg) from None
+    return ColumnMap.parse(", ".join(f"{k}={v}" for k, v in cols.items()), n, where="log.columns")
 
 
 def _run_section(r: _Reader, data: dict, base: Path | None):

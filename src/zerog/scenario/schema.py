@@ -39,6 +39,7 @@ from .reader import MAX_SAMPLES  # noqa: E402 - most sample times a scenario may
 
 # plausibility bounds, |value| ≤ bound in the key's own unit
 M, KG, INERTIA, S, ACC_G = 1e3, 1e6, 1e6, 1e6, 1e3
+FRICTION = 1e6  # N·m, N·m·s/rad
 POS, POS_DEG, VEL, VEL_DEG, ACC, ACC_DEG = 1e3, 1e5, 1e3, 1e5, 1e4, 1e6
 ANGLE_RAD = 2 * math.pi
 
@@ -104,6 +105,17 @@ class LinkTable(_Table):
     limits_deg: list[_item(POS_DEG)] = _vec("joint limits [lower, upper] in degrees (or limits); m for a prismatic "
                                             "joint; default none", "degrees", POS_DEG, default=None, length=2)
     name: str = Field("link i", description="the link's name in messages and outputs")
+    viscous: float = _num("the joint's viscous friction b: its drive supplies b·q̇ (N·s/m for a prismatic joint)",
+                          "N·m·s/rad", 0.0, ge=0, le=FRICTION)
+    coulomb: float = _num("the joint's Coulomb friction τc: its drive supplies τc·tanh(q̇/ε), ε = 1e-3 rad/s "
+                          "(N for a prismatic joint)", "N·m", 0.0, ge=0, le=FRICTION)
+    torque_offset: float = _num("the joint torque's constant offset o, added to every torque reported (a sensor "
+                                "bias or a constant load; N for a prismatic joint)", "N·m", 0.0, ge=-FRICTION,
+                                le=FRICTION)
+    velocity_limit: float = _num("the joint's speed limit (|q̇|; m/s for a prismatic joint); default none, "
+                                 "zerog excite then needs --max-joint-speed", "rad/s", None, gt=0, le=VEL)
+    acceleration_limit: float = _num("the joint's acceleration limit (|q̈|; m/s² for a prismatic joint); default "
+                                     "none, zerog excite then needs --max-joint-acc", "rad/s²", None, gt=0, le=ACC)
     waive: list[Literal[tuple(sorted(WAIVABLE_CHECKS))]] = Field(
         [], description="physical checks to skip for published data kept as is")
 
@@ -119,6 +131,21 @@ class ArmTable(_Table):
                                    "(or catalogue)", min_length=1)
     name: str = Field("custom", description="the arm's name in messages and outputs (default: the catalogue "
                       "name, or custom)")
+    viscous: list[Annotated[float, Field(ge=0, le=FRICTION)]] = Field(
+        None, description="a catalogue arm's joint viscous friction b, one per joint (with [[arm.links]]: "
+        "arm.links[].viscous)", json_schema_extra={"x-unit": "N·m·s/rad"})
+    coulomb: list[Annotated[float, Field(ge=0, le=FRICTION)]] = Field(
+        None, description="a catalogue arm's joint Coulomb friction τc, one per joint (with [[arm.links]]: "
+        "arm.links[].coulomb)", json_schema_extra={"x-unit": "N·m"})
+    torque_offset: list[Annotated[float, Field(ge=-FRICTION, le=FRICTION)]] = Field(
+        None, description="a catalogue arm's joint torque offsets o, one per joint (with [[arm.links]]: "
+        "arm.links[].torque_offset)", json_schema_extra={"x-unit": "N·m"})
+    velocity_limit: list[Annotated[float, Field(gt=0, le=VEL)]] = Field(
+        None, description="a catalogue arm's joint speed limits, one per joint (with [[arm.links]]: "
+        "arm.links[].velocity_limit); default none", json_schema_extra={"x-unit": "rad/s"})
+    acceleration_limit: list[Annotated[float, Field(gt=0, le=ACC)]] = Field(
+        None, description="a catalogue arm's joint acceleration limits, one per joint (with [[arm.links]]: "
+        "arm.links[].acceleration_limit); default none", json_schema_extra={"x-unit": "rad/s²"})
 
 
 # ---------------------------------------------------------------------------
@@ -189,7 +216,7 @@ def _rate(base: str, doc: str, deg: bool, kind: str, *, positive: bool = False, 
 
 def _type(kind: str):
     return Field(description=f"the motion profile: {kind}, or another of uniform-acceleration, trapezoidal, "
-                 "minimum-jerk, cubic, quintic")
+                 "minimum-jerk, cubic, quintic, table")
 
 
 _Pos = list[_item(POS)]
@@ -260,7 +287,20 @@ def _spline(kind: str, doc: str):
 Cubic = _spline("cubic", "A cubic spline through waypoints, at rest at both ends.")
 Quintic = _spline("quintic", "A quintic spline through waypoints, at rest and without acceleration at both ends.")
 
-TrajectoryTable = Annotated[Union[UniformAcceleration, Trapezoidal, MinimumJerk, Cubic, Quintic],
+
+class TableMotion(_Table):
+    """A motion read from a CSV file (``trajectory.csv`` of ``zerog excite``, ``timeseries.csv`` of ``zerog run``,
+    a measured motion): columns t_s, q<k>_rad (q<k>_m, q<k>_deg) and optionally qd<k>_rad_s and qdd<k>_rad_s2
+    (both or neither); other columns are ignored. With q only, a not-a-knot cubic spline
+    (scipy CubicSpline); with q, q̇ and q̈, the piecewise quintic meeting all three at every row."""
+
+    type: Literal["table"] = _type("table")
+    file: str = Field(description="the CSV file, relative to this file's folder and inside it")
+    samples: int = Field(None, description="how many sample times, evenly spaced over the table's span (default: "
+                         "the table's own times)", ge=2, le=MAX_SAMPLES)
+
+
+TrajectoryTable = Annotated[Union[UniformAcceleration, Trapezoidal, MinimumJerk, Cubic, Quintic, TableMotion],
                             Field(discriminator="type")]
 
 
@@ -361,6 +401,20 @@ class RigTable(_Table):
 
 
 # ---------------------------------------------------------------------------
+# [log]
+# ---------------------------------------------------------------------------
+
+
+class LogTable(_Table):
+    """How ``zerog analyse`` reads a ground-test log of this rig (its --columns option overrides it)."""
+
+    columns: dict[str, str] = Field(None, description='the column map: t = "CHANNEL[UNIT]", q1 … qn, tau1 … taun '
+                                    '(as many as joints), topic, group, each "CHANNEL" or "CHANNEL[UNIT]" (the units '
+                                    'zerog analyse --columns takes; the SI one if left out); default t_s, q<k>_rad, '
+                                    'tau<k>_Nm')
+
+
+# ---------------------------------------------------------------------------
 # the file
 # ---------------------------------------------------------------------------
 
@@ -377,6 +431,7 @@ class ScenarioFile(_Table):
     run: RunTable = Field(None, description="how to run it")
     rig: RigTable = Field(None, description="the suspension test rig; with it, the compound field is derived from "
                           "the rig")
+    log: LogTable = Field(None, description="how zerog analyse reads a log of this rig")
 
 
 # ---------------------------------------------------------------------------
@@ -410,13 +465,14 @@ _TABLES: dict[str, dict[str, type[BaseModel]]] = {
     "arm.links[]": {"": LinkTable},
     "field": {m.model_fields["type"].annotation.__args__[0]: m for m in (OrbitField, GroundField, OffloadField)},
     "trajectory": {m.model_fields["type"].annotation.__args__[0]: m
-                   for m in (UniformAcceleration, Trapezoidal, MinimumJerk, Cubic, Quintic)},
+                   for m in (UniformAcceleration, Trapezoidal, MinimumJerk, Cubic, Quintic, TableMotion)},
     "run": {"": RunTable},
     "rig": {"": RigTable},
     "rig.rotation": {"": RotationServo},
     "rig.linear": {"": LinearServo},
     "rig.measurement": {"": MeasurementTable},
     "rig.suspension[]": {"": SuspensionTable},
+    "log": {"": LogTable},
 }
 
 

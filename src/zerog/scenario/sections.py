@@ -88,6 +88,10 @@ def _arm(r: _Reader, data: dict) -> Arm:
                            f'{_choices_text(CATALOGUE)}) or [[arm.links]] tables')
     if "parameters" in sec:
         raise r.err("arm.parameters", "applies to a catalogue arm only; expected no [arm.parameters] with [[arm.links]]")
+    for k in JOINT_KEYS:
+        if k in sec:
+            raise r.err(f"arm.{k}", f"applies to a catalogue arm only; expected arm.links[k].{k} in each "
+                                    "[[arm.links]] table instead")
     links_data = sec["links"]
     if not isinstance(links_data, list) or not links_data:
         raise r.bad("arm.links", links_data, "one or more [[arm.links]] tables, one per link from the base")
@@ -135,7 +139,16 @@ def _catalogue_arm(r: _Reader, sec: dict) -> Arm:
         arm = get_arm(name)
     if "name" in sec:
         arm = replace(arm, name=r.string(sec, "arm.name"))
+    per_joint = {k: r.vector(sec, f"arm.{k}", arm.n, per="(one per joint)") for k in JOINT_KEYS if k in sec}
+    if per_joint:
+        links = tuple(replace(lk, **{k: float(v[j]) for k, v in per_joint.items()}) for j, lk in enumerate(arm.links))
+        arm = replace(arm, links=links)
     return arm
+
+
+#: Per-joint keys of a link (``arm.links[k].KEY``), or of a catalogue arm as lists (``arm.KEY``): friction, the torque
+#: offset, speed and acceleration limits (:class:`zerog.arm.Link`'s fields of the same names).
+JOINT_KEYS = ("viscous", "coulomb", "torque_offset", "velocity_limit", "acceleration_limit")
 
 
 def _link(r: _Reader, ld: dict, i: int) -> Link:
@@ -168,6 +181,9 @@ def _link(r: _Reader, ld: dict, i: int) -> Link:
         else:
             kw[k] = 0.0
     kw["mass"] = r.number(ld, f"{p}.mass")
+    for k in JOINT_KEYS:
+        if k in ld:
+            kw[k] = r.number(ld, f"{p}.{k}")
     kw["com"] = tuple(r.vector(ld, f"{p}.com", 3, per="(x, y, z in link frame i)"))
     if "inertia" in ld:
         iv = ld["inertia"]
