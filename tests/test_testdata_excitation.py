@@ -43,7 +43,8 @@ def test_condition_beats_the_paper_motion(designed):
     design = RigDesign.from_scenario(sc)
     q, qd, qdd = sc.trajectory(sc.t)
     c_paper = regressor_condition(regressor(sc.arm, design, q, qd, qdd)[0])
-    c_ex = regressor_condition(regressor(sc.arm, design, ex.q, ex.qd, ex.qdd)[0])
+    tp = np.arange(0.0, ex.periodic.duration, 0.05)  # the periodic part (the ramps only lead into it)
+    c_ex = regressor_condition(regressor(sc.arm, design, *ex.periodic(tp))[0])
     assert c_ex < c_paper and c_ex < 100
     assert ex.condition == pytest.approx(c_ex, rel=0.05) and ex.reference_condition == pytest.approx(c_paper, rel=1e-9)
 
@@ -81,4 +82,4 @@ def test_excite_command(tmp_path):
     s = json.loads((out / "summary.json").read_text())
     assert s["within_limits"] and s["condition_number"] < s["reference_condition_number"]
     rows = (out / "trajectory.csv").read_text().splitlines()
-    assert rows[0].startswith("t_s,q1_rad") and len(rows) == 1 + 800
+    assert rows[0].startswith("t_s,q1_rad") and len(rows) == 1 + 2401  # ramp 8 s, a period of 8 s, ramp 8 s at 100 Hz, both ends

@@ -743,17 +743,34 @@ def excite(
     out: Optional[str] = typer.Option(None, "--out", help="output folder (default zerog-out/excite-<scenario name>)"),
     harmonics: int = typer.Option(3, "--harmonics", help="harmonics of the Fourier series per joint"),
     period: float = typer.Option(10.0, "--period", help="period of the motion, s"),
+    ramp: Optional[float] = typer.Option(None, "--ramp", help="length of the ramp in from rest and of the ramp out "
+                                         "to rest, s (default: one period)"),
+    cycles: int = typer.Option(1, "--cycles", help="whole periods between the ramps"),
     rate_hz: float = typer.Option(100.0, "--rate-hz", help="sample rate of the written trajectory, Hz"),
+    max_joint_speed: float = typer.Option(1.0, "--max-joint-speed",
+                                          help="|q̇| limit, rad/s (m/s), of joints without velocity_limit in the "
+                                               "scenario"),
+    max_joint_acc: float = typer.Option(2.0, "--max-joint-acc",
+                                        help="|q̈| limit, rad/s² (m/s²), of joints without acceleration_limit in the "
+                                             "scenario"),
+    max_excursion_deg: float = typer.Option(45.0, "--max-excursion-deg",
+                                            help="largest excursion of a revolute joint from the start posture, deg"),
     max_cable_angle_deg: float = typer.Option(1.0, "--max-cable-angle-deg", help="largest cable angle from vertical, deg"),
     seed: int = typer.Option(0, "--seed", help="seed of the optimiser's starting points"),
     starts: int = typer.Option(2, "--starts", help="optimiser starts (more: slower, often better)"),
 ) -> None:
     """Propose a periodic excitation motion (finite Fourier series) that keeps every limit and minimises the
-    identification regressor's condition number."""
+    identification regressor's condition number, ramped in from rest at the start posture and back.
+
+    Limits: the scenario's joint limits, velocity_limit, acceleration_limit and rig servo limits, else the
+    options; each printed with its unit and source. Writes trajectory.csv (replays as [trajectory] type =
+    "table"), motion.png and summary.json.
+    """
     from .testdata.commands import excite_command
 
     raise typer.Exit(excite_command(scenario, out, harmonics, period, rate_hz, max_cable_angle_deg, seed, out_console,
-                                    err_console, starts))
+                                    err_console, starts, max_joint_speed=max_joint_speed, max_joint_acc=max_joint_acc,
+                                    max_excursion_deg=max_excursion_deg, ramp=ramp, cycles=cycles))
 
 
 from .study.cli import studies as _studies_cmd, study as _study_cmd  # noqa: E402  (typer and rich only)

@@ -5,6 +5,7 @@
 - :func:`ground_vs_orbit_figure`: every joint, the ground-test torque beside
   the orbit torque, and their difference.
 - :func:`fields_figure`: every joint under each field (test, orbit, 1 g).
+- :func:`excitation_figure`: an excitation motion, q, q̇, q̈ of every joint, with the limits it keeps.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import io
 
 import numpy as np
 
-__all__ = ["crosscheck_figure", "ground_vs_orbit_figure", "fields_figure", "png_bytes"]
+__all__ = ["crosscheck_figure", "ground_vs_orbit_figure", "fields_figure", "excitation_figure", "png_bytes"]
 
 
 def _plt():
@@ -249,5 +250,44 @@ def servo_figure(t, rows):
     for c in range(3):
         axes[-1, c].set_xlabel("time [s]")
     fig.suptitle("Rig servos: position vs command, their lag, speed vs limit", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def excitation_figure(t, q, qd, qdd, *, names, revolute, limits, ramp: tuple[float, float] | None = None,
+                      title: str = ""):
+    """One row per joint, columns q, q̇, q̈ against time, each limit a dashed line.
+
+    t : (K,) s;  q, qd, qdd : (K, n) rad, rad/s, rad/s² (m, m/s, m/s² for a prismatic joint)
+    limits : {(j, "q" | "qd" | "qdd"): [(value, label), ...]}: the limits of joint j (0-based) on each quantity,
+        drawn at ±value for "qd" / "qdd" (a magnitude) and at value for "q" (a bound); label names it in the legend
+    ramp : (end of the ramp-in, start of the ramp-out), s, shaded
+    """
+    plt = _plt()
+    n = q.shape[1]
+    fig, axes = plt.subplots(n, 3, figsize=(11.0, 2.2 * n + 0.8), sharex=True, squeeze=False)
+    for j in range(n):
+        pu = "rad" if revolute[j] else "m"
+        for c, (key, y, lab) in enumerate((("q", q, f"q{j + 1} [{pu}]"), ("qd", qd, f"q̇{j + 1} [{pu}/s]"),
+                                           ("qdd", qdd, f"q̈{j + 1} [{pu}/s²]"))):
+            ax = axes[j, c]
+            ax.plot(t, y[:, j], color="C0", lw=1.2)
+            k = -1
+            for v, label in limits.get((j, key), []):  # an unlabelled line ("_nolegend_") shares the one before's colour
+                k += 0 if label == "_nolegend_" and k >= 0 else 1
+                for vv in ((v,) if key == "q" else (v, -v)):
+                    ax.axhline(vv, color=f"C{3 + k}", ls="--", lw=1.0, label=label if vv == v else None)
+            if ramp is not None:
+                ax.axvspan(t[0], ramp[0], color="0.9", lw=0)
+                ax.axvspan(ramp[1], t[-1], color="0.9", lw=0)
+            ax.set_ylabel(lab, fontsize=8)
+            ax.grid(alpha=0.3)
+            if limits.get((j, key)):
+                ax.legend(loc="upper right", fontsize=6)
+            if c == 0:
+                ax.set_title(names[j], fontsize=8, loc="left")
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle(title or "excitation motion and its limits (shaded: ramps in and out)", fontsize=10)
     fig.tight_layout()
     return fig

@@ -289,8 +289,9 @@ def _log_section(r: _Reader, data: dict, arm: Arm):
         try:
             ColumnMap.parse(f"{k}={v}", n, where=f"log.columns.{k}")
         except LogError as e:
-            msg = str(e).split(": ", 1)[-1]
-            raise r.bad(f"log.columns.{k}", v, msg.split("expected ", 1)[-1] if "expected " in msg else msg) from None
+            problem, _, expected = str(e).partition("; expected ")
+            problem = problem.rsplit("': ", 1)[-1]  # "log.columns.q1: 'q1=a[x]': angle unit 'x'" -> "angle unit 'x'"
+            raise r.bad(f"log.columns.{k}", v, expected or "a channel name, NAME or NAME[UNIT]", hint=problem) from None
     return ColumnMap.parse(", ".join(f"{k}={v}" for k, v in cols.items()), n, where="log.columns")
 
 

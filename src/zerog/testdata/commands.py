@@ -46,7 +46,7 @@ def analyse_command(log_path: str, scenario: str, out: str | None, columns: str 
         sc = load(scenario)
         folder = Path(out) if out else Path("zerog-out") / f"analyse-{Path(log_path).stem}"
         check_writable_dir(folder)
-        cmap = read_column_map(columns, sc.arm.n)
+        cmap = read_column_map(columns, sc.arm.n) if columns else sc.columns  # --columns, else the scenario's [log]
         log = read_log(log_path, arm=sc.arm, columns=cmap, rate_hz=rate_hz)
     except ZerogError as e:
         err_console.print(f"[red]error:[/red] {escape(str(e))}")
@@ -119,8 +119,13 @@ def analyse_command(log_path: str, scenario: str, out: str | None, columns: str 
 
 
 def excite_command(scenario: str, out: str | None, harmonics: int, period: float, rate_hz: float,
-                   max_cable_angle_deg: float, seed: int, console, err_console, starts: int = 2) -> int:
-    """Design an excitation trajectory for the scenario's arm and rig, write it, print its figures of merit."""
+                   max_cable_angle_deg: float, seed: int, console, err_console, starts: int = 2, *,
+                   max_joint_speed: float | None = 1.0, max_joint_acc: float | None = 2.0,
+                   max_excursion_deg: float = 45.0, ramp: float | None = None, cycles: int = 1) -> int:
+    """Design an excitation trajectory for the scenario's arm and rig, write it, print its figures of merit.
+
+    Every limit it keeps is printed with its name, unit and where it came from (the scenario key or the option).
+    """
     from rich.markup import escape
 
     from ..errors import OutputError, ZerogError
@@ -133,7 +138,9 @@ def excite_command(scenario: str, out: str | None, harmonics: int, period: float
         folder = Path(out) if out else Path("zerog-out") / f"excite-{sc.name}"
         check_writable_dir(folder)
         ex = design_excitation(sc, harmonics=harmonics, period=period, rate_hz=rate_hz,
-                               max_cable_angle_deg=max_cable_angle_deg, seed=seed, starts=starts)
+                               max_cable_angle_deg=max_cable_angle_deg, seed=seed, starts=starts,
+                               max_joint_speed=max_joint_speed, max_joint_acc=max_joint_acc,
+                               span_deg=max_excursion_deg, ramp=ramp, cycles=cycles)
     except ZerogError as e:
         err_console.print(f"[red]error:[/red] {escape(str(e))}")
         return 2
@@ -142,13 +149,18 @@ def excite_command(scenario: str, out: str | None, harmonics: int, period: float
     except OutputError as e:
         err_console.print(f"[red]error:[/red] {escape(str(e))}")
         return 1
+    tr = ex.trajectory
     console.print(f"excitation for {escape(sc.name)}: {harmonics} harmonics of {1 / period:.4g} Hz, period {period:g} s; "
                   f"regressor condition number {ex.condition:.4g} (the scenario's own motion: {ex.reference_condition:.4g})")
-    for name, (value, limit, unit) in ex.limits.items():
-        console.print(f"  {escape(name)}: {value:.4g} {unit} (limit {limit:.4g} {unit})")
+    console.print(f"from rest at the start posture: ramp in {tr.ramp:g} s (C³ blend), {tr.cycles} period"
+                  f"{'s' if tr.cycles != 1 else ''}, ramp out {tr.ramp:g} s back to rest there: {tr.t_end:g} s in all")
+    console.print("limits along the whole motion (the extreme reached, the limit, where the limit comes from):")
+    for lim in ex.limits.values():
+        console.print(f"  {escape(lim.text())}")
     ok = ex.within_limits
     if not ok:
         err_console.print("[red]error:[/red] the best trajectory found breaks a limit (see above); not usable as is")
         return 1
-    console.print(f"wrote {len(written)} files to {escape(str(folder))}")
+    console.print(f"wrote {len(written)} files to {escape(str(folder))} (trajectory.csv replays as "
+                  '\\[trajectory] type = "table")')
     return 0

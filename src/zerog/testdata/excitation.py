@@ -29,6 +29,25 @@ spare (speeds, accelerations and the lag estimate grow with the amplitude),
 so the search over the coefficients is unconstrained: scipy.optimize.minimize
 (L-BFGS-B, finite-difference gradients) from a few seeded starts. Every limit
 is checked again on a four times finer time grid afterwards.
+
+Ramps (:class:`RampedExcitation`): a rig starts and ends at rest, so the
+periodic motion F(t) is blended in from the start posture q0 and back out:
+
+    q(t) = q0 + w(t)·(F(t) − q0),   w = B(t/T_r) on the ramp-in, 1 between, B((t_end − t)/T_r) on the ramp-out,
+    B(s) = 35s⁴ − 84s⁵ + 70s⁶ − 20s⁷  (the septic smoothstep: B' = 140s³(1−s)³, B'' = 420s²(1−s)²(1−2s))
+
+B and its first three derivatives are 0 at s = 0 and B − 1 and they are 0 at
+s = 1, so the motion is C³ everywhere (a C³ blend) and starts and ends at q0
+with q̇ = q̈ = q⃛ = 0. Every limit is kept along the whole motion, ramps
+included (q̇ = ẇ·(F − q0) + w·Ḟ and q̈ = ẅ·(F − q0) + 2ẇ·Ḟ + w·F̈ there), and
+the condition number is that of the periodic part (what a test averages).
+The limits come from the scenario (joint limits ``arm.links[k].limits``;
+speed and acceleration ``arm.links[k].velocity_limit`` /
+``acceleration_limit``, or ``arm.velocity_limit`` / ``acceleration_limit``
+for a catalogue arm; the rig's servo limits) or, where the scenario has none,
+from the options (``--max-joint-speed``, ``--max-joint-acc``,
+``--max-excursion-deg``, ``--max-cable-angle-deg``); each is reported with
+its name, unit and where it came from (:class:`Limit`).
 """
 
 from __future__ import annotations
@@ -40,8 +59,8 @@ import numpy as np
 
 from ..trajectory import Trajectory
 
-__all__ = ["FourierTrajectory", "Excitation", "design_excitation", "write_excitation", "regressor_condition",
-           "motion_limits"]
+__all__ = ["FourierTrajectory", "RampedExcitation", "Excitation", "Limit", "design_excitation", "write_excitation",
+           "excitation_figure", "regressor_condition", "motion_limits", "blend"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -118,19 +137,149 @@ class FourierTrajectory(Trajectory):
 
 
 # ---------------------------------------------------------------------------
+# the ramps in and out
+# ---------------------------------------------------------------------------
+
+
+def blend(s):
+    """The septic smoothstep B(s) = 35s⁴ − 84s⁵ + 70s⁶ − 20s⁷ and its first two derivatives, s clipped to [0, 1].
+
+    >>> [round(float(x), 12) for x in blend(0.5)]
+    [0.5, 2.1875, 0.0]
+    """
+    s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
+    b = s**4 * (35 - 84 * s + 70 * s**2 - 20 * s**3)
+    b1 = 140 * s**3 * (1 - s) ** 3
+    b2 = 420 * s**2 * (1 - s) ** 2 * (1 - 2 * s)
+    return b, b1, b2
+
+
+@dataclass(frozen=True, eq=False)
+class RampedExcitation(Trajectory):
+    """A periodic motion blended in from its centre posture at rest and back out (module docstring: C³ blend).
+
+    Parameters
+    ----------
+    periodic : FourierTrajectory, its ``q0`` the start (and end) posture, rad (m)
+    ramp : T_r, the length of each ramp, s, > 0
+    cycles : whole periods of the periodic motion between the ramps, ≥ 0
+
+    ``t0`` = 0, ``t_end`` = 2·T_r + cycles·period (``duration``); the periodic motion runs with the clock
+    from t = 0, the ramps weighting it. Outside [0, t_end] the motion rests at q0.
+
+    >>> import numpy as np
+    >>> f = FourierTrajectory(np.zeros(1), np.array([[0.2]]), np.array([[0.1]]), f0=0.1)
+    >>> r = RampedExcitation(f, ramp=5.0, cycles=1)
+    >>> [float(abs(x).max()) for x in r(np.array([0.0, r.t_end]))]
+    [0.0, 0.0, 0.0]
+    """
+
+    periodic: FourierTrajectory
+    ramp: float
+    cycles: int = 1
+
+    def __post_init__(self) -> None:
+        from ..errors import TrajectoryError
+
+        if not isinstance(self.periodic, FourierTrajectory):
+            raise TrajectoryError(f"RampedExcitation periodic = {self.periodic!r}; expected a FourierTrajectory")
+        if not (isinstance(self.ramp, (int, float)) and math.isfinite(self.ramp) and self.ramp > 0):
+            raise TrajectoryError(f"RampedExcitation ramp = {self.ramp!r}; expected a time > 0 s")
+        if isinstance(self.cycles, bool) or not isinstance(self.cycles, int) or self.cycles < 0:
+            raise TrajectoryError(f"RampedExcitation cycles = {self.cycles!r}; expected a whole number ≥ 0")
+        object.__setattr__(self, "ramp", float(self.ramp))
+
+    @property
+    def n(self) -> int:
+        return self.periodic.n
+
+    @property
+    def t0(self) -> float:
+        return 0.0
+
+    @property
+    def period(self) -> float:
+        return self.periodic.duration
+
+    @property
+    def t_end(self) -> float:
+        return 2 * self.ramp + self.cycles * self.period
+
+    @property
+    def duration(self) -> float:
+        return self.t_end
+
+    @property
+    def q_start(self) -> np.ndarray:
+        """(n,) the posture it starts and ends at, at rest."""
+        return self.periodic.q0
+
+    def _span(self, t):
+        F, Fd, Fdd = self.periodic._span(t)
+        D = F - self.periodic.q0
+        Tr, te = self.ramp, self.t_end
+        w, w1, w2 = np.ones_like(t), np.zeros_like(t), np.zeros_like(t)
+        a = t < Tr
+        b, b1, b2 = blend(t[a] / Tr)
+        w[a], w1[a], w2[a] = b, b1 / Tr, b2 / Tr**2
+        z = t > te - Tr
+        b, b1, b2 = blend((te - t[z]) / Tr)
+        w[z], w1[z], w2[z] = b, -b1 / Tr, b2 / Tr**2
+        w, w1, w2 = w[:, None], w1[:, None], w2[:, None]
+        return self.periodic.q0 + w * D, w1 * D + w * Fd, w2 * D + 2 * w1 * Fd + w * Fdd
+
+
+# ---------------------------------------------------------------------------
 # design
 # ---------------------------------------------------------------------------
 
 
-@dataclass(frozen=True, eq=False)
-class Excitation:
-    """A designed excitation: the trajectory, its regressor condition number, and every limit with its value.
+@dataclass(frozen=True)
+class Limit:
+    """One limit an excitation keeps, as printed: what, the extreme along the motion, the limit, where it came from.
 
-    ``limits``: name → (largest value along the motion, limit, unit); ``within_limits``: all of them hold.
-    ``reference_condition``: the condition number of the scenario's own motion, same parameters.
+    ``value``: the largest value along the motion (the smallest for a lower limit); ``lower``: the motion must
+    stay at or above ``limit``; ``position``: a joint limit (held apart from the amplitude scaling); ``unit``: of
+    both; ``source``: the scenario key or the option that set it.
     """
 
-    trajectory: FourierTrajectory
+    name: str
+    value: float
+    limit: float
+    unit: str
+    source: str
+    lower: bool = False
+    position: bool = False
+
+    def holds(self, tol: float = 0.0) -> bool:
+        """value ≤ limit + tol (≥ limit − tol for a lower limit)."""
+        return self.value >= self.limit - tol if self.lower else self.value <= self.limit + tol
+
+    def text(self) -> str:
+        """``joint 1 angle, lowest: -0.52 rad ≥ lower limit -1.571 rad (arm.links[1].limits): kept``."""
+        rel = "≥" if self.lower else "≤"
+        kind = "lower limit" if self.lower else ("upper limit" if self.position else "limit")
+        state = "kept" if self.holds(1e-9) else ("BROKEN by " f"{abs(self.value - self.limit):.4g} {self.unit}")
+        return (f"{self.name}: {self.value:.4g} {self.unit} {rel if self.holds(1e-9) else ('<' if self.lower else '>')} "
+                f"{kind} {self.limit:.4g} {self.unit} ({self.source}): {state}")
+
+    def as_dict(self) -> dict:
+        return {"value": self.value, "limit": self.limit, "unit": self.unit, "source": self.source,
+                "bound": "lower" if self.lower else "upper", "holds": self.holds(1e-9)}
+
+
+@dataclass(frozen=True, eq=False)
+class Excitation:
+    """A designed excitation: the motion, its regressor condition number, and every limit it keeps.
+
+    ``trajectory``: the :class:`RampedExcitation` a rig runs (at rest at the start posture at both ends);
+    ``periodic``: its periodic part; ``limits``: name → :class:`Limit` along the whole motion; ``within_limits``:
+    all of them hold; ``reference_condition``: the condition number of the scenario's own motion, same parameters;
+    ``t, q, qd, qdd``: the written samples (t from 0 to t_end, (K,) s and (K, n)); ``figure_limits``: what
+    :func:`excitation_figure` draws.
+    """
+
+    trajectory: RampedExcitation
     condition: float
     reference_condition: float
     limits: dict
@@ -140,6 +289,10 @@ class Excitation:
     qd: np.ndarray
     qdd: np.ndarray
     scenario_name: str
+    periodic: FourierTrajectory = None
+    revolute: tuple = ()
+    names: tuple = ()
+    figure_limits: dict = None
 
 
 def regressor_condition(Y: np.ndarray) -> float:
@@ -187,9 +340,75 @@ def _spectral_derivatives(x: np.ndarray, period: float):
     return d1, d2
 
 
-def motion_limits(arm, rig, design, t, q, qd, qdd, period, *, q_center, span, max_joint_speed, max_joint_acc,
-                  max_cable_angle, margin=0.0):
-    """Every limit along a periodic motion sampled over one period: name → (value, limit, unit); value ≤ limit holds.
+def _spectral_derivatives(x: np.ndarray, period: float):
+    """First and second time derivatives of samples of a periodic signal over one period (axis 0), by FFT."""
+    M = x.shape[0]
+    k = np.fft.fftfreq(M, d=period / M) * 2 * math.pi
+    X = np.fft.fft(x, axis=0)
+    shape = (M,) + (1,) * (x.ndim - 1)
+    d1 = np.real(np.fft.ifft(1j * k.reshape(shape) * X, axis=0))
+    d2 = np.real(np.fft.ifft(-(k**2).reshape(shape) * X, axis=0))
+    return d1, d2
+
+
+@dataclass(frozen=True)
+class JointBounds:
+    """The limits an excitation keeps per joint, with where each came from (n joints; SI: rad or m per joint).
+
+    speed, acc : (n,) |q̇|, |q̈| limits;  span : (n,) largest |q − q0|;  cable : rad, largest cable angle;
+    sources : {("speed" | "acc" | "span" | "q", j): text}, ("cable", -1) for the cable;  units : (n,) "rad" or "m"
+    """
+
+    speed: np.ndarray
+    acc: np.ndarray
+    span: np.ndarray
+    cable: float
+    sources: dict
+    units: tuple
+
+
+def joint_bounds(scenario, *, max_joint_speed: float | None, max_joint_acc: float | None, span_deg: float,
+                 max_cable_angle_deg: float) -> JointBounds:
+    """Each joint's speed and acceleration limit from the scenario (``velocity_limit``, ``acceleration_limit``), else
+    from the option; the excursion and the cable angle from the options. IdentificationError when neither gives one."""
+    from ..errors import IdentificationError
+
+    arm = scenario.arm
+    lines = scenario.lines if isinstance(scenario.lines, dict) else {}
+    catalogue = not any(k.startswith("arm.links") for k in lines)
+    sources = {}
+    speed, acc = arm.qd_max.copy(), arm.qdd_max.copy()
+    units = tuple("rad" if r else "m" for r in arm.revolute)
+    for arr, key, opt, what, value in ((speed, "velocity_limit", "--max-joint-speed", "speed", max_joint_speed),
+                                       (acc, "acceleration_limit", "--max-joint-acc", "acc", max_joint_acc)):
+        for j in range(arm.n):
+            if math.isfinite(arr[j]):
+                sources[(what, j)] = f"arm.{key}[{j + 1}]" if catalogue else f"arm.links[{j + 1}].{key}"
+                continue
+            if value is None or not (math.isfinite(value) and value > 0):
+                raise IdentificationError(f"joint {j + 1} has no {what.replace('acc', 'acceleration')} limit: give "
+                                          f"arm.links[{j + 1}].{key} in the scenario (arm.{key} for a catalogue arm) "
+                                          f"or {opt} > 0")
+            arr[j] = value
+            sources[(what, j)] = f"{opt} = {value:g}"
+    if not (span_deg > 0 and max_cable_angle_deg > 0):
+        raise IdentificationError(f"--max-excursion-deg = {span_deg!r} and --max-cable-angle-deg = "
+                                  f"{max_cable_angle_deg!r}; expected angles > 0 degrees")
+    span = np.where(arm.revolute, math.radians(span_deg), math.inf)
+    for j in range(arm.n):
+        sources[("span", j)] = f"--max-excursion-deg = {span_deg:g}"
+        lo_hi = arm.qlim[j]
+        if np.all(np.isfinite(lo_hi)):
+            key = next((k for k in (f"arm.links[{j + 1}].limits", f"arm.links[{j + 1}].limits_deg") if k in lines),
+                       None)
+            sources[("q", j)] = key or f"the {arm.name} arm's joint {j + 1} limits"
+    sources[("cable", -1)] = f"--max-cable-angle-deg = {max_cable_angle_deg:g}"
+    return JointBounds(speed, acc, span, math.radians(max_cable_angle_deg), sources, units)
+
+
+def motion_limits(arm, rig, design, t, q, qd, qdd, period, *, q_center, bounds: JointBounds) -> dict:
+    """Every limit along a motion sampled evenly over one period of it (a rest-to-rest motion is one period):
+    name → :class:`Limit`.
 
     Cable angle: the estimate of the module docstring (servo lag × speed + a/ω²), 0 for an ideal rig.
     """
@@ -197,14 +416,25 @@ def motion_limits(arm, rig, design, t, q, qd, qdd, period, *, q_center, span, ma
 
     out = {}
     lim = arm.qlim
+    src = bounds.sources
     for j in range(arm.n):
+        u = bounds.units[j]
         lo, hi = lim[j]
+        if math.isfinite(hi):
+            out[f"joint {j + 1} position, highest"] = Limit(f"joint {j + 1} position, highest", float(np.max(q[:, j])),
+                                                            float(hi), u, src.get(("q", j), "the arm"), position=True)
         if math.isfinite(lo):
-            out[f"joint {j + 1} below its upper limit"] = (float(np.max(q[:, j]) - hi + margin), 0.0, "rad")
-            out[f"joint {j + 1} above its lower limit"] = (float(lo - np.min(q[:, j]) + margin), 0.0, "rad")
-        out[f"joint {j + 1} excursion from the start posture"] = (float(np.max(np.abs(q[:, j] - q_center[j]))), span, "rad")
-        out[f"joint {j + 1} speed"] = (float(np.max(np.abs(qd[:, j]))), max_joint_speed, "rad/s")
-        out[f"joint {j + 1} acceleration"] = (float(np.max(np.abs(qdd[:, j]))), max_joint_acc, "rad/s²")
+            out[f"joint {j + 1} position, lowest"] = Limit(f"joint {j + 1} position, lowest", float(np.min(q[:, j])),
+                                                           float(lo), u, src.get(("q", j), "the arm"), lower=True,
+                                                           position=True)
+        if math.isfinite(bounds.span[j]):
+            nm = f"joint {j + 1} excursion from the start posture"
+            out[nm] = Limit(nm, float(np.max(np.abs(q[:, j] - q_center[j]))), float(bounds.span[j]), u,
+                            src[("span", j)])
+        nm = f"joint {j + 1} speed |q̇{j + 1}|"
+        out[nm] = Limit(nm, float(np.max(np.abs(qd[:, j]))), float(bounds.speed[j]), f"{u}/s", src[("speed", j)])
+        nm = f"joint {j + 1} acceleration |q̈{j + 1}|"
+        out[nm] = Limit(nm, float(np.max(np.abs(qdd[:, j]))), float(bounds.acc[j]), f"{u}/s²", src[("acc", j)])
     if rig is None:
         return out
     geo = _Rig(arm, rig, design)
@@ -215,14 +445,18 @@ def motion_limits(arm, rig, design, t, q, qd, qdd, period, *, q_center, span, ma
     rd, rdd = _spectral_derivatives(r, period)
     rot, lin = rig.rotation, rig.linear
     if math.isfinite(rot.v_max):
-        out["rotation servo speed"] = (float(np.max(np.abs(qd[:, 0]))), rot.v_max, "rad/s")
+        nm = "rotation servo speed |ψ̇| = |q̇1|"
+        out[nm] = Limit(nm, float(np.max(np.abs(qd[:, 0]))), rot.v_max, "rad/s", "rig.rotation.v_max")
     if math.isfinite(rot.a_max):
-        out["rotation servo acceleration"] = (float(np.max(np.abs(qdd[:, 0]))), rot.a_max, "rad/s²")
+        nm = "rotation servo acceleration |ψ̈| = |q̈1|"
+        out[nm] = Limit(nm, float(np.max(np.abs(qdd[:, 0]))), rot.a_max, "rad/s²", "rig.rotation.a_max")
     for k in range(r.shape[1]):
         if math.isfinite(lin.v_max):
-            out[f"carriage {k + 1} speed"] = (float(np.max(np.abs(rd[:, k]))), lin.v_max, "m/s")
+            nm = f"carriage {k + 1} speed"
+            out[nm] = Limit(nm, float(np.max(np.abs(rd[:, k]))), lin.v_max, "m/s", "rig.linear.v_max")
         if math.isfinite(lin.a_max):
-            out[f"carriage {k + 1} acceleration"] = (float(np.max(np.abs(rdd[:, k]))), lin.a_max, "m/s²")
+            nm = f"carriage {k + 1} acceleration"
+            out[nm] = Limit(nm, float(np.max(np.abs(rdd[:, k]))), lin.a_max, "m/s²", "rig.linear.a_max")
         if rig.ideal:
             ang = np.zeros(r.shape[0])
         else:
@@ -230,19 +464,24 @@ def motion_limits(arm, rig, design, t, q, qd, qdd, period, *, q_center, span, ma
             radial = lag_l * np.abs(rd[:, k]) + np.abs(rdd[:, k]) / lin.omega**2
             tang = np.abs(r[:, k]) * (lag_r * np.abs(qd[:, 0]) + np.abs(qdd[:, 0]) / rot.omega**2)
             ang = np.arctan(np.hypot(radial, tang) / np.maximum(geo.top - P[:, k, 2], 1e-3))
-        out[f"cable {k + 1} angle (servo-lag estimate)"] = (float(np.max(ang)), max_cable_angle, "rad")
+        nm = f"cable {k + 1} angle from vertical (servo-lag estimate)"
+        out[nm] = Limit(nm, float(np.max(ang)), bounds.cable, "rad", bounds.sources[("cable", -1)])
     return out
 
 
 def design_excitation(scenario, *, harmonics: int = 3, period: float = 10.0, rate_hz: float = 100.0,
-                      max_cable_angle_deg: float = 1.0, span_deg: float = 45.0, max_joint_speed: float = 1.0,
-                      max_joint_acc: float = 2.0, seed: int = 0, starts: int = 2, maxiter: int = 30,
-                      samples: int = 96) -> Excitation:
-    """Design a Fourier-series excitation for a scenario's arm and rig (module docstring).
+                      max_cable_angle_deg: float = 1.0, span_deg: float = 45.0, max_joint_speed: float | None = 1.0,
+                      max_joint_acc: float | None = 2.0, ramp: float | None = None, cycles: int = 1, seed: int = 0,
+                      starts: int = 2, maxiter: int = 30, samples: int = 96) -> Excitation:
+    """Design a Fourier-series excitation for a scenario's arm and rig, ramped in and out (module docstring).
 
-    The joints stay within ``span_deg`` of the scenario's start posture (q0 of its trajectory) and the
-    arm's limits; joint speed/acceleration at most ``max_joint_speed`` rad/s and ``max_joint_acc`` rad/s²
-    and the rig's servo limits; the estimated cable angle at most ``max_cable_angle_deg``.
+    The motion starts at the scenario's start posture (q0 of its trajectory) at rest, ramps in over ``ramp`` s
+    (default: one period), runs ``cycles`` periods, ramps out back to rest there. Along all of it: the arm's joint
+    limits; each joint within ``span_deg`` of the start posture; each joint's speed and acceleration within the
+    scenario's ``velocity_limit`` / ``acceleration_limit``, or ``max_joint_speed`` rad/s (m/s) and
+    ``max_joint_acc`` rad/s² (m/s²) where it gives none (None: the scenario must give them); the rig's servo limits;
+    the estimated cable angle within ``max_cable_angle_deg``. ``samples``: time samples per period the optimiser
+    checks the limits at.
     """
     from scipy.optimize import minimize
 
@@ -255,55 +494,71 @@ def design_excitation(scenario, *, harmonics: int = 3, period: float = 10.0, rat
         scenario = load(scenario)
     if not (isinstance(harmonics, int) and harmonics >= 1):
         raise IdentificationError(f"harmonics = {harmonics!r}; expected an integer ≥ 1")
-    if not (period > 0 and rate_hz > 0 and max_cable_angle_deg > 0 and span_deg > 0):
-        raise IdentificationError("period, rate, cable angle and span must be > 0")
+    if isinstance(cycles, bool) or not isinstance(cycles, int) or cycles < 0:
+        raise IdentificationError(f"cycles = {cycles!r}; expected a whole number ≥ 0 of periods between the ramps")
+    if not (period > 0 and rate_hz > 0):
+        raise IdentificationError(f"period = {period!r} s, rate = {rate_hz!r} Hz; expected both > 0")
+    ramp = period if ramp is None else ramp
+    if not (isinstance(ramp, (int, float)) and math.isfinite(ramp) and ramp > 0):
+        raise IdentificationError(f"ramp = {ramp!r} s; expected a time > 0 s")
     arm = scenario.arm
+    bounds = joint_bounds(scenario, max_joint_speed=max_joint_speed, max_joint_acc=max_joint_acc, span_deg=span_deg,
+                          max_cable_angle_deg=max_cable_angle_deg)
     design = RigDesign.from_scenario(scenario)
     rig = scenario.rig
     n, L = arm.n, harmonics
     f0 = 1.0 / period
     q_center = np.asarray(scenario.trajectory(scenario.t[0])[0], float)
-    span = math.radians(span_deg)
-    cable = math.radians(max_cable_angle_deg)
-    ts = np.arange(samples) * period / samples
+    total = 2 * ramp + cycles * period
+    ts = np.arange(samples) * period / samples  # the periodic part, for the condition number
+    m_all = max(samples, int(math.ceil(samples * total / period)))
+    ta = np.arange(m_all) * total / m_all  # the whole motion, one period of its periodic extension
 
     def unpack(x):
         return q_center, x[:n * L].reshape(n, L), x[n * L:].reshape(n, L)
 
-    def motion(x, t):
+    def ramped(x):
         q0, a, b = unpack(x)
-        return FourierTrajectory(q0, a, b, f0=f0, duration=period)._span(t)
+        return RampedExcitation(FourierTrajectory(q0, a, b, f0=f0, duration=period), ramp=ramp, cycles=cycles)
 
-    def limits_of(x):
-        q, qd, qdd = motion(x, ts)
-        return motion_limits(arm, rig, design, ts, q, qd, qdd, period, q_center=q_center, span=span,
-                             max_joint_speed=max_joint_speed, max_joint_acc=max_joint_acc, max_cable_angle=cable,
-                             margin=math.radians(1.0))
+    def limits_of(x, t=ta):
+        q, qd, qdd = ramped(x)._span(t)
+        return motion_limits(arm, rig, design, t, q, qd, qdd, total, q_center=q_center, bounds=bounds)
 
     lim_q = arm.qlim
-    margin_q = math.radians(1.0)
+    margin_q = np.where(arm.revolute, math.radians(1.0), 1e-3)  # kept from the joint limits while optimising
+
+    def keeps(lims) -> bool:
+        for v in lims.values():
+            if v.position:
+                if not (v.value >= v.limit + margin_q[int(v.name.split()[1]) - 1] if v.lower
+                        else v.value <= v.limit - margin_q[int(v.name.split()[1]) - 1]):
+                    return False
+            elif not v.value <= 0.98 * v.limit:
+                return False
+        return True
 
     def feasible(x, verify: bool = True):
-        """x with its amplitudes scaled so that every limit holds with 2 % to spare. The series is linear in a, b:
-        joint excursions, speeds and accelerations scale exactly with the amplitude, the carriages' motion and the
-        lag estimate nearly so; ``verify`` re-checks the scaled motion and shrinks it until everything holds."""
-        q, qd, qdd = motion(x, ts)
-        lims = motion_limits(arm, rig, design, ts, q, qd, qdd, period, q_center=q_center, span=span,
-                             max_joint_speed=max_joint_speed, max_joint_acc=max_joint_acc, max_cable_angle=cable)
-        ratios = [0.98 * lim / v for v, lim, _ in lims.values() if lim > 0 and v > 0]
+        """x with its amplitudes scaled so that every limit holds with 2 % to spare. The motion's deviation from q0
+        is linear in a, b (ramps included): joint excursions, speeds and accelerations scale exactly with the
+        amplitude, the carriages' motion and the lag estimate nearly so; ``verify`` re-checks the scaled motion and
+        shrinks it until everything holds."""
+        q, qd, qdd = ramped(x)._span(ta)
+        lims = motion_limits(arm, rig, design, ta, q, qd, qdd, total, q_center=q_center, bounds=bounds)
+        ratios = [0.98 * v.limit / v.value for v in lims.values() if not v.position and v.limit > 0 and v.value > 0]
         dev = q - q_center
         for j in range(n):  # the joint limits themselves, about the start posture
             lo, hi = lim_q[j]
             if math.isfinite(hi) and dev[:, j].max() > 0:
-                ratios.append((hi - margin_q - q_center[j]) / dev[:, j].max())
+                ratios.append((hi - margin_q[j] - q_center[j]) / dev[:, j].max())
             if math.isfinite(lo) and dev[:, j].min() < 0:
-                ratios.append((q_center[j] - lo - margin_q) / -dev[:, j].min())
-        alpha = min(ratios + [1.0])
+                ratios.append((q_center[j] - lo - margin_q[j]) / -dev[:, j].min())
+        alpha = max(min(ratios + [1.0]), 0.0)
         if not verify:
             return alpha * x
         for _ in range(30):
             xs = alpha * x
-            if all(v <= (0.98 * lim if lim > 0 else lim) for v, lim, _ in limits_of(xs).values()):
+            if keeps(limits_of(xs)):
                 return xs
             alpha *= 0.9
         return 1e-6 * x
@@ -311,12 +566,13 @@ def design_excitation(scenario, *, harmonics: int = 3, period: float = 10.0, rat
     cache: dict = {}
 
     def objective(x):
-        """log condition number of the regressor along the motion scaled into the limits."""
+        """log condition number of the regressor along the periodic part, scaled into the limits."""
         key = x.tobytes()
         if key not in cache:
             if len(cache) > 4096:
                 cache.clear()
-            q, qd, qdd = motion(feasible(x, verify=False), ts)
+            q0, a, b = unpack(feasible(x, verify=False))
+            q, qd, qdd = FourierTrajectory(q0, a, b, f0=f0, duration=period)._span(ts)
             c = regressor_condition(regressor(arm, design, q, qd, qdd, with_arm=False)[0])
             cache[key] = math.log(c) if math.isfinite(c) else 50.0
         return cache[key]
@@ -331,47 +587,89 @@ def design_excitation(scenario, *, harmonics: int = 3, period: float = 10.0, rat
             val = objective(cand)
             if best is None or val < best[0]:
                 best = (val, feasible(cand))
-    q0, a, b = unpack(best[1])
-    traj = FourierTrajectory(q0, a, b, f0=f0, duration=period)
-    t = np.arange(0.0, period, 1.0 / rate_hz)
+    traj = ramped(best[1])
+    periodic = traj.periodic
+    t = np.linspace(0.0, total, int(round(total * rate_hz)) + 1)  # both ends: at rest at the start posture
     q, qd, qdd = traj(t)
-    # limits checked again on the written samples, without the optimiser's margin
-    tt = np.arange(4 * samples) * period / (4 * samples)
-    qf, qdf, qddf = traj._span(tt)
-    lims = motion_limits(arm, rig, design, tt, qf, qdf, qddf, period, q_center=q_center, span=span,
-                         max_joint_speed=max_joint_speed, max_joint_acc=max_joint_acc, max_cable_angle=cable)
-    ok = all(v <= lim + 1e-9 for v, lim, _ in lims.values())
+    # limits checked again, without the optimiser's margins, on a four times finer grid and on the written samples
+    tt = np.arange(4 * m_all) * total / (4 * m_all)
+    lims = motion_limits(arm, rig, design, tt, *traj._span(tt), total, q_center=q_center, bounds=bounds)
+    written = motion_limits(arm, None, design, t, q, qd, qdd, total, q_center=q_center, bounds=bounds)
+    for k, v in written.items():  # the joint limits on the written samples too: the larger excursion of the two
+        w = lims[k]
+        lims[k] = v if (v.value < w.value if v.lower else v.value > w.value) else w
+    ok = all(v.holds(1e-9 * max(1.0, abs(v.limit))) for v in lims.values())
+    qf, qdf, qddf = periodic._span(np.arange(4 * samples) * period / (4 * samples))
     c = regressor_condition(regressor(arm, design, qf, qdf, qddf, with_arm=False)[0])
     qr_, qdr, qddr = scenario.trajectory(scenario.t)
     c_ref = regressor_condition(regressor(arm, design, qr_, qdr, qddr, with_arm=False)[0])
-    return Excitation(traj, c, c_ref, lims, ok, t, q, qd, qdd, scenario.name)
+    fig = {}
+    for j in range(n):
+        u = bounds.units[j]
+        lo, hi = arm.qlim[j]
+        fig[(j, "q")] = [(float(v), f"joint limit ({bounds.sources.get(('q', j), 'arm')})" if i == 0 else None)
+                         for i, v in enumerate(x for x in (lo, hi) if math.isfinite(x))]
+        if math.isfinite(bounds.span[j]):
+            fig[(j, "q")] += [(float(q_center[j] + sg * bounds.span[j]), f"excursion ({bounds.sources[('span', j)]})"
+                               if sg > 0 else None) for sg in (1, -1)]
+        fig[(j, "qd")] = [(float(bounds.speed[j]), f"{bounds.speed[j]:.3g} {u}/s ({bounds.sources[('speed', j)]})")]
+        fig[(j, "qdd")] = [(float(bounds.acc[j]), f"{bounds.acc[j]:.3g} {u}/s² ({bounds.sources[('acc', j)]})")]
+        if j == 0 and rig is not None:
+            if math.isfinite(rig.rotation.v_max):
+                fig[(0, "qd")].append((rig.rotation.v_max, f"{rig.rotation.v_max:.3g} rad/s (rig.rotation.v_max)"))
+            if math.isfinite(rig.rotation.a_max):
+                fig[(0, "qdd")].append((rig.rotation.a_max, f"{rig.rotation.a_max:.3g} rad/s² (rig.rotation.a_max)"))
+    return Excitation(traj, c, c_ref, lims, ok, t, q, qd, qdd, scenario.name, periodic, tuple(bool(r) for r in arm.revolute),
+                      tuple(lk.name or f"link {j + 1}" for j, lk in enumerate(arm.links)), fig)
+
+
+def excitation_figure(ex: Excitation):
+    """The motion of every joint (q, q̇, q̈) with the limits it keeps (:func:`zerog.report.figures.excitation_figure`)."""
+    from ..report.figures import excitation_figure as draw
+
+    tr = ex.trajectory
+    # one legend entry per limit: the lower excursion line unlabelled
+    lim = {k: [(v, lab or "_nolegend_") for v, lab in vals] for k, vals in (ex.figure_limits or {}).items()}
+    return draw(ex.t, ex.q, ex.qd, ex.qdd, names=list(ex.names), revolute=list(ex.revolute), limits=lim,
+                ramp=(tr.ramp, tr.t_end - tr.ramp),
+                title=f"excitation for {ex.scenario_name}: ramp in {tr.ramp:g} s, {tr.cycles} period"
+                      f"{'s' if tr.cycles != 1 else ''} of {tr.period:g} s, ramp out {tr.ramp:g} s (shaded: the ramps)")
 
 
 def write_excitation(ex: Excitation, out) -> list:
-    """trajectory.csv (t_s, q<k>_rad, qd<k>_rad_s, qdd<k>_rad_s2), summary.json (coefficients, condition, limits)."""
+    """trajectory.csv (t_s, q<k>_rad, qd<k>_rad_s, qdd<k>_rad_s2; _m, _m_s, _m_s2 for a prismatic joint: what a
+    ``[trajectory] type = "table"`` reads), motion.png (the motion and its limits), summary.json (coefficients,
+    ramps, condition, limits)."""
     from pathlib import Path
 
     from .. import __version__
-    from ..report.files import write_csv, write_json
+    from ..report.figures import png_bytes
+    from ..report.files import write_bytes, write_csv, write_json
 
     out = Path(out)
     n = ex.q.shape[1]
-    hdr = (["t_s"] + [f"q{k}_rad" for k in range(1, n + 1)] + [f"qd{k}_rad_s" for k in range(1, n + 1)]
-           + [f"qdd{k}_rad_s2" for k in range(1, n + 1)])
+    rev = ex.revolute or (True,) * n
+    pu = ["rad" if r else "m" for r in rev]
+    hdr = (["t_s"] + [f"q{k + 1}_{pu[k]}" for k in range(n)] + [f"qd{k + 1}_{pu[k]}_s" for k in range(n)]
+           + [f"qdd{k + 1}_{pu[k]}_s2" for k in range(n)])
     files = [write_csv(out / "trajectory.csv", hdr, np.column_stack([ex.t, ex.q, ex.qd, ex.qdd]))]
-    tr = ex.trajectory
+    files.append(write_bytes(out / "motion.png", png_bytes(excitation_figure(ex))))
+    rt = ex.trajectory
+    tr = ex.periodic if ex.periodic is not None else rt.periodic
     summ = {
         "zerog": __version__, "kind": "excitation design", "scenario": ex.scenario_name,
-        "trajectory": {"type": "finite Fourier series (Swevers et al. 1997)", "f0_hz": tr.f0, "period_s": tr.duration,
-                       "harmonics": tr.harmonics, "q0_rad": tr.q0.tolist(), "a_rad_s": tr.a.tolist(),
-                       "b_rad_s": tr.b.tolist(),
-                       "formula": "q_j = q0_j + Σ_l a_jl/(ω l)·sin(ω l t) − b_jl/(ω l)·cos(ω l t), ω = 2π f0"},
+        "trajectory": {"type": "finite Fourier series (Swevers et al. 1997), ramped in and out",
+                       "f0_hz": tr.f0, "period_s": tr.duration, "harmonics": tr.harmonics, "q0_rad": tr.q0.tolist(),
+                       "a_rad_s": tr.a.tolist(), "b_rad_s": tr.b.tolist(),
+                       "formula": "q_j = q0_j + Σ_l a_jl/(ω l)·sin(ω l t) − b_jl/(ω l)·cos(ω l t), ω = 2π f0",
+                       "ramp_s": rt.ramp, "cycles": rt.cycles, "duration_s": rt.t_end,
+                       "blend": "q = q0 + w(t)·(F(t) − q0), w = B(t/ramp) in, B((t_end − t)/ramp) out, "
+                                "B(s) = 35s⁴ − 84s⁵ + 70s⁶ − 20s⁷ (C³: at rest, q̈ = q⃛ = 0 at both ends)"},
         "condition_number": ex.condition, "reference_condition_number": ex.reference_condition,
         "reference": "the scenario's own trajectory, same regressor (columns scaled to unit norm)",
-        "limits": {k: {"value": v, "limit": lim, "unit": u, "holds": bool(v <= lim + 1e-9)}
-                   for k, (v, lim, u) in ex.limits.items()},
+        "limits": {k: v.as_dict() for k, v in ex.limits.items()},
         "within_limits": ex.within_limits,
-        "files": ["trajectory.csv", "summary.json"],
+        "files": ["trajectory.csv", "motion.png", "summary.json"],
     }
     files.append(write_json(out / "summary.json", summ))
     return files
