@@ -32,7 +32,7 @@ def test_fourier_series_formula():
 @pytest.fixture(scope="module")
 def designed():
     sc = load("paper-rig")
-    ex = design_excitation(sc, harmonics=2, samples=48, maxiter=10, starts=1, period=10.0)
+    ex = design_excitation(sc, harmonics=2, samples=48, maxiter=10, starts=1, period=10.0, ramp=2.0)  # 14 s in all
     return sc, ex
 
 

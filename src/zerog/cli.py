@@ -762,9 +762,9 @@ def excite(
     """Propose a periodic excitation motion (finite Fourier series) that keeps every limit and minimises the
     identification regressor's condition number, ramped in from rest at the start posture and back.
 
-    Limits: the scenario's joint limits, velocity_limit, acceleration_limit and rig servo limits, else the
-    options; each printed with its unit and source. Writes trajectory.csv (replays as [trajectory] type =
-    "table"), motion.png and summary.json.
+    Limits: the scenario's joint limits, velocity_limit, acceleration_limit and servo limits, else the options.
+
+    Writes trajectory.csv (replays as \\[trajectory] type = "table"), motion.png and summary.json.
     """
     from .testdata.commands import excite_command
 

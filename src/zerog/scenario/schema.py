@@ -112,10 +112,10 @@ class LinkTable(_Table):
     torque_offset: float = _num("the joint torque's constant offset o, added to every torque reported (a sensor "
                                 "bias or a constant load; N for a prismatic joint)", "N·m", 0.0, ge=-FRICTION,
                                 le=FRICTION)
-    velocity_limit: float = _num("the joint's speed limit (|q̇|; m/s for a prismatic joint); default none, "
-                                 "zerog excite then needs --max-joint-speed", "rad/s", None, gt=0, le=VEL)
+    velocity_limit: float = _num("the joint's speed limit (|q̇|; m/s for a prismatic joint); default none "
+                                 "(zerog excite then takes --max-joint-speed)", "rad/s", None, gt=0, le=VEL)
     acceleration_limit: float = _num("the joint's acceleration limit (|q̈|; m/s² for a prismatic joint); default "
-                                     "none, zerog excite then needs --max-joint-acc", "rad/s²", None, gt=0, le=ACC)
+                                     "none (zerog excite then takes --max-joint-acc)", "rad/s²", None, gt=0, le=ACC)
     waive: list[Literal[tuple(sorted(WAIVABLE_CHECKS))]] = Field(
         [], description="physical checks to skip for published data kept as is")
 

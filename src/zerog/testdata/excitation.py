@@ -250,6 +250,7 @@ class Limit:
     source: str
     lower: bool = False
     position: bool = False
+    joint: int = -1  # 0-based joint of a joint limit, -1 for the rig's
 
     def holds(self, tol: float = 0.0) -> bool:
         """value ≤ limit + tol (≥ limit − tol for a lower limit)."""
@@ -259,9 +260,10 @@ class Limit:
         """``joint 1 angle, lowest: -0.52 rad ≥ lower limit -1.571 rad (arm.links[1].limits): kept``."""
         rel = "≥" if self.lower else "≤"
         kind = "lower limit" if self.lower else ("upper limit" if self.position else "limit")
-        state = "kept" if self.holds(1e-9) else ("BROKEN by " f"{abs(self.value - self.limit):.4g} {self.unit}")
-        return (f"{self.name}: {self.value:.4g} {self.unit} {rel if self.holds(1e-9) else ('<' if self.lower else '>')} "
-                f"{kind} {self.limit:.4g} {self.unit} ({self.source}): {state}")
+        ok = self.holds(1e-9)
+        rel = rel if ok else ("<" if self.lower else ">")
+        state = "kept" if ok else f"BROKEN by {abs(self.value - self.limit):.4g} {self.unit}"
+        return f"{self.name}: {self.value:.4g} {self.unit} {rel} {kind} {self.limit:.4g} {self.unit} ({self.source}): {state}"
 
     def as_dict(self) -> dict:
         return {"value": self.value, "limit": self.limit, "unit": self.unit, "source": self.source,
@@ -375,7 +377,6 @@ def joint_bounds(scenario, *, max_joint_speed: float | None, max_joint_acc: floa
 
     arm = scenario.arm
     lines = scenario.lines if isinstance(scenario.lines, dict) else {}
-    catalogue = not any(k.startswith("arm.links") for k in lines)
     sources = {}
     speed, acc = arm.qd_max.copy(), arm.qdd_max.copy()
     units = tuple("rad" if r else "m" for r in arm.revolute)
@@ -383,7 +384,9 @@ def joint_bounds(scenario, *, max_joint_speed: float | None, max_joint_acc: floa
                                        (acc, "acceleration_limit", "--max-joint-acc", "acc", max_joint_acc)):
         for j in range(arm.n):
             if math.isfinite(arr[j]):
-                sources[(what, j)] = f"arm.{key}[{j + 1}]" if catalogue else f"arm.links[{j + 1}].{key}"
+                sources[(what, j)] = (f"arm.links[{j + 1}].{key}" if f"arm.links[{j + 1}].{key}" in lines else
+                                      f"arm.{key}[{j + 1}]" if f"arm.{key}" in lines else
+                                      f"the scenario's {key} of joint {j + 1}")
                 continue
             if value is None or not (math.isfinite(value) and value > 0):
                 raise IdentificationError(f"joint {j + 1} has no {what.replace('acc', 'acceleration')} limit: give "
@@ -421,12 +424,13 @@ def motion_limits(arm, rig, design, t, q, qd, qdd, period, *, q_center, bounds: 
         u = bounds.units[j]
         lo, hi = lim[j]
         if math.isfinite(hi):
-            out[f"joint {j + 1} position, highest"] = Limit(f"joint {j + 1} position, highest", float(np.max(q[:, j])),
-                                                            float(hi), u, src.get(("q", j), "the arm"), position=True)
+            nm = f"joint {j + 1} position, highest"
+            out[nm] = Limit(nm, float(np.max(q[:, j])), float(hi), u, src.get(("q", j), "the arm"), position=True,
+                            joint=j)
         if math.isfinite(lo):
-            out[f"joint {j + 1} position, lowest"] = Limit(f"joint {j + 1} position, lowest", float(np.min(q[:, j])),
-                                                           float(lo), u, src.get(("q", j), "the arm"), lower=True,
-                                                           position=True)
+            nm = f"joint {j + 1} position, lowest"
+            out[nm] = Limit(nm, float(np.min(q[:, j])), float(lo), u, src.get(("q", j), "the arm"), lower=True,
+                            position=True, joint=j)
         if math.isfinite(bounds.span[j]):
             nm = f"joint {j + 1} excursion from the start posture"
             out[nm] = Limit(nm, float(np.max(np.abs(q[:, j] - q_center[j]))), float(bounds.span[j]), u,
@@ -531,8 +535,7 @@ def design_excitation(scenario, *, harmonics: int = 3, period: float = 10.0, rat
     def keeps(lims) -> bool:
         for v in lims.values():
             if v.position:
-                if not (v.value >= v.limit + margin_q[int(v.name.split()[1]) - 1] if v.lower
-                        else v.value <= v.limit - margin_q[int(v.name.split()[1]) - 1]):
+                if not (v.value >= v.limit + margin_q[v.joint] if v.lower else v.value <= v.limit - margin_q[v.joint]):
                     return False
             elif not v.value <= 0.98 * v.limit:
                 return False
