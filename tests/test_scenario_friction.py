@@ -76,6 +76,11 @@ def test_every_fields_torques_change_by_exactly_the_friction_law():
     np.testing.assert_allclose(fric.test.tau - plain.test.tau, hand, rtol=0, atol=1e-12 * scale)
     for key in ("orbit", "ground"):
         np.testing.assert_allclose(fric.compare[key].tau - plain.compare[key].tau, hand, rtol=0, atol=1e-12 * scale)
+    from zerog.job import summary
+
+    peaks = summary(fric)["ground"]["parts_peak_Nm"]
+    assert peaks["joint_friction_offset"] == pytest.approx(np.max(np.abs(hand), axis=0).tolist(), rel=1e-12)
+    assert "joint_friction_offset" not in summary(plain)["ground"]["parts_peak_Nm"]
 
 
 def test_a_catalogue_arm_takes_one_value_per_joint():

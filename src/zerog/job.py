@@ -168,6 +168,9 @@ def summary(jr: JobResult) -> dict:
         out[k] = {"peak_torque_Nm": _lst(compare.peak(res.tau)), "rms_torque_Nm": _lst(compare.rms(res.tau)),
                   "g_m_s2": float(res.field.g)}
     out[key]["parts_peak_Nm"] = {p: _lst(compare.peak(getattr(test.parts, p))) for p in ("inertial", "coriolis", "gravity", "external")}
+    extra = _joint_extra(sc, test)
+    if extra is not None:  # the joints' friction and offsets, in the torques beside the rigid-body parts
+        out[key]["parts_peak_Nm"]["joint_friction_offset"] = _lst(compare.peak(extra))
     if "orbit" in fields:
         out["ground_vs_orbit"] = {"test_field": key,
                                   "max_abs_diff_Nm": _lst(compare.max_abs_diff(test.tau, fields["orbit"].tau))}
