@@ -199,10 +199,11 @@ def test_keys_are_the_modelled_parameters(designed):
 
 def test_excitation_condition_number(designed):
     """The designed motion's κ as reported against κ of the FD regressor, on the instants the design
-    evaluates it: the 4× finer grid of 4·samples instants over one period (excitation module)."""
+    evaluates it: the 4× finer grid of 4·samples instants over one period of the periodic part (the
+    ramps in and out of it excluded: excitation module)."""
     sc, ex, samples = designed
-    tr = ex.trajectory
-    tt = np.arange(4 * samples) * tr.duration / (4 * samples)
+    tr = ex.periodic
+    tt = np.arange(4 * samples) / tr.f0 / (4 * samples)
     q, qd, qdd = tr(tt)
     Y, err = fd_regressor(TorqueModel(sc.arm, sc.field.g, q, qd, qdd))
     kappa, tol, e = condition_and_tolerance(Y, err)
