@@ -139,16 +139,20 @@ def test_numeric_ik_position_only_paper(rng):
 
 
 def test_numeric_ik_honours_tight_limits(rng):
-    """A target reachable only outside the limits is refused, never solved outside them."""
+    """A target reachable only outside the limits is refused, never solved outside them. The
+    numeric solver cannot prove that (the target is well within the links' reach), so the error
+    is IKNotFoundError, not UnreachableError."""
     arm = zerog.paper_arm()
     narrow = Arm([Link(**{**lk.__dict__, "limits": (-0.3, 0.3)}) for lk in arm.links], name="narrow")
     inside = zerog.fk(narrow, [0.1, 0.2, -0.1])[:3, 3]
     sol = zerog.ik(narrow, inside)
     assert np.all(np.abs(sol.q) <= 0.3)
     outside = zerog.fk(arm, [2.0, 0.2, -0.1])[:3, 3]  # θ1 = 2 rad is outside ±0.3
-    with pytest.raises(UnreachableError, match="out of reach within the joint limits: the closest the arm came is") as info:
+    with pytest.raises(zerog.IKNotFoundError, match="no inverse-kinematics solution found .* this does not prove "
+                       "the target unreachable") as info:
         zerog.ik(narrow, outside, restarts=5)
-    assert info.value.distance > 0.1
+    assert not isinstance(info.value, UnreachableError)
+    assert isinstance(info.value, zerog.IKError) and info.value.distance > 0.1
 
 
 def test_numeric_ik_unreachable_reports_distance():

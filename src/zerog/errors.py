@@ -33,6 +33,7 @@ __all__ = [
     "ShapeError",
     "IKError",
     "UnreachableError",
+    "IKNotFoundError",
     "SingularTargetError",
     "SingularityWarning",
     "MujocoWarning",
@@ -109,13 +110,34 @@ class IKError(ZerogError, ValueError):
 
 
 class UnreachableError(IKError):
-    """The target lies outside the arm's workspace (or its joint limits).
+    """The target is proven to lie outside the arm's workspace (or its joint limits).
+
+    Raised only with a proof: the target is beyond a bound on the arm's reach,
+    or no branch of the arm's closed form exists within the limits. A search
+    that merely failed raises :class:`IKNotFoundError` instead.
 
     Attributes
     ----------
     distance : float
-        How far the target lies out of reach, in metres (for a numeric solve
-        that did not converge: the smallest position error it reached).
+        The smallest position error the numeric solver reached, in metres (an
+        upper bound on how far the target lies out of reach).
+    """
+
+    def __init__(self, message: str, *, distance: float):
+        super().__init__(message)
+        self.distance = distance
+
+
+class IKNotFoundError(IKError):
+    """The inverse-kinematics search found no solution, but the target is not proven unreachable.
+
+    Every start of the numeric solver ended in a local minimum or against a
+    joint limit; another initial guess or more restarts may still succeed.
+
+    Attributes
+    ----------
+    distance : float
+        The smallest position error reached, in metres.
     """
 
     def __init__(self, message: str, *, distance: float):

@@ -15,7 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .arm import Arm
-from .errors import NonFiniteError, ShapeError, SingularityWarning, UnreachableError
+from . import ik_closed_form as _cf
+from .errors import IKNotFoundError, NonFiniteError, ShapeError, SingularityWarning, UnreachableError
 from .validate import require_arm
 
 __all__ = [
@@ -299,7 +300,7 @@ def point_motion(arm: Arm, q, qd, qdd, *, link: int, point) -> tuple[np.ndarray,
 
 
 # ---------------------------------------------------------------------------
-# Numeric inverse kinematics
+# Inverse kinematics: closed forms where the D-H table has one, else numeric
 # ---------------------------------------------------------------------------
 
 
@@ -314,11 +315,14 @@ class IKResult:
     position_error : (...) array, m
     orientation_error : (...) array, rad (zeros for a position-only target)
     iterations : int
-        Iterations used, summed over restarts, for the slowest target.
+        Damped-least-squares iterations used, summed over restarts, for the
+        slowest target (0 when every target was met by a closed form as is).
     min_singular_value : (...) array
         Smallest singular value of the task Jacobian at the solution; near 0
         means the solution sits at a singularity (a SingularityWarning is then
         issued).
+    closed_form : (...) bool array
+        True where the solution came from the arm's closed form (see :func:`ik`).
     """
 
     q: np.ndarray
@@ -326,6 +330,7 @@ class IKResult:
     orientation_error: np.ndarray
     iterations: int
     min_singular_value: np.ndarray
+    closed_form: np.ndarray | None = None
 
 
 def _orientation_error(R: np.ndarray, Rd: np.ndarray) -> np.ndarray:
@@ -349,6 +354,156 @@ def _orientation_error(R: np.ndarray, Rd: np.ndarray) -> np.ndarray:
     return vec
 
 
+def _residual(arm: Arm, q: np.ndarray, t: np.ndarray, position_only: bool) -> np.ndarray:
+    """(M, 3) or (M, 6) error [position m; rotation vector rad] from fk(q) to targets t."""
+    T = fk(arm, q)
+    if position_only:
+        return t - T[..., :3, 3]
+    return np.concatenate([t[..., :3, 3] - T[..., :3, 3], _orientation_error(T[..., :3, :3], t[..., :3, :3])], axis=-1)
+
+
+def _lm(arm: Arm, q: np.ndarray, t: np.ndarray, position_only: bool, tol: float, max_iter: int,
+        lo=None, hi=None, group: np.ndarray | None = None, counts: np.ndarray | None = None):
+    """Levenberg–Marquardt from the (M, n) starts q towards targets t, each step projected onto the limits.
+
+    Step dq = (JᵀJ + λI)⁻¹·Jᵀe, kept only if it lowers |e|; λ is divided by 10 after a kept step
+    (down to 1e-12, where the step is Gauss–Newton's) and multiplied by 10 after a refused one.
+    A joint at a limit that the step pushes further out is held there and the step recomputed
+    without it, so that the other joints make up for it. A start stops when |e| < tol, or when
+    λ passes 1e8 (stalled: a local minimum, or a limit).
+
+    ``lo``, ``hi`` ((n,) or (M, n)) replace the arm's limits (±inf: a joint left free). Starts
+    that share a ``group`` number (M,) all stop once one of them with ``counts`` (M,) True has
+    met the target.
+
+    Returns q (M, n), |e|² (M,), iterations (int).
+    """
+    lo = np.broadcast_to(arm.qlim[:, 0] if lo is None else lo, q.shape)
+    hi = np.broadcast_to(arm.qlim[:, 1] if hi is None else hi, q.shape)
+    rows = 3 if position_only else 6
+    q = np.clip(q, lo, hi)
+    e = _residual(arm, q, t, position_only)
+    err = np.einsum("...i,...i->...", e, e)
+    lam = np.full(len(q), 1e-3)
+    act = err >= tol * tol
+    eye = np.eye(arm.n)
+    if group is not None:
+        counts = np.ones(len(q), dtype=bool) if counts is None else counts
+        gdone = np.zeros(int(group.max()) + 1 if group.size else 0, dtype=bool)
+    it = 0
+    for _ in range(max_iter):
+        if group is not None:
+            gdone[group[counts & (err < tol * tol)]] = True
+            act &= ~gdone[group]
+        idx = np.flatnonzero(act)
+        if idx.size == 0:
+            break
+        it += 1
+        J = jacobian(arm, q[idx])[..., :rows, :]
+        qi, li, hi_ = q[idx], lo[idx], hi[idx]
+        dq = _damped_step(J, e[idx], lam[idx], eye)
+        held = ((qi <= li) & (dq < 0)) | ((qi >= hi_) & (dq > 0))
+        if held.any():
+            rows_h = np.flatnonzero(held.any(axis=1))
+            Jh = J[rows_h] * ~held[rows_h, None, :]
+            dq[rows_h] = _damped_step(Jh, e[idx][rows_h], lam[idx][rows_h], eye)
+        qn = np.clip(qi + dq, li, hi_)
+        en = _residual(arm, qn, t[idx], position_only)
+        errn = np.einsum("...i,...i->...", en, en)
+        better = errn < err[idx]
+        ib = idx[better]
+        q[ib], e[ib], err[ib] = qn[better], en[better], errn[better]
+        lam[ib] = np.maximum(lam[ib] / 10.0, 1e-12)
+        lam[idx[~better]] *= 10.0
+        act[idx] = (err[idx] >= tol * tol) & (lam[idx] < 1e8)
+    return q, err, it
+
+
+def _damped_step(J: np.ndarray, e: np.ndarray, lam: np.ndarray, eye: np.ndarray) -> np.ndarray:
+    """(JᵀJ + λI)⁻¹·Jᵀe for stacks J (M, m, n), e (M, m), λ (M,): (M, n)."""
+    H = np.einsum("...ji,...jk->...ik", J, J) + lam[:, None, None] * eye
+    g = np.einsum("...ji,...j->...i", J, e)
+    return np.linalg.solve(H, g[..., None])[..., 0]
+
+
+def _reach_ball(arm: Arm) -> tuple[np.ndarray, float]:
+    """A ball (centre (3,) in the world, m; radius, m) that holds every tool position the arm can reach.
+
+    Each link moves the next frame's origin by a vector of length √(a² + d²) (both conventions:
+    Tz(d)·Tx(a) or Tx(a)…Tz(d) with a ⊥ d), the tool by its own offset. The first revolute
+    joint does better: its frame-1 origin lies on a circle of radius |a1| about (0, 0, d1)
+    (standard D-H) or at the fixed point Rx(α0)·(a0, 0, d1) (modified). A prismatic joint
+    counts its largest |d| within its limits (infinite without limits).
+    """
+    base = np.array(arm.base)
+    lk0 = arm.links[0]
+    start, slack, centre = 0, 0.0, np.zeros(3)
+    if lk0.revolute:
+        start = 1
+        if arm.convention == "standard":
+            centre, slack = np.array([0.0, 0.0, lk0.d]), abs(lk0.a)
+        else:
+            ca, sa = math.cos(lk0.alpha), math.sin(lk0.alpha)
+            centre = np.array([lk0.a, -sa * lk0.d, ca * lk0.d])
+    radius = slack + float(np.linalg.norm(np.array(arm.tool)[:3, 3]))
+    for lk in arm.links[start:]:
+        d = abs(lk.d) if lk.revolute else max(abs(lk.d + lk.limits[0]), abs(lk.d + lk.limits[1]))
+        radius += math.hypot(lk.a, d)
+    return base[:3, :3] @ centre + base[:3, 3], radius
+
+
+def _closed_form_structure(arm: Arm):
+    """(kind, standard-D-H arm) when the arm's table has a closed form (see :mod:`zerog.ik_closed_form`), else None."""
+    if arm.n != 6 or not bool(np.all(arm.revolute)):
+        return None
+    std = arm.to_standard()
+    kind = _cf.structure(std.dh())
+    return None if kind is None else (kind, std)
+
+
+def _closed_form(arm: Arm, kind: str, std: Arm, t: np.ndarray, ref: np.ndarray, tol: float):
+    """Closed-form solutions of full-pose targets t (B, 4, 4), closest to ref (B, n).
+
+    Each branch's angles are brought into the limits by whole turns (the turn nearest ref),
+    refined by at most 5 damped-least-squares steps, and kept only if fk meets the target within
+    tol (the error norm of :func:`ik`). Returns q (B, n), met (B,), proven (B,) — True where no
+    branch exists or every one lies outside the limits by more than 1e-6 rad (and no angle was
+    left free by a singular target), which proves the target unreachable — and iterations.
+    """
+    dh = std.dh()
+    off = dh[:, 3]
+    chain = np.linalg.inv(np.array(std.base)) @ t @ np.linalg.inv(np.array(std.tool))
+    br = _cf.branches(kind, dh, chain, ref + off)
+    qb = br.theta - off  # (B, 8, n)
+    lim = arm.qlim
+    two_pi = 2.0 * math.pi
+    k0 = np.round((ref[:, None, :] - np.nan_to_num(qb)) / two_pi)
+    reps = qb[..., None] + two_pi * (k0[..., None] + np.arange(-2, 3))  # (B, 8, n, 5)
+    lo, hi = lim[:, 0, None], lim[:, 1, None]
+    inside = (reps >= lo - 1e-10) & (reps <= hi + 1e-10)
+    far_out = ~((reps >= lo - 1e-6) & (reps <= hi + 1e-6)).any(axis=-1).any(axis=-1)  # (B, 8)
+    dist = np.where(inside, np.abs(reps - ref[:, None, :, None]), np.inf)
+    pick = np.take_along_axis(reps, np.argmin(dist, axis=-1)[..., None], axis=-1)[..., 0]
+    usable = br.exists & inside.any(axis=-1).all(axis=-1)
+    proven = ~br.free & np.all(br.impossible | (br.exists & far_out), axis=1)
+    B, n = ref.shape
+    q = np.tile(ref, (1, 1))
+    met = np.zeros(B, dtype=bool)
+    b_idx, k_idx = np.nonzero(usable)
+    it = 0
+    if b_idx.size:
+        qc, err, it = _lm(arm, pick[b_idx, k_idx], t[b_idx], False, tol, 5)
+        ok = err < tol * tol
+        cost = np.full((B, 8), np.inf)
+        cost[b_idx[ok], k_idx[ok]] = np.einsum("ij,ij->i", qc[ok] - ref[b_idx[ok]], qc[ok] - ref[b_idx[ok]])
+        best = np.argmin(cost, axis=1)
+        met = np.isfinite(cost[np.arange(B), best])
+        qfull = np.full((B, 8, n), np.nan)
+        qfull[b_idx, k_idx] = qc
+        q = np.where(met[:, None], qfull[np.arange(B), best], ref)
+    return q, met, proven & ~met, it
+
+
 def ik(
     arm: Arm,
     target,
@@ -357,27 +512,39 @@ def ik(
     position_only: bool | None = None,
     tol: float = 1e-12,
     max_iter: int = 100,
-    restarts: int = 20,
+    restarts: int = 100,
     seed: int = 0,
 ) -> IKResult:
-    """Numeric inverse kinematics by damped least squares, within the joint limits.
+    """Inverse kinematics within the joint limits: a closed form where the arm has one, else numeric.
 
-    Levenberg–Marquardt steps ``dq = (JᵀJ + λI)⁻¹ Jᵀ e`` with λ = ½|e|² + 1e-9
-    (the damping vanishes as the error does, so convergence ends quadratic), each
-    step projected onto the joint limits. A target not met from ``q0`` is
-    retried from random postures inside the limits (seeded, so reproducible).
+    **Closed forms** (full-pose targets of 6R arms, recognised from the D-H table, so any arm of the
+    same geometry gets them; :mod:`zerog.ik_closed_form` gives the derivations): joints 2, 3, 4
+    parallel as on the Universal Robots arms, or a spherical wrist after two intersecting axes as
+    on the PUMA 560. All 8 branches are computed, each brought into the limits by whole turns,
+    checked by fk, and the one closest to ``q0`` (Euclidean, in joint space) is returned.
+
+    **Numeric** (every other arm, position-only targets, and any target a closed form did not
+    meet): Levenberg–Marquardt ``dq = (JᵀJ + λI)⁻¹ Jᵀ e`` with λ adapted per target (a step that
+    does not lower the error is refused and λ raised), each step projected onto the joint
+    limits, from ``q0`` and then from random postures inside the limits (seeded, so
+    reproducible).
+
+    A solution is accepted when the error norm — position in m and orientation in rad, stacked —
+    is below ``tol``.
 
     Parameters
     ----------
     target : (..., 4, 4) pose or (..., 3) position in the world, m
     q0 : (n,) or (..., n) array, optional
-        Initial guess (default: the middle of the limits, 0 where unlimited).
+        Initial guess, and the posture the closed form's choice stays closest to (default: the
+        middle of the limits, 0 where unlimited).
     position_only : bool, optional
         Match only the tool position. Default: True for a (..., 3) target,
         False for a (..., 4, 4) one.
     tol : float
-        Convergence threshold on the error norm (position in m and orientation
-        in rad stacked).
+        Convergence threshold on the error norm.
+    max_iter, restarts : int
+        Iterations per start, and random starts after ``q0``, of the numeric solver.
 
     Returns
     -------
@@ -386,8 +553,13 @@ def ik(
     Raises
     ------
     UnreachableError
-        If some target is not met within the limits; the message gives the
-        smallest error reached, i.e. how far out of reach the target is.
+        Only when the target is proven out of reach: it lies beyond a bound on the arm's reach
+        (a ball about the first joint's axis, see ``_reach_ball``), or no branch of the closed
+        form exists or every one is outside the joint limits. ``distance`` is the smallest
+        position error the numeric solver reached.
+    IKNotFoundError
+        When no solution was found but the target is not proven unreachable (numeric solver
+        only: a target within reach whose every start ended in a local minimum or on a limit).
     """
     tgt = np.asarray(target, dtype=float)
     if position_only is None:
@@ -411,66 +583,109 @@ def ik(
     lo = np.where(np.isfinite(lim[:, 0]), lim[:, 0], -np.pi)
     hi = np.where(np.isfinite(lim[:, 1]), lim[:, 1], np.pi)
     if q0 is None:
-        q = np.broadcast_to((lo + hi) / 2.0, (B, arm.n)).copy()
+        ref = np.broadcast_to((lo + hi) / 2.0, (B, arm.n)).copy()
     else:
-        q = np.broadcast_to(as_joint_array(arm, q0, "q0"), batch + (arm.n,)).reshape(B, arm.n).copy()
-    q = np.clip(q, lim[:, 0], lim[:, 1])
-    rng = np.random.default_rng(seed)
-    rows = slice(0, 3) if position_only else slice(0, 6)
+        ref = np.broadcast_to(as_joint_array(arm, q0, "q0"), batch + (arm.n,)).reshape(B, arm.n).copy()
+    ref = np.clip(ref, lim[:, 0], lim[:, 1])
 
-    def residual(qs, ts):
-        T = fk(arm, qs)
-        if position_only:
-            return ts - T[..., :3, 3]
-        e_p = ts[..., :3, 3] - T[..., :3, 3]
-        e_o = _orientation_error(T[..., :3, :3], ts[..., :3, :3])
-        return np.concatenate([e_p, e_o], axis=-1)
-
-    best_q = q.copy()
-    best_e = np.full(B, np.inf)
+    best_q = ref.copy()
     done = np.zeros(B, dtype=bool)
+    proven = np.zeros(B, dtype=bool)
+    closed = np.zeros(B, dtype=bool)
     iters = 0
-    for attempt in range(restarts + 1):
-        active = ~done
-        if not np.any(active):
+    cf = None if position_only else _closed_form_structure(arm)
+    if cf is not None:
+        q_cf, met, proven, iters = _closed_form(arm, cf[0], cf[1], tflat, ref, tol)
+        best_q[met] = q_cf[met]
+        done |= met
+        closed = met.copy()
+
+    # A bound on the reach proves some targets unreachable outright.
+    centre, radius = _reach_ball(arm)
+    p = tflat if position_only else tflat[:, :3, 3]
+    out = np.linalg.norm(p - centre, axis=-1) - radius
+    beyond = ~done & (out > 1e-9 * max(radius, 1.0))
+    proven |= beyond
+
+    # Numeric: from q0; then rounds of random starts inside the limits, each used twice: as is,
+    # and after a solve with the revolute joints unlimited whose result is brought into the
+    # limits by whole turns (this finds solutions whose basin the limits cut off). A proven
+    # target gets only the start from q0, for the distance it reports.
+    rng = np.random.default_rng(seed)
+    best_e = np.where(done, 0.0, np.inf)
+    rev = arm.revolute
+    free_lim = np.where(rev[:, None], np.array([-np.inf, np.inf]), lim)
+    mid = (lo + hi) / 2.0
+    per_round = 10
+    n_rounds = 1 + -(-max(restarts, 0) // per_round)
+    for r in range(n_rounds):
+        idx = np.flatnonzero(~done if r == 0 else ~done & ~proven)
+        if idx.size == 0:
             break
-        if attempt > 0:
-            q[active] = rng.uniform(lo, hi, size=(int(active.sum()), arm.n))
-        qa, ta = q[active], tflat[active]
-        for _ in range(max_iter):
-            e = residual(qa, ta)
-            err = np.einsum("...i,...i->...", e, e)
-            if np.all(err < tol**2):
-                break
-            J = jacobian(arm, qa)[..., rows, :]
-            lam = 0.5 * err + 1e-9
-            H = np.einsum("...ji,...jk->...ik", J, J) + lam[:, None, None] * np.eye(arm.n)
-            g = np.einsum("...ji,...j->...i", J, e)
-            qa = np.clip(qa + np.linalg.solve(H, g[..., None])[..., 0], lim[:, 0], lim[:, 1])
-            iters += 1
-        e = residual(qa, ta)
-        err = np.einsum("...i,...i->...", e, e)
-        idx = np.flatnonzero(active)
-        better = err < best_e[idx]
-        best_e[idx[better]] = err[better]
-        best_q[idx[better]] = qa[better]
-        done[idx[err < tol**2]] = True
+        if r == 0:
+            who = idx
+            qa, err, it = _lm(arm, ref[idx], tflat[idx], position_only, tol, max_iter)
+        else:
+            k = min(per_round, restarts - (r - 1) * per_round)
+            one = np.repeat(idx, k)
+            raw = rng.uniform(lo, hi, size=(one.size, arm.n))
+            who = np.concatenate([one, one])
+            limited = np.arange(who.size) >= one.size
+            lo2 = np.where(limited[:, None], lim[:, 0], free_lim[:, 0])
+            hi2 = np.where(limited[:, None], lim[:, 1], free_lim[:, 1])
+            qa, err, it = _lm(arm, np.concatenate([raw, raw]), tflat[who], position_only, tol, max_iter,
+                              lo=lo2, hi=hi2, group=who, counts=limited)
+            iters += it
+            # the unlimited runs' results, brought into the limits by whole turns, start again
+            qf = qa[~limited]
+            qf = np.where(rev, qf - 2.0 * np.pi * np.round((qf - mid) / (2.0 * np.pi)), qf)
+            met_lim = np.zeros(B, dtype=bool)
+            met_lim[who[limited & (err < tol * tol)]] = True
+            again = ~met_lim[one]
+            qa2, err2, it = _lm(arm, qf[again], tflat[one[again]], position_only, tol, max_iter,
+                                group=one[again])
+            who = np.concatenate([who[limited], one[again]])
+            qa = np.concatenate([qa[limited], qa2])
+            err = np.concatenate([err[limited], err2])
+        iters += it
+        order = np.lexsort((err, who))
+        first = order[np.unique(who[order], return_index=True)[1]]  # each target's best run
+        w, eb = who[first], err[first]
+        better = eb < best_e[w]
+        best_e[w[better]] = eb[better]
+        best_q[w[better]] = qa[first][better]
+        done[w[eb < tol * tol]] = True
 
     if not np.all(done):
-        worst = int(np.flatnonzero(~done)[np.argmax(best_e[~done])])
-        e = residual(best_q[worst : worst + 1], tflat[worst : worst + 1])[0]
+        failed = np.flatnonzero(~done)
+        unproven = failed[~proven[failed]]
+        worst = int(unproven[0]) if unproven.size else int(failed[np.argmax(best_e[failed])])
+        e = _residual(arm, best_q[worst : worst + 1], tflat[worst : worst + 1], position_only)[0]
         dist = float(np.linalg.norm(e[:3]))
-        where = f" (target {np.unravel_index(worst, batch) if batch else ''})" if batch else ""
+        where = f" {np.unravel_index(worst, batch)}" if batch else ""
         extra = "" if position_only else f", orientation error {np.degrees(np.linalg.norm(e[3:])):.3g}°"
+        starts = 1 if proven[worst] else 1 + 2 * max(restarts, 0)
+        closest = f"the closest the arm came is {dist:.4g} m away{extra}, after {starts} starts"
+        if unproven.size:
+            raise IKNotFoundError(
+                f"no inverse-kinematics solution found for target{where} within the joint limits "
+                f"({unproven.size} of {B} targets): {closest}; this does not prove the target unreachable "
+                "(try another q0, more restarts, or a larger tol)",
+                distance=dist,
+            )
+        if beyond[worst]:
+            why = (f"it lies {out[worst] + radius:.4g} m from the centre of the arm's reach, beyond the "
+                   f"{radius:.4g} m that the links can span")
+        else:
+            why = "no branch of the arm's closed-form solution exists within the joint limits"
         raise UnreachableError(
-            f"target{where} is out of reach within the joint limits: the closest the arm came is "
-            f"{dist:.4g} m away{extra}, after {restarts + 1} starts",
+            f"target{where} is out of reach within the joint limits: {why}; {closest}",
             distance=dist,
         )
-    e = residual(best_q, tflat)
+    rows = slice(0, 3) if position_only else slice(0, 6)
+    e = _residual(arm, best_q, tflat, position_only)
     J = jacobian(arm, best_q)[..., rows, :]
-    sv = np.linalg.svd(J, compute_uv=False)
-    smin = sv[..., -1] if J.shape[-2] <= arm.n else sv[..., -1]
+    smin = np.linalg.svd(J, compute_uv=False)[..., -1]
     if np.any(smin < 1e-6):
         warnings.warn(
             f"inverse kinematics solution sits at a singularity (smallest singular value of the Jacobian "
@@ -486,4 +701,5 @@ def ik(
         orientation_error=ori_err.reshape(batch),
         iterations=iters,
         min_singular_value=smin.reshape(batch),
+        closed_form=closed.reshape(batch),
     )
