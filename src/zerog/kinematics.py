@@ -356,10 +356,21 @@ def _orientation_error(R: np.ndarray, Rd: np.ndarray) -> np.ndarray:
 
 def _residual(arm: Arm, q: np.ndarray, t: np.ndarray, position_only: bool) -> np.ndarray:
     """(M, 3) or (M, 6) error [position m; rotation vector rad] from fk(q) to targets t."""
-    T = fk(arm, q)
+    return _error(fk(arm, q), t, position_only)
+
+
+def _error(T: np.ndarray, t: np.ndarray, position_only: bool) -> np.ndarray:
+    """:func:`_residual` from tool poses T (M, 4, 4) already computed."""
     if position_only:
         return t - T[..., :3, 3]
     return np.concatenate([t[..., :3, 3] - T[..., :3, 3], _orientation_error(T[..., :3, :3], t[..., :3, :3])], axis=-1)
+
+
+def _tool_jacobian(arm: Arm, F: np.ndarray, tool: np.ndarray) -> np.ndarray:
+    """(M, 6, n) Jacobian of the tool origin from frames F (M, n + 1, 4, 4) already computed."""
+    z, o = _axes(arm, F)
+    p = (F[..., -1, :, :] @ tool)[..., :3, 3]
+    return _point_jacobian(arm, z, o, p, arm.n - 1)
 
 
 def _lm(arm: Arm, q: np.ndarray, t: np.ndarray, position_only: bool, tol: float, max_iter: int,
@@ -382,7 +393,9 @@ def _lm(arm: Arm, q: np.ndarray, t: np.ndarray, position_only: bool, tol: float,
     hi = np.broadcast_to(arm.qlim[:, 1] if hi is None else hi, q.shape)
     rows = 3 if position_only else 6
     q = np.clip(q, lo, hi)
-    e = _residual(arm, q, t, position_only)
+    tool = np.array(arm.tool)
+    F = frames(arm, q)
+    e = _error(F[..., -1, :, :] @ tool, t, position_only)
     err = np.einsum("...i,...i->...", e, e)
     lam = np.full(len(q), 1e-3)
     act = err >= tol * tol
@@ -399,7 +412,7 @@ def _lm(arm: Arm, q: np.ndarray, t: np.ndarray, position_only: bool, tol: float,
         if idx.size == 0:
             break
         it += 1
-        J = jacobian(arm, q[idx])[..., :rows, :]
+        J = _tool_jacobian(arm, F[idx], tool)[..., :rows, :]
         qi, li, hi_ = q[idx], lo[idx], hi[idx]
         dq = _damped_step(J, e[idx], lam[idx], eye)
         held = ((qi <= li) & (dq < 0)) | ((qi >= hi_) & (dq > 0))
@@ -408,11 +421,12 @@ def _lm(arm: Arm, q: np.ndarray, t: np.ndarray, position_only: bool, tol: float,
             Jh = J[rows_h] * ~held[rows_h, None, :]
             dq[rows_h] = _damped_step(Jh, e[idx][rows_h], lam[idx][rows_h], eye)
         qn = np.clip(qi + dq, li, hi_)
-        en = _residual(arm, qn, t[idx], position_only)
+        Fn = frames(arm, qn)
+        en = _error(Fn[..., -1, :, :] @ tool, t[idx], position_only)
         errn = np.einsum("...i,...i->...", en, en)
         better = errn < err[idx]
         ib = idx[better]
-        q[ib], e[ib], err[ib] = qn[better], en[better], errn[better]
+        q[ib], e[ib], err[ib], F[ib] = qn[better], en[better], errn[better], Fn[better]
         lam[ib] = np.maximum(lam[ib] / 10.0, 1e-12)
         lam[idx[~better]] *= 10.0
         act[idx] = (err[idx] >= tol * tol) & (lam[idx] < 1e8)
@@ -481,7 +495,7 @@ def _closed_form(arm: Arm, kind: str, std: Arm, t: np.ndarray, ref: np.ndarray, 
     reps = qb[..., None] + two_pi * (k0[..., None] + np.arange(-2, 3))  # (B, 8, n, 5)
     lo, hi = lim[:, 0, None], lim[:, 1, None]
     inside = (reps >= lo - 1e-10) & (reps <= hi + 1e-10)
-    far_out = ~((reps >= lo - 1e-6) & (reps <= hi + 1e-6)).any(axis=-1).any(axis=-1)  # (B, 8)
+    far_out = ~((reps >= lo - 1e-6) & (reps <= hi + 1e-6)).any(axis=-1).all(axis=-1)  # (B, 8): a joint has no turn inside
     dist = np.where(inside, np.abs(reps - ref[:, None, :, None]), np.inf)
     pick = np.take_along_axis(reps, np.argmin(dist, axis=-1)[..., None], axis=-1)[..., 0]
     usable = br.exists & inside.any(axis=-1).all(axis=-1)
