@@ -568,9 +568,10 @@ def ik(
     ------
     UnreachableError
         Only when the target is proven out of reach: it lies beyond a bound on the arm's reach
-        (a ball about the first joint's axis, see ``_reach_ball``), or no branch of the closed
-        form exists or every one is outside the joint limits. ``distance`` is the smallest
-        position error the numeric solver reached.
+        (every link moves the next frame's origin by √(a² + d²), the tool by its offset,
+        measured from the first joint's axis), or no branch of the closed form exists, or every
+        branch has a joint outside its limits by more than 1e-6 rad. ``distance`` is the
+        smallest position error the numeric solver reached (from ``q0``).
     IKNotFoundError
         When no solution was found but the target is not proven unreachable (numeric solver
         only: a target within reach whose every start ended in a local minimum or on a limit).
