@@ -6,7 +6,9 @@ A reachable pose is fk(q) of q drawn uniformly inside the joint limits. For each
 poses solved, not found (IKNotFoundError) and called unreachable (UnreachableError), and the CPU time.
 Arms: the UR5 and PUMA 560 (closed forms; target 0 refused), and random 6- and 7-joint revolute
 arms (numeric solver; target at most 1 in 1,000 not found, none unreachable), one random arm per
-pose, drawn by :func:`random_arm` below (the same generator as tests/test_ik.py).
+pose, drawn by :func:`random_arm` below (the same generator as tests/test_ik.py). A pose counts
+as found when fk of the answer matches the target within 1e-9 in every entry and the answer is
+inside the limits ("wrong" otherwise). Exit status 1 if a target is missed.
 """
 
 from __future__ import annotations

@@ -166,3 +166,20 @@ def test_puma_target_outside_narrow_limits_is_unreachable_not_missed():
     T = zerog.fk(puma, [2.0, 0.1, -0.1, 0.1, 0.5, 0.1])
     with pytest.raises(UnreachableError, match="closed-form"):
         zerog.ik(narrow, T, restarts=2)
+
+
+@pytest.mark.parametrize("name, q", [
+    ("ur5", [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]),            # stretched out, θ5 = 0: wrist and elbow singular
+    ("ur5", [0.3, -1.0, 1.2, 0.4, 0.0, 0.7]),           # sin θ5 = 0: θ6 left free
+    ("ur5", [0.3, -1.0, 0.0, 0.4, 1.0, 0.7]),           # elbow straight
+    ("puma560", [0.0, math.pi / 2, -math.pi / 2, 0.0, 0.0, 0.0]),  # the toolbox's qr: arm up, wrist singular
+    ("puma560", [0.3, 0.5, -0.5, 0.4, 0.0, 0.7]),       # θ5 = 0: θ4 left free
+])
+def test_closed_form_at_singular_postures(name, q):
+    """Targets at singular postures, where some angle is not determined, are still solved."""
+    arm = zerog.get_arm(name)
+    target = zerog.fk(arm, np.array(q))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", zerog.SingularityWarning)
+        sol = zerog.ik(arm, target)
+    assert_solves(arm, sol, target)
