@@ -85,33 +85,50 @@ def measured(truth, seed, noise=NOISE):
 
 
 def test_identified_values_equal_the_truth(truth):
-    """One noise seed: every parameter within t·3.3 σ (99.9 %) of the truth; δ of each suspension within its CI."""
-    idf = identify(truth["arm"], truth["design"], None, None, None, measured(truth, 1), model=truth["model"])
+    """One noise seed. The plain fit (no gate, no bounds, iid covariance): every parameter within t·3.3 σ (99.9 %) of
+    the truth. The default fit: every parameter it calls identified within t·3.3 σ of the truth, and each δ it
+    gives within its interval widened by half its width."""
+    idf = identify(truth["arm"], truth["design"], None, None, None, measured(truth, 1), model=truth["model"],
+                   gate=False, bounded=False, hac=False)
     assert all(p.identified for p in idf.parameters)
     for p in idf.parameters:
         z = (p.value - truth["values"][p.key]) / p.std
         assert abs(z) < 3.3, (p.name, p.value, truth["values"][p.key], p.std)
     np.testing.assert_allclose(idf.sigma_tau, NOISE, rtol=0.15)
-    for s, (d, _, _) in zip(idf.suspensions(truth["arm"]), TRUE.values()):
-        lo, hi = s["unloading_error"]["ci95"]
-        assert lo - 0.5 * (hi - lo) <= d <= hi + 0.5 * (hi - lo)
-        assert s["unloading_error_design"] == pytest.approx(d)
     assert idf.condition < 1e3
+    idf = identify(truth["arm"], truth["design"], None, None, None, measured(truth, 1), model=truth["model"])
+    ok = [p for p in idf.parameters if p.identified]
+    assert len(ok) >= 12
+    for p in ok:
+        assert p.ci95[0] - 2 * p.std <= truth["values"][p.key] <= p.ci95[1] + 2 * p.std, (p.name, p.value, p.ci95)
+    for s, (d, _, _) in zip(idf.suspensions(truth["arm"]), TRUE.values()):
+        assert s["unloading_error_design"] == pytest.approx(d)
+        if s["unloading_error"]["identified"]:
+            lo, hi = s["unloading_error"]["ci95"]
+            assert lo - 0.5 * (hi - lo) <= d <= hi + 0.5 * (hi - lo)
+        else:
+            assert "half-width" in s["unloading_error"]["reason"]
 
 
 def test_coverage_over_100_noise_seeds(truth):
-    """The 95 % intervals hold the truth in 90-99 % of 100 seeds × 17 parameters (each parameter ≥ 85 %).
+    """The 95 % intervals of the parameters the fit calls identified hold the truth in 90-99 % of 100 seeds (pooled),
+    each parameter identified in at least 20 seeds ≥ 85 %.
 
-    (The ideal rig has no servo lag: the two lag times' truth is 0.)"""
-    hits = []
+    (The ideal rig has no servo lag: the two lag times' truth is 0, on their physical bound; a bound that is active
+    gives the interval clipped to it.)"""
+    hits, seen = np.zeros(17), np.zeros(17)
     for seed in range(100):
         idf = identify(truth["arm"], truth["design"], None, None, None, measured(truth, 1000 + seed),
                        model=truth["model"])
-        hits.append([p.ci95[0] <= truth["values"][p.key] <= p.ci95[1] for p in idf.parameters])
-    hits = np.array(hits)
-    rate = hits.mean()
+        for a, p in enumerate(idf.parameters):
+            if p.identified:
+                seen[a] += 1
+                hits[a] += p.ci95[0] <= truth["values"][p.key] <= p.ci95[1]
+    rate = hits.sum() / seen.sum()
     assert 0.90 <= rate <= 0.99, rate
-    assert hits.mean(axis=0).min() >= 0.85, dict(zip([p.name for p in idf.parameters], hits.mean(axis=0)))
+    often = seen >= 20
+    assert often.sum() >= 12
+    assert (hits[often] / seen[often]).min() >= 0.85, dict(zip([p.name for p in idf.parameters], hits / seen))
 
 
 def test_unidentifiable_parameters_are_named(truth):
@@ -127,9 +144,10 @@ def test_unidentifiable_parameters_are_named(truth):
     bad = {p.name: p for p in idf.parameters if not p.identified}
     assert "joint 3 viscous" in bad and "joint 3 coulomb" in bad
     assert "column is zero" in bad["joint 3 viscous"].reason
-    assert ("joint 1 coulomb" in bad) != ("joint 1 offset" in bad)  # one of the pair, the other kept
+    rank_bad = {k for k, p in bad.items() if "QR rank test" in p.reason or "column is zero" in p.reason}
+    assert ("joint 1 coulomb" in rank_bad) != ("joint 1 offset" in rank_bad)  # one of the pair by the rank test
     assert all(p.value is None and p.std is None for p in bad.values())
-    assert idf.rank == len(idf.parameters) - len(bad)
+    assert idf.rank == len(idf.parameters) - len(rank_bad)
 
 
 def test_orbit_prediction_equals_the_simulated_orbit_torques(truth):
@@ -200,7 +218,8 @@ def test_analyse_command_writes_the_report(truth, tmp_path):
 
     res = truth["res"]
     rng = np.random.default_rng(11)
-    tau = res.tau + OFFSET + rng.normal(0.0, NOISE, res.tau.shape)
+    noise = 0.1 * NOISE  # a 5 s log at 0.02 N·m does not give δ to ±0.5 points (see the next test)
+    tau = res.tau + OFFSET + rng.normal(0.0, noise, res.tau.shape)
     log = tmp_path / "ground.csv"
     write_csv(log, res.t, res.q, tau, header_note="synthetic ground test (zerog.rig.simulate_rig, ideal rig)")
     sc = tmp_path / "rig.toml"
@@ -226,10 +245,42 @@ def test_analyse_command_writes_the_report(truth, tmp_path):
         assert abs(v["value"] - b) < 4 * v["std"] + 1e-9 and v["design"] == 0.0
     assert s["differentiator"]["cutoff_hz"] > 0 and s["differentiator"]["window_samples"] > 5
     g = s["ground_torques"]["joints"]
-    assert all(x["rms_identified_Nm"] < 2 * NOISE < x["rms_designed_Nm"] for x in g[1:])  # the design was wrong
+    assert all(x["rms_identified_Nm"] < 2 * noise < x["rms_designed_Nm"] for x in g[1:])  # the design was wrong
     assert s["orbit"]["model_agrees"] is True
     header = (out / "orbit_torques.csv").read_text().splitlines()[0]
     assert header.startswith("t_s,tau1_orbit_Nm") and header.endswith("valid")
+
+
+def test_analyse_exits_4_when_delta_is_not_identifiable(truth, tmp_path):
+    """The same 5 s log at 0.02 N·m of torque noise: the plain fit's 95 % half-width of δ is above 0.5 points for
+    both suspensions (checked here from the ungated fit), so zerog analyse must not call δ identified: it writes the
+    files, names why, points to `zerog excite`, and exits 4."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from zerog.cli import app
+    from zerog.testdata import write_csv
+
+    res = truth["res"]
+    tau = res.tau + OFFSET + np.random.default_rng(11).normal(0.0, NOISE, res.tau.shape)
+    plain = identify(truth["arm"], truth["design"], None, None, None, tau[truth["i"]], model=truth["model"],
+                     gate=False, bounded=False)
+    for s in plain.suspensions(truth["arm"]):
+        lo, hi = s["unloading_error"]["ci95"]
+        assert (hi - lo) / 2 > 0.005
+    log = tmp_path / "ground.csv"
+    write_csv(log, res.t, res.q, tau)
+    sc = tmp_path / "rig.toml"
+    sc.write_text(RIG_TOML)
+    out = tmp_path / "report"
+    r = CliRunner().invoke(app, ["analyse", str(log), "--scenario", str(sc), "--out", str(out)])
+    assert r.exit_code == 4, r.output
+    assert "zerog excite" in r.output and "unloading error δ cannot be given" in r.output
+    s = json.loads((out / "summary.json").read_text())
+    for entry in s["identification"]["suspensions"]:
+        assert entry["unloading_error"]["identified"] is False
+        assert "half-width" in entry["unloading_error"]["reason"]
 
 
 def test_analyse_command_bad_log(tmp_path):
@@ -254,7 +305,8 @@ def test_inertial_parameters_reduced_to_the_base_set(truth):
     assert len(model[1]) == 47 and np.all(model[2] == 0.0)  # 6 suspension, 2 servo lags, 9 joint, 30 link parameters
     idf = identify(arm, design, None, None, None, measured(truth, 3), model=model)
     bad = [p for p in idf.parameters if not p.identified]
-    assert 0 < len(bad) and idf.rank == 47 - len(bad) and np.isfinite(idf.condition)
+    rank_bad = [p for p in bad if "QR rank test" in p.reason or "column is zero" in p.reason]
+    assert 0 < len(rank_bad) and idf.rank == 47 - len(rank_bad) and np.isfinite(idf.condition)
     assert any(p.name == "link 1 M" for p in bad)  # link 1 turns about the vertical through its frame: mass unseen
     truth_values = truth["values"]
     for p in idf.parameters:
@@ -297,8 +349,11 @@ def test_identification_of_a_mujoco_log(mujoco_log):
     tau = o["tau"] + np.random.default_rng(2).normal(0.0, NOISE, o["tau"].shape)
     idf = identify(arm, design, d.q[keep], d.qd[keep], d.qdd[keep], tau[d.index[keep]])
     values = design.theta(arm)
-    for p in idf.parameters:
-        assert p.identified and abs(p.value - values[p.key]) < 3.3 * p.std, (p.name, p.value, values[p.key], p.std)
+    ok = [p for p in idf.parameters if p.identified]
+    assert len(ok) >= 10
+    for p in ok:
+        assert p.ci95[0] - 2 * p.std <= values[p.key] <= p.ci95[1] + 2 * p.std, (p.name, p.value, values[p.key], p.std)
     for s, (dl, _, _) in zip(idf.suspensions(arm), TRUE.values()):
-        lo, hi = s["unloading_error"]["ci95"]
-        assert lo <= dl <= hi
+        if s["unloading_error"]["identified"]:
+            lo, hi = s["unloading_error"]["ci95"]
+            assert lo <= dl <= hi

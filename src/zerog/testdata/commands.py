@@ -1,12 +1,18 @@
 """The work behind ``zerog analyse`` and ``zerog excite`` (the CLI in :mod:`zerog.cli` only parses options).
 
 Exit statuses, as for ``zerog run``: 0 done; 1 the computation failed; 2 bad input (log, scenario, options,
-output folder), nothing written.
+output folder, a time base implausible for seconds), nothing written. ``zerog analyse`` also: 4 the files are
+written but a quantity it is asked for cannot be given from this log: the unloading error δ of a suspension is not
+identifiable (held at design; the message says why and points to ``zerog excite``), or the residual diagnostics
+refuse the orbit prediction (the model does not explain the log).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+
+#: ``zerog analyse``'s exit status when a quantity asked for cannot be given from the log
+EXIT_NOT_IDENTIFIABLE = 4
 
 __all__ = ["analyse_command", "excite_command", "read_column_map"]
 
@@ -86,7 +92,7 @@ def analyse_command(log_path: str, scenario: str, out: str | None, columns: str 
     console.print(t)
     for p in idf.parameters:
         if p.key[0] == "r":
-            val = f"{1e3 * p.value:.3g} ms ± {1e3 * p.std:.2g}" if p.identified else "not identifiable"
+            val = f"{1e3 * p.value:.4g} ms ± {1e3 * p.std:.2g}" if p.identified else "not identifiable"
             console.print(f"{escape(p.name)} (servo lag 2ζ/ω): {val} (design {1e3 * p.design:.3g} ms)")
     st = a.ground.stats()
     inside = a.orbit.inside()
@@ -100,21 +106,55 @@ def analyse_command(log_path: str, scenario: str, out: str | None, columns: str 
             p = idf[("j", j, name)]
             cells.append(f"{p.value:.4g} ± {p.std:.2g}" if p.identified else "not identifiable")
         t2.add_row(str(j + 1), *cells, f"{st['designed']['rms'][j]:.3g}", f"{st['identified']['rms'][j]:.3g}",
-                   f"{100 * st['identified']['nrms'][j]:.2g} %", f"{100 * inside[j]:.0f} %")
+                   f"{100 * st['identified']['nrms'][j]:.2g} %", "refused" if a.orbit.refused else f"{100 * inside[j]:.0f} %")
     console.print(t2)
-    if idf.condition > 1e3:
-        console.print(f"[yellow]warning:[/yellow] the regressor's condition number is {idf.condition:.3g}: this motion "
-                      "barely separates some parameters (see their intervals); `zerog excite` proposes a better one")
-    bad = [p.name for p in idf.parameters if not p.identified]
+    from .identification import COND_LIMIT
+
+    if idf.condition_all > COND_LIMIT:
+        console.print(f"[yellow]warning:[/yellow] with every parameter free the regressor's condition number is "
+                      f"{idf.condition_all:.3g} (limit {COND_LIMIT:g}): this motion does not separate "
+                      + "; ".join(escape(x) for x in idf.weak_text()) + f"; the parameters it cannot give are held at "
+                      f"design (below); the fit kept has condition {idf.condition:.3g}")
+    bad = [p for p in idf.parameters if not p.identified]
     if bad:
-        console.print(f"not identifiable from this motion (held at design): {escape(', '.join(bad))}")
+        console.print("not identified from this log (held at design):")
+        for p in bad:
+            console.print(f"  {escape(p.name)}: {escape(p.reason)}")
+    for p in idf.parameters:
+        if p.identified and p.bound:
+            console.print(f"bound: {escape(p.name)}: {escape(p.bound)}")
+        if p.identified and p.far_from_design:
+            console.print(f"[yellow]implausible:[/yellow] {escape(p.name)}: {escape(p.far_from_design)}")
+    for s in idf.suspensions(a.arm):
+        far = s["unloading_error"].get("far_from_design")
+        if far:
+            console.print(f"[yellow]implausible:[/yellow] suspension {s['suspension']}: {escape(far)}")
+    dg = idf.diagnostics
+    if dg is not None:
+        console.print("residuals: RMS / the noise the log implies " + ", ".join(f"{x:.3g}" for x in dg.ratio)
+                      + "; model error " + ", ".join(f"{x:.3g}" for x in dg.model_error) + " N·m; whiteness p "
+                      + ", ".join(f"{x:.2g}" for x in dg.whiteness_p) + " (joints 1..n)")
+        if not dg.explains:
+            console.print("[yellow]warning:[/yellow] the residual diagnostics say the model does not explain this "
+                          "log (unmodelled rig dynamics, or a rig or arm other than the scenario's): the intervals "
+                          "carry the residual's correlation (Newey–West), the model error is stated above")
     if a.inertial is not None:
         console.print(f"links' inertial parameters with the rig: rank {a.inertial.rank} of {len(a.inertial.parameters)}, "
                       f"condition {a.inertial.condition:.3g} (base parameters in summary.json)")
-    if not all(inside >= 0.90):
+    if a.orbit.refused:
+        console.print(f"[red]orbit prediction refused:[/red] {escape(a.orbit.refused)}")
+    elif not all(inside >= 0.90):
         console.print("[yellow]warning:[/yellow] zerog's orbit model leaves the test's 95 % band on more than 10 % of "
                       "the samples of a joint: the arm's masses or inertias differ from the scenario's")
     console.print(f"wrote {len(written)} files to {escape(str(folder))}")
+    missing = [s for s in idf.suspensions(a.arm) if not s["unloading_error"]["identified"]]
+    for s in missing:
+        err_console.print(f"[red]not identifiable:[/red] suspension {s['suspension']} (link {s['link']})'s unloading "
+                          f"error δ cannot be given from this log: {escape(s['unloading_error']['reason'])}. A motion "
+                          f"that separates it: `zerog excite --scenario {escape(scenario)}`, run on the rig and "
+                          f"analysed again")
+    if missing or a.orbit.refused:
+        return EXIT_NOT_IDENTIFIABLE
     return 0
 
 

@@ -174,3 +174,17 @@ def reversal_mask(qd, threshold, margin: int):
         for f in flips:
             valid[max(big[f] - margin, 0):big[f + 1] + margin + 1] = False
     return valid, count
+
+
+def smoothing_noise_std(x, window: int, polyorder: int) -> np.ndarray:
+    """(n,) the white-noise std of uniformly sampled signals ``x`` (K, n) from their Savitzky–Golay smoothing
+    residual: var(x − x_smooth) = σ²·(1 − c₀[m]) for white noise (c₀ the smoother's coefficients, m the window's
+    centre), edges left out. An upper estimate: content of the signal above the smoother's cut-off counts as noise."""
+    from scipy.signal import savgol_coeffs, savgol_filter
+
+    x = np.asarray(x, float)
+    m = window // 2
+    xs = savgol_filter(x, window, polyorder, deriv=0, axis=0, mode="interp")
+    c0 = savgol_coeffs(window, polyorder)
+    r = (x - xs)[m:x.shape[0] - m]
+    return np.sqrt(np.mean(r**2, axis=0) / max(1.0 - c0[m], 1e-12))

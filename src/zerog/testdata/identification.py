@@ -312,9 +312,56 @@ def regressor(arm: Arm, design: RigDesign, q, qd, qdd, *, friction: bool = True,
     return Y, keys, tau_arm
 
 
+def regressor_noise_gram(arm: Arm, design: RigDesign, q, keys, sigma_qd, sigma_qdd, *, inertial: bool = False):
+    """(n, p+1, p+1): E[ΔZᵢᵀΔZᵢ] per joint i of the noise a differentiated angle puts into [Y | y], y = τ − τ_arm.
+
+    The columns and τ_arm are linear in q̈ (the rig's masses, the arm's inertia), so white angle noise through the
+    smoothing differentiator (q̈ noise std σ_q̈,j per joint, q̇ noise std σ_q̇,j) gives, sample k and joint i,
+    ΔZ[k, i] = Σ_j D̃[k, i, :, j]·Δq̈_kj (+ the viscous column's own Δq̇_i), D̃ = [∂Y/∂q̈_j, −∂τ_arm/∂q̈_j]; Δq̇ and
+    Δq̈ of a symmetric Savitzky–Golay window are uncorrelated. Then E[ΔZᵢᵀΔZᵢ] = Σ_k Σ_j σ_q̈,j²·D̃D̃ᵀ (+ K·σ_q̇,i²
+    on joint i's viscous diagonal). Subtracting it from the measured Gram matrix removes the errors-in-variables
+    bias of least squares (bias-compensated least squares; T. Söderström, "Errors-in-variables methods in system
+    identification", Automatica 43(6), 2007, section 5). The q noise in the position-dependent parts and the
+    Coulomb column's tanh(q̇/ε) are left out (second order at the noise levels of an encoder).
+    """
+    q = np.asarray(q, float)
+    K, n = q.shape
+    zeros = np.zeros_like(q)
+    Y0, keys0, t0 = regressor(arm, design, q, zeros, zeros, inertial=inertial, lag=any(k[0] == "r" for k in keys),
+                              friction=any(k[2] == "viscous" for k in keys),
+                              offset=any(k[2] == "offset" for k in keys))
+    if tuple(keys0) != tuple(keys):
+        raise IdentificationError("regressor_noise_gram: keys differ from the regressor's; expected the same options")
+    p = len(keys)
+    C = np.zeros((n, p + 1, p + 1))
+    sqdd = np.asarray(sigma_qdd, float)
+    for j in range(n):
+        if sqdd[j] == 0.0:
+            continue
+        e = zeros.copy()
+        e[:, j] = 1.0
+        Yj, _, tj = regressor(arm, design, q, zeros, e, inertial=inertial, lag=any(k[0] == "r" for k in keys),
+                              friction=any(k[2] == "viscous" for k in keys),
+                              offset=any(k[2] == "offset" for k in keys))
+        Dt = np.concatenate([Yj - Y0, -(tj - t0)[..., None]], axis=-1)  # (K, n, p+1)
+        C += sqdd[j] ** 2 * np.einsum("kia,kib->iab", Dt, Dt)
+    sqd = np.asarray(sigma_qd, float)
+    for i in range(n):
+        if ("j", i, "viscous") in keys:
+            a = keys.index(("j", i, "viscous"))
+            C[i, a, a] += K * sqd[i] ** 2
+    return C
+
+
 @dataclass(frozen=True)
 class Parameter:
-    """One parameter: its estimate, std and 95 % interval, or why it is not identified."""
+    """One parameter: its estimate, std and 95 % interval, or why it is not identified.
+
+    ``bound``: "" or which physical bound is active ("lower 0 kg"): the estimate sits on it (the constrained solution),
+    its interval is the unconstrained one clipped to the bounds. ``far_from_design``: "" or why the identified value
+    is implausibly far from the design (module constants FAR_FACTOR, FAR_DELTA). ``value_ls``: the plain weighted
+    least-squares estimate of the same parameter (no noise compensation, no bounds), for comparison.
+    """
 
     key: tuple
     unit: str
@@ -325,6 +372,9 @@ class Parameter:
     identified: bool
     reason: str = ""
     combination: tuple = ()
+    bound: str = ""
+    far_from_design: str = ""
+    value_ls: float | None = None
 
     @property
     def name(self) -> str:
@@ -335,6 +385,41 @@ class Parameter:
         if not self.combination:
             return self.name
         return self.name + "".join(f" {'+' if c >= 0 else '−'} {abs(c):.6g}·{label(k)}" for k, c in self.combination)
+
+
+@dataclass(frozen=True, eq=False)
+class Diagnostics:
+    """The residuals against the model (per joint, (n,) arrays unless stated).
+
+    rms : residual RMS, N·m;  implied : the noise the log implies, N·m: √(σ_τ² + mean_k Σ_l σ_q̈,l²·s_kjl²), σ_τ the
+    torque's own noise (from its Savitzky–Golay smoothing residual, an upper estimate) and s = ∂(residual)/∂q̈ the
+    acceleration noise's path; ratio = rms / implied;  model_error : √max(rms² − implied², 0), N·m;
+    whiteness_p : Ljung–Box p-value of the residual's autocorrelation at lags beyond the differentiator's window
+    (where the noise of the smoothed q̈ no longer correlates), ``lags`` those lags;  normality_p : Jarque–Bera p-value;
+    explains : the model explains the data (every ratio ≤ RATIO_EXPLAINS and every whiteness_p ≥ WHITENESS_P);
+    refuse : the model error is too large for an orbit prediction (some ratio > RATIO_REFUSE);
+    hac_lags : Newey–West bandwidth of the covariance, samples.
+    """
+
+    rms: np.ndarray
+    implied: np.ndarray
+    ratio: np.ndarray
+    model_error: np.ndarray
+    whiteness_p: np.ndarray
+    normality_p: np.ndarray
+    lags: tuple[int, int]
+    explains: bool
+    refuse: bool
+    hac_lags: int
+
+    def describe(self) -> dict:
+        return {"residual_rms_Nm": self.rms.tolist(), "noise_implied_Nm": self.implied.tolist(),
+                "rms_over_implied": self.ratio.tolist(), "model_error_Nm": self.model_error.tolist(),
+                "whiteness_ljung_box_p": self.whiteness_p.tolist(), "whiteness_lags": list(self.lags),
+                "normality_jarque_bera_p": self.normality_p.tolist(), "model_explains_data": self.explains,
+                "orbit_prediction_refused": self.refuse, "hac_bandwidth_samples": self.hac_lags,
+                "criteria": f"explains: rms/implied ≤ {RATIO_EXPLAINS} and Ljung–Box p ≥ {WHITENESS_P} on every "
+                            f"joint; orbit prediction refused when rms/implied > {RATIO_REFUSE} on a joint"}
 
 
 @dataclass(frozen=True, eq=False)
@@ -351,6 +436,12 @@ class Identification:
     rank, condition : rank of the scaled regressor and its condition number (identified columns)
     dof : N − p, degrees of freedom of the residual
     t95 : the t quantile used for the intervals
+    condition_all : condition number with every rank-identifiable parameter free (before any was held at design)
+    weak : the combinations the motion barely separates: per small singular value of the scaled regressor
+        (condition above COND_LIMIT) the parameters it mixes, ((key, weight), ...)
+    theta_ls : the plain weighted least-squares estimate (rank-identifiable set, no noise compensation, no bounds)
+    diagnostics : residual diagnostics (None when not computed)
+    compensated : the errors-in-variables compensation of the differentiated angles' noise was applied
     """
 
     parameters: tuple[Parameter, ...]
@@ -364,6 +455,11 @@ class Identification:
     t95: float
     design: RigDesign
     rank_tol: float
+    condition_all: float = math.nan
+    weak: tuple = ()
+    theta_ls: np.ndarray | None = None
+    diagnostics: Diagnostics | None = None
+    compensated: bool = False
 
     def __getitem__(self, key) -> Parameter:
         for p in self.parameters:
@@ -375,6 +471,11 @@ class Identification:
         """Value and std of the linear combination c·θ."""
         c = np.asarray(c, float)
         return float(c @ self.theta), float(math.sqrt(max(c @ self.cov @ c, 0.0)))
+
+    def weak_text(self) -> list[str]:
+        """The weak combinations as text: "0.71·suspension 1 net_lift − 0.70·suspension 1 hook_mass" (scaled units)."""
+        return [" ".join(f"{'+' if w >= 0 else '−'} {abs(w):.2f}·{label(k)}" for k, w in combo).lstrip("+ ")
+                for combo in self.weak]
 
     def suspensions(self, arm: Arm) -> list[dict]:
         """Per suspension: static force, residual force and δ, identified beside designed (with std and 95 % CI)."""
@@ -394,51 +495,153 @@ class Identification:
             R, sR = self.linear(c_R)
             R += m_link * d.g
             W = d.carried_weight[k]
-            lift_ok = i_lift is not None and self.parameters[i_lift].identified
+            lift = self.parameters[i_lift] if i_lift is not None else None
+            lift_ok = lift is not None and lift.identified
+            why = lift.reason if lift is not None and not lift.identified else ""
+            delta = _est(-R / W, sR / W, self.t95, lift_ok, why)
+            if lift_ok and abs(-R / W - d.delta[k]) > FAR_DELTA:
+                delta["far_from_design"] = (f"δ {100 * -R / W:.3g} % is more than {100 * FAR_DELTA:g} points from the "
+                                            f"designed {100 * d.delta[k]:.3g} %")
             entry = {
                 "suspension": k + 1, "link": d.links[k] + 1,
-                "unloading_error": _est(-R / W, sR / W, self.t95, lift_ok),
+                "unloading_error": delta,
                 "unloading_error_design": float(d.delta[k]),
-                "residual_force_N": _est(R, sR, self.t95, lift_ok),
+                "residual_force_N": _est(R, sR, self.t95, lift_ok, why),
                 "residual_force_design_N": float(-d.delta[k] * W),
-                "static_force_N": _est(T, sT, self.t95, lift_ok and self.parameters[i_hook].identified),
+                "static_force_N": _est(T, sT, self.t95, lift_ok and self.parameters[i_hook].identified, why),
                 "static_force_design_N": float(d.static_force[k]),
                 "carried_weight_N": float(W),
             }
             for name in ("hook_mass", "reflected_mass"):
                 p = self.parameters[idx[("s", k, name)]]
-                entry[f"{name}_kg"] = _est(p.value, p.std, self.t95, p.identified, p.reason)
+                entry[f"{name}_kg"] = _est(p.value, p.std, self.t95, p.identified, p.reason, p.ci95)
+                if p.identified and p.bound:
+                    entry[f"{name}_kg"]["bound_active"] = p.bound
                 entry[f"{name}_design_kg"] = p.design
             out.append(entry)
         return out
 
 
-def _est(v, s, t95, ok, reason: str = "") -> dict:
+def _est(v, s, t95, ok, reason: str = "", ci=None) -> dict:
     if not ok or v is None:
         return {"identified": False, "reason": reason or "not identifiable from this motion"}
-    return {"value": float(v), "std": float(s), "ci95": [float(v - t95 * s), float(v + t95 * s)], "identified": True}
+    ci = [float(v - t95 * s), float(v + t95 * s)] if ci is None else [float(ci[0]), float(ci[1])]
+    return {"value": float(v), "std": float(s), "ci95": ci, "identified": True}
+
+
+#: physical bounds (lower, upper) of a parameter, by name, SI; a name not listed is unbounded
+BOUNDS = {"hook_mass": (0.0, math.inf), "reflected_mass": (0.0, math.inf), "rotation_lag": (0.0, math.inf),
+          "linear_lag": (0.0, math.inf), "viscous": (0.0, math.inf), "coulomb": (0.0, math.inf)}
+#: identified only if the 95 % half-width ≤ REL_HALF_WIDTH × the parameter's scale (see :func:`parameter_scale`)
+REL_HALF_WIDTH = 0.5
+#: far from design: a mass or lag with a design ≠ 0 identified at more than FAR_FACTOR× or less than 1/FAR_FACTOR of
+#: it (or of the other sign); an unloading error more than FAR_DELTA from its design
+FAR_FACTOR = 3.0
+FAR_DELTA = 0.05
+#: condition number of the unit-column regressor above which the motion is said not to separate some parameters
+COND_LIMIT = 1e3
+#: residual diagnostics: the model explains the data when the residual RMS is at most RATIO_EXPLAINS times the noise
+#: the log implies and the residual is white beyond the differentiator's window (Ljung–Box p ≥ WHITENESS_P); the
+#: orbit prediction is refused when the RMS is more than RATIO_REFUSE times that noise
+RATIO_EXPLAINS = 1.5
+RATIO_REFUSE = 3.0
+WHITENESS_P = 1e-3
+
+
+def parameter_scale(key, design: float, estimate: float, rig: RigDesign, arm: Arm, tau_rms, qd_rms) -> float:
+    """The scale a parameter's 95 % half-width is judged against (REL_HALF_WIDTH of it), SI.
+
+    - net lift of suspension k: 1 % of the weight W_k it carries, so the unloading error δ must be known to ±0.5 points;
+    - hook and reflected masses: max(|design|, |estimate|, 5 % of the link's mass);
+    - servo lags: max(|design|, |estimate|, 10 ms);
+    - viscous: max(|design|, |estimate|, 2 % of the joint's RMS torque / its RMS rate);
+    - Coulomb, offset, and a link's inertial parameters: max(|design|, |estimate|, 2 % of the joint's RMS torque) (the
+      inertial ones are not gated, see :func:`identify`).
+    """
+    kind, i, name = key
+    if name == "net_lift":
+        return 0.01 * float(rig.carried_weight[i])
+    big = max(abs(design), abs(estimate))
+    if name in ("hook_mass", "reflected_mass"):
+        return max(big, 0.05 * arm.links[rig.links[i]].mass)
+    if kind == "r":
+        return max(big, 0.01)
+    if name == "viscous":
+        return max(big, 0.02 * tau_rms[i] / max(qd_rms[i], 1e-12))
+    j = i if kind == "j" else 0
+    return max(big, 0.02 * tau_rms[j])
+
+
+def _far(key, design: float, value: float) -> str:
+    if key[2] not in ("hook_mass", "reflected_mass", "rotation_lag", "linear_lag") or design == 0.0:
+        return ""
+    r = value / design
+    if r > FAR_FACTOR or r < 1.0 / FAR_FACTOR:
+        return f"{value:.4g} {UNITS[key[2]]} against a design of {design:.4g}: more than a factor {FAR_FACTOR:g} apart"
+    return ""
+
+
+def _newey_west(S: np.ndarray, L: int) -> np.ndarray:
+    """Σ_l w_l (Γ_l + Γ_lᵀ) with Bartlett weights w_l = 1 − l/(L + 1), Γ_l = Σ_k s_k s_(k−l)ᵀ; S (K, p) the scores
+    (W. K. Newey & K. D. West, Econometrica 55(3), 1987). Computed exactly as BᵀB/(L + 1), B the moving sums of
+    L + 1 consecutive scores over S padded with L zeros at each end (a pair of scores l apart shares L + 1 − l of
+    those windows): one (K + L)×p product instead of L."""
+    K, p = S.shape
+    c = np.concatenate([np.zeros((L + 1, p)), np.cumsum(S, axis=0), np.repeat(S.sum(axis=0)[None], L, axis=0)])
+    B = c[L + 1:] - c[:-(L + 1)]
+    return B.T @ B / (L + 1.0)
+
+
+def _bandwidth(r: np.ndarray, floor: int) -> int:
+    """Newey–West bandwidth: Andrews' (1991) AR(1) plug-in for the Bartlett kernel, 1.1447·(α·K)^(1/3),
+    α = 4ρ²/(1 − ρ)⁴ (ρ: lag-1 autocorrelation of the residual, the largest over joints), at least ``floor``
+    (the differentiator's window: the smoothed q̈'s noise correlates over it), at most K/4."""
+    K = r.shape[0]
+    rho = 0.0
+    for j in range(r.shape[1]):
+        x = r[:, j] - r[:, j].mean()
+        den = float(x @ x)
+        if den > 0:
+            rho = max(rho, float(x[1:] @ x[:-1]) / den)
+    rho = min(rho, 0.97)
+    alpha = 4 * rho**2 / (1 - rho) ** 4
+    L = int(math.ceil(1.1447 * (alpha * K) ** (1 / 3)))
+    return int(min(max(L, floor, 1), max(K // 4, 1)))
 
 
 def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = True, offset: bool = True,
-             rank_tol: float = 1e-6, weighted: bool = True, model=None, inertial: bool = False) -> Identification:
+             rank_tol: float = 1e-6, weighted: bool = True, model=None, inertial: bool = False,
+             regressor_noise=None, gate: bool = True, bounded: bool = True, hac: bool = True,
+             window: int = 1, torque_noise=None) -> Identification:
     """Identify the rig's and the joints' parameters from K samples of (q, q̇, q̈, τ), each (K, n), SI.
 
-    ``model``: the (Y, keys, τ_arm) of :func:`regressor` for these samples, when already computed
-    (q, qd, qdd are then not used).
+    ``model``: the (Y, keys, τ_arm) of :func:`regressor` for these samples, when already computed.
+    ``regressor_noise``: (σ_q̇ (n,) rad/s, σ_q̈ (n,) rad/s²), the noise of the differentiated angles: the
+    errors-in-variables bias it puts into least squares is removed (:func:`regressor_noise_gram`; needs q).
+    ``gate``: hold at design, as not identifiable, every parameter whose estimate leaves its physical bounds by more
+    than its 95 % half-width, or whose half-width exceeds REL_HALF_WIDTH of its scale (:func:`parameter_scale`),
+    one at a time, worst first, refitting after each (the links' inertial parameters are not gated).
+    ``bounded``: the final estimate is the bounded least-squares solution (scipy.optimize.lsq_linear) within
+    BOUNDS; a bound it rests on is reported in ``Parameter.bound``.
+    ``hac``: the covariance is the Newey–West (HAC) sandwich over the residual's scores, bandwidth
+    :func:`_bandwidth` with ``window`` (the differentiator's window, samples) as its floor; otherwise s²(YᵀWY)⁻¹.
+    ``torque_noise``: (n,) the torque noise std the log implies, N·m, for the residual diagnostics (None: skipped).
     Raises IdentificationError when there are fewer samples than parameters or no parameter is identifiable.
     """
-    from scipy.linalg import cho_factor, cho_solve, qr
+    from scipy.linalg import qr
     from scipy.stats import t as student_t
 
     tau = np.asarray(tau, float)
     if model is None:
         model = regressor(arm, design, q, qd, qdd, friction=friction, offset=offset, inertial=inertial)
     Y, keys, tau_arm = model
+    keys = list(keys)
     K, n, p = Y.shape
     if K * n <= p + n:
         raise IdentificationError(f"{K} samples of {n} joints for {p} parameters; expected many more samples than "
                                   f"parameters")
-    y = (tau - tau_arm).reshape(-1)
+    yk = tau - tau_arm
+    y = yk.reshape(-1)
     A = Y.reshape(-1, p)
     prior = design.theta(arm)
     theta0 = np.array([prior[k] for k in keys])
@@ -446,6 +649,7 @@ def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = T
     zero = norms <= 1e-12 * max(norms.max(), 1e-300)
     reasons = {i: "no effect on the joint torques along this motion (its column is zero)" for i in np.flatnonzero(zero)}
     live = np.flatnonzero(~zero)
+    combos = {}
     if live.size:
         # pivoted QR of the scaled regressor, done on the p×p factor S with SᵀS = AᵀA (same R up to signs;
         # a tall LAPACK QR is needlessly slow when BLAS threads oversubscribe a shared machine)
@@ -462,7 +666,6 @@ def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = T
         # base parameters (Gautier 1990): with R = [R11 R12], each kept parameter stands for itself plus
         # (R11⁻¹R12)·(the dependent ones), in unscaled units
         C = np.linalg.solve(R[:r, :r], R[:r, r:]) if r < live.size else np.zeros((r, 0))
-        combos = {}
         for a_, ia in enumerate(piv[:r]):
             terms = []
             for b_, ib in enumerate(piv[r:]):
@@ -472,56 +675,256 @@ def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = T
             combos[int(live[ia])] = tuple(terms)
     else:
         ident = np.array([], int)
-        combos = {}
     if ident.size == 0:
         raise IdentificationError("no parameter has any effect on the measured torques along this motion; expected a "
                                   "motion that moves the suspended links")
-    fixed = np.setdiff1d(np.arange(p), ident)
-    yb = y - A[:, fixed] @ theta0[fixed]
-    Ai = A[:, ident]
-    sc = np.linalg.norm(Ai, axis=0)
+    # per-joint Gram matrices of Z = [A | y]: every fit below works on them (p + 1 square), with the noise's part
+    # removed when the regressor's noise is stated
+    Zj = np.concatenate([Y, yk[..., None]], axis=-1)  # (K, n, p+1)
+    Gm = np.einsum("kia,kib->iab", Zj, Zj)
+    Gc = Gm
+    compensated = False
+    if regressor_noise is not None:
+        if q is None:
+            raise IdentificationError("identify: regressor_noise needs the samples' angles q; expected q with it")
+        Gc = Gm - regressor_noise_gram(arm, design, q, keys, *regressor_noise, inertial=inertial)
+        compensated = True
+    tau_rms = np.sqrt(np.mean(tau**2, axis=0))
+    qd_rms = np.sqrt(np.mean(np.asarray(qd, float) ** 2, axis=0)) if qd is not None else np.ones(n)
 
-    def solve(Aw, yw):
-        """Least squares by the normal equations of the unit-norm columns (their condition number is reported)."""
-        As_ = Aw / sc
-        G_ = As_.T @ As_
-        c_ = cho_factor(G_)
-        x_ = cho_solve(c_, As_.T @ yw) / sc
-        inv_ = cho_solve(c_, np.eye(G_.shape[0])) / np.outer(sc, sc)
-        ev = np.linalg.eigvalsh(G_)
-        return x_, inv_, float(math.sqrt(ev[-1] / ev[0])) if ev[0] > 0 else math.inf
+    def fit(free, fixed_vals, Gram, w):
+        """x (free,), inv (unscaled (free, free)), rss per joint (from the measured Gram), condition, s."""
+        free = np.asarray(free, int)
+        th = theta0.copy()
+        for i, v in fixed_vals.items():
+            th[i] = v
+        fx = np.setdiff1d(np.arange(p), free)
+        Gw = np.einsum("i,iab->ab", w**2, Gram)
+        Gmw = np.einsum("i,iab->ab", w**2, Gm)
 
-    x, _, _ = solve(Ai, yb)
-    res = (yb - Ai @ x).reshape(K, n)
-    dof_j = K - ident.size / n
-    sigma = np.sqrt(np.sum(res**2, axis=0) / max(dof_j, 1.0))
-    if weighted:
-        w = 1.0 / np.maximum(sigma, 1e-12 * max(sigma.max(), 1e-300))
-    else:
-        w = np.ones(n)
-    W = np.tile(w, K)
-    x, inv, cond = solve(Ai * W[:, None], yb * W)
-    res_w = (yb - Ai @ x) * W
-    dof = K * n - ident.size
-    s2 = float(res_w @ res_w / dof)
-    cov_i = s2 * inv
-    sig_final = np.sqrt(np.sum(((yb - Ai @ x).reshape(K, n)) ** 2, axis=0) / max(dof_j, 1.0))
-    t95 = float(student_t.ppf(0.975, dof))
-    theta = theta0.copy()
-    theta[ident] = x
+        def normal(G_):
+            Af = G_[np.ix_(free, free)]
+            bf = G_[free, p] - G_[np.ix_(free, fx)] @ th[fx]
+            return Af, bf
+
+        Af, bf = normal(Gw)
+        sc = np.sqrt(np.abs(np.diag(normal(Gmw)[0])))
+        sc = np.where(sc > 0, sc, 1.0)
+        As_ = Af / np.outer(sc, sc)
+        ev = np.linalg.eigvalsh(As_)
+        cond = float(math.sqrt(ev[-1] / ev[0])) if ev[0] > 0 else math.inf
+        inv = np.linalg.pinv(As_) / np.outer(sc, sc) if ev[0] <= 0 else np.linalg.inv(As_) / np.outer(sc, sc)
+        x = inv @ bf
+        th[free] = x
+        # rss per joint of the actual residual, from the measured Gram matrices
+        z = np.append(-th, 1.0)
+        rss = np.einsum("a,iab,b->i", z, Gm, z)
+        return x, inv, np.maximum(rss, 0.0), cond, th
+
+    # plain weighted least squares of the rank-identifiable set: the comparison, and the weights
+    x0, _, rss0, cond_all, th_ls = fit(ident, {}, Gm, np.ones(n))
+    dof_j = max(K - ident.size / n, 1.0)
+    sig0 = np.sqrt(rss0 / dof_j)
+    w = 1.0 / np.maximum(sig0, 1e-12 * max(sig0.max(), 1e-300)) if weighted else np.ones(n)
+    _, _, _, _, th_ls = fit(ident, {}, Gm, w)
+    # the weak combinations: eigenvectors of the unit-column normal matrix whose singular value is below
+    # the largest / COND_LIMIT
+    weak = []
+    Gw_all = np.einsum("i,iab->ab", w**2, Gm)[np.ix_(ident, ident)]
+    scl = np.sqrt(np.diag(Gw_all))
+    lam, V = np.linalg.eigh(Gw_all / np.outer(scl, scl))
+    for e_, v_ in zip(lam, V.T):
+        if e_ > 0 and math.sqrt(lam[-1] / e_) > COND_LIMIT:
+            big = np.flatnonzero(np.abs(v_) >= 0.2)
+            big = big[np.argsort(-np.abs(v_[big]))]
+            weak.append(tuple((keys[int(ident[b])], float(v_[b] * np.sign(v_[big[0]]))) for b in big))
+    t95 = float(student_t.ppf(0.975, max(K * n - ident.size, 1)))
+    free = list(ident)
+    held = {}
+    # a held parameter's prior variance: (its scale)² about its design (parameter_scale with the design as estimate)
+    prior_var = np.array([parameter_scale(k, theta0[i], theta0[i], design, arm, tau_rms, qd_rms) ** 2
+                          if k[0] != "l" else 0.0 for i, k in enumerate(keys)])
+
+    def covariance(free_, th_, inv):
+        """(cov of the free parameters, residual (K, n), HAC bandwidth): the Newey–West sandwich inv·Ω·inv over the
+        scores s_k = Σ_i w_i² Y[k, i]·r[k, i] (``hac``), else s²·inv (s²·inv·G·inv when noise-compensated)."""
+        free_ = np.asarray(free_, int)
+        dof_ = max(K * n - free_.size, 1)
+        r_ = yk - np.einsum("knp,p->kn", Y, th_)
+        if hac:
+            Sc = np.einsum("kip,ki->kp", Y[:, :, free_], (w**2)[None, :] * r_)
+            L_ = _bandwidth(r_, window)
+            cv = inv @ _newey_west(Sc, L_) @ inv * (K * n / dof_)
+        else:
+            L_ = 0
+            s2 = float(np.sum(w**2 * np.sum(r_**2, axis=0)) / dof_)
+            Gmw_ = np.einsum("i,iab->ab", w**2, Gm)[np.ix_(free_, free_)]
+            cv = s2 * (inv @ Gmw_ @ inv if compensated else inv)
+        if held:
+            # consider covariance (B. D. Tapley, B. E. Schutz & G. H. Born, "Statistical Orbit Determination",
+            # 2004, section 6.5): a parameter held at its design is uncertain by its prior σ; the free estimates move
+            # with it by ∂x/∂θ_h = −inv·G_fh
+            h = np.array(sorted(held), int)
+            Gw_ = np.einsum("i,iab->ab", w**2, Gc)
+            B = -inv @ Gw_[np.ix_(free_, h)]
+            cv = cv + (B * prior_var[h]) @ B.T
+        return cv, r_, L_
+
+    def stds(inv, th_, free_):
+        return np.sqrt(np.maximum(np.diag(covariance(free_, th_, inv)[0]), 0.0))
+
+    while True:
+        x, inv, rss, cond, th = fit(free, held, Gc, w)
+        if not gate or len(free) == 1:
+            break
+        s = stds(inv, th, free)
+        worst, score, why = None, 0.0, ""
+        for a_, i in enumerate(free):
+            key = keys[i]
+            if key[0] == "l" or combos.get(i):
+                continue
+            tw = t95 * s[a_]
+            lo, hi = BOUNDS.get(key[2], (-math.inf, math.inf))
+            if x[a_] < lo - tw or x[a_] > hi + tw:
+                sc_ = abs(x[a_] - (lo if x[a_] < lo else hi)) / max(tw, 1e-300)
+                if sc_ > score:
+                    worst, score = i, sc_
+                    why = (f"its estimate {x[a_]:.4g} {UNITS[key[2]]} (95 % interval [{x[a_] - tw:.4g}, "
+                           f"{x[a_] + tw:.4g}]) is outside its physical bounds [{lo:g}, {hi:g}]: the model does not "
+                           f"explain it from this log")
+        if worst is None:
+            break
+        reasons[worst] = why
+        held[worst] = theta0[worst]
+        free.remove(worst)
+    free = np.array(free, int)
+    active = {}
+    if bounded:
+        lo = np.array([BOUNDS.get(keys[i][2], (-math.inf, math.inf))[0] if not combos.get(i) and keys[i][0] != "l"
+                       else -math.inf for i in free])
+        hi = np.array([BOUNDS.get(keys[i][2], (-math.inf, math.inf))[1] if not combos.get(i) and keys[i][0] != "l"
+                       else math.inf for i in free])
+        if np.any(x < lo) or np.any(x > hi):
+            from scipy.optimize import lsq_linear
+
+            # the same quadratic as the fit: ‖L x − c‖² with LᵀL = A_f, Lᵀc = b_f (Cholesky of the noise-compensated
+            # normal matrix, unit columns)
+            Gw = np.einsum("i,iab->ab", w**2, Gc)
+            fx = np.setdiff1d(np.arange(p), free)
+            Af = Gw[np.ix_(free, free)]
+            bf = Gw[free, p] - Gw[np.ix_(free, fx)] @ theta0[fx]
+            sc = np.sqrt(np.diag(Af))
+            Ls = np.linalg.cholesky(Af / np.outer(sc, sc)).T
+            cs = np.linalg.solve(Ls.T, bf / sc)
+            sol = lsq_linear(Ls, cs, bounds=(lo * sc, hi * sc), method="bvls", tol=1e-12)
+            xb = sol.x / sc
+            for a_, i in enumerate(free):
+                if np.isfinite(lo[a_]) and xb[a_] <= lo[a_] + 1e-12 * max(1.0, abs(lo[a_])) and x[a_] < lo[a_]:
+                    active[int(i)] = (float(lo[a_]), "lower")
+                elif np.isfinite(hi[a_]) and xb[a_] >= hi[a_] - 1e-12 * max(1.0, abs(hi[a_])) and x[a_] > hi[a_]:
+                    active[int(i)] = (float(hi[a_]), "upper")
+            if active:
+                s_unc = stds(inv, th, free)
+                unc = {int(i): (float(x[a_]), float(s_unc[a_])) for a_, i in enumerate(free)}
+                keep_free = np.array([i for i in free if int(i) not in active], int)
+                x, inv, rss, cond, th = fit(keep_free, {i: v for i, (v, _) in active.items()}, Gc, w)
+                free_all, free = free, keep_free
+    dof = int(max(K * n - free.size - len(active), 1))
+    cov_i, res, L = covariance(free, th, inv)
+    sig_final = np.sqrt(np.sum(res**2, axis=0) / dof_j)
+    wide = {}
+    if gate:
+        # reported, not held: the other estimates and the orbit prediction keep the fit with it free (holding a
+        # parameter the motion does not determine at a design that may be wrong would bias the others)
+        for a_, i in enumerate(free):
+            key = keys[i]
+            if key[0] == "l":
+                continue
+            tw = t95 * math.sqrt(max(cov_i[a_, a_], 0.0))
+            scale = parameter_scale(key, theta0[i], x[a_], design, arm, tau_rms, qd_rms)
+            if tw > REL_HALF_WIDTH * scale:
+                wide[int(i)] = (f"its 95 % half-width {tw:.3g} {UNITS[key[2]]} is more than {REL_HALF_WIDTH:g} of its "
+                                f"scale {scale:.3g} {UNITS[key[2]]}: the motion does not separate it (estimate "
+                                f"{x[a_]:.4g} ± {tw:.3g}, not reported as identified; kept in the fit)")
+        for i, (v, _) in active.items():
+            tw = t95 * unc[i][1]
+            scale = parameter_scale(keys[i], theta0[i], v, design, arm, tau_rms, qd_rms)
+            if tw > REL_HALF_WIDTH * scale:
+                wide[int(i)] = (f"its 95 % half-width {tw:.3g} {UNITS[keys[i][2]]} is more than {REL_HALF_WIDTH:g} of "
+                                f"its scale {scale:.3g} {UNITS[keys[i][2]]}: the motion does not separate it (held at "
+                                f"its physical bound {v:g} in the fit)")
     cov = np.zeros((p, p))
-    cov[np.ix_(ident, ident)] = cov_i
+    cov[np.ix_(free, free)] = cov_i
+    fset = set(free.tolist())
     params = []
     for i, key in enumerate(keys):
-        if i in set(ident.tolist()):
+        combo = combos.get(i, ())
+        d0 = float(theta0[i] + sum(c * prior[k] for k, c in combo))
+        vls = float(th_ls[i] + sum(c * prior[k] for k, c in combo)) if i in set(ident.tolist()) else None
+        if i in wide:
+            params.append(Parameter(key, UNITS[key[2]], d0, None, None, None, False, wide[i], combo, value_ls=vls))
+        elif i in fset:
             s = float(math.sqrt(max(cov[i, i], 0.0)))
-            combo = combos.get(i, ())
             # the estimate of the base parameter θ_i + Σ c·θ_j, from θ_i's estimate with the θ_j at design
-            v = float(theta[i] + sum(c * prior[k] for k, c in combo))
-            params.append(Parameter(key, UNITS[key[2]], float(theta0[i] + sum(c * prior[k] for k, c in combo)), v, s,
-                                    (v - t95 * s, v + t95 * s), True, "", combo))
+            v = float(th[i] + sum(c * prior[k] for k, c in combo))
+            params.append(Parameter(key, UNITS[key[2]], d0, v, s, (v - t95 * s, v + t95 * s), True, "", combo,
+                                    far_from_design=_far(key, d0, v), value_ls=vls))
+        elif i in active:
+            v, side = active[i]
+            xu, su = unc[i]
+            lo_b, hi_b = BOUNDS[key[2]]
+            ci = (max(xu - t95 * su, lo_b), min(xu + t95 * su, hi_b))
+            params.append(Parameter(key, UNITS[key[2]], d0, v, su, ci, True, "", combo,
+                                    bound=f"{side} bound {v:g} {UNITS[key[2]]} active (unconstrained estimate "
+                                          f"{xu:.4g})", far_from_design=_far(key, d0, v), value_ls=vls))
         else:
             params.append(Parameter(key, UNITS[key[2]], float(theta0[i]), None, None, None, False,
-                                    reasons.get(i, "not identifiable from this motion") + "; held at its design value"))
-    return Identification(tuple(params), theta, cov, tuple(keys), sig_final, int(ident.size), cond, int(dof), t95,
-                          design, rank_tol)
+                                    reasons.get(i, "not identifiable from this motion") + "; held at its design value",
+                                    value_ls=vls))
+    if active:
+        for i in active:
+            cov[i, i] = unc[i][1] ** 2
+    diag = None
+    if torque_noise is not None:
+        diag = residual_diagnostics(res, np.asarray(torque_noise, float), regressor_noise, arm, design, q, keys, th,
+                                    inertial, window, L)
+    return Identification(tuple(params), th, cov, tuple(keys), sig_final, int(free.size + len(active)), cond, dof,
+                          t95, design, rank_tol, cond_all, tuple(weak), th_ls, diag, compensated)
+
+
+def residual_diagnostics(res, torque_noise, regressor_noise, arm, design, q, keys, theta, inertial, window, hac_lags):
+    """:class:`Diagnostics` of the residual ``res`` (K, n) of the fit θ (see its docstring)."""
+    from scipy.stats import chi2, jarque_bera
+
+    K, n = res.shape
+    rms = np.sqrt(np.mean(res**2, axis=0))
+    var = torque_noise**2
+    if regressor_noise is not None and q is not None:
+        sqdd = np.asarray(regressor_noise[1], float)
+        zeros = np.zeros_like(q)
+        kw = dict(inertial=inertial, lag=any(k[0] == "r" for k in keys), friction=any(k[2] == "viscous" for k in keys),
+                  offset=any(k[2] == "offset" for k in keys))
+        Y0, _, t0 = regressor(arm, design, q, zeros, zeros, **kw)
+        for j in range(n):
+            e = zeros.copy()
+            e[:, j] = 1.0
+            Yj, _, tj = regressor(arm, design, q, zeros, e, **kw)
+            sens = (tj - t0) + (Yj - Y0) @ theta  # ∂(τ_arm + Yθ)/∂q̈_j, (K, n)
+            var = var + sqdd[j] ** 2 * np.mean(sens**2, axis=0)
+    implied = np.sqrt(var)
+    ratio = rms / np.maximum(implied, 1e-300)
+    model_error = np.sqrt(np.maximum(rms**2 - implied**2, 0.0))
+    lo_lag, hi_lag = window + 1, window + 20
+    wp, npv = np.ones(n), np.ones(n)
+    for j in range(n):
+        x = res[:, j] - res[:, j].mean()
+        den = float(x @ x)
+        if den <= 0 or K <= hi_lag + 10:
+            continue
+        rho = np.array([float(x[h:] @ x[:-h]) / den for h in range(lo_lag, hi_lag + 1)])
+        Q = K * (K + 2) * np.sum(rho**2 / (K - np.arange(lo_lag, hi_lag + 1)))
+        wp[j] = float(chi2.sf(Q, hi_lag - lo_lag + 1))
+        npv[j] = float(jarque_bera(x).pvalue)
+    explains = bool(np.all(ratio <= RATIO_EXPLAINS) and np.all(wp >= WHITENESS_P))
+    return Diagnostics(rms, implied, ratio, model_error, wp, npv, (lo_lag, hi_lag), explains,
+                       bool(np.any(ratio > RATIO_REFUSE)), int(hac_lags))

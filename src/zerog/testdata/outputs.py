@@ -18,17 +18,23 @@ from pathlib import Path
 
 import numpy as np
 
+from .identification import COND_LIMIT, FAR_DELTA, FAR_FACTOR, REL_HALF_WIDTH
 from .prediction import Analysis
 
 __all__ = ["summary", "write_analysis", "IDENTIFICATION_METHOD"]
 
 IDENTIFICATION_METHOD = ("inverse dynamic identification model, weighted least squares (Gautier & Khalil 1988; "
                          "Gautier 1997): torques linear in the rig's and joints' parameters, rows weighted by each "
-                         "joint's residual std, covariance s²(YᵀWY)⁻¹, 95 % intervals from Student's t")
+                         "joint's residual std; the bias the differentiated angles' noise puts into the regressor "
+                         "removed (bias-compensated least squares, the noise from the differentiator); a parameter "
+                         "whose estimate leaves its physical bounds or whose interval is wider than half its scale "
+                         "held at design, worst first; bounded least squares (scipy lsq_linear) within the physical "
+                         "bounds, an active bound reported; covariance: Newey–West (HAC) sandwich over the residual's "
+                         "scores; 95 % intervals from Student's t")
 
 
 def _f(x):
-    return None if x is None else float(x)
+    return None if x is None or not np.isfinite(x) else float(x)
 
 
 def _param(p) -> dict:
@@ -38,6 +44,12 @@ def _param(p) -> dict:
            "design": p.design, "unit": p.unit}
     if p.combination:
         out["stands_for"] = p.combination_text()
+    if p.bound:
+        out["bound_active"] = p.bound
+    if p.far_from_design:
+        out["far_from_design"] = p.far_from_design
+    if p.value_ls is not None:
+        out["value_plain_least_squares"] = p.value_ls
     return out
 
 
@@ -64,9 +76,7 @@ def summary(a: Analysis, files: list[str] | None = None) -> dict:
                 p = idf[("j", j, name)]
             except KeyError:
                 continue
-            entry[name] = ({"value": p.value, "std": p.std, "ci95": list(p.ci95), "design": p.design, "unit": p.unit,
-                            "identified": True} if p.identified else
-                           {"identified": False, "reason": p.reason, "design": p.design, "unit": p.unit})
+            entry[name] = _param(p)
         entry["residual_std_Nm"] = float(idf.sigma_tau[j])
         joints.append(entry)
     st = a.ground.stats()
@@ -79,10 +89,10 @@ def summary(a: Analysis, files: list[str] | None = None) -> dict:
     inside = o.inside()
     rmsd = o.rms_difference()
     orbit = [{"joint": j + 1, "rms_orbit_Nm": float(np.sqrt(np.mean(o.tau_orbit[o.valid, j] ** 2))),
-              "mean_band95_Nm": float(np.mean(o.band[o.valid, j])),
-              "rms_model_minus_test_Nm": float(rmsd[j]), "model_inside_band_fraction": float(inside[j])}
+              "mean_band95_Nm": _f(np.mean(o.band[o.valid, j])),
+              "rms_model_minus_test_Nm": float(rmsd[j]), "model_inside_band_fraction": _f(inside[j])}
              for j in range(n)]
-    agrees = bool(np.all(inside >= 0.90))
+    agrees = bool(not o.refused and np.all(inside >= 0.90))
     return {
         "zerog": __version__,
         "kind": "ground-test analysis",
@@ -93,11 +103,21 @@ def summary(a: Analysis, files: list[str] | None = None) -> dict:
         "differentiator": a.derivatives.describe(),
         "identification": {
             "method": IDENTIFICATION_METHOD,
-            "rig_model": "ideal rig: carriage above each suspension point, vertical cable, T = T_s − M_r·z̈ "
-                         "(cable-angle and servo-lag effects stay in the residual)",
+            "rig_model": "carriage above each suspension point lagging by the servos' lag times (first order in the "
+                         "lag), T = T_s − M_r·z̈; other rig dynamics stay in the residual (see residual_diagnostics)",
             "samples_used": a.used_samples, "parameters": len(idf.parameters), "rank": idf.rank,
-            "condition_number": idf.condition, "well_conditioned": bool(idf.condition <= 1e3),
-            "well_conditioned_criterion": "condition number of the weighted, unit-norm-column regressor ≤ 1000",
+            "condition_number": idf.condition, "well_conditioned": bool(idf.condition <= COND_LIMIT),
+            "condition_number_all_free": idf.condition_all,
+            "well_conditioned_criterion": f"condition number of the weighted, unit-norm-column regressor ≤ {COND_LIMIT:g}",
+            "not_separated_combinations": idf.weak_text(),
+            "noise_compensated": idf.compensated,
+            "identified_criterion": f"estimate within its physical bounds (or its 95 % interval reaching them), and "
+                                    f"95 % half-width ≤ {REL_HALF_WIDTH:g} × its scale (net lift: 1 % of the carried "
+                                    f"weight; masses: max(|design|, |estimate|, 5 % of the link's mass); lags: "
+                                    f"max(…, 10 ms); friction and offsets: max(…, 2 % of the joint's RMS torque))",
+            "far_from_design_criterion": f"masses and lags more than a factor {FAR_FACTOR:g} from a non-zero design; "
+                                         f"δ more than {100 * FAR_DELTA:g} points from its design",
+            "residual_diagnostics": None if idf.diagnostics is None else idf.diagnostics.describe(),
             "residual_dof": idf.dof, "t95": idf.t95, "rank_tolerance": idf.rank_tol,
             "suspensions": idf.suspensions(arm),
             "servo_lags": [_param(p) for p in idf.parameters if p.key[0] == "r"],
@@ -117,6 +137,7 @@ def summary(a: Analysis, files: list[str] | None = None) -> dict:
                                 "no rig; friction reported apart); band: 95 % from the measurement noise and the "
                                 "parameters' covariance",
                   "valid_samples": int(o.valid.sum()), "joints": orbit,
+                  "refused": o.refused or None,
                   "model_agrees": agrees,
                   "model_agrees_criterion": "zerog's model orbit torques inside the 95 % band on ≥ 90 % of the valid "
                                             "samples of every joint"},

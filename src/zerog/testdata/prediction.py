@@ -38,8 +38,8 @@ import numpy as np
 
 from ..arm import Arm
 from ..errors import IdentificationError, LogError
-from .differentiation import Derivatives, differentiate
-from .identification import Identification, RigDesign, identify, regressor
+from .differentiation import Derivatives, differentiate, smoothing_noise_std
+from .identification import RATIO_REFUSE, Identification, RigDesign, identify, regressor
 from .readers import Log
 
 __all__ = ["OrbitPrediction", "GroundComparison", "Analysis", "predict_orbit", "compare_ground", "analyse"]
@@ -56,9 +56,13 @@ class OrbitPrediction:
     tau_model: np.ndarray
     tau_friction: np.ndarray
     valid: np.ndarray
+    #: the residual diagnostics say the model error is too large for a band (the band is then NaN): the reason
+    refused: str = ""
 
     def inside(self) -> np.ndarray:
-        """(n,) fraction of valid samples where the model lies inside the band."""
+        """(n,) fraction of valid samples where the model lies inside the band (NaN when refused)."""
+        if self.refused:
+            return np.full(self.tau_orbit.shape[1], np.nan)
         ok = np.abs(self.tau_model - self.tau_orbit) <= self.band
         return ok[self.valid].mean(axis=0)
 
@@ -115,7 +119,13 @@ def predict_orbit(arm: Arm, idf: Identification, d: Derivatives, tau) -> OrbitPr
         if k[0] == "j" and k[2] in ("viscous", "coulomb"):
             fric += Y[..., i] * idf.theta[i]
     model = rnea(arm, loads(arm, Orbit()), d.q, d.qd, d.qdd)
-    return OrbitPrediction(d.t, tau_orbit, std, idf.t95 * std, model, fric, d.valid.copy())
+    refused = ""
+    dg = idf.diagnostics
+    if dg is not None and dg.refuse:
+        refused = (f"the residual RMS is {dg.ratio.max():.3g} times the noise the log implies (limit "
+                   f"{RATIO_REFUSE:g}): the model does not explain this log, so no band is given")
+        std = np.full_like(std, np.nan)
+    return OrbitPrediction(d.t, tau_orbit, std, idf.t95 * std, model, fric, d.valid.copy(), refused)
 
 
 def compare_ground(arm: Arm, idf: Identification, d: Derivatives, tau) -> GroundComparison:
@@ -143,13 +153,33 @@ class Analysis:
     inertial: Identification | None = None
 
 
+#: a ground test's sample rate must lie within these, Hz, for its time column to be taken as seconds
+PLAUSIBLE_RATE_HZ = (2.0, 1e5)
+
+
+def check_time_base(log: Log) -> None:
+    """Refuse a log whose time step is implausible for seconds (a time column in ms reads as a 0.1 Hz log): the
+    sample rate must lie within PLAUSIBLE_RATE_HZ. Raises LogError naming the step and the fix."""
+    lo, hi = PLAUSIBLE_RATE_HZ
+    if not lo <= log.rate_hz <= hi:
+        step = 1.0 / log.rate_hz
+        guess = " (a time column in milliseconds?)" if log.rate_hz < lo else " (a time column in minutes or hours?)"
+        raise LogError(f"{log.file}: the median time step is {step:.6g} s, a sample rate of {log.rate_hz:.6g} Hz"
+                       f"{guess}; expected a ground test sampled at {lo:g} Hz to {hi:g} Hz: declare the time "
+                       f"column's unit in the column map (e.g. --columns 't=time[ms], ...')",
+                       file=log.file)
+
+
 def analyse(log: Log, scenario, *, cutoff_hz: float | None = None, friction: bool = True, offset: bool = True,
-            rank_tol: float = 1e-6, inertial: bool = False) -> Analysis:
+            rank_tol: float = 1e-6, inertial: bool = False, compensate: bool = True) -> Analysis:
     """Analyse a ground-test log against a scenario (a :class:`zerog.scenario.Scenario`, or a name/path to load).
 
     The scenario gives the arm and the rig as designed (its ``[rig]``, else its offload field).
     ``inertial``: also identify the links' inertial parameters with the rig's and joints' (reduced to the base
     set by the QR rank test; reported as ``Analysis.inertial``). The orbit prediction keeps the designed links.
+    ``compensate``: remove the bias the differentiated angles' noise puts into least squares (the noise estimated
+    by the differentiator; :func:`zerog.testdata.identification.regressor_noise_gram`).
+    Raises LogError when the log's time base is implausible for a time in seconds (:func:`check_time_base`).
     """
     if isinstance(scenario, (str,)) or hasattr(scenario, "__fspath__"):
         from ..scenario import load
@@ -159,6 +189,7 @@ def analyse(log: Log, scenario, *, cutoff_hz: float | None = None, friction: boo
     if log.n != arm.n:
         raise LogError(f"{log.file}: the log has {log.n} joint(s), the scenario's arm {arm.n}; expected one angle and "
                        f"one torque per joint", file=log.file)
+    check_time_base(log)
     design = RigDesign.from_scenario(scenario)
     d = differentiate(log.t, log.q, cutoff_hz=cutoff_hz)
     tau = log.tau[d.index]
@@ -167,12 +198,14 @@ def analyse(log: Log, scenario, *, cutoff_hz: float | None = None, friction: boo
     if keep.sum() < 0.2 * keep.size:
         notes.append(f"only {int(keep.sum())} of {keep.size} samples are away from velocity reversals; all samples used")
         keep = np.ones_like(keep)
-    idf = identify(arm, design, d.q[keep], d.qd[keep], d.qdd[keep], tau[keep], friction=friction, offset=offset,
-                   rank_tol=rank_tol)
+    noise = (d.sigma_q * d.noise_gain[1], d.sigma_q * d.noise_gain[2])
+    sig_tau = smoothing_noise_std(log.tau, d.window, d.polyorder)
+    kw = dict(friction=friction, offset=offset, rank_tol=rank_tol, regressor_noise=noise if compensate else None,
+              window=d.window, torque_noise=sig_tau)
+    idf = identify(arm, design, d.q[keep], d.qd[keep], d.qdd[keep], tau[keep], **kw)
     full = None
     if inertial:
-        full = identify(arm, design, d.q[keep], d.qd[keep], d.qdd[keep], tau[keep], friction=friction, offset=offset,
-                        rank_tol=rank_tol, inertial=True)
+        full = identify(arm, design, d.q[keep], d.qd[keep], d.qdd[keep], tau[keep], inertial=True, **kw)
     return Analysis(log=log, scenario_name=scenario.name, arm=arm, design=design, derivatives=d, identification=idf,
                     ground=compare_ground(arm, idf, d, tau), orbit=predict_orbit(arm, idf, d, tau),
                     used_samples=int(keep.sum()), notes=tuple(notes), inertial=full)
