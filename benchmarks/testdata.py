@@ -1,11 +1,14 @@
-"""Issue 13's figures, each beside its target: interval coverage of the identification, the excitation's
-condition number against the paper's motion, and the wall time of one analysis.
+"""Issue 13's and issue 20's figures, each beside its target: interval coverage of the identification per parameter
+and angle-noise level with the mean bias in reported σ, the excitation's condition number against the paper's
+motion, and the fit time of a 10-minute 200 Hz log.
 
-Run:  .venv/bin/python benchmarks/testdata.py [--seeds 500]
+Run:  .venv/bin/python benchmarks/testdata.py [--seeds 100] [--no-excitation]
 
 A ground log is made once by zerog.rig.simulate_rig (paper arm with joint friction on an ideal rig with
-δ = −2 % and +1 %, hooks 0.3 and 0.2 kg, reflected masses 2.5 and 1.5 kg, torque offsets, 200 Hz, 5 s);
-torque noise of 0.02 N·m is then drawn for each seed and the rig and joints identified again.
+δ = −2 % and +1 %, hooks 0.3 and 0.2 kg, reflected masses 2.5 and 1.5 kg, torque offsets, 200 Hz, 5 s). For each
+seed, angle noise σ_q (1e-5, 2e-5, 4e-5 rad) and torque noise 2 mN·m are drawn, the angles differentiated and the
+rig and joints identified as ``zerog analyse`` does (noise-compensated, bounds, Newey–West), coverage counted over
+the seeds where a parameter is called identified.
 """
 
 from __future__ import annotations
@@ -20,15 +23,26 @@ import zerog
 from zerog.rig import BalanceBeam, Rig, Suspension, simulate_rig
 from zerog.scenario import load
 from zerog.testdata import FourierTrajectory, RigDesign, design_excitation, differentiate, identify, regressor
+from zerog.testdata.differentiation import smoothing_noise_std
 from zerog.testdata.excitation import regressor_condition
 
-NOISE = 0.02
+TORQUE_NOISE = 0.002
 OFFSET = np.array([0.1, -0.05, 0.02])
+ANGLE_NOISE = (1e-5, 2e-5, 4e-5)
+
+
+def fit(arm, design, t, q, tau, compensate=True):
+    d = differentiate(t, q)
+    k = d.valid
+    noise = (d.sigma_q * d.noise_gain[1], d.sigma_q * d.noise_gain[2]) if compensate else None
+    return identify(arm, design, d.q[k], d.qd[k], d.qdd[k], tau[d.index][k], regressor_noise=noise,
+                    window=d.window, torque_noise=smoothing_noise_std(tau, d.window, d.polyorder))
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--seeds", type=int, default=500)
+    ap.add_argument("--seeds", type=int, default=100)
+    ap.add_argument("--no-excitation", action="store_true")
     args = ap.parse_args()
     base = zerog.paper_arm()
     arm = zerog.Arm([dataclasses.replace(lk, viscous=b, coulomb=c)
@@ -43,37 +57,66 @@ def main() -> None:
     values = design.theta(arm)
     for j, o in enumerate(OFFSET):
         values[("j", j, "offset")] = float(o)
-    d = differentiate(res.t, res.q)
-    keep = d.valid
-    model = regressor(arm, design, d.q[keep], d.qd[keep], d.qdd[keep])
-    idx = d.index[keep]
-    hits = []
+    print(f"{'figure':<62s}{'value':>12s}{'target':>14s}")
+    ok = True
+    for sq in ANGLE_NOISE:
+        hits, seen, z = None, None, []
+        t0 = time.perf_counter()
+        for seed in range(args.seeds):
+            rng = np.random.default_rng(seed)
+            q = res.q + rng.normal(0.0, sq, res.q.shape)
+            tau = res.tau + OFFSET + rng.normal(0.0, TORQUE_NOISE, res.tau.shape)
+            idf = fit(arm, design, res.t, q, tau)
+            if hits is None:
+                names = [p.name for p in idf.parameters]
+                hits, seen = np.zeros(len(names)), np.zeros(len(names))
+            zs = np.full(len(names), np.nan)
+            for a, p in enumerate(idf.parameters):
+                if p.identified:
+                    seen[a] += 1
+                    hits[a] += p.ci95[0] <= values[p.key] <= p.ci95[1]
+                    if not p.bound and p.std > 0:
+                        zs[a] = (p.value - values[p.key]) / p.std
+            z.append(zs)
+        per = (time.perf_counter() - t0) / args.seeds
+        z = np.array(z)
+        rate = hits.sum() / max(seen.sum(), 1)
+        print(f"σ_q = {sq:g} rad, torque noise {TORQUE_NOISE:g} N·m, {args.seeds} seeds ({1e3 * per:.0f} ms per fit)")
+        label = "  pooled coverage of the parameters called identified"
+        print(f"{label:<62s}{100 * rate:>11.1f}%{'90–99 %':>14s}")
+        ok &= 0.90 <= rate <= 0.99
+        for a, name in enumerate(names):
+            if seen[a] == 0:
+                print(f"  {name:<60s}{'never identified':>12s}")
+                continue
+            bias = float(np.nanmean(z[:, a])) if np.any(np.isfinite(z[:, a])) else float("nan")
+            print(f"  {name:<60s}{100 * hits[a] / seen[a]:>10.0f}% ({int(seen[a])}) bias {bias:+.2f}σ"
+                  f"   target 90–99 %, |bias| < 0.2σ")
+    # fit time of a 10-minute 200 Hz log (the regressor, the noise compensation, bounds, Newey–West)
+    t = np.arange(0.0, 600.0, 1 / 200.0)
+    q, qd, qdd = (np.asarray(x) for x in traj(t))
+    Y, keys, tau_arm = regressor(arm, design, q, qd, qdd)
+    th = np.array([values[k] for k in keys])
+    rng = np.random.default_rng(0)
+    tau = tau_arm + Y @ th + rng.normal(0.0, TORQUE_NOISE, tau_arm.shape)
+    qn = q + rng.normal(0.0, 2e-5, q.shape)
     t0 = time.perf_counter()
-    for seed in range(args.seeds):
-        rng = np.random.default_rng(seed)
-        tau = (res.tau + OFFSET + rng.normal(0.0, NOISE, res.tau.shape))[idx]
-        idf = identify(arm, design, None, None, None, tau, model=model)
-        hits.append([p.ci95[0] <= values[p.key] <= p.ci95[1] for p in idf.parameters])
-    per_fit = (time.perf_counter() - t0) / args.seeds
-    hits = np.array(hits)
-    print(f"{'figure':<58s}{'value':>12s}{'target':>14s}")
-    label = f"95 % intervals holding the truth, {args.seeds} seeds × {hits.shape[1]} parameters"
-    print(f"{label:<58s}"
-          f"{100 * hits.mean():>11.1f}%{'90–99 %':>14s}")
-    print(f"{'  lowest single parameter':<58s}{100 * hits.mean(axis=0).min():>11.1f}%{'':>14s}")
-    print(f"{'weighted least-squares fit, per seed (regressor reused)':<58s}{1e3 * per_fit:>10.1f}ms{'':>14s}")
-
-    sc = load("paper-rig")
-    t0 = time.perf_counter()
-    ex = design_excitation(sc)
-    t_ex = time.perf_counter() - t0
-    q, qd, qdd = sc.trajectory(sc.t)
-    c_paper = regressor_condition(regressor(sc.arm, RigDesign.from_scenario(sc), q, qd, qdd, with_arm=False)[0])
-    print(f"{'excitation condition number (paper-rig, 3 harmonics, 10 s)':<58s}{ex.condition:>12.4g}"
-          f"{'< ' + format(c_paper, '.4g'):>14s}")
-    print(f"{'  every limit holds':<58s}{str(ex.within_limits):>12s}{'True':>14s}")
-    print(f"{'  design wall time':<58s}{t_ex:>11.1f}s{'':>14s}")
-    ok = 0.90 <= hits.mean() <= 0.99 and ex.condition < c_paper and ex.within_limits
+    fit(arm, design, t, qn, tau)
+    t_fit = time.perf_counter() - t0
+    print(f"{'fit of a 10-minute 200 Hz log (differentiation + identification)':<62s}{t_fit:>11.1f}s{'< 10 s':>14s}")
+    ok &= t_fit < 10.0
+    if not args.no_excitation:
+        sc = load("paper-rig")
+        t0 = time.perf_counter()
+        ex = design_excitation(sc)
+        t_ex = time.perf_counter() - t0
+        q, qd, qdd = sc.trajectory(sc.t)
+        c_paper = regressor_condition(regressor(sc.arm, RigDesign.from_scenario(sc), q, qd, qdd, with_arm=False)[0])
+        print(f"{'excitation condition number (paper-rig, 3 harmonics, 10 s)':<62s}{ex.condition:>12.4g}"
+              f"{'< ' + format(c_paper, '.4g'):>14s}")
+        print(f"{'  every limit holds':<62s}{str(ex.within_limits):>12s}{'True':>14s}")
+        print(f"{'  design wall time':<62s}{t_ex:>11.1f}s{'':>14s}")
+        ok &= ex.condition < c_paper and ex.within_limits
     print("within target" if ok else "TARGET MISSED")
 
 

@@ -357,3 +357,173 @@ def test_identification_of_a_mujoco_log(mujoco_log):
         if s["unloading_error"]["identified"]:
             lo, hi = s["unloading_error"]["ci95"]
             assert lo <= dl <= hi
+
+
+def test_band_variance_is_noise_plus_parameter_covariance(truth):
+    """On a short (0.75 s), ill-conditioned piece of the log the orbit band's variance is, per sample and joint,
+    σ_j² + (Y Σ_θ Yᵀ)_jj, summed here term by term in plain loops from the identification's σ and Σ, to 1e-9
+    relative; both terms are large enough (each ≥ 1e-6 of the total on every sample, the parameters' term ≥ 10 % on
+    some) that dropping either breaks the equality."""
+    from zerog.testdata.prediction import predict_orbit
+
+    res = truth["res"]
+    K = 150
+    d = differentiate(res.t[:K], res.q[:K])
+    tau = (res.tau + OFFSET + np.random.default_rng(4).normal(0.0, NOISE, res.tau.shape))[:K][d.index]
+    idf = identify(truth["arm"], truth["design"], d.q, d.qd, d.qdd, tau, gate=False, bounded=False)
+    assert idf.condition_all > 1e2
+    o = predict_orbit(truth["arm"], idf, d, tau)
+    Y, _, _ = regressor(truth["arm"], truth["design"], d.q, d.qd, d.qdd)
+    noise = np.empty(o.std.shape)
+    param = np.empty(o.std.shape)
+    for k in range(Y.shape[0]):
+        for j in range(Y.shape[1]):
+            noise[k, j] = idf.sigma_tau[j] ** 2
+            param[k, j] = sum(Y[k, j, a] * idf.cov[a, b] * Y[k, j, b] for a in range(Y.shape[2])
+                              for b in range(Y.shape[2]))
+    total = noise + param
+    np.testing.assert_allclose(o.std**2, total, rtol=1e-9)
+    assert np.all(noise >= 1e-6 * total) and np.all(param >= 1e-6 * total) and np.max(param / total) > 0.1
+    np.testing.assert_allclose(o.band, idf.t95 * o.std, rtol=1e-12)
+
+
+def test_servo_lag_with_sampled_measurement():
+    """servo_lag against a direct simulation: a second-order loop ẍ = ω²(c − x) − 2ζωẋ following a ramp v·t that
+    is sampled at 50 Hz, delayed 5 ms and held (the rig's measurement → command loop). Averaged over whole sample
+    periods once settled, the position lags the ramp by 2ζ/ω + T/2 + latency (staircase average), within 5e-4 s
+    (the integrator's own O(h) lag, ~1.5h at h = 1e-4 s, is below it; the sampled terms T/2 = 10 ms and the 5 ms
+    latency are far above it); with continuous measurement by 2ζ/ω alone."""
+    from zerog.rig import Measurement, Servo
+    from zerog.testdata.identification import servo_lag
+
+    servo = Servo(bandwidth_hz=2.0, damping=0.9)
+    w, z = 2 * np.pi * 2.0, 0.9
+    for meas in (Measurement(rate_hz=50.0, latency_s=0.005), Measurement()):
+        h, v, T_end = 1e-4, 0.3, 4.0
+        steps = int(round(T_end / h))
+        ts = np.arange(steps) * h
+        if meas.rate_hz:
+            T = 1.0 / meas.rate_hz
+            cmd = v * (np.floor(ts / T) * T - meas.latency_s)  # sample at t_i = iT, command v·(t_i − latency) held
+        else:
+            cmd = v * ts
+        x, xd = 0.0, 0.0
+        xs = np.empty(steps)
+        for i in range(steps):  # semi-implicit Euler, h·ω ≈ 1e-3
+            xd += h * (w * w * (cmd[i] - x) - 2 * z * w * xd)
+            x += h * xd
+            xs[i] = x
+        sel = ts >= 2.0  # 2 s = 4 time constants 1/(ζω) and 100 whole sample periods
+        lag = float(np.mean(v * ts[sel] - xs[sel]) / v)
+        assert abs(lag - servo_lag(servo, meas)) < 5e-4, (meas, lag, servo_lag(servo, meas))
+
+
+def test_time_column_in_milliseconds_is_refused(truth, tmp_path):
+    """A log whose time column is in ms (a 200 Hz log reads as 0.2 Hz): zerog analyse refuses it (exit 2), names
+    the step and the fix, writes nothing."""
+    from typer.testing import CliRunner
+
+    from zerog.cli import app
+    from zerog.testdata import write_csv
+
+    res = truth["res"]
+    log = tmp_path / "ms.csv"
+    write_csv(log, res.t * 1e3, res.q, res.tau)
+    sc = tmp_path / "rig.toml"
+    sc.write_text(RIG_TOML)
+    r = CliRunner().invoke(app, ["analyse", str(log), "--scenario", str(sc), "--out", str(tmp_path / "o")])
+    assert r.exit_code == 2, r.output
+    assert "milliseconds" in r.output and "t=time[ms]" in r.output
+    assert not (tmp_path / "o").exists()
+
+
+def test_residual_diagnostics_flag_a_wrong_arm(truth):
+    """Verdicts both ways. The log with angle noise 2e-5 rad and torque noise 2 mN·m analysed with the arm as built:
+    the model explains it (residual RMS within 1.5× the noise the log implies, white beyond the differentiator's
+    window). Analysed with link 3's centre of mass 5 cm further out than built (a mass distribution no hook or lift
+    at the suspension point can stand in for): flagged, and the model error stated is above the noise."""
+    from zerog.testdata.differentiation import smoothing_noise_std
+
+    res, arm = truth["res"], truth["arm"]
+    rng = np.random.default_rng(8)
+    q = res.q + rng.normal(0.0, 2e-5, res.q.shape)
+    tau = res.tau + OFFSET + rng.normal(0.0, 0.002, res.tau.shape)
+    d = differentiate(res.t, q)
+    k = d.valid
+    noise = (d.sigma_q * d.noise_gain[1], d.sigma_q * d.noise_gain[2])
+    sig = smoothing_noise_std(tau, d.window, d.polyorder)
+    lk = arm.links[2]
+    wrong = zerog.Arm(list(arm.links[:2]) + [dataclasses.replace(lk, com=(lk.com[0] + 0.05, lk.com[1], lk.com[2]))],
+                      name=arm.name)
+    verdicts = {}
+    for name, a in (("built", arm), ("wrong", wrong)):
+        design = RigDesign.from_rig(a, truth["rig"], G)
+        idf = identify(a, design, d.q[k], d.qd[k], d.qdd[k], tau[d.index][k], regressor_noise=noise,
+                       torque_noise=sig, window=d.window)
+        verdicts[name] = idf.diagnostics
+    assert verdicts["built"].explains, verdicts["built"].describe()
+    assert not verdicts["wrong"].explains, verdicts["wrong"].describe()
+    assert verdicts["wrong"].model_error.max() > verdicts["built"].implied.max()
+
+
+@pytest.fixture(scope="module")
+def paper_motion_log():
+    """The paper's uniformly accelerated motion (paper-rig: 20 s, 100 Hz) on paper-rig's own rig in the loop (2 and
+    3 Hz servos, 50 Hz sampled measurement with 5 ms latency) but both balance beams at δ = −1 % (the scenario says
+    −0.5 %), integrated by MuJoCo (zerog.crosscheck.mujoco_rig: none of zerog's rig dynamics)."""
+    from zerog.crosscheck import mujoco_rig as zmr
+    from zerog.scenario import load
+
+    sc = load("paper-rig")
+    arm, rig = sc.arm, sc.rig
+    sus = tuple(dataclasses.replace(s, unloader=BalanceBeam.matching(arm.links[s.link].mass + s.hook_mass,
+                                                                     s.unloader.reflected_mass, unloading_error=-0.01))
+                for s in rig.suspensions)
+    o = zmr.run_rig(arm, dataclasses.replace(rig, suspensions=sus), sc.trajectory, sc.t, g=sc.field.g)
+    return sc, o
+
+
+def test_paper_motion_never_confidently_wrong(paper_motion_log, tmp_path):
+    """Issue 20's case: angle noise 0.001°, torque noise 2 mN·m, default CSV columns, `zerog analyse --scenario
+    paper-rig`, 4 noise seeds. Every δ the summary calls identified holds the truth −1 % in its interval; no
+    parameter called identified lies outside its physical bounds (masses, lags, friction ≥ 0); where a δ is not
+    given the command exits 4 and says which motion would give it."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from zerog.cli import app
+    from zerog.testdata import write_csv
+    from zerog.testdata.identification import BOUNDS
+
+    sc, o = paper_motion_log
+    given = 0
+    for seed in range(4):
+        rng = np.random.default_rng(100 + seed)
+        q = o["q"] + rng.normal(0.0, np.radians(0.001), o["q"].shape)
+        tau = o["tau"] + rng.normal(0.0, 0.002, o["tau"].shape)
+        log = tmp_path / f"paper{seed}.csv"
+        write_csv(log, o["t"], q, tau)
+        out = tmp_path / f"out{seed}"
+        r = CliRunner().invoke(app, ["analyse", str(log), "--scenario", "paper-rig", "--out", str(out)])
+        assert r.exit_code in (0, 4), r.output
+        s = json.loads((out / "summary.json").read_text())
+        missing = False
+        for entry in s["identification"]["suspensions"]:
+            e = entry["unloading_error"]
+            if e["identified"]:
+                given += 1
+                assert e["ci95"][0] <= -0.01 <= e["ci95"][1], (seed, entry["suspension"], e)
+            else:
+                missing = True
+            for name in ("hook_mass_kg", "reflected_mass_kg"):
+                if entry[name]["identified"]:
+                    assert entry[name]["value"] >= 0.0, entry
+        for p in s["identification"]["parameters_all"]:
+            if p["identified"]:
+                lo, hi = BOUNDS.get(p["name"].split()[-1], (-np.inf, np.inf))
+                assert lo <= p["value"] <= hi, p
+        assert (r.exit_code == 4) == missing
+        if missing:
+            assert "zerog excite --scenario paper-rig" in r.output
+    assert given >= 1  # not a vacuous pass: the log does give a δ on some seed

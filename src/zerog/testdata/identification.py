@@ -394,8 +394,9 @@ class Diagnostics:
     rms : residual RMS, N·m;  implied : the noise the log implies, N·m: √(σ_τ² + mean_k Σ_l σ_q̈,l²·s_kjl²), σ_τ the
     torque's own noise (from its Savitzky–Golay smoothing residual, an upper estimate) and s = ∂(residual)/∂q̈ the
     acceleration noise's path; ratio = rms / implied;  model_error : √max(rms² − implied², 0), N·m;
-    whiteness_p : Ljung–Box p-value of the residual's autocorrelation at lags beyond the differentiator's window
-    (where the noise of the smoothed q̈ no longer correlates), ``lags`` those lags;  normality_p : Jarque–Bera p-value;
+    whiteness_p : p-value of the residual's autocorrelations at the 20 lags beyond the differentiator's window (where
+    the noise of the smoothed q̈ no longer correlates), jointly, with Bartlett's covariance for a moving average of the
+    window's order, ``lags`` those lags;  normality_p : Jarque–Bera p-value;
     explains : the model explains the data (every ratio ≤ RATIO_EXPLAINS and every whiteness_p ≥ WHITENESS_P);
     refuse : the model error is too large for an orbit prediction (some ratio > RATIO_REFUSE);
     hac_lags : Newey–West bandwidth of the covariance, samples.
@@ -415,10 +416,10 @@ class Diagnostics:
     def describe(self) -> dict:
         return {"residual_rms_Nm": self.rms.tolist(), "noise_implied_Nm": self.implied.tolist(),
                 "rms_over_implied": self.ratio.tolist(), "model_error_Nm": self.model_error.tolist(),
-                "whiteness_ljung_box_p": self.whiteness_p.tolist(), "whiteness_lags": list(self.lags),
+                "whiteness_p": self.whiteness_p.tolist(), "whiteness_lags": list(self.lags),
                 "normality_jarque_bera_p": self.normality_p.tolist(), "model_explains_data": self.explains,
                 "orbit_prediction_refused": self.refuse, "hac_bandwidth_samples": self.hac_lags,
-                "criteria": f"explains: rms/implied ≤ {RATIO_EXPLAINS} and Ljung–Box p ≥ {WHITENESS_P} on every "
+                "criteria": f"explains: rms/implied ≤ {RATIO_EXPLAINS} and whiteness p ≥ {WHITENESS_P} on every "
                             f"joint; orbit prediction refused when rms/implied > {RATIO_REFUSE} on a joint"}
 
 
@@ -819,9 +820,9 @@ def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = T
             sol = lsq_linear(Ls, cs, bounds=(lo * sc, hi * sc), method="bvls", tol=1e-12)
             xb = sol.x / sc
             for a_, i in enumerate(free):
-                if np.isfinite(lo[a_]) and xb[a_] <= lo[a_] + 1e-12 * max(1.0, abs(lo[a_])) and x[a_] < lo[a_]:
+                if sol.active_mask[a_] < 0:
                     active[int(i)] = (float(lo[a_]), "lower")
-                elif np.isfinite(hi[a_]) and xb[a_] >= hi[a_] - 1e-12 * max(1.0, abs(hi[a_])) and x[a_] > hi[a_]:
+                elif sol.active_mask[a_] > 0:
                     active[int(i)] = (float(hi[a_]), "upper")
             if active:
                 s_unc = stds(inv, th, free)
@@ -861,7 +862,16 @@ def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = T
         combo = combos.get(i, ())
         d0 = float(theta0[i] + sum(c * prior[k] for k, c in combo))
         vls = float(th_ls[i] + sum(c * prior[k] for k, c in combo)) if i in set(ident.tolist()) else None
-        if i in wide:
+        if i in fset and combo and key[0] != "l":
+            # a rig or joint parameter the motion only gives in a combination with others: not identified itself
+            s = float(math.sqrt(max(cov[i, i], 0.0)))
+            v = float(th[i] + sum(c * prior[k] for k, c in combo))
+            text = Parameter(key, "", 0.0, None, None, None, False, "", combo).combination_text()
+            params.append(Parameter(key, UNITS[key[2]], float(theta0[i]), None, None, None, False,
+                                    f"not separable from this motion: only the combination {text} = {v:.4g} ± "
+                                    f"{t95 * s:.3g} (95 %) is determined (the others at design); held in the fit",
+                                    combo, value_ls=vls))
+        elif i in wide:
             params.append(Parameter(key, UNITS[key[2]], d0, None, None, None, False, wide[i], combo, value_ls=vls))
         elif i in fset:
             s = float(math.sqrt(max(cov[i, i], 0.0)))
@@ -914,16 +924,33 @@ def residual_diagnostics(res, torque_noise, regressor_noise, arm, design, q, key
     implied = np.sqrt(var)
     ratio = rms / np.maximum(implied, 1e-300)
     model_error = np.sqrt(np.maximum(rms**2 - implied**2, 0.0))
-    lo_lag, hi_lag = window + 1, window + 20
+    # whiteness beyond the differentiator's window: the smoothed q̈'s noise makes the residual a moving average of
+    # order qm = window − 1, so its autocorrelations ρ_h vanish for h > qm; their sample values at the m lags
+    # qm+1 … qm+m are jointly normal with Bartlett's covariance V_ab = (1/K)·Σ_|l|≤qm ρ_l·ρ_(l + h_b − h_a)
+    # (M. S. Bartlett, J. R. Stat. Soc. Suppl. 8, 1946), ρ_l (|l| ≤ qm) from the sample; ρ̂ᵀV⁻¹ρ̂ ~ χ²_m
+    qm, m_l = max(window - 1, 0), 20
+    lo_lag, hi_lag = qm + 1, qm + m_l
     wp, npv = np.ones(n), np.ones(n)
     for j in range(n):
         x = res[:, j] - res[:, j].mean()
         den = float(x @ x)
         if den <= 0 or K <= hi_lag + 10:
             continue
-        rho = np.array([float(x[h:] @ x[:-h]) / den for h in range(lo_lag, hi_lag + 1)])
-        Q = K * (K + 2) * np.sum(rho**2 / (K - np.arange(lo_lag, hi_lag + 1)))
-        wp[j] = float(chi2.sf(Q, hi_lag - lo_lag + 1))
+        acf = np.array([1.0] + [float(x[h:] @ x[:-h]) / den for h in range(1, hi_lag + 1)])
+        rho_in = np.concatenate([acf[qm:0:-1], acf[:qm + 1]])  # ρ_l, l = −qm … qm
+        full = np.zeros(2 * qm + 1 + 2 * m_l)
+        full[m_l:m_l + rho_in.size] = rho_in  # ρ_l for l = −qm − m_l … qm + m_l, zero beyond qm
+        V = np.empty((m_l, m_l))
+        for a in range(m_l):
+            for b in range(m_l):
+                shift = b - a
+                V[a, b] = float(np.sum(rho_in * full[m_l + shift:m_l + shift + rho_in.size])) / K
+        r_hat = acf[lo_lag:hi_lag + 1]
+        try:
+            stat = float(r_hat @ np.linalg.solve(V, r_hat))
+        except np.linalg.LinAlgError:
+            continue
+        wp[j] = float(chi2.sf(stat, m_l))
         npv[j] = float(jarque_bera(x).pvalue)
     explains = bool(np.all(ratio <= RATIO_EXPLAINS) and np.all(wp >= WHITENESS_P))
     return Diagnostics(rms, implied, ratio, model_error, wp, npv, (lo_lag, hi_lag), explains,
