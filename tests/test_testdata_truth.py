@@ -527,3 +527,66 @@ def test_paper_motion_never_confidently_wrong(paper_motion_log, tmp_path):
         if missing:
             assert "zerog excite --scenario paper-rig" in r.output
     assert given >= 1  # not a vacuous pass: the log does give a δ on some seed
+
+
+def _fit_noisy(arm, design, t, q, tau, compensate=True):
+    d = differentiate(t, q)
+    k = d.valid
+    noise = (d.sigma_q * d.noise_gain[1], d.sigma_q * d.noise_gain[2]) if compensate else None
+    return identify(arm, design, d.q[k], d.qd[k], d.qdd[k], tau[d.index][k], regressor_noise=noise, window=d.window,
+                    gate=compensate, bounded=compensate)
+
+
+def test_angle_noise_bias_is_compensated(truth):
+    """Angle noise 4e-5 rad (and 2 mN·m of torque noise) on the exact-model log, 20 seeds, q̇ and q̈ from the noisy
+    angles as zerog analyse does. Plain least squares is biased by the differentiated noise in the regressor: some
+    parameter's mean error exceeds 1 reported σ (this is what makes the test able to fail). With the compensation
+    every parameter called identified has a mean error below 0.65 σ (the standard error of a 20-seed mean of unit
+    errors is 0.22; 0.65 is 3 of them), its truth off its bound."""
+    res, arm, design, values = truth["res"], truth["arm"], truth["design"], truth["values"]
+    z = {True: [], False: []}
+    for seed in range(20):
+        rng = np.random.default_rng(300 + seed)
+        q = res.q + rng.normal(0.0, 4e-5, res.q.shape)
+        tau = res.tau + OFFSET + rng.normal(0.0, 0.002, res.tau.shape)
+        for comp in (True, False):
+            idf = _fit_noisy(arm, design, res.t, q, tau, comp)
+            z[comp].append([(p.value - values[p.key]) / p.std if p.identified and not p.bound else np.nan
+                            for p in idf.parameters])
+    names = [p.name for p in idf.parameters]
+    plain = np.nanmean(np.array(z[False]), axis=0)
+    assert np.nanmax(np.abs(plain)) > 1.0, dict(zip(names, plain))
+    comp = np.array(z[True])
+    off_bound = [a for a, nm in enumerate(names) if "lag" not in nm]  # the ideal rig's lags are 0, on their bound
+    for a in off_bound:
+        col = comp[:, a]
+        if np.sum(np.isfinite(col)) >= 10:
+            assert abs(np.nanmean(col)) < 0.65, (names[a], np.nanmean(col), plain[a])
+
+
+def test_coverage_with_angle_noise_on_the_mujoco_rig(mujoco_log):
+    """MuJoCo's rig in the loop (50 Hz servos lagging, cables leaning; viscous friction), angle noise 2e-5 rad and
+    torque noise 2 mN·m, 100 seeds, the regressor built from the noisy log as zerog analyse does (q̇, q̈ by the
+    differentiator, noise-compensated, bounds, Newey–West): the 95 % intervals of the parameters called identified
+    hold the truth in 90-99 % of the cases pooled, each parameter identified on ≥ 20 seeds in ≥ 85 %.
+    The sweep over σ_q = 1e-5, 2e-5, 4e-5 is benchmarks/testdata.py's (CPU)."""
+    arm, rig, o = mujoco_log
+    design = RigDesign.from_rig(arm, rig, G)
+    values = design.theta(arm)
+    hits = seen = None
+    for seed in range(100):
+        rng = np.random.default_rng(500 + seed)
+        q = o["q"] + rng.normal(0.0, 2e-5, o["q"].shape)
+        tau = o["tau"] + rng.normal(0.0, 0.002, o["tau"].shape)
+        idf = _fit_noisy(arm, design, o["t"], q, tau)
+        if hits is None:
+            hits, seen = np.zeros(len(idf.parameters)), np.zeros(len(idf.parameters))
+        for a, p in enumerate(idf.parameters):
+            if p.identified:
+                seen[a] += 1
+                hits[a] += p.ci95[0] <= values[p.key] <= p.ci95[1]
+    rate = hits.sum() / seen.sum()
+    assert 0.90 <= rate <= 0.99, rate
+    often = seen >= 20
+    assert often.sum() >= 10
+    assert (hits[often] / seen[often]).min() >= 0.85, dict(zip([p.name for p in idf.parameters], hits / seen))
