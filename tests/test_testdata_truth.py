@@ -590,3 +590,32 @@ def test_coverage_with_angle_noise_on_the_mujoco_rig(mujoco_log):
     often = seen >= 20
     assert often.sum() >= 10
     assert (hits[often] / seen[often]).min() >= 0.85, dict(zip([p.name for p in idf.parameters], hits / seen))
+
+
+def test_noise_free_rig_in_the_loop_states_its_model_error(mujoco_log):
+    """A noise-free log of MuJoCo's rig in the loop (servo lags, leaning cables, viscous friction): the first-order
+    lag model leaves a small model error. Every parameter called identified holds its truth in its interval (the
+    Newey–West covariance of that model error's residual); the diagnostics state the model error (RMS above the
+    log's implied noise, so 'does not explain' it), but it is far below 2 % of the torques, so the orbit
+    prediction is given with a band that carries it. (Issue 20 asks for 1e-3 relative here; the rotation and linear
+    lags come back about 4 % off, see the report: the rig's servo model in full is not done.)"""
+    from zerog.testdata.differentiation import smoothing_noise_std
+    from zerog.testdata.prediction import predict_orbit
+
+    arm, rig, o = mujoco_log
+    design = RigDesign.from_rig(arm, rig, G)
+    values = design.theta(arm)
+    d = differentiate(o["t"], o["q"])
+    k = d.valid
+    idf = identify(arm, design, d.q[k], d.qd[k], d.qdd[k], o["tau"][d.index][k], window=d.window,
+                   regressor_noise=(d.sigma_q * d.noise_gain[1], d.sigma_q * d.noise_gain[2]),
+                   torque_noise=smoothing_noise_std(o["tau"], d.window, d.polyorder))
+    ok = [p for p in idf.parameters if p.identified]
+    assert len(ok) >= 10
+    for p in ok:
+        assert p.ci95[0] <= values[p.key] <= p.ci95[1], (p.name, p.value, p.ci95, values[p.key])
+    dg = idf.diagnostics
+    assert not dg.explains and np.all(dg.model_error > 0) and not dg.refuse
+    o_ = predict_orbit(arm, idf, d, o["tau"][d.index])
+    assert not o_.refused and np.all(np.isfinite(o_.band))
+    np.testing.assert_allclose(idf.sigma_tau, dg.rms, rtol=0.05)  # the band's noise term is the residual, model error in

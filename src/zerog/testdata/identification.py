@@ -44,9 +44,27 @@ column pivoting (scipy.linalg.qr) gives the rank with a relative tolerance
 others, or zero, is *not identifiable from this motion*: it is named, held at
 its designed value, and reported as such, never returned as an estimate.
 Then ordinary least squares gives each joint's residual variance σ_j²; the
-rows of joint j are weighted by 1/σ_j and solved again; the covariance of θ
-is s²·(YᵀWY)⁻¹ (s²: the weighted residual variance) and the intervals are
-θ ± t(0.975, N − p)·σ_θ.
+rows of joint j are weighted by 1/σ_j and solved again (the plain estimate,
+kept as ``theta_ls`` for comparison). What ``identify`` then does, in order
+(each step optional, all on by default in :func:`zerog.testdata.analyse`):
+
+1. noisy regressor: the bias that the differentiated angles' noise puts into
+   least squares is removed (bias-compensated least squares,
+   :func:`regressor_noise_gram`);
+2. physical bounds (BOUNDS): an estimate outside them by more than its 95 %
+   half-width is held at design, worst first, refitting after each, its prior
+   (its scale, :func:`parameter_scale`) carried into the others' covariance
+   (consider covariance); a milder violation is solved by bounded least
+   squares (scipy.optimize.lsq_linear), the bound reported as active;
+3. covariance: Newey–West (HAC) sandwich over the residual's scores;
+4. "identified": a parameter whose 95 % half-width exceeds REL_HALF_WIDTH of
+   its scale, or that the motion only gives in combination with another rig or
+   joint parameter, is reported not identified (its estimate stays in the fit
+   so that the others are not biased by a design that may be wrong);
+5. residual diagnostics (:class:`Diagnostics`) when the log's torque noise
+   is given.
+
+Intervals are θ ± t(0.975, N − p)·σ_θ.
 """
 
 from __future__ import annotations
@@ -398,7 +416,8 @@ class Diagnostics:
     the noise of the smoothed q̈ no longer correlates), jointly, with Bartlett's covariance for a moving average of the
     window's order, ``lags`` those lags;  normality_p : Jarque–Bera p-value;
     explains : the model explains the data (every ratio ≤ RATIO_EXPLAINS and every whiteness_p ≥ WHITENESS_P);
-    refuse : the model error is too large for an orbit prediction (some ratio > RATIO_REFUSE);
+    refuse : the model error is too large for an orbit prediction (on some joint ratio > RATIO_REFUSE and the model
+    error > REFUSE_FRACTION of the joint's torque std);
     hac_lags : Newey–West bandwidth of the covariance, samples.
     """
 
@@ -420,7 +439,8 @@ class Diagnostics:
                 "normality_jarque_bera_p": self.normality_p.tolist(), "model_explains_data": self.explains,
                 "orbit_prediction_refused": self.refuse, "hac_bandwidth_samples": self.hac_lags,
                 "criteria": f"explains: rms/implied ≤ {RATIO_EXPLAINS} and whiteness p ≥ {WHITENESS_P} on every "
-                            f"joint; orbit prediction refused when rms/implied > {RATIO_REFUSE} on a joint"}
+                            f"joint; orbit prediction refused when rms/implied > {RATIO_REFUSE} and the model error > "
+                            f"{REFUSE_FRACTION:g} × the torque's std on a joint"}
 
 
 @dataclass(frozen=True, eq=False)
@@ -430,11 +450,12 @@ class Identification:
     Attributes
     ----------
     parameters : every parameter, identified or named as not identifiable
-    theta, cov : the full parameter vector (design values where not identified) and its covariance
-        (zero rows/columns where not identified)
+    theta, cov : the full parameter vector of the fit and its covariance: design values, zero rows/columns, where a
+        parameter is held (rank, or an estimate outside its bounds); the fit's values where it is only reported not
+        identified (too wide, or a combination); at the bound where a bound is active
     keys : parameter keys in theta's order
     sigma_tau : (n,) each joint's residual std, N·m (the measurement noise estimate)
-    rank, condition : rank of the scaled regressor and its condition number (identified columns)
+    rank, condition : the number of parameters fitted (not held) and the condition number of their scaled regressor
     dof : N − p, degrees of freedom of the residual
     t95 : the t quantile used for the intervals
     condition_all : condition number with every rank-identifiable parameter free (before any was held at design)
@@ -546,6 +567,9 @@ COND_LIMIT = 1e3
 #: orbit prediction is refused when the RMS is more than RATIO_REFUSE times that noise
 RATIO_EXPLAINS = 1.5
 RATIO_REFUSE = 3.0
+#: ... and its model error is above REFUSE_FRACTION of the joint's torque std (a model error far above the noise but
+#: small against the torque widens the band through the residual std instead)
+REFUSE_FRACTION = 0.02
 WHITENESS_P = 1e-3
 
 
@@ -897,12 +921,13 @@ def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = T
     diag = None
     if torque_noise is not None:
         diag = residual_diagnostics(res, np.asarray(torque_noise, float), regressor_noise, arm, design, q, keys, th,
-                                    inertial, window, L)
+                                    inertial, window, L, np.std(tau, axis=0))
     return Identification(tuple(params), th, cov, tuple(keys), sig_final, int(free.size + len(active)), cond, dof,
                           t95, design, rank_tol, cond_all, tuple(weak), th_ls, diag, compensated)
 
 
-def residual_diagnostics(res, torque_noise, regressor_noise, arm, design, q, keys, theta, inertial, window, hac_lags):
+def residual_diagnostics(res, torque_noise, regressor_noise, arm, design, q, keys, theta, inertial, window, hac_lags,
+                         tau_scale):
     """:class:`Diagnostics` of the residual ``res`` (K, n) of the fit θ (see its docstring)."""
     from scipy.stats import chi2, jarque_bera
 
@@ -953,5 +978,5 @@ def residual_diagnostics(res, torque_noise, regressor_noise, arm, design, q, key
         wp[j] = float(chi2.sf(stat, m_l))
         npv[j] = float(jarque_bera(x).pvalue)
     explains = bool(np.all(ratio <= RATIO_EXPLAINS) and np.all(wp >= WHITENESS_P))
-    return Diagnostics(rms, implied, ratio, model_error, wp, npv, (lo_lag, hi_lag), explains,
-                       bool(np.any(ratio > RATIO_REFUSE)), int(hac_lags))
+    refuse = bool(np.any((ratio > RATIO_REFUSE) & (model_error > REFUSE_FRACTION * tau_scale)))
+    return Diagnostics(rms, implied, ratio, model_error, wp, npv, (lo_lag, hi_lag), explains, refuse, int(hac_lags))

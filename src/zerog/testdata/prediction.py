@@ -123,7 +123,8 @@ def predict_orbit(arm: Arm, idf: Identification, d: Derivatives, tau) -> OrbitPr
     dg = idf.diagnostics
     if dg is not None and dg.refuse:
         refused = (f"the residual RMS is {dg.ratio.max():.3g} times the noise the log implies (limit "
-                   f"{RATIO_REFUSE:g}): the model does not explain this log, so no band is given")
+                   f"{RATIO_REFUSE:g}) and the model error {dg.model_error.max():.3g} N·m is not small against the "
+                   f"torques: the model does not explain this log, so no band is given")
         std = np.full_like(std, np.nan)
     return OrbitPrediction(d.t, tau_orbit, std, idf.t95 * std, model, fric, d.valid.copy(), refused)
 
