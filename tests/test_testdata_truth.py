@@ -487,7 +487,8 @@ def test_paper_motion_never_confidently_wrong(paper_motion_log, tmp_path):
     """Issue 20's case: angle noise 0.001°, torque noise 2 mN·m, default CSV columns, `zerog analyse --scenario
     paper-rig`, 4 noise seeds. Every δ the summary calls identified holds the truth −1 % in its interval; no
     parameter called identified lies outside its physical bounds (masses, lags, friction ≥ 0); where a δ is not
-    given the command exits 4 and says which motion would give it."""
+    given, or the residuals refuse the orbit prediction, the command exits 4 and says why (for δ: which motion
+    would give it)."""
     import json
 
     from typer.testing import CliRunner
@@ -523,7 +524,12 @@ def test_paper_motion_never_confidently_wrong(paper_motion_log, tmp_path):
             if p["identified"]:
                 lo, hi = BOUNDS.get(p["name"].split()[-1], (-np.inf, np.inf))
                 assert lo <= p["value"] <= hi, p
-        assert (r.exit_code == 4) == missing
+        refused = bool(s["orbit"]["refused"])
+        assert (r.exit_code == 4) == (missing or refused)
+        if refused:
+            dg = s["identification"]["residual_diagnostics"]
+            assert not dg["model_explains_data"] and max(dg["rms_over_implied"]) > 3
+            assert "orbit prediction refused" in r.output
         if missing:
             assert "zerog excite --scenario paper-rig" in r.output
     assert given >= 1  # not a vacuous pass: the log does give a δ on some seed

@@ -330,8 +330,11 @@ def regressor(arm: Arm, design: RigDesign, q, qd, qdd, *, friction: bool = True,
     return Y, keys, tau_arm
 
 
-def regressor_noise_gram(arm: Arm, design: RigDesign, q, keys, sigma_qd, sigma_qdd, *, inertial: bool = False):
-    """(n, p+1, p+1): E[ΔZᵢᵀΔZᵢ] per joint i of the noise a differentiated angle puts into [Y | y], y = τ − τ_arm.
+def regressor_noise_gram(arm: Arm, design: RigDesign, q, keys, sigma_qd, sigma_qdd, *, inertial: bool = False,
+                         theta=None):
+    """(C, v): C (n, p+1, p+1) = E[ΔZᵢᵀΔZᵢ] per joint i of the noise a differentiated angle puts into [Y | y],
+    y = τ − τ_arm; v (n,), given ``theta`` (else None): the variance that noise adds to joint i's residual at θ,
+    Σ_j σ_q̈,j²·mean_k s_kij², s = ∂(τ_arm + Yθ)/∂q̈_j (N·m)².
 
     The columns and τ_arm are linear in q̈ (the rig's masses, the arm's inertia), so white angle noise through the
     smoothing differentiator (q̈ noise std σ_q̈,j per joint, q̇ noise std σ_q̇,j) gives, sample k and joint i,
@@ -352,6 +355,7 @@ def regressor_noise_gram(arm: Arm, design: RigDesign, q, keys, sigma_qd, sigma_q
         raise IdentificationError("regressor_noise_gram: keys differ from the regressor's; expected the same options")
     p = len(keys)
     C = np.zeros((n, p + 1, p + 1))
+    v = None if theta is None else np.zeros(n)
     sqdd = np.asarray(sigma_qdd, float)
     for j in range(n):
         if sqdd[j] == 0.0:
@@ -363,12 +367,15 @@ def regressor_noise_gram(arm: Arm, design: RigDesign, q, keys, sigma_qd, sigma_q
                               offset=any(k[2] == "offset" for k in keys))
         Dt = np.concatenate([Yj - Y0, -(tj - t0)[..., None]], axis=-1)  # (K, n, p+1)
         C += sqdd[j] ** 2 * np.einsum("kia,kib->iab", Dt, Dt)
+        if theta is not None:
+            sens = (tj - t0) + (Yj - Y0) @ np.asarray(theta, float)
+            v += sqdd[j] ** 2 * np.mean(sens**2, axis=0)
     sqd = np.asarray(sigma_qd, float)
     for i in range(n):
         if ("j", i, "viscous") in keys:
             a = keys.index(("j", i, "viscous"))
             C[i, a, a] += K * sqd[i] ** 2
-    return C
+    return C, v
 
 
 @dataclass(frozen=True)
@@ -707,13 +714,8 @@ def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = T
     # removed when the regressor's noise is stated
     Zj = np.concatenate([Y, yk[..., None]], axis=-1)  # (K, n, p+1)
     Gm = np.einsum("kia,kib->iab", Zj, Zj)
-    Gc = Gm
-    compensated = False
-    if regressor_noise is not None:
-        if q is None:
-            raise IdentificationError("identify: regressor_noise needs the samples' angles q; expected q with it")
-        Gc = Gm - regressor_noise_gram(arm, design, q, keys, *regressor_noise, inertial=inertial)
-        compensated = True
+    if regressor_noise is not None and q is None:
+        raise IdentificationError("identify: regressor_noise needs the samples' angles q; expected q with it")
     tau_rms = np.sqrt(np.mean(tau**2, axis=0))
     qd_rms = np.sqrt(np.mean(np.asarray(qd, float) ** 2, axis=0)) if qd is not None else np.ones(n)
 
@@ -752,6 +754,11 @@ def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = T
     sig0 = np.sqrt(rss0 / dof_j)
     w = 1.0 / np.maximum(sig0, 1e-12 * max(sig0.max(), 1e-300)) if weighted else np.ones(n)
     _, _, _, _, th_ls = fit(ident, {}, Gm, w)
+    Gc, compensated, qdd_var = Gm, False, None
+    if regressor_noise is not None:
+        # the noise's Gram matrix (its quadratic form at [θ, −1] / K is the residual variance it adds)
+        Cn, _ = regressor_noise_gram(arm, design, q, keys, *regressor_noise, inertial=inertial)
+        Gc, compensated = Gm - Cn, True
     # the weak combinations: eigenvectors of the unit-column normal matrix whose singular value is below
     # the largest / COND_LIMIT
     weak = []
@@ -920,32 +927,23 @@ def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = T
             cov[i, i] = unc[i][1] ** 2
     diag = None
     if torque_noise is not None:
-        diag = residual_diagnostics(res, np.asarray(torque_noise, float), regressor_noise, arm, design, q, keys, th,
-                                    inertial, window, L, np.std(tau, axis=0))
+        if compensated:
+            zt = np.append(th, -1.0)
+            qdd_var = np.einsum("a,iab,b->i", zt, Cn, zt) / K  # Σ_j σ_j²·mean_k (∂(τ_arm + Yθ)/∂q̈_j)² (+ q̇'s)
+        diag = residual_diagnostics(res, np.asarray(torque_noise, float), qdd_var, window, L, np.std(tau, axis=0))
     return Identification(tuple(params), th, cov, tuple(keys), sig_final, int(free.size + len(active)), cond, dof,
                           t95, design, rank_tol, cond_all, tuple(weak), th_ls, diag, compensated)
 
 
-def residual_diagnostics(res, torque_noise, regressor_noise, arm, design, q, keys, theta, inertial, window, hac_lags,
-                         tau_scale):
-    """:class:`Diagnostics` of the residual ``res`` (K, n) of the fit θ (see its docstring)."""
+def residual_diagnostics(res, torque_noise, qdd_var, window, hac_lags, tau_scale):
+    """:class:`Diagnostics` of the residual ``res`` (K, n) (see its docstring). qdd_var (n,) or None: the residual
+    variance the differentiated angles' noise adds (:func:`regressor_noise_gram`), (N·m)²; tau_scale (n,) the
+    torques' std, N·m."""
     from scipy.stats import chi2, jarque_bera
 
     K, n = res.shape
     rms = np.sqrt(np.mean(res**2, axis=0))
-    var = torque_noise**2
-    if regressor_noise is not None and q is not None:
-        sqdd = np.asarray(regressor_noise[1], float)
-        zeros = np.zeros_like(q)
-        kw = dict(inertial=inertial, lag=any(k[0] == "r" for k in keys), friction=any(k[2] == "viscous" for k in keys),
-                  offset=any(k[2] == "offset" for k in keys))
-        Y0, _, t0 = regressor(arm, design, q, zeros, zeros, **kw)
-        for j in range(n):
-            e = zeros.copy()
-            e[:, j] = 1.0
-            Yj, _, tj = regressor(arm, design, q, zeros, e, **kw)
-            sens = (tj - t0) + (Yj - Y0) @ theta  # ∂(τ_arm + Yθ)/∂q̈_j, (K, n)
-            var = var + sqdd[j] ** 2 * np.mean(sens**2, axis=0)
+    var = torque_noise**2 + (0.0 if qdd_var is None else qdd_var)
     implied = np.sqrt(var)
     ratio = rms / np.maximum(implied, 1e-300)
     model_error = np.sqrt(np.maximum(rms**2 - implied**2, 0.0))
@@ -961,7 +959,8 @@ def residual_diagnostics(res, torque_noise, regressor_noise, arm, design, q, key
         den = float(x @ x)
         if den <= 0 or K <= hi_lag + 10:
             continue
-        acf = np.array([1.0] + [float(x[h:] @ x[:-h]) / den for h in range(1, hi_lag + 1)])
+        f = np.fft.rfft(x, 2 * K)
+        acf = np.fft.irfft(f * np.conj(f))[:hi_lag + 1] / den  # Σ_k x_k x_(k+h) / Σ x², h = 0 … hi_lag
         rho_in = np.concatenate([acf[qm:0:-1], acf[:qm + 1]])  # ρ_l, l = −qm … qm
         full = np.zeros(2 * qm + 1 + 2 * m_l)
         full[m_l:m_l + rho_in.size] = rho_in  # ρ_l for l = −qm − m_l … qm + m_l, zero beyond qm
