@@ -729,7 +729,8 @@ def analyse(
 ) -> None:
     """Analyse a ground-test log: identify the rig and the joints, predict the orbit torques with their band.
 
-    Writes summary.json, parameters.csv, ground_torques.csv, orbit_torques.csv and figures.
+    Writes summary.json, parameters.csv, ground_torques.csv, orbit_torques.csv and figures. Exit status 4: written,
+    but a suspension's unloading error cannot be given from this log (or the orbit prediction is refused).
     """
     from .testdata.commands import analyse_command
 

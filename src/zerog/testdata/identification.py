@@ -166,8 +166,12 @@ class RigDesign:
 
     @classmethod
     def from_scenario(cls, sc) -> "RigDesign":
+        """From a scenario: its ``[rig]`` (with the gravity of the rig's offload field), else its offload field."""
         if sc.rig is not None:
-            return cls.from_rig(sc.arm, sc.rig, getattr(sc.field, "g", 9.81) or 9.81)
+            if not isinstance(sc.field, Offload):
+                raise IdentificationError(f"scenario {sc.name}: a [rig] with a {type(sc.field).__name__} field; "
+                                          f"expected the rig's offload field, which states the test's gravity")
+            return cls.from_rig(sc.arm, sc.rig, sc.field.g)
         return cls.from_field(sc.arm, sc.field)
 
     @property
