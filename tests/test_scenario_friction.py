@@ -178,6 +178,6 @@ def test_analyse_reads_the_log_with_the_scenarios_column_map(tmp_path):
     assert r.exit_code == 2 and "t_s" in r.output, r.output
     r = CliRunner().invoke(app, ["analyse", str(log), "--scenario", str(tmp_path / "with.toml"),
                                  "--out", str(tmp_path / "o2")])
-    assert r.exit_code in (0, 1), r.output  # read and analysed (1: a verdict on the fit, not on the input)
+    assert r.exit_code in (0, 1, 4), r.output  # read and analysed (1, 4: verdicts on the fit, not on the input)
     s = json.loads((tmp_path / "o2" / "summary.json").read_text())
     assert s["log"]["span_s"] == pytest.approx([0.0, 2.0]) and s["log"]["channels"] == ["enc1", "enc2", "trq1", "trq2"]
