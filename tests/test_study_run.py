@@ -1,5 +1,5 @@
 """Studies on real Dask clusters on 127.0.0.1: a killed worker loses no row, an external
-scheduler gives the same table, SIGTERM then --resume gives the same table as one run.
+scheduler (TLS) gives the same table, SIGTERM then --resume gives the same table as one run.
 
 Every process a test starts (cluster workers, `dask scheduler`, `dask worker`, `zerog study`)
 is stopped by its own PID; nothing else is touched.
@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from helpers import HANG_S
+from tls_certs import make_tls
 
 STUDY = '''
 base = "paper-rig"
@@ -64,19 +65,25 @@ def _free_port():
 
 @pytest.fixture(scope="module")
 def reference_table(tmp_path_factory):
-    """The study on `dask scheduler` + one `dask worker`, started here as separate processes."""
+    """The study on `dask scheduler` + one `dask worker`, started here as separate processes, secured with
+    TLS (a CA and a certificate made in the test's folder; the README's command lines)."""
     from zerog.study import run
+    from zerog.study.execute import security_from_files
 
     tmp = tmp_path_factory.mktemp("ext")
+    tls = make_tls(tmp)
+    creds = ["--tls-ca-file", str(tls["ca"]), "--tls-cert", str(tls["cert"]), "--tls-key", str(tls["key"])]
     port = _free_port()
     dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
-    sched = subprocess.Popen(dask + ["--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+    sched = subprocess.Popen(dask + ["--host", "127.0.0.1", "--port", str(port), "--protocol", "tls", "--no-dashboard",
+                                     "--dashboard-address", "127.0.0.1:0"] + creds,
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", f"tcp://127.0.0.1:{port}",
-                               "--nworkers", "1", "--nthreads", "1", "--host", "127.0.0.1", "--no-dashboard"],
+    worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", f"tls://127.0.0.1:{port}",
+                               "--nworkers", "1", "--nthreads", "1", "--host", "127.0.0.1", "--no-dashboard"] + creds,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=tmp)
     try:
-        table = run(_study(tmp), tmp / "out", scheduler=f"tcp://127.0.0.1:{port}")
+        table = run(_study(tmp), tmp / "out", scheduler=f"tls://127.0.0.1:{port}",
+                    security=security_from_files(tls["ca"], tls["cert"], tls["key"]))
     finally:
         for p in (worker, sched):
             p.terminate()

@@ -46,6 +46,7 @@ __all__ = [
     "ScenarioError",
     "OutputError",
     "StudyError",
+    "StudyWarning",
     "CodegenError",
     "CacheWarning",
     "SlowPathWarning",
@@ -294,6 +295,11 @@ class StudyError(ZerogError, ValueError):
         self.file = file
         self.key = key
         self.line = line
+
+
+class StudyWarning(UserWarning):
+    """A study folder held something that was not used: a chunk file that does not match the study's ledger
+    (edited, replaced or truncated since it was written) and is therefore recomputed."""
 
 
 class CodegenError(ZerogError):

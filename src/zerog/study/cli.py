@@ -40,7 +40,15 @@ def study(
     workers: Optional[int] = typer.Option(None, "--workers", min=1, help="worker processes of the local cluster "
                                           "(default: every core)"),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="run on an existing Dask cluster: the "
-                                            "scheduler's address, tcp://HOST:PORT"),
+                                            "scheduler's address, tcp://HOST:PORT or tls://HOST:PORT"),
+    tls_ca_file: Optional[str] = typer.Option(None, "--tls-ca-file", help="with --scheduler tls://...: the CA "
+                                              "certificate (PEM) the cluster's certificates are signed by"),
+    tls_cert: Optional[str] = typer.Option(None, "--tls-cert", help="with --scheduler tls://...: this client's "
+                                           "certificate (PEM)"),
+    tls_key: Optional[str] = typer.Option(None, "--tls-key", help="with --scheduler tls://...: this client's "
+                                          "private key (PEM)"),
+    dashboard: bool = typer.Option(False, "--dashboard", help="serve the local cluster's Dask dashboard on "
+                                   "127.0.0.1 (default: no HTTP port at all)"),
     resume: bool = typer.Option(False, "--resume", help="run only the scenarios the folder has no result for"),
     debug: bool = typer.Option(False, "--debug", help="show the traceback of an error"),
 ) -> None:
@@ -70,9 +78,11 @@ def study(
                           "zerog study STUDY [options] or zerog study check STUDY")
         raise typer.Exit(2)
     from . import check as check_study
-    from .execute import StudyStopped, run
+    from .execute import StudyStopped, check_scheduler, run, security_from_files
 
     try:
+        security = security_from_files(tls_ca_file, tls_cert, tls_key)
+        check_scheduler(scheduler, security)
         st, n = check_study(target, first_only=True)
     except ZerogError as err:
         _fail(err, debug, 2)
@@ -83,7 +93,7 @@ def study(
     old = signal.signal(signal.SIGTERM, on_term)
     try:
         table = run(st, out, workers=workers, scheduler=scheduler, resume=resume, progress=True,
-                    say=lambda m: err_console.print(escape(m)))
+                    say=lambda m: err_console.print(escape(m)), security=security, dashboard=dashboard)
     except StudyStopped as e:
         err_console.print(f"[red]interrupted[/red] by {e.signame}: {e.done} of {e.total} scenarios done; every "
                           f"completed chunk is kept in {escape(str(e.out))}{'/chunks' if e.done else ''}. "

@@ -1,9 +1,22 @@
 """Running a study on Dask: chunks of scenarios as tasks, one Parquet file per completed chunk.
 
 By default a :class:`dask.distributed.LocalCluster` of worker processes (one
-thread each) on all cores, listening on 127.0.0.1 only; with ``scheduler =
-"tcp://HOST:PORT"`` the same tasks go to an existing cluster (``dask
-scheduler`` and ``dask worker``). A task is :func:`zerog.study.engine.run_chunk`
+thread each) on all cores, listening on 127.0.0.1 only, with TLS and
+credentials made for this run alone (``Security.temporary()``: a CA, and a
+key and certificate it signed, held in memory and handed to the workers): a
+client must present them, so another local process cannot submit work to the
+study's workers. It serves no dashboard or HTTP port unless ``dashboard=True``.
+With ``scheduler = "tcp://HOST:PORT"`` (or ``tls://HOST:PORT`` and
+``security``) the same tasks go to an existing cluster (``dask scheduler`` and
+``dask worker``).
+
+One run at a time per study folder: the folder's writer lock
+(:func:`zerog.report.outdir.output_lock`, ``.NAME.zerog-lock`` beside it)
+is held from the first check of the folder to the last file, and a second run
+into the same folder is refused (:class:`~zerog.errors.OutputError` naming the
+first's process). Chunk files are used only as the study's ledger records them
+(:func:`zerog.study.results.check_chunk`); any other is recomputed, with a
+:class:`~zerog.errors.StudyWarning` naming it. A task is :func:`zerog.study.engine.run_chunk`
 over a chunk of consecutive scenario ids; its rows come back to this process,
 which writes them atomically as ``chunks/chunk-NNNNNN.parquet``. A worker that
 dies mid-task loses only that task, which the scheduler runs again elsewhere
@@ -18,13 +31,15 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import time
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import StudyError
-from .results import chunk_path, done_chunks, read_chunks, read_record, write_chunk, write_results
+from ..errors import StudyError, StudyWarning
+from .results import (chunk_path, check_chunk, done_chunks, has_chunk_files, read_chunks, read_ledger, read_record,
+                      write_chunk, write_results)
 from .spec import Study, load_study
 
 __all__ = ["run", "StudyStopped", "default_out", "plan_table"]
@@ -79,28 +94,103 @@ def _record(st: Study, N: int, chunk: int, n: int, cables, columns) -> dict:
     return rec
 
 
-class _Cluster:
-    """A Dask client on a scheduler address, or on a LocalCluster of processes we own."""
+_ADDRESS = re.compile(r"(tcp|tls)://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9.\-]+):(\d{1,5})")
 
-    def __init__(self, workers: int | None, scheduler: str | None):
+
+def check_workers(workers) -> None:
+    """``workers`` is None (every core) or a whole number ≥ 1; StudyError otherwise."""
+    if workers is None:
+        return
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise StudyError(f"workers = {workers!r}: expected a whole number of worker processes ≥ 1 (or None: one "
+                         "per core)")
+
+
+def check_scheduler(scheduler: str | None, security) -> None:
+    """A scheduler address is ``tcp://HOST:PORT`` or ``tls://HOST:PORT``; ``security`` only with ``tls://``."""
+    if scheduler is None:
+        if security is not None:
+            raise StudyError("TLS credentials (--tls-ca-file, --tls-cert, --tls-key) are for --scheduler tls://HOST:PORT; "
+                             "the local cluster makes its own")
+        return
+    m = _ADDRESS.fullmatch(scheduler) if isinstance(scheduler, str) else None
+    if not m or not 1 <= int(m.group(3)) <= 65535:
+        raise StudyError(f"--scheduler {scheduler!r}: expected the address `dask scheduler` prints, tcp://HOST:PORT or "
+                         "tls://HOST:PORT (PORT from 1 to 65535), e.g. tls://127.0.0.1:8786")
+    if m.group(1) == "tcp" and security is not None:
+        raise StudyError(f"--scheduler {scheduler}: TLS credentials were given, expected a tls://HOST:PORT address")
+
+
+def security_from_files(ca_file, cert, key):
+    """A :class:`distributed.security.Security` for a client of a ``dask scheduler --tls-ca-file CA --tls-cert
+    CERT --tls-key KEY`` cluster (None if none is given); StudyError if only some are given or one is missing."""
+    given = {"--tls-ca-file": ca_file, "--tls-cert": cert, "--tls-key": key}
+    if all(v is None for v in given.values()):
+        return None
+    missing = [k for k, v in given.items() if v is None]
+    if missing:
+        raise StudyError(f"TLS needs all of --tls-ca-file, --tls-cert and --tls-key; missing {', '.join(missing)}")
+    for k, v in given.items():
+        if not Path(v).is_file():
+            raise StudyError(f"{k} {v}: no such file; expected a PEM file")
+    from distributed.security import Security
+
+    return Security(tls_ca_file=str(ca_file), tls_client_cert=str(cert), tls_client_key=str(key),
+                    require_encryption=True)
+
+
+class _Cluster:
+    """A Dask client on a scheduler address, or on a LocalCluster of processes we own.
+
+    The LocalCluster: TLS with temporary credentials (only this client and its workers hold them), on
+    127.0.0.1, and no HTTP port (dashboard, /health, /metrics) unless ``dashboard``.
+    """
+
+    def __init__(self, workers: int | None, scheduler: str | None, security=None, dashboard: bool = False):
         import logging
 
+        import dask
         from dask.distributed import Client, LocalCluster
+        from distributed.security import Security
 
         self.cluster = None
+        self.dashboard_link = None
         if scheduler:
             try:
-                self.client = Client(scheduler, timeout=30)
+                self.client = Client(scheduler, timeout=30, security=security)
             except (OSError, TimeoutError) as e:
                 raise StudyError(f"--scheduler {scheduler}: cannot reach a Dask scheduler there ({e}); expected "
-                                 "the address `dask scheduler` prints, e.g. tcp://127.0.0.1:8786") from None
+                                 "the address `dask scheduler` prints, e.g. tcp://127.0.0.1:8786 (a TLS scheduler: "
+                                 "tls://HOST:PORT with --tls-ca-file, --tls-cert and --tls-key)") from None
         else:
             n = workers or os.cpu_count() or 1
             for name in ("distributed", "distributed.nanny", "distributed.scheduler", "distributed.worker"):
                 logging.getLogger(name).setLevel(logging.ERROR)
-            self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                        dashboard_address=None, silence_logs=logging.ERROR)
-            self.client = Client(self.cluster)
+            sec = Security.temporary()
+            routes = {} if dashboard else {"distributed.scheduler.http.routes": [],
+                                           "distributed.worker.http.routes": []}
+            with dask.config.set(routes):
+                self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                            protocol="tls://", security=sec,
+                                            dashboard_address="127.0.0.1:8787" if dashboard else None,
+                                            # Dask listens for HTTP in any case: a free port, closed below
+                                            scheduler_kwargs=None if dashboard else {"dashboard_address":
+                                                                                     "127.0.0.1:0"},
+                                            silence_logs=logging.ERROR)
+            self.client = Client(self.cluster, security=sec)
+            if dashboard:
+                self.dashboard_link = self.cluster.dashboard_link
+            else:
+                self._close_http()
+
+    def _close_http(self) -> None:
+        """Stop the HTTP listeners Dask starts in any case (the scheduler's on 8787, each worker's)."""
+        def stop(dask_worker=None):
+            if getattr(dask_worker, "http_server", None) is not None:
+                dask_worker.http_server.stop()
+
+        self.client.run(stop)
+        self.client.run_on_scheduler(lambda dask_scheduler: dask_scheduler.http_server.stop())
 
     def nworkers(self) -> int:
         return max(1, len(self.client.scheduler_info().get("workers", {})))
@@ -158,23 +248,31 @@ def _submit_all(cl: _Cluster, st: Study, todo: dict, n: int, cables, on_done) ->
 
 def run(study: Study | str | Path, out: str | Path | None = None, *, workers: int | None = None,
         scheduler: str | None = None, resume: bool = False, progress: bool = False, analyse: bool = True,
-        say=None):
+        say=None, security=None, dashboard: bool = False):
     """Run ``study`` (a :class:`Study`, a study file or a built-in name); return the results as a pyarrow Table.
 
     Parameters
     ----------
     out : the study folder (default ``zerog-out/studies/NAME``)
     workers : worker processes of the LocalCluster (default: every core); ignored with ``scheduler``
-    scheduler : ``tcp://HOST:PORT`` of a running Dask scheduler
-    resume : run only the chunks the folder has no file for (the study file must be the same)
+    scheduler : ``tcp://HOST:PORT`` (or ``tls://HOST:PORT``) of a running Dask scheduler
+    resume : run only the chunks the folder has no valid file for (the study file must be the same)
     progress : show a progress bar on stderr (scenarios done, rate, ETA)
     analyse : write summary.json and the figures at the end (:mod:`zerog.study.analysis`)
+    say : where messages go (a callable taking a text); default: a :class:`~zerog.errors.StudyWarning`
+    security : a :class:`distributed.security.Security` for a ``tls://`` scheduler
+        (:func:`security_from_files`); the local cluster makes its own
+    dashboard : serve the local cluster's dashboard on 127.0.0.1 (port 8787, or another if taken)
 
     Raises
     ------
-    StudyError : a bad study, a folder holding another study, an unreachable scheduler
+    StudyError : a bad study or option, a folder holding another study (or chunks without a study.json), an
+        unreachable scheduler
+    OutputError : the folder is being written by another run (the message names its process)
     StudyStopped : Ctrl-C or SIGTERM; every completed chunk is kept (run again with resume=True)
     """
+    check_workers(workers)
+    check_scheduler(scheduler, security)
     st = study if isinstance(study, Study) else load_study(study)
     out = Path(out) if out is not None else default_out(st)
     ids, vals = plan_table(st)
@@ -183,31 +281,69 @@ def run(study: Study | str | Path, out: str | Path | None = None, *, workers: in
     from .engine import objective_columns
 
     cols = objective_columns(st, n, cables)
-    rec_old = read_record(out)
-    if rec_old is not None and rec_old.get("sha256") != st.sha256:
-        raise StudyError(f"{out}: holds the results of another study ({rec_old.get('name')!r}, a different study "
-                         "file); expected an empty folder or this study's, choose another with --out DIR")
-    if rec_old is not None and not resume and done_chunks(out):
-        raise StudyError(f"{out}: holds {len(done_chunks(out))} completed chunk(s) of this study; expected "
-                         "--resume to finish it (nothing is recomputed), or another --out DIR")
     from ..report.files import check_writable_dir
+    from ..report.outdir import output_lock
 
     check_writable_dir(out)
-    state = {"done": 0}
-    try:
-        return _run_in(st, out, workers, scheduler, rec_old, ids, vals, N, n, cables, cols, progress, analyse, say,
-                       state)
-    except StudyStopped:
-        raise
-    except KeyboardInterrupt as e:  # running, assembling or analysing: every completed chunk is kept
-        raise StudyStopped(state["done"], N, out, getattr(e, "signame", "Ctrl-C")) from None
+    with output_lock(out):
+        rec_old = read_record(out)
+        if rec_old is None and has_chunk_files(out):
+            raise StudyError(f"{out}: holds chunk files but no valid study.json (missing or unreadable): they cannot "
+                             "be told to be this study's, and are not used; expected an empty folder or a study's "
+                             "folder, choose another with --out DIR")
+        if rec_old is not None and rec_old.get("sha256") != st.sha256:
+            raise StudyError(f"{out}: holds the results of another study ({rec_old.get('name')!r}, a different study "
+                             "file); expected an empty folder or this study's, choose another with --out DIR")
+        if rec_old is not None and not resume and done_chunks(out):
+            raise StudyError(f"{out}: holds {len(done_chunks(out))} completed chunk(s) of this study; expected "
+                             "--resume to finish it (nothing is recomputed), or another --out DIR")
+        state = {"done": 0}
+        try:
+            return _run_in(st, out, workers, scheduler, rec_old, ids, vals, N, n, cables, cols, progress, analyse,
+                           say, state, security, dashboard)
+        except StudyStopped:
+            raise
+        except KeyboardInterrupt as e:  # running, assembling or analysing: every completed chunk is kept
+            raise StudyStopped(state["done"], N, out, getattr(e, "signame", "Ctrl-C")) from None
 
 
-def _run_in(st, out, workers, scheduler, rec_old, ids, vals, N, n, cables, cols, progress, analyse, say, state):
+def _warn(say, msg: str) -> None:
+    if say is not None:
+        say(f"warning: {msg}")
+    else:
+        import warnings
+
+        warnings.warn(msg, StudyWarning, stacklevel=3)
+
+
+def _usable_chunks(out: Path, st: Study, ids: np.ndarray, chunk: int, nchunks: int, say) -> set[int]:
+    """The chunks whose file the ledger vouches for; a warning names every other chunk file (recomputed or not
+    read)."""
+    ledger = read_ledger(out, st.sha256)
+    good = set()
+    for k in sorted(done_chunks(out)):
+        p = chunk_path(out, k)
+        if k >= nchunks:
+            _warn(say, f"{p}: not a chunk of this study's plan ({nchunks} chunks); not used")
+            continue
+        part = ids[k * chunk:(k + 1) * chunk]
+        why = check_chunk(p, ledger.get(p.name), int(part[0]), int(part[-1]))
+        if why is None:
+            good.add(k)
+        else:
+            _warn(say, f"{p}: {why}; recomputing it")
+    return good
+
+
+def _run_in(st, out, workers, scheduler, rec_old, ids, vals, N, n, cables, cols, progress, analyse, say, state,
+            security=None, dashboard=False):
     """The body of :func:`run` once the folder is checked; ``state["done"]`` counts the completed scenarios."""
     from ..report.files import write_json
 
-    cl = _Cluster(workers, scheduler)
+    cl = _Cluster(workers, scheduler, security, dashboard)
+    if cl.dashboard_link and say is not None:
+        say(f"dashboard: {cl.dashboard_link}")
+    extras: list = []
     try:
         chunk = int(rec_old["chunk"]) if rec_old is not None and "chunk" in rec_old else (
             st.chunk or max(1, min(64, math.ceil(N / (4 * cl.nworkers())))))
@@ -215,7 +351,7 @@ def _run_in(st, out, workers, scheduler, rec_old, ids, vals, N, n, cables, cols,
         if rec_old is None:
             write_json(out / "study.json", _record(st, N, chunk, n, cables, cols))
         nchunks = math.ceil(N / chunk)
-        have = done_chunks(out)
+        have = _usable_chunks(out, st, ids, chunk, nchunks, say)
         todo = {k: (ids[k * chunk:(k + 1) * chunk], vals[k * chunk:(k + 1) * chunk])
                 for k in range(nchunks) if k not in have}
         done = N - sum(len(v[0]) for v in todo.values())
@@ -223,7 +359,7 @@ def _run_in(st, out, workers, scheduler, rec_old, ids, vals, N, n, cables, cols,
         state["done"] = done
 
         def on_done(k, cols_k):
-            write_chunk(out, k, cols_k)
+            write_chunk(out, k, cols_k, study_sha256=st.sha256)
             state["done"] += len(cols_k["id"])
             if bar is not None:
                 bar.update(bar.task_ids[0], completed=state["done"])
@@ -234,17 +370,19 @@ def _run_in(st, out, workers, scheduler, rec_old, ids, vals, N, n, cables, cols,
         finally:
             if bar is not None:
                 bar.stop()
-        table = read_chunks(out)
+        plan_files = [chunk_path(out, k) for k in range(nchunks)]
+        table = read_chunks(out, files=plan_files)
         extra = None
         if analyse:
             from .analysis import bisection_runs
 
-            extra = bisection_runs(st, table, lambda pts, r: _run_extra(cl, st, out, pts, r, n, cables, N), say)
+            extra = bisection_runs(st, table, lambda pts, r: _run_extra(cl, st, out, pts, r, n, cables, N, say,
+                                                                        extras), say)
     finally:
         cl.close()
     import pyarrow as pa
 
-    full = read_chunks(out, ("chunk", "extra"))
+    full = read_chunks(out, files=plan_files + extras)
     origin = np.where(np.asarray(full.column("id")) < N, "plan", "bisection")
     full = full.append_column("origin", pa.array(origin.tolist()))
     write_results(out, full)
@@ -256,17 +394,24 @@ def _run_in(st, out, workers, scheduler, rec_old, ids, vals, N, n, cables, cols,
     return full
 
 
-def _run_extra(cl: _Cluster, st: Study, out: Path, points: np.ndarray, rnd: int, n, cables, N: int):
-    """Run extra scenarios (bisection round ``rnd``): ids N + 1000·rnd + i; kept as chunks/extra-RRRRRR.parquet."""
+def _run_extra(cl: _Cluster, st: Study, out: Path, points: np.ndarray, rnd: int, n, cables, N: int, say=None,
+               used: list | None = None):
+    """Run extra scenarios (bisection round ``rnd``): ids N + 1000·rnd + i; kept as chunks/extra-RRRRRR.parquet
+    (reused on --resume if the ledger vouches for it). ``used`` collects the files the results take."""
     import pyarrow.parquet as pq
 
     p = chunk_path(out, rnd, "extra")
-    if p.is_file():
-        return pq.read_table(p)
     ids = np.arange(len(points)) + N + 1000 * rnd
+    if used is not None:
+        used.append(p)
+    if p.is_file():
+        why = check_chunk(p, read_ledger(out, st.sha256).get(p.name), int(ids[0]), int(ids[-1]))
+        if why is None:
+            return pq.read_table(p)
+        _warn(say, f"{p}: {why}; recomputing it")
     got = {}
     _submit_all(cl, st, {rnd: (ids, np.asarray(points, dtype=float))}, n, cables, lambda k, c: got.update(c))
-    write_chunk(out, rnd, got, "extra")
+    write_chunk(out, rnd, got, "extra", study_sha256=st.sha256)
     return pq.read_table(p)
 
 

@@ -5,6 +5,8 @@
     OUT/study.json              the study file (text and SHA-256), zerog's version, the seed, the plan's
                                 size, the chunk size and the columns; written first
     OUT/chunks/chunk-NNNNNN.parquet   one per completed chunk of scenarios, each written atomically
+    OUT/chunks/ledger.jsonl     one line per chunk written: the study's SHA-256, the file's name, its first
+                                and last id, row count, schema (column name and Arrow type) and SHA-256
     OUT/results.parquet         at the end: one row per scenario, sorted by id
     OUT/results.csv             the same table as CSV
     OUT/summary.json            the analysis (:mod:`zerog.study.analysis`); written last
@@ -12,7 +14,12 @@
 Every file is written to a temporary name and renamed into place
 (:func:`zerog.report.files.write_bytes`), so a file is whole or absent: a
 study stopped at any moment keeps every completed chunk, and ``--resume``
-runs only the chunks that have no file.
+runs only the chunks that have no file. A chunk file is used only if the
+ledger lists it for this study with the same SHA-256, ids, row count and
+schema (:func:`check_chunk`); any other is recomputed (a file edited, replaced,
+appended to, or copied in from another study). The ledger is appended to
+after the chunk's file is in place, and a line cut short by a kill is
+ignored: the worst a kill does is one chunk recomputed.
 """
 
 from __future__ import annotations
@@ -21,7 +28,11 @@ import io
 import json
 from pathlib import Path
 
-__all__ = ["chunk_path", "write_chunk", "read_chunks", "write_results", "done_chunks", "read_record"]
+__all__ = ["chunk_path", "write_chunk", "read_chunks", "write_results", "done_chunks", "read_record", "LEDGER",
+           "read_ledger", "check_chunk", "has_chunk_files"]
+
+#: the chunk ledger's path inside a study folder
+LEDGER = "chunks/ledger.jsonl"
 
 
 def chunk_path(out: Path, k: int, prefix: str = "chunk") -> Path:
@@ -34,17 +45,98 @@ def _table(cols: dict):
     return pa.table(cols)
 
 
-def write_chunk(out: Path, k: int, cols: dict, prefix: str = "chunk") -> Path:
-    """Write one chunk's rows (a dict of columns) as Parquet, atomically."""
+def _schema(table) -> list[list[str]]:
+    return [[f.name, str(f.type)] for f in table.schema]
+
+
+def write_chunk(out: Path, k: int, cols: dict, prefix: str = "chunk", study_sha256: str | None = None) -> Path:
+    """Write one chunk's rows (a dict of columns, ``id`` consecutive) as Parquet, atomically; with
+    ``study_sha256``, then record it in the ledger (ids, rows, schema, SHA-256)."""
+    import hashlib
+
     import pyarrow.parquet as pq
 
     from ..report.files import write_bytes
 
     buf = io.BytesIO()
-    pq.write_table(_table(cols), buf)
+    t = _table(cols)
+    pq.write_table(t, buf)
+    data = buf.getvalue()
     p = chunk_path(out, k, prefix)
     p.parent.mkdir(parents=True, exist_ok=True)
-    return write_bytes(p, buf.getvalue())
+    write_bytes(p, data)
+    if study_sha256 is not None:
+        ids = [int(i) for i in cols["id"]]
+        _append_ledger(out, {"study": study_sha256, "file": p.name, "ids": [ids[0], ids[-1]] if ids else [],
+                             "rows": t.num_rows, "schema": _schema(t), "sha256": hashlib.sha256(data).hexdigest()})
+    return p
+
+
+def _append_ledger(out: Path, entry: dict) -> None:
+    import os
+
+    line = (json.dumps(entry, separators=(",", ":")) + "\n").encode("utf-8")
+    fd = os.open(Path(out) / LEDGER, os.O_WRONLY | os.O_APPEND | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
+    try:
+        os.write(fd, line)
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def read_ledger(out: Path, study_sha256: str) -> dict[str, dict]:
+    """The ledger's entries of this study, by chunk file name (the last line for a name wins; lines of another
+    study, or cut short, are ignored)."""
+    p = Path(out) / LEDGER
+    found: dict[str, dict] = {}
+    try:
+        text = p.read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        return found
+    for line in text.splitlines():
+        try:
+            e = json.loads(line)
+        except ValueError:
+            continue
+        if isinstance(e, dict) and e.get("study") == study_sha256 and isinstance(e.get("file"), str):
+            found[e["file"]] = e
+    return found
+
+
+def check_chunk(path: Path, entry: dict | None, first: int, last: int) -> str | None:
+    """Why the chunk file at ``path`` cannot be used for ids ``first..last``; None if it can.
+
+    ``entry`` is its ledger line (:func:`read_ledger`). The file must have the SHA-256 recorded, and the record
+    the ids expected; the file's own ids, row count and schema are read back as well.
+    """
+    import hashlib
+
+    import pyarrow.parquet as pq
+
+    if entry is None:
+        return "not in the study's ledger (not written by this study)"
+    if entry.get("ids") != [first, last] or entry.get("rows") != last - first + 1:
+        return f"the ledger records ids {entry.get('ids')}, expected [{first}, {last}]"
+    try:
+        data = Path(path).read_bytes()
+    except OSError as e:
+        return f"cannot be read ({e.strerror or e})"
+    if hashlib.sha256(data).hexdigest() != entry.get("sha256"):
+        return "its content changed since it was written (SHA-256 differs from the ledger's)"
+    try:
+        t = pq.read_table(io.BytesIO(data))
+    except Exception as e:  # noqa: BLE001 - any unreadable Parquet is a chunk to recompute
+        return f"is not readable Parquet ({e})"
+    if _schema(t) != entry.get("schema") or t.num_rows != entry["rows"] or \
+            t.column("id").to_pylist() != list(range(first, last + 1)):
+        return "its rows or columns differ from the ledger's"
+    return None
+
+
+def has_chunk_files(out: Path) -> bool:
+    """Whether the folder holds any chunk file or a ledger."""
+    d = Path(out) / "chunks"
+    return d.is_dir() and (any(d.glob("*.parquet")) or (Path(out) / LEDGER).exists())
 
 
 def done_chunks(out: Path, prefix: str = "chunk") -> set[int]:
@@ -54,12 +146,14 @@ def done_chunks(out: Path, prefix: str = "chunk") -> set[int]:
     return {int(p.stem.split("-")[-1]) for p in d.glob(f"{prefix}-*.parquet")}
 
 
-def read_chunks(out: Path, prefixes=("chunk",)):
-    """Every chunk file's rows as one pyarrow Table sorted by id (None if there are none)."""
+def read_chunks(out: Path, prefixes=("chunk",), files=None):
+    """Every chunk file's rows (or those of the chunk ``files`` given) as one pyarrow Table sorted by id (None if
+    there are none)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    files = sorted(p for pre in prefixes for p in (Path(out) / "chunks").glob(f"{pre}-*.parquet"))
+    if files is None:
+        files = sorted(p for pre in prefixes for p in (Path(out) / "chunks").glob(f"{pre}-*.parquet"))
     if not files:
         return None
     t = pa.concat_tables([pq.read_table(p) for p in files])

@@ -406,6 +406,11 @@ def loads_study(text: str, *, file: str = "<text>", base_dir: str | Path | None 
     for i, nm in enumerate(names):
         if nm in names[:i]:
             raise r.bad(f"parameter[{i + 1}].name", nm, "a column name no other parameter has")
+        if _reserved(nm):
+            raise r.bad(f"parameter[{i + 1}].{'name' if 'name' in raw[i] else 'key'}", nm,
+                        "a column name the results do not use already",
+                        hint=f"{', '.join(RESERVED_COLUMNS)} and the objectives' columns are the study's own; "
+                             "choose another name = \"...\"")
     plan_t = r.table(data, "plan")
     r.unknown(plan_t, "plan", {"type", "samples", "seed", "chunk"})
     plan = r.string(plan_t, "plan.type", default="grid", choices=PLANS)
@@ -478,10 +483,42 @@ def loads_study(text: str, *, file: str = "<text>", base_dir: str | Path | None 
     from ..scenario import from_data
 
     try:
-        from_data(copy.deepcopy(base), file=base_file, base=base_folder)
+        sc = from_data(copy.deepcopy(base), file=base_file, base=base_folder)
     except ZerogError as e:
         raise StudyError(f"{file}: the base scenario (with [set] applied) is invalid: {e}", file=file) from None
+    _check_requirement_columns(r, st, sc)
     return st
+
+
+#: columns every study's results have besides the parameters and objectives (zerog.study.engine, .execute)
+RESERVED_COLUMNS = ("id", "status", "wall_time_s", "engine", "origin")
+
+
+def _reserved(name: str) -> bool:
+    """Whether a parameter's column ``name`` is one the results use already: a fixed column, an objective or
+    one of an objective's columns (``NAME_jJ``, ``NAME_linkK``, ``NAME_rotation``)."""
+    if name in RESERVED_COLUMNS or name in OBJECTIVES:
+        return True
+    import re
+
+    m = re.fullmatch(r"(.+)_(j\d+|link\d+|rotation)", name)
+    return bool(m) and m.group(1) in OBJECTIVES
+
+
+def _check_requirement_columns(r: _R, st: Study, sc) -> None:
+    """A requirement naming one column (``peak_error_fraction_j9``) must name a column the study makes."""
+    from .objectives import columns
+
+    n = sc.arm.n
+    cables = tuple(s.link for s in sc.rig.suspensions) if sc.rig is not None else ()
+    for i, req in enumerate(st.requirements, start=1):
+        if req.column is None:
+            continue
+        have = columns(req.objective, n, cables)
+        if req.column not in have:
+            raise r.bad(f"requirements[{i}]", req.text, f"a requirement on a column the study makes ({', '.join(have)})",
+                        hint=f"the base {st.base_file} has {n} joints and "
+                             f"{len(cables)} cable(s); {req.column} is not among them")
 
 
 def builtin_path(name: str):
