@@ -110,8 +110,8 @@ def check_scheduler(scheduler: str | None, security) -> None:
     """A scheduler address is ``tcp://HOST:PORT`` or ``tls://HOST:PORT``; ``security`` only with ``tls://``."""
     if scheduler is None:
         if security is not None:
-            raise StudyError("TLS credentials (--tls-ca-file, --tls-cert, --tls-key) are for --scheduler tls://HOST:PORT; "
-                             "the local cluster makes its own")
+            raise StudyError("TLS credentials (--tls-ca-file, --tls-cert, --tls-key) are for --scheduler "
+                             "tls://HOST:PORT; the local cluster makes its own")
         return
     m = _ADDRESS.fullmatch(scheduler) if isinstance(scheduler, str) else None
     if not m or not 1 <= int(m.group(3)) <= 65535:

@@ -516,7 +516,8 @@ def _check_requirement_columns(r: _R, st: Study, sc) -> None:
             continue
         have = columns(req.objective, n, cables)
         if req.column not in have:
-            raise r.bad(f"requirements[{i}]", req.text, f"a requirement on a column the study makes ({', '.join(have)})",
+            raise r.bad(f"requirements[{i}]", req.text,
+                        f"a requirement on a column the study makes ({', '.join(have)})",
                         hint=f"the base {st.base_file} has {n} joints and "
                              f"{len(cables)} cable(s); {req.column} is not among them")
 
