@@ -123,6 +123,21 @@ def test_second_study_into_a_running_studys_folder_is_refused(tmp_path):
     assert not lock.exists()
 
 
+def test_second_run_in_the_same_process_is_refused(tmp_path):
+    """The folder's lock is re-entrant within a process (zerog.report.outdir): a run into a folder this
+    process is writing (here: holds the lock of) is refused all the same, before any cluster starts."""
+    from zerog.errors import OutputError
+    from zerog.report.outdir import output_lock
+    from zerog.study import run
+
+    s = tmp_path / "a.toml"
+    s.write_text(STUDY.format(n=2, seed=1))
+    with output_lock(tmp_path / "out"):
+        with pytest.raises(OutputError, match=f"being written by another zerog run \\(process {os.getpid()}"):
+            run(s, tmp_path / "out", workers=1)
+    assert not (tmp_path / "out").exists()
+
+
 # ---------------------------------------------------------------------------
 # --resume trusts only the ledger
 # ---------------------------------------------------------------------------

@@ -28,10 +28,12 @@ same, row for row, whatever the workers, the chunking or the scheduler (the
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
 import re
+import threading
 import time
 from pathlib import Path
 
@@ -285,7 +287,7 @@ def run(study: Study | str | Path, out: str | Path | None = None, *, workers: in
     from ..report.outdir import output_lock
 
     check_writable_dir(out)
-    with output_lock(out):
+    with _one_run_per_folder_here(out), output_lock(out):
         rec_old = read_record(out)
         if rec_old is None and has_chunk_files(out):
             raise StudyError(f"{out}: holds chunk files but no valid study.json (missing or unreadable): they cannot "
@@ -305,6 +307,29 @@ def run(study: Study | str | Path, out: str | Path | None = None, *, workers: in
             raise
         except KeyboardInterrupt as e:  # running, assembling or analysing: every completed chunk is kept
             raise StudyStopped(state["done"], N, out, getattr(e, "signame", "Ctrl-C")) from None
+
+
+_ACTIVE: set = set()  # real paths of the study folders run in this process
+_ACTIVE_GUARD = threading.Lock()
+
+
+@contextlib.contextmanager
+def _one_run_per_folder_here(out: Path):
+    """The folder lock is re-entrant within a process: two runs in threads of one process are kept apart here."""
+    from ..errors import OutputError
+    from ..report import outdir
+
+    real = Path(os.path.realpath(out))
+    with _ACTIVE_GUARD:
+        if real in _ACTIVE or real in outdir._HELD:
+            raise OutputError(f"output folder {out} is being written by another zerog run (process {os.getpid()}, "
+                              "this one); wait for it to finish or choose another output folder", path=str(out))
+        _ACTIVE.add(real)
+    try:
+        yield
+    finally:
+        with _ACTIVE_GUARD:
+            _ACTIVE.discard(real)
 
 
 def _warn(say, msg: str) -> None:
