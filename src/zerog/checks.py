@@ -14,7 +14,11 @@ A run computes its torques with zerog's model and checks them three ways
     along the motion; an unstable motion (an arm hanging in 1 g replayed
     open loop) fails it, rightly: its torques are then not confirmed.
 ``forward_model_vs_motion``
-    the same with zerog's own forward integration (scipy's ``solve_ivp``).
+    the same with zerog's own forward integration: RK4 in one compiled loop
+    with step doubling (:func:`zerog.job.model_forward`); the figure is the
+    distance plus the run's estimated integration error, so a run that cannot
+    be integrated accurately enough fails it (scipy's ``solve_ivp`` where the
+    compiled path does not apply).
 ``rig_torque_vs_mujoco``, ``rig_cable_angle_vs_mujoco``
     a rig run: zerog's arm-and-rig run against the same rig in MuJoCo, the
     joint torques (relative to each joint's peak) and the cable angles (rad),

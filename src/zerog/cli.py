@@ -434,8 +434,9 @@ def _print_run(sc, summ: dict, folder, written, elapsed: float) -> None:
                                  f"(tolerance {cc['tolerance']['cable_angle_rad']:g} rad), torques within "
                                  f"{max(cc['max_torque_rel_diff']):.1e} of peak (tolerance {cc['tolerance']['torque_rel']:g}): ")
                           + ("within tolerance" if cc.get("passed") else "[red]BEYOND TOLERANCE, FAILED[/red]"))
-    for name, what in (("forward_mujoco_vs_motion", "MuJoCo forward run (RK4)"),
-                       ("forward_model_vs_motion", "zerog forward run (solve_ivp)")):
+    integ = summ.get("model_forward", {}).get("integrator", "solve_ivp")
+    zf = "zerog forward run (compiled RK4, step doubling)" if integ == "rk4" else "zerog forward run (solve_ivp)"
+    for name, what in (("forward_mujoco_vs_motion", "MuJoCo forward run (RK4)"), ("forward_model_vs_motion", zf)):
         c = verdict.get(name)
         if c is None:
             continue

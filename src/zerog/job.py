@@ -15,7 +15,7 @@ import numpy as np
 from . import checks, compare
 from .fields import Ground, Offload, Orbit, describe, ground_g
 from .scenario import Scenario
-from .simulate import Feedforward, Result, forward, inverse
+from .simulate import Feedforward, Result, compiled_forward_applies, forward, inverse
 
 __all__ = ["JobResult", "compute", "write", "summary", "FIELD_KEYS"]
 
@@ -30,7 +30,7 @@ class JobResult:
     mujoco_tau: np.ndarray | None  # (K, n) by mj_inverse
     compare: dict  # field key -> Result (orbit, ground)
     forward_mujoco: tuple | None  # (t, q) of MuJoCo's RK4 run under the model torques
-    forward_model: Result | None  # zerog's own forward run (solve_ivp)
+    forward_model: Result | None  # zerog's own forward run (compiled RK4 with its error estimate, else solve_ivp)
     timings: dict = dc_field(default_factory=dict)
     mujoco_version: str = ""
     rig: object = None  # zerog.rig.RigResult when the scenario has a [rig]
@@ -83,11 +83,9 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
             fw_mj = (ts + sc.t[0], qs)
             timings["mujoco_forward"] = time.perf_counter() - t1
     if forward_check:
-        say("zerog forward run (solve_ivp) under the model torques")
+        say("zerog forward run (compiled RK4) under the model torques")
         t1 = time.perf_counter()
-        q0, qd0, _ = sc.trajectory(sc.t[0])
-        fw_model = forward(sc.arm, sc.field, q0, qd0, (sc.t[0], sc.t[-1]), Feedforward(sc.arm, sc.field, sc.trajectory),
-                           t_eval=sc.t, rtol=1e-12, atol=1e-12, stop_at_limits=False)
+        fw_model = model_forward(sc, {**checks.TOLERANCES, **(tolerances or {})}["forward_model_vs_motion"])
         timings["model_forward"] = time.perf_counter() - t1
     rig_result = rig_mj = None
     if has_rig:
@@ -110,6 +108,38 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
     timings["total"] = time.perf_counter() - t0
     return JobResult(sc, test, mj_tau, comps, fw_mj, fw_model, timings, version, rig_result, rig_mj,
                      dict(tolerances or {}))
+
+
+#: The forward check's RK4 run aims at an estimated integration error this fraction of the check's tolerance.
+FORWARD_ERROR_SHARE = 1e-2
+#: ... within at most this many steps.
+FORWARD_MAX_STEPS = 200_000
+
+
+def model_forward(sc: Scenario, tolerance: float) -> Result:
+    """zerog's own forward run of ``sc`` under its model torques (a Feedforward), for ``forward_model_vs_motion``.
+
+    The compiled RK4 integrator (:func:`zerog.simulate.forward`, ``integrator="auto"``) is asked
+    for an estimated error of at most ``FORWARD_ERROR_SHARE · tolerance`` (rad, or m) on q; a run
+    whose estimate stays beyond that is still returned (the check then adds the estimate to the
+    figure, so a run that cannot be trusted to its tolerance fails the check, never passes it).
+    Where the compiled path does not apply, solve_ivp (DOP853, rtol = atol = 1e-12) runs instead.
+    Blow-ups and other faults raise :class:`~zerog.errors.IntegrationError` as before.
+    """
+    from .errors import IntegrationError
+
+    q0, qd0, _ = sc.trajectory(sc.t[0])
+    args = (sc.arm, sc.field, q0, qd0, (sc.t[0], sc.t[-1]), Feedforward(sc.arm, sc.field, sc.trajectory))
+    if not compiled_forward_applies(sc.arm, sc.field):
+        return forward(*args, t_eval=sc.t, rtol=1e-12, atol=1e-12, stop_at_limits=False, integrator="solve_ivp")
+    try:
+        return forward(*args, t_eval=sc.t, rtol=0.0, atol=FORWARD_ERROR_SHARE * tolerance, stop_at_limits=False,
+                       integrator="rk4", max_steps=FORWARD_MAX_STEPS)
+    except IntegrationError as err:
+        p = err.partial
+        if p is None or p.q_error is None or p.t.shape != sc.t.shape:
+            raise
+        return p  # the whole run, its estimate beyond the share: the check's figure includes it
 
 
 def _lst(a) -> list[float]:
@@ -140,7 +170,17 @@ def summary(jr: JobResult) -> dict:
             cc["forward_max_angle_error_rad"] = _lst(np.max(np.abs(qs - qref), axis=0))
         out["crosscheck"] = cc
     if jr.forward_model is not None:
-        out["model_forward"] = {"max_angle_error_rad": _lst(np.max(np.abs(jr.forward_model.q - test.q), axis=0))}
+        fm = jr.forward_model
+        dev = np.abs(fm.q - test.q)
+        mf = {"integrator": fm.integrator}
+        if fm.q_error is not None:  # the figure bounds the exact run's distance: the deviation plus the estimate
+            mf["max_angle_error_rad"] = _lst(np.max(dev + fm.q_error, axis=0))
+            mf["max_deviation_rad"] = _lst(np.max(dev, axis=0))
+            mf["integration_error_estimate_rad"] = _lst(np.max(fm.q_error, axis=0))
+            mf["largest_step_s"] = float(fm.step)
+        else:
+            mf["max_angle_error_rad"] = _lst(np.max(dev, axis=0))
+        out["model_forward"] = mf
     fields = {key: test, **jr.compare}
     for k, res in fields.items():
         out[k] = {"peak_torque_Nm": _lst(compare.peak(res.tau)), "rms_torque_Nm": _lst(compare.rms(res.tau)),

@@ -2,8 +2,12 @@
 
 Both return one :class:`Result`. ``inverse`` evaluates a trajectory and the
 torques that realise it, split into their parts; ``forward`` integrates
-M(q)·q̈ = τ(t, q, q̇) − h(q, q̇) with scipy's ``solve_ivp`` under a controller,
-stopping at a joint limit (and saying so).
+M(q)·q̈ = τ(t, q, q̇) − h(q, q̇) under a controller: for a torque that depends on
+time alone (:class:`OpenLoop`, :class:`Feedforward`) by RK4 with step doubling
+in one compiled loop over the arm's generated forward dynamics
+(:mod:`zerog.dynamics._integrate`), with an error estimate per sample;
+otherwise (feedback, joint-limit events) with scipy's ``solve_ivp``, stopping
+at a joint limit (and saying so).
 
 SI units throughout; arrays (K, n) along K time samples.
 """
@@ -11,14 +15,14 @@ SI units throughout; arrays (K, n) along K time samples.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field as dc_field
+from dataclasses import dataclass, field as dc_field, replace as dc_replace
 from typing import Callable, Protocol
 
 import numpy as np
 
 from .arm import Arm
 from .dynamics import TorqueParts, decompose, forward_dynamics, inverse_dynamics, mass_matrix, bias_torque, gravity_torque
-from .errors import IntegrationError, NonFiniteError, ShapeError, SimulationError
+from .errors import IntegrationError, NonFiniteError, OptionError, ShapeError, SimulationError, ZerogError
 from .fields import Field
 from .kinematics import as_joint_array
 from .validate import numbers, require_arm
@@ -39,6 +43,10 @@ __all__ = [
 
 #: The integrators of scipy's ``solve_ivp`` that ``forward(method=...)`` accepts by name.
 IVP_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+#: What ``forward(integrator=...)`` accepts.
+INTEGRATORS = ("auto", "rk4", "solve_ivp")
+#: forward(integrator="rk4"): the first grid has this many coarse steps over the span (then halved as needed).
+RK4_FIRST_STEPS = 16
 
 
 class _Reference(Protocol):
@@ -61,6 +69,14 @@ class Result:
     kind : "inverse" or "forward"
     status : "completed", or why a forward run stopped early ("joint limit")
     message : a sentence for the user ('' when completed)
+    integrator : "solve_ivp" or "rk4" (forward runs; "" for inverse)
+    q_error, qd_error : (K, n) or None
+        A forward RK4 run's estimated error of q and q̇ at each sample (rad | m, per s): |y_h − y_2h|,
+        the difference from the same run with every step doubled. It bounds the true error
+        |y_h − y| whenever the doubled run's error is at least twice as large in the same direction
+        (for RK4, whose global error goes as h⁴, it is about 16 times as large once the step
+        resolves the motion). None for solve_ivp runs and inverse results.
+    step : the largest step of a forward RK4 run, s (NaN otherwise)
     """
 
     t: np.ndarray
@@ -74,6 +90,10 @@ class Result:
     kind: str
     status: str = "completed"
     message: str = ""
+    integrator: str = ""
+    q_error: np.ndarray | None = None
+    qd_error: np.ndarray | None = None
+    step: float = math.nan
 
     @property
     def completed(self) -> bool:
@@ -241,23 +261,51 @@ def _limit_events(arm: Arm):
 
 
 def forward(arm: Arm, field: Field, q0, qd0, t_span, control: Controller, *, t_eval=None,
-            rtol: float = 1e-10, atol: float = 1e-10, method: str = "DOP853", max_step: float = np.inf,
-            stop_at_limits: bool = True, blowup: float = 1e6) -> Result:
+            rtol: float = 1e-10, atol: float = 1e-10, method=None, max_step: float = np.inf,
+            stop_at_limits: bool = True, blowup: float = 1e6, integrator: str = "auto",
+            max_steps: int = 1_000_000) -> Result:
     """Integrate the arm under ``control`` from (q0, q̇0) over ``t_span`` = (t0, t1), s.
+
+    Two integrators:
+
+    - ``"rk4"``: classical RK4 on a grid, in one compiled loop over the generated forward
+      dynamics of this arm structure (:func:`zerog.dynamics.compile_dynamics`). For torques
+      that depend on time alone (:class:`OpenLoop`, :class:`Feedforward`), evaluated at every
+      stage time beforehand (a Feedforward's in one batched inverse-dynamics call). Error
+      control by step doubling: the run is made twice, every coarse step of the second
+      one being two steps of the first; their difference at each sample is the result's
+      ``q_error``/``qd_error`` (see :class:`Result`). The grid is refined (steps divided
+      by a power of 2, as the h⁴ law asks) until the estimate is within
+      ``atol + rtol·|y|`` at every sample for q and q̇; a run that cannot get there within
+      ``max_steps`` steps raises :class:`~zerog.errors.IntegrationError` (its ``partial``
+      the finest run, with its estimate), never returns silently. Every sample of
+      ``t_eval`` is a grid node (no interpolation); steps are at most ``max_step``.
+    - ``"solve_ivp"``: scipy's ``solve_ivp`` (``method``, default DOP853) with a Python
+      right-hand side; any controller (feedback: :class:`PD`, :class:`ComputedTorque`, your
+      own callable), joint-limit events.
+    - ``"auto"`` (default): ``"rk4"`` where it applies — an OpenLoop or Feedforward
+      controller, no joint-limit events to watch (``stop_at_limits=False`` or no finite
+      limits), no ``method`` given, and compiled dynamics of this structure ready or
+      buildable within the build budget of :mod:`zerog.dynamics`; ``"solve_ivp"`` otherwise.
 
     Parameters
     ----------
     control : callable (t, q, q̇) -> τ (n,): :class:`OpenLoop`, :class:`Feedforward`,
         :class:`PD`, :class:`ComputedTorque`, or your own.
     t_eval : (K,) times at which to report the state (default: the integrator's steps).
-    stop_at_limits : stop at the first joint limit reached (status "joint limit").
+    rtol, atol : solve_ivp's local tolerances; for "rk4", the bound on the estimated global error.
+    method : a solve_ivp method (default "DOP853"); giving one selects solve_ivp under "auto".
+    stop_at_limits : stop at the first joint limit reached (status "joint limit"; solve_ivp only).
     blowup : a joint speed above this (rad/s or m/s) counts as a blow-up.
+    max_steps : "rk4": the most steps of the finer run.
 
     Raises
     ------
     IntegrationError
-        The integrator failed or the state blew up; ``err.partial`` holds the
-        Result up to the last good sample.
+        The integrator failed, the state blew up, or (rk4) the error estimate stayed beyond
+        the tolerance; ``err.partial`` holds the Result up to the last good sample. (Under
+        "auto", an RK4 run that stops at a fault is run again by solve_ivp, whose events
+        give the time and state of the fault exactly.)
     """
     from scipy.integrate import OdeSolver, solve_ivp
 
@@ -269,6 +317,10 @@ def forward(arm: Arm, field: Field, q0, qd0, t_span, control: Controller, *, t_e
     if span.shape != (2,) or not span[1] > span[0]:
         raise SimulationError(f"t_span = {t_span!r}; expected (t0, t1) with t1 > t0, in s")
     t0, t1 = float(span[0]), float(span[1])
+    if integrator not in INTEGRATORS:
+        raise OptionError(f"integrator = {integrator!r}; expected one of {', '.join(repr(m) for m in INTEGRATORS)}")
+    explicit_method = method is not None
+    method = "DOP853" if method is None else method
     if not (isinstance(method, str) and method in IVP_METHODS) and not (isinstance(method, type)
                                                                        and issubclass(method, OdeSolver)):
         raise SimulationError(f"method = {method!r}; expected one of scipy's solve_ivp methods "
@@ -278,6 +330,29 @@ def forward(arm: Arm, field: Field, q0, qd0, t_span, control: Controller, *, t_e
         if t_eval[0] < t0 or t_eval[-1] > t1:
             raise SimulationError(f"t_eval spans {float(t_eval[0])!r} … {float(t_eval[-1])!r} s, outside t_span = ({t0!r}, {t1!r}) s; "
                                   "expected sample times within t_span")
+    time_only = isinstance(control, (OpenLoop, Feedforward))
+    limits = stop_at_limits and any(math.isfinite(b) for lk in arm.links for b in lk.limits)
+    if integrator == "rk4":
+        if explicit_method:
+            raise OptionError(f"method = {method!r} is a solve_ivp method; integrator='rk4' takes none")
+        if not time_only:
+            raise OptionError(f"integrator='rk4' takes an OpenLoop or Feedforward controller (a torque of time alone); "
+                              f"got {type(control).__name__}: use integrator='solve_ivp' for feedback")
+        if limits:
+            raise OptionError("integrator='rk4' watches no joint limits; pass stop_at_limits=False, or use "
+                              "integrator='solve_ivp' to stop at a limit")
+        from .dynamics import compile_dynamics
+
+        return _forward_rk4(compile_dynamics(arm, field), arm, field, q0, qd0, t0, t1, control, t_eval, rtol, atol,
+                            max_step, blowup, max_steps)
+    if integrator == "auto" and time_only and not explicit_method and not limits:
+        dyn = _rk4_dynamics(arm, field)
+        if dyn is not None:
+            try:
+                return _forward_rk4(dyn, arm, field, q0, qd0, t0, t1, control, t_eval, rtol, atol, max_step, blowup,
+                                    max_steps)
+            except _RK4Fault:
+                pass  # a blow-up, NaN torques, a singular M: solve_ivp's events locate the moment and state exactly
 
     bad_torque: list = []  # first time the controller returned NaN/inf
 
@@ -336,7 +411,143 @@ def forward(arm: Arm, field: Field, q0, qd0, t_span, control: Controller, *, t_e
     return _result_from_states(arm, field, sol.t, sol.y.T, control, "forward", "completed", "")
 
 
-def _result_from_states(arm, field, t, y, control, kind, status, message) -> Result:
+def compiled_forward_applies(arm: Arm, field: Field) -> bool:
+    """True if ``forward(..., integrator="auto")`` runs the compiled RK4 for this arm and field (given an OpenLoop
+    or Feedforward controller and no joint-limit events): its compiled dynamics are ready or buildable within
+    the build budget (this may build them)."""
+    return _rk4_dynamics(arm, field) is not None
+
+
+def _rk4_dynamics(arm: Arm, field: Field):
+    """The compiled dynamics integrator="auto" runs RK4 on, or None (solve_ivp): ready in this process or the
+    cache folder, or buildable within the build budget of zerog.dynamics (a structure the compiled path does
+    not take: None)."""
+    from . import dynamics
+    from .dynamics import lagrange
+
+    try:
+        if not lagrange.is_ready(arm, field):
+            if arm.n > lagrange.MAX_JOINTS or lagrange.estimated_build_seconds(arm, field) > dynamics._budget():
+                return None
+        return dynamics.compile_dynamics(arm, field)
+    except ZerogError:
+        return None
+
+
+def _stage_torques(control, S: np.ndarray, n: int) -> np.ndarray:
+    """τ (len(S), n) of a torque of time alone at the times S: a Feedforward's in one batched call."""
+    if isinstance(control, Feedforward):
+        tau = control(S, None, None)
+    else:
+        tau = [np.asarray(control.torque(float(t)), dtype=float) for t in S]
+    try:
+        return np.ascontiguousarray(np.broadcast_to(np.asarray(tau, dtype=float).reshape(len(S), -1), (len(S), n)))
+    except ValueError:
+        raise ShapeError(f"the controller's torques have shape {np.shape(tau[0]) if isinstance(tau, list) else np.shape(tau)} "
+                         f"per sample; expected ({n},), one per joint") from None
+
+
+def _rk4_nodes(t0: float, t1: float, h: float, t_eval) -> np.ndarray:
+    """The coarse run's nodes: a uniform grid of steps ≤ h over (t0, t1), with every t_eval sample added (a grid
+    node closer than 1e-9 of a step to one is dropped)."""
+    M = max(1, int(math.ceil((t1 - t0) / h - 1e-9)))
+    grid = t0 + (t1 - t0) * (np.arange(M + 1) / M)
+    grid[-1] = t1
+    if t_eval is None:
+        return grid
+    H = (t1 - t0) / M
+    k = np.clip(np.searchsorted(t_eval, grid), 1, max(1, t_eval.size - 1))
+    near = np.minimum(np.abs(grid - t_eval[k - 1]), np.abs(grid - t_eval[np.minimum(k, t_eval.size - 1)]))
+    return np.union1d(grid[near > 1e-9 * H], t_eval)
+
+
+def _forward_rk4(dyn, arm, field, q0, qd0, t0, t1, control, t_eval, rtol, atol, max_step, blowup, max_steps) -> Result:
+    """forward(integrator="rk4"): the runs at step h and 2h, refined until the estimate is within tolerance."""
+    from .dynamics._integrate import rk4_run
+
+    n = arm.n
+    span = t1 - t0
+    h = min(2.0 * float(max_step), span / RK4_FIRST_STEPS)  # the coarse run's largest step
+    if not (isinstance(max_steps, int) and max_steps >= 2):
+        raise SimulationError(f"max_steps = {max_steps!r}; expected an integer ≥ 2")
+    blew = None  # (time, largest coarse step) of the last run that blew up
+    last_ratio = None  # the last run's estimate over its tolerance
+    while True:
+        C = _rk4_nodes(t0, t1, h, t_eval)  # coarse nodes; the fine run halves each coarse step
+        F = np.empty(2 * C.size - 1)
+        F[0::2], F[1::2] = C, 0.5 * (C[:-1] + C[1:])
+        S = np.empty(2 * F.size - 1)  # the fine run's stage times (the coarse run's are every other one)
+        S[0::2], S[1::2] = F, 0.5 * (F[:-1] + F[1:])
+        tau = _stage_torques(control, S, n)
+        Qf, QDf, mf, code = rk4_run(dyn, q0, qd0, F, tau, blowup=blowup)
+        idx = np.arange(C.size) if t_eval is None else np.searchsorted(C, t_eval)
+        if code == 2 and np.isfinite(tau[:2 * mf + 1]).all() and F.size - 1 < max_steps:
+            # a blow-up may be the step's doing (an unstable motion amplifies a coarse step's error): refine,
+            # unless the last refinement blew up as early (within its coarse step): then it is the motion's
+            t_bad = float(F[min(mf, F.size - 1)])
+            if blew is None or t_bad > blew[0] + blew[1]:
+                blew = (t_bad, float(np.max(np.diff(C))))
+                h = max(blew[1] / 2.0, span / (max_steps // 2) * (1 + 1e-12))
+                continue
+        if code:
+            _rk4_failed(arm, field, control, F, Qf, QDf, mf, code, tau, blowup, dyn.n)
+        Qc, QDc, mc, _ = rk4_run(dyn, q0, qd0, C, tau[0::2], blowup=blowup)  # its failure: a NaN estimate, refined
+        q, qd = Qf[2 * idx], QDf[2 * idx]
+        eq, eqd = np.abs(q - Qc[idx]), np.abs(qd - QDc[idx])
+        ratio = max(float(np.max(eq / (atol + rtol * np.abs(q)), initial=0.0)),
+                    float(np.max(eqd / (atol + rtol * np.abs(qd)), initial=0.0)))
+        if not math.isfinite(ratio):
+            ratio = math.inf
+        res = _result_from_states(arm, field, C[idx], np.hstack([q, qd]), control, "forward", "completed", "",
+                                  integrator="rk4", q_error=eq, qd_error=eqd, step=float(np.max(np.diff(F))))
+        if ratio <= 1.0:
+            return res
+        # the error goes as h⁴: divide the step by the power of 2 that should bring it within tolerance (with margin)
+        # (at most 8 times smaller at once); stop where a smaller step no longer helps (rounding errors dominate)
+        k = min(3, max(1, math.ceil(math.log2(1.25 * min(ratio, 1e30) ** 0.25))))
+        hc = float(np.max(np.diff(C)))
+        h = max(hc / 2.0 ** k, span / (max_steps // 2) * (1 + 1e-12))
+        stalled = last_ratio is not None and math.isfinite(last_ratio) and ratio > last_ratio / 2.0
+        last_ratio = ratio
+        if F.size - 1 >= max_steps or h >= hc * (1 - 1e-9) or stalled:
+            j = int(np.argmax(np.max(eq, axis=0)))
+            lk = arm.links[j]
+            unit = "rad" if lk.revolute else "m"
+            why = "a smaller step no longer reduces it" if stalled else f"max_steps = {max_steps}"
+            msg = (f"the RK4 run's estimated error stays beyond its tolerance (atol {atol:g} + rtol {rtol:g}·|y|) at "
+                   f"{F.size - 1} steps of at most {res.step:.3g} s ({why}): joint {j + 1} "
+                   f"({lk.name!r}) q error up to {float(np.max(eq[:, j])):.3g} {unit}; the motion is too unstable or fast "
+                   "for this tolerance; the run with its estimate is kept")
+            raise IntegrationError(msg, partial=dc_replace(res, status="failed", message=msg))
+
+
+class _RK4Fault(IntegrationError):
+    """The RK4 run stopped at a fault (blow-up, non-finite torque, singular mass matrix), not at its estimate."""
+
+
+def _rk4_failed(arm, field, control, F, Q, QD, m, code, tau, blowup, n):
+    """Raise the IntegrationError of an RK4 run that stopped after node m − 1 (code 1: singular M; 2: blow-up)."""
+    t_bad = float(F[m]) if m < F.size else float(F[-1])
+    rows = tau[2 * (m - 1):2 * m + 1]
+    if not np.isfinite(rows).all():
+        r = 2 * (m - 1) + int(np.argmax(~np.all(np.isfinite(rows), axis=1)))
+        t_s = float(0.5 * (F[r // 2] + F[(r + 1) // 2]))
+        msg = (f"the controller returned NaN or inf torques at t = {t_s:.6g} s; the partial result before that is kept")
+    elif code == 1:
+        msg = (f"the mass matrix became singular or not positive definite between t = {float(F[m - 1]):.6g} and "
+               f"{t_bad:.6g} s (some joint moves no mass); the partial result up to there is kept")
+    else:
+        msg = (f"the state blew up at t = {t_bad:.6g} s (non-finite, or a joint speed passed {blowup:g} rad/s or m/s): "
+               "the motion is unstable or the torques unbounded; the partial result up to there is kept")
+    good = np.all(np.isfinite(tau[0:2 * m:2]), axis=1)
+    partial = None
+    if np.any(good):
+        y = np.hstack([Q[:m], QD[:m]])[good]
+        partial = _result_from_states(arm, field, F[:m][good], y, control, "forward", "failed", msg, integrator="rk4")
+    raise _RK4Fault(msg, partial=partial)
+
+
+def _result_from_states(arm, field, t, y, control, kind, status, message, **extra) -> Result:
     n = arm.n
     q, qd = y[:, :n], y[:, n:]
     if isinstance(control, Feedforward):  # a function of time alone, whose reference takes every sample at once
@@ -345,4 +556,5 @@ def _result_from_states(arm, field, t, y, control, kind, status, message) -> Res
         tau = np.array([control(ti, qi, qdi) for ti, qi, qdi in zip(t, q, qd)]).reshape(len(t), n)
     qdd = forward_dynamics(arm, field, q, qd, tau)
     parts = decompose(arm, field, q, qd, qdd)
-    return Result(np.asarray(t), q, qd, qdd, tau, parts, arm, field, kind, status, message)
+    extra.setdefault("integrator", "solve_ivp" if kind == "forward" else "")
+    return Result(np.asarray(t), q, qd, qdd, tau, parts, arm, field, kind, status, message, **extra)
