@@ -43,6 +43,8 @@ __all__ = [
 
 #: The integrators of scipy's ``solve_ivp`` that ``forward(method=...)`` accepts by name.
 IVP_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+#: forward(integrator="solve_ivp"): steps are at most (t1 − t0) / IVP_MIN_STEPS (see the comment at the call).
+IVP_MIN_STEPS = 20
 #: What ``forward(integrator=...)`` accepts.
 INTEGRATORS = ("auto", "rk4", "solve_ivp")
 #: forward(integrator="rk4"): the first grid has this many coarse steps over the span (then halved as needed).
@@ -348,11 +350,11 @@ def forward(arm: Arm, field: Field, q0, qd0, t_span, control: Controller, *, t_e
     if integrator == "auto" and time_only and not explicit_method and not limits:
         dyn = _rk4_dynamics(arm, field)
         if dyn is not None:
-            try:
-                return _forward_rk4(dyn, arm, field, q0, qd0, t0, t1, control, t_eval, rtol, atol, max_step, blowup,
-                                    max_steps)
-            except _RK4Fault:
-                pass  # a blow-up, NaN torques, a singular M: solve_ivp's events locate the moment and state exactly
+            res = _forward_rk4(dyn, arm, field, q0, qd0, t0, t1, control, t_eval, rtol, atol, max_step, blowup,
+                               max_steps, faults=False)
+            if res is not None:
+                return res
+            # (None: a blow-up, NaN torques, a singular M; solve_ivp's events locate the moment and state exactly)
 
     bad_torque: list = []  # first time the controller returned NaN/inf
 
@@ -374,8 +376,11 @@ def forward(arm: Arm, field: Field, q0, qd0, t_span, control: Controller, *, t_e
     blew_up.terminal = True
     events, what = _limit_events(arm) if stop_at_limits else ([], [])
     events = events + [blew_up]
+    # solve_ivp reports t_eval samples from its dense output, whose error it does not control: near an
+    # equilibrium (derivatives at rounding level) its steps grow to the whole span and a sample inside one
+    # comes out 1e-6 off (a PD hold, 5 s). At least IVP_MIN_STEPS steps keep the interpolant short.
     sol = solve_ivp(rhs, (t0, t1), np.concatenate([q0, qd0]), method=method, t_eval=t_eval, rtol=rtol, atol=atol,
-                    events=events, max_step=max_step)
+                    events=events, max_step=min(float(max_step), (t1 - t0) / IVP_MIN_STEPS))
 
     def fail(msg, before=np.inf):
         good = (np.all(np.isfinite(sol.y), axis=0) & (sol.t < before)) if sol.t.size else np.zeros(0, bool)
@@ -461,8 +466,11 @@ def _rk4_nodes(t0: float, t1: float, h: float, t_eval) -> np.ndarray:
     return np.union1d(grid[near > 1e-9 * H], t_eval)
 
 
-def _forward_rk4(dyn, arm, field, q0, qd0, t0, t1, control, t_eval, rtol, atol, max_step, blowup, max_steps) -> Result:
-    """forward(integrator="rk4"): the runs at step h and 2h, refined until the estimate is within tolerance."""
+def _forward_rk4(dyn, arm, field, q0, qd0, t0, t1, control, t_eval, rtol, atol, max_step, blowup, max_steps, *,
+                 faults: bool = True) -> Result | None:
+    """forward(integrator="rk4"): the runs at step h and 2h, refined until the estimate is within tolerance.
+    A run that stops at a fault (blow-up, non-finite torque, singular M) raises IntegrationError, or with
+    ``faults=False`` returns None."""
     from .dynamics._integrate import rk4_run
 
     n = arm.n
@@ -490,7 +498,9 @@ def _forward_rk4(dyn, arm, field, q0, qd0, t0, t1, control, t_eval, rtol, atol, 
                 h = max(blew[1] / 2.0, span / (max_steps // 2) * (1 + 1e-12))
                 continue
         if code:
-            _rk4_failed(arm, field, control, F, Qf, QDf, mf, code, tau, blowup, dyn.n)
+            if not faults:
+                return None
+            _rk4_failed(arm, field, control, F, Qf, QDf, mf, code, tau, blowup, dyn)
         Qc, QDc, mc, _ = rk4_run(dyn, q0, qd0, C, tau[0::2], blowup=blowup)  # its failure: a NaN estimate, refined
         q, qd = Qf[2 * idx], QDf[2 * idx]
         eq, eqd = np.abs(q - Qc[idx]), np.abs(qd - QDc[idx])
@@ -498,10 +508,13 @@ def _forward_rk4(dyn, arm, field, q0, qd0, t0, t1, control, t_eval, rtol, atol, 
                     float(np.max(eqd / (atol + rtol * np.abs(qd)), initial=0.0)))
         if not math.isfinite(ratio):
             ratio = math.inf
-        res = _result_from_states(arm, field, C[idx], np.hstack([q, qd]), control, "forward", "completed", "",
-                                  integrator="rk4", q_error=eq, qd_error=eqd, step=float(np.max(np.diff(F))))
+        def result():
+            return _result_from_states(arm, field, C[idx], np.hstack([q, qd]), control, "forward", "completed", "",
+                                       dyn=dyn, integrator="rk4", q_error=eq, qd_error=eqd,
+                                       step=float(np.max(np.diff(F))))
+
         if ratio <= 1.0:
-            return res
+            return result()
         # the error goes as h⁴: divide the step by the power of 2 that should bring it within tolerance (with margin)
         # (at most 8 times smaller at once); stop where a smaller step no longer helps (rounding errors dominate)
         k = min(3, max(1, math.ceil(math.log2(1.25 * min(ratio, 1e30) ** 0.25))))
@@ -515,17 +528,13 @@ def _forward_rk4(dyn, arm, field, q0, qd0, t0, t1, control, t_eval, rtol, atol, 
             unit = "rad" if lk.revolute else "m"
             why = "a smaller step no longer reduces it" if stalled else f"max_steps = {max_steps}"
             msg = (f"the RK4 run's estimated error stays beyond its tolerance (atol {atol:g} + rtol {rtol:g}·|y|) at "
-                   f"{F.size - 1} steps of at most {res.step:.3g} s ({why}): joint {j + 1} "
+                   f"{F.size - 1} steps of at most {float(np.max(np.diff(F))):.3g} s ({why}): joint {j + 1} "
                    f"({lk.name!r}) q error up to {float(np.max(eq[:, j])):.3g} {unit}; the motion is too unstable or fast "
                    "for this tolerance; the run with its estimate is kept")
-            raise IntegrationError(msg, partial=dc_replace(res, status="failed", message=msg))
+            raise IntegrationError(msg, partial=dc_replace(result(), status="failed", message=msg))
 
 
-class _RK4Fault(IntegrationError):
-    """The RK4 run stopped at a fault (blow-up, non-finite torque, singular mass matrix), not at its estimate."""
-
-
-def _rk4_failed(arm, field, control, F, Q, QD, m, code, tau, blowup, n):
+def _rk4_failed(arm, field, control, F, Q, QD, m, code, tau, blowup, dyn):
     """Raise the IntegrationError of an RK4 run that stopped after node m − 1 (code 1: singular M; 2: blow-up)."""
     t_bad = float(F[m]) if m < F.size else float(F[-1])
     rows = tau[2 * (m - 1):2 * m + 1]
@@ -543,18 +552,28 @@ def _rk4_failed(arm, field, control, F, Q, QD, m, code, tau, blowup, n):
     partial = None
     if np.any(good):
         y = np.hstack([Q[:m], QD[:m]])[good]
-        partial = _result_from_states(arm, field, F[:m][good], y, control, "forward", "failed", msg, integrator="rk4")
-    raise _RK4Fault(msg, partial=partial)
+        partial = _result_from_states(arm, field, F[:m][good], y, control, "forward", "failed", msg, dyn=dyn,
+                                      integrator="rk4")
+    raise IntegrationError(msg, partial=partial)
 
 
-def _result_from_states(arm, field, t, y, control, kind, status, message, **extra) -> Result:
+def _result_from_states(arm, field, t, y, control, kind, status, message, *, dyn=None, **extra) -> Result:
+    """The Result of states y (K, 2n) at times t; ``dyn``: the compiled dynamics of an RK4 run, whose generated
+    forward_one gives q̈ (no other kernel of the structure compiled for it)."""
     n = arm.n
     q, qd = y[:, :n], y[:, n:]
     if isinstance(control, Feedforward):  # a function of time alone, whose reference takes every sample at once
         tau = np.asarray(control(np.asarray(t, dtype=float), None, None), dtype=float).reshape(len(t), n)
     else:
         tau = np.array([control(ti, qi, qdi) for ti, qi, qdi in zip(t, q, qd)]).reshape(len(t), n)
-    qdd = forward_dynamics(arm, field, q, qd, tau)
+    if dyn is not None and np.isfinite(y).all() and np.isfinite(tau).all():
+        from .dynamics._integrate import accelerations
+
+        qdd = accelerations(dyn, q, qd, tau)
+        if not np.isfinite(qdd).all():
+            qdd = forward_dynamics(arm, field, q, qd, tau)  # (its message names the joint)
+    else:
+        qdd = forward_dynamics(arm, field, q, qd, tau)
     parts = decompose(arm, field, q, qd, qdd)
     extra.setdefault("integrator", "solve_ivp" if kind == "forward" else "")
     return Result(np.asarray(t), q, qd, qdd, tau, parts, arm, field, kind, status, message, **extra)

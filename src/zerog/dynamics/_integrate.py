@@ -25,10 +25,10 @@ import threading
 
 import numpy as np
 
-__all__ = ["rk4_module", "rk4_run", "TEMPLATE_VERSION", "PIVOT_MIN"]
+__all__ = ["rk4_module", "rk4_run", "accelerations", "TEMPLATE_VERSION", "PIVOT_MIN"]
 
 #: Changes whenever LOOP changes meaning (part of the generated module's name through its source hash).
-TEMPLATE_VERSION = "1"
+TEMPLATE_VERSION = "2"
 
 #: A stage whose Cholesky pivot ratio (min/max of diag L) is at or below this counts as a singular mass
 #: matrix (the value :meth:`zerog.dynamics.CompiledDynamics.forward` refuses).
@@ -85,6 +85,15 @@ def rk4_nodes(q0, qd0, T, TAU, K, blowup, Q, QD):
         if bad:
             return i + 1, 2
     return N, 0
+
+
+@njit(cache=_CACHE, fastmath=False, error_model='numpy')
+def forward_rows(Q, QD, TAU, K, OUT):
+    """q̈ (N, n) of N samples into OUT; returns the smallest Cholesky pivot ratio."""
+    piv = 1.0
+    for i in range(Q.shape[0]):
+        piv = min(piv, forward_one(Q[i], QD[i], TAU[i], K, OUT[i]))
+    return piv
 '''
 
 _LOCK = threading.Lock()
@@ -139,3 +148,13 @@ def rk4_run(dyn, q0, qd0, T, TAU, *, blowup: float, k=None):
     m, code = mod.rk4_nodes(np.ascontiguousarray(q0, dtype=float), np.ascontiguousarray(qd0, dtype=float), T,
                             np.ascontiguousarray(TAU, dtype=float), K, float(blowup), Q, QD)
     return Q, QD, int(m), int(code)
+
+
+def accelerations(dyn, Q, QD, TAU, *, k=None) -> np.ndarray:
+    """q̈ (N, n) at N states under torques (N, n), by the same generated ``forward_one`` as the run (NaN rows where
+    the mass matrix is not positive definite)."""
+    mod = rk4_module(dyn)
+    Q, QD, TAU = (np.ascontiguousarray(a, dtype=float).reshape(-1, dyn.n) for a in (Q, QD, TAU))
+    out = np.empty_like(Q)
+    mod.forward_rows(Q, QD, TAU, np.ascontiguousarray(dyn.k0 if k is None else k, dtype=float), out)
+    return out
