@@ -98,6 +98,8 @@ __all__ = [
     "is_ready",
     "clear_memory_cache",
     "generated_module",
+    "generator_fingerprint",
+    "GENERATOR_MODULES",
     "SINCOS_SOURCE",
     "BIG_ANGLE_SINCOS",
 ]
@@ -239,11 +241,56 @@ _LOCK = threading.Lock()
 _BUILT: dict[tuple[str, str], tuple] = {}
 
 
+#: The modules whose source decides the text of a generated ``lagrange_<hash>.py`` (the code generator,
+#: the model it unrolls, the expression program, the shared kernel text and the sin/cos kernel it copies,
+#: the structure key, this module's call of the generator, and the cache's file format). Their bytes are
+#: hashed into every file name (:func:`generator_fingerprint`); tests/test_kernel_cache.py checks that the
+#: generator runs or reads no other zerog file.
+GENERATOR_MODULES = (
+    "zerog.dynamics._ne_codegen",
+    "zerog.dynamics._ne_model",
+    "zerog.dynamics._ne_points",
+    "zerog.dynamics._expr",
+    "zerog.dynamics._kernel_text",
+    "zerog.dynamics._sincos",
+    "zerog.dynamics.structure",
+    "zerog.dynamics.lagrange",
+    "zerog.dynamics._cache",
+)
+
+
+@lru_cache(maxsize=1)
+def generator_fingerprint() -> str:
+    """SHA-256 (hex) of what generates and compiles a kernel module: the source bytes of every module in
+    :data:`GENERATOR_MODULES`, numba's and llvmlite's versions, the Python implementation and version, and
+    zerog's version. Any change to one of them gives every structure a new cache file (read once per
+    process, so an edit takes effect in the next process)."""
+    import importlib.util
+    import sys
+
+    import llvmlite
+    import numba
+
+    from .. import __version__
+
+    h = hashlib.sha256()
+    for name in GENERATOR_MODULES:
+        spec = importlib.util.find_spec(name)
+        if spec is None or not spec.origin:
+            raise CodegenError(f"the kernel generator's module {name} cannot be found to fingerprint it")
+        data = Path(spec.origin).read_bytes()
+        h.update(f"{name} {len(data)}\n".encode())
+        h.update(data)
+    h.update(f"\nnumba {numba.__version__}\nllvmlite {llvmlite.__version__}\n{sys.implementation.cache_tag} "
+             f"{sys.version}\nzerog {__version__}\n".encode())
+    return h.hexdigest()
+
+
 def _stem(st: Structure) -> str:
     from ._ne_codegen import GENERATOR
 
-    digest = hashlib.sha256((CODE_VERSION + "\n" + GENERATOR + "\n" + st.key).encode()).hexdigest()[:24]
-    return f"lagrange_{digest}"
+    ident = "\n".join((generator_fingerprint(), CODE_VERSION, GENERATOR, st.key))
+    return f"lagrange_{hashlib.sha256(ident.encode()).hexdigest()[:24]}"
 
 
 def _source(st: Structure) -> str:
@@ -443,8 +490,10 @@ class CompiledDynamics:
             k = purge_numba_cache(self._path)
             warnings.warn(f"zerog: numba's cache files of {self._path.name} in {self._path.parent} could not be used "
                           f"({type(e).__name__}); removed {k} of them, compiling in memory", CacheWarning, stacklevel=3)
-            text = self._path.read_text(encoding="utf-8").partition("\n")[2]
-            self._mod = in_memory(text, f"zerog_mem_{self._path.stem}")
+            from ._cache import _read_verified
+
+            text = _read_verified(self._path, self._path.stem)
+            self._mod = in_memory(_source(self._st) if text is None else text, f"zerog_mem_{self._path.stem}")
             self._path = None
             return getattr(self._mod, name)(*args)
 
