@@ -208,6 +208,31 @@ def test_a_forged_pyc_with_the_modules_size_and_mtime_is_not_run(cache, tmp_path
     assert dyn.source == path
 
 
+@pytest.mark.parametrize("mode", [0o600, 0o666])
+def test_a_forged_zerog_bytecode_file_is_not_run(cache, tmp_path, mode):
+    """zerog keeps a module's bytecode in __pycache__/<name>.<tag>.zpyc (compiling a large module takes
+    seconds): one whose hash line does not match, or that others may write, is not run."""
+    import marshal
+
+    path = _fresh().source
+    (zpyc,) = (cache / "__pycache__").glob(f"{path.stem}.*.zpyc")
+    first = zpyc.read_bytes().partition(b"\n")[0]
+    marker = tmp_path / "forged-zpyc-ran"
+    blob = marshal.dumps(compile(f"import os\nos.mkdir({str(marker)!r})\n", str(path), "exec"))
+    zpyc.write_bytes(first + b"\n" + blob)  # the genuine file's hash line, other bytes
+    os.chmod(zpyc, mode)
+    if mode == 0o600:
+        dyn = _fresh()
+    else:
+        with pytest.warns(CacheWarning, match=f"{zpyc}.*writable by group or others"):
+            dyn = _fresh()
+    _good(dyn)
+    assert not marker.exists()
+    rewritten = zpyc.read_bytes()
+    assert stat.S_IMODE(zpyc.stat().st_mode) == 0o600 and rewritten.startswith(b"zerog-sha256 ")
+    assert rewritten.partition(b"\n")[2] != blob
+
+
 def _replace_numba_file(f: Path, marker: Path, mode: int, uid: int | None = None) -> None:
     f.write_bytes(pickle.dumps(_Marker(marker)))  # what numba 0.68 unpickles first from an index or data file
     os.chmod(f, mode)

@@ -15,7 +15,10 @@ bytes it has checked:
   ``__pycache__/*.pyc`` is read or written for it (Python would otherwise run
   a ``.pyc`` whose recorded size and mtime match the ``.py``, whatever it was
   compiled from). A mismatch (a truncated or edited file, or a file copied in
-  under another module's name) regenerates the module, with a notice;
+  under another module's name) regenerates the module, with a notice. Its
+  bytecode is kept in zerog's own ``__pycache__/<name>.<tag>.zpyc``, used only
+  if its hash line matches its name, the module's path and checked text, the
+  Python version and its bytes (compiling a large module takes seconds);
 - numba's index (``.nbi``) and data (``.nbc``) files of a module are held to
   the same rules before numba unpickles them: zerog writes them (through
   numba's own cache, :func:`_guard_numba_cache`) with a first line holding the
@@ -41,6 +44,7 @@ from __future__ import annotations
 import hashlib
 import importlib.abc
 import importlib.util
+import marshal
 import os
 import stat
 import sys
@@ -187,26 +191,31 @@ def _read_verified(path: Path, stem: str) -> str | None:
 
 
 class _SourceLoader(importlib.abc.InspectLoader):
-    """Executes one module from source text already in memory (no bytecode file is read or written)."""
+    """Executes one module from source text already in memory, or from its code object compiled from that
+    text (Python's own bytecode files are neither read nor written)."""
 
-    def __init__(self, source: str, filename: str):
+    def __init__(self, source: str, filename: str, code=None):
         self._source = source
         self._filename = filename
+        self._code = code
 
     def get_source(self, fullname: str) -> str:
         return self._source
 
     def get_code(self, fullname: str):
+        if self._code is not None:
+            return self._code
         return compile(self._source, self._filename, "exec", dont_inherit=True)
 
     def exec_module(self, module: types.ModuleType) -> None:
         exec(self.get_code(module.__name__), module.__dict__)
 
 
-def _exec(source: str, modname: str, filename: str, *, on_disk: bool) -> types.ModuleType:
-    """A module named ``modname`` executed from ``source``; its functions' file name is ``filename`` (the
-    verified file itself when ``on_disk``: numba's cache locator hashes that file and caches beside it)."""
-    spec = importlib.util.spec_from_loader(modname, _SourceLoader(source, filename), origin=filename)
+def _exec(source: str, modname: str, filename: str, *, on_disk: bool, code=None) -> types.ModuleType:
+    """A module named ``modname`` executed from ``source`` (or ``code``, compiled from it); its functions'
+    file name is ``filename`` (the verified file itself when ``on_disk``: numba's cache locator hashes that
+    file and caches beside it)."""
+    spec = importlib.util.spec_from_loader(modname, _SourceLoader(source, filename, code), origin=filename)
     spec.has_location = on_disk
     mod = importlib.util.module_from_spec(spec)
     sys.modules[modname] = mod  # numba's cache locates functions through their module
@@ -222,13 +231,63 @@ def _on_disk(source: str, stem: str, path: Path) -> tuple[types.ModuleType, Path
     """(module, path) of the verified ``source`` of ``path``, its numba kernels caching through zerog's checks;
     in memory instead if this numba's cache objects are not the ones zerog knows how to check."""
     modname = f"zerog_gen_{stem}"
-    mod = _exec(source, modname, str(path), on_disk=True)
+    text = with_hash(stem, source)  # the file's bytes: line numbers as in the file
+    mod = _exec(text, modname, str(path), on_disk=True, code=_code_for(text, stem, path))
     if _guard_numba_cache(mod):
         return mod, path
     sys.modules.pop(modname, None)
     _notice(f"zerog: this numba's cache objects are not the ones zerog checks before numba unpickles them; "
             f"compiling {stem} in memory")
     return in_memory(source, f"zerog_mem_{stem}"), None
+
+
+def _bytecode_path(path: Path) -> Path:
+    return path.parent / "__pycache__" / f"{path.stem}.{sys.implementation.cache_tag or 'py'}.zpyc"
+
+
+def _bytecode_hash(zpyc: Path, path: Path, text: str, blob: bytes) -> bytes:
+    h = hashlib.sha256(f"{_HASH_TAG}\nbytecode\n{zpyc.name}\n{path}\n{sys.version}\n".encode("utf-8"))
+    h.update(hashlib.sha256(text.encode("utf-8")).digest())
+    h.update(blob)
+    return h.hexdigest().encode("ascii")
+
+
+def _code_for(text: str, stem: str, path: Path) -> types.CodeType:
+    """The code object of the verified module text ``text`` of ``path``: from zerog's own bytecode file
+    ``__pycache__/<stem>.<cache tag>.zpyc`` if that is a safe file whose hash line matches its name, the
+    module's path and text, this Python and its bytes; else compiled now (a large module takes seconds) and
+    written there (0600). An unsafe file is replaced with a notice; a stale one (another text or path) silently."""
+    zpyc = _bytecode_path(path)
+    data, why = _read_safe(zpyc)
+    if why:
+        _notice(f"zerog: bytecode file {zpyc} not used: {why}; compiling {stem} from its checked source")
+    elif data is not None:
+        first, nl, blob = data.partition(b"\n")
+        if nl and first == NUMBA_HASH_PREFIX + _bytecode_hash(zpyc, path, text, blob):
+            try:
+                code = marshal.loads(blob)
+            except (EOFError, ValueError, TypeError):
+                code = None
+            if isinstance(code, types.CodeType) and code.co_filename == str(path):
+                return code
+    code = compile(text, str(path), "exec", dont_inherit=True)
+    blob = marshal.dumps(code)
+    try:
+        zpyc.parent.mkdir(mode=0o700, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{zpyc.name}.", suffix=".tmp", dir=zpyc.parent)
+    except OSError:
+        return code
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(NUMBA_HASH_PREFIX + _bytecode_hash(zpyc, path, text, blob) + b"\n" + blob)
+        os.chmod(tmp, 0o600)
+        os.replace(tmp, zpyc)
+    except OSError:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+    return code
 
 
 def in_memory(source: str, modname: str) -> types.ModuleType:
@@ -282,14 +341,14 @@ def load_module(stem: str, make_source, *, check=None) -> tuple[types.ModuleType
 
 
 def purge_numba_cache(path: Path) -> int:
-    """Remove numba's cache files (.nbi, .nbc) and any Python bytecode (.pyc) of the generated module at
-    ``path``; returns how many."""
+    """Remove numba's cache files (.nbi, .nbc) and any bytecode (.pyc, zerog's .zpyc) of the generated module
+    at ``path``; returns how many."""
     pyc = path.parent / "__pycache__"
     k = 0
     if not pyc.is_dir():
         return 0
     for f in pyc.glob(f"{path.stem}.*"):
-        if f.suffix in (".nbi", ".nbc", ".pyc"):
+        if f.suffix in (".nbi", ".nbc", ".pyc", ".zpyc"):
             try:
                 f.unlink()
                 k += 1

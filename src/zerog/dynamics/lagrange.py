@@ -40,11 +40,15 @@ Parameter names: see :mod:`zerog.dynamics.structure` (``a_k``, ``d_k``,
 k). Twists α and θ offsets are structure, not parameters.
 
 Cache: :mod:`zerog.dynamics._cache` (``$ZEROG_CACHE_DIR``, else
-``$XDG_CACHE_HOME/zerog`` or ``~/.cache/zerog``; ``lagrange_<hash>.py``, a
-content hash checked before import; unsafe, damaged or read-only caches fall
-back to compiling in memory with a :class:`zerog.errors.CacheWarning`). A
-later process with the same structure imports that file (no sympy at all),
-and numba's own ``cache=True`` keeps the machine code beside it.
+``$XDG_CACHE_HOME/zerog`` or ``~/.cache/zerog``; ``lagrange_<hash>.py``, the
+hash over the structure key and :func:`generator_fingerprint` (the generator
+modules' source bytes, numba's, Python's and zerog's versions); a hash line
+over the file's name and content checked before the module runs from those
+bytes; unsafe, damaged or read-only caches fall back to compiling in memory
+with a :class:`zerog.errors.CacheWarning`). A later process with the same
+structure and the same generator runs that file (no sympy at all), and
+numba's own ``cache=True`` keeps the machine code beside it, in files zerog
+checks before numba unpickles them.
 
 Importing this module loads only numpy; sympy and numba are imported when
 needed.

@@ -32,7 +32,9 @@ from ..fields import FieldError, Ground, Offload, Orbit, loads
 __all__ = ["Structure", "structure_of", "structure_key", "key_difference", "link_param_names", "CODE_VERSION",
            "exact_cos_sin", "INERTIA_ENTRIES"]
 
-#: Bump whenever a derivation or the generated code changes: it is part of every cache file name.
+#: Bump whenever a derivation or the generated code changes (it is in every structure key and generated file).
+#: Cache file names also hash the generator's source bytes (zerog.dynamics.lagrange.generator_fingerprint),
+#: so an edit without a bump still gets new kernels.
 CODE_VERSION = "7"
 
 INERTIA_ENTRIES = (((0, 0), "xx"), ((1, 1), "yy"), ((2, 2), "zz"), ((0, 1), "xy"), ((1, 2), "yz"), ((0, 2), "xz"))
