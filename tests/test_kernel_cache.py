@@ -400,3 +400,19 @@ def test_the_fingerprint_covers_every_zerog_file_the_generator_runs_or_reads(tmp
     assert used - listed == set(), "the generator runs or reads files its cache key does not hash"
     assert listed - used == set(), "GENERATOR_MODULES lists files the generator does not use"
 
+
+
+def test_a_module_in_the_earlier_hash_format_is_regenerated_without_running_it(cache, tmp_path):
+    """Files written before the hash covered the name (first line: SHA-256 of the rest alone) are stale:
+    replaced quietly, never run (the rig module keeps its name across the change)."""
+    marker = tmp_path / "old-format-ran"
+    rest = f"import os\nos.mkdir({str(marker)!r})\nWHO = 'old'\n"
+    cache.mkdir(mode=0o700)
+    (cache / "ext_old.py").write_text("# zerog-sha256: " + hashlib.sha256(rest.encode()).hexdigest() + "\n" + rest)
+    os.chmod(cache / "ext_old.py", 0o600)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CacheWarning)
+        mod, path = generated_module("ext_old", lambda: "WHO = 'new'\n")
+    assert mod.WHO == "new" and not marker.exists() and _hash_ok(path)

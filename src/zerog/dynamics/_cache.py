@@ -183,7 +183,10 @@ def _read_verified(path: Path, stem: str) -> str | None:
         _notice(f"zerog: cache file {path} cannot be read ({e}); regenerating {stem}")
         return None
     first, _, rest = text.partition("\n")
-    if not first.startswith(HASH_PREFIX) or first[len(HASH_PREFIX):].strip() != content_hash(stem, rest):
+    got = first[len(HASH_PREFIX):].strip() if first.startswith(HASH_PREFIX) else None
+    if got == hashlib.sha256(rest.encode("utf-8")).hexdigest():
+        return None  # written by an earlier zerog (hash of the content alone): regenerated, not run, no notice
+    if got != content_hash(stem, rest):
         _notice(f"zerog: cache file {path} is damaged, was changed or is not this module's (content hash "
                 f"mismatch); regenerating {stem}")
         return None
