@@ -340,7 +340,10 @@ def generated_module(stem: str, make_source, *, check=None):
     """(module, path) of the generated module ``<stem>.py`` in the kernel cache folder, written from
     ``make_source()`` when missing or damaged, with the cache's safety rules (:mod:`zerog.dynamics._cache`):
     for code generators outside this package that embed :meth:`CompiledDynamics.kernel_source`.
-    The source should set ``_CACHE = True`` at module level and pass it to numba's ``cache=``."""
+    The source should set ``_CACHE = True`` at module level and pass it to numba's ``cache=``. ``stem`` must
+    change whenever the source would (name it by a hash of the source, as the batched rig module is): a file
+    found under that name with a valid hash line (which covers the name) is used without calling
+    ``make_source``."""
     from ._cache import load_module
 
     return load_module(stem, make_source, check=check)
