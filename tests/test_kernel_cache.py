@@ -106,6 +106,10 @@ def test_garbage_numba_index_and_data_files_do_not_break_anything(cache):
     assert dyn.source is not None  # still the disk module: only numba's bad files were dropped, then rewritten
     for f in (cache / "__pycache__").glob("*.nbi"):
         assert f.read_bytes().startswith(b"zerog-sha256 ") and stat.S_IMODE(f.stat().st_mode) == 0o600
+    dyn = _fresh()  # new dispatchers: numba's machine code now comes from the checked files
+    _good(dyn)
+    assert sum(dyn._mod.inverse_shared.stats.cache_hits.values()) == 1
+    assert sum(dyn._mod.inverse_shared.stats.cache_misses.values()) == 0
 
 
 @pytest.mark.parametrize("mode", [0o777, 0o770, 0o722])
