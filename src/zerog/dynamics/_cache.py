@@ -18,7 +18,8 @@ bytes it has checked:
   under another module's name) regenerates the module, with a notice. Its
   bytecode is kept in zerog's own ``__pycache__/<name>.<tag>.zpyc``, used only
   if its hash line matches its name, the module's path and checked text, the
-  Python version and its bytes (compiling a large module takes seconds);
+  Python version and its bytes (compiling a large module takes seconds; it is
+  written even under ``PYTHONDONTWRITEBYTECODE``, like numba's cache files);
 - numba's index (``.nbi``) and data (``.nbc``) files of a module are held to
   the same rules before numba unpickles them: zerog writes them (through
   numba's own cache, :func:`_guard_numba_cache`) with a first line holding the
