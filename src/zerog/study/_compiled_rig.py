@@ -34,7 +34,7 @@ import threading
 
 __all__ = ["rig_module", "TEMPLATE_VERSION"]
 
-TEMPLATE_VERSION = "1"
+TEMPLATE_VERSION = "2"
 
 _LOADED: dict = {}  # (cache folder, stem) -> module, for this process
 _LOCK = threading.Lock()
@@ -48,8 +48,9 @@ def integrate(y0, dt, nsteps, qr, qdr, qddr, traj_of, out_steps, nsub, latency, 
 
     qr, qdr, qddr (NT, 2·nsteps + 1, n): each trajectory on the half-step grid; traj_of (B,) picks one.
     Sampled measurement (sampled[b]): a measurement interval is nsub[b] steps; at its start the
-    commands come from q(t − latency[b]) (cubic Hermite over the interval holding it, from the
-    states at its ends, as zerog.rig.sim) plus noise[b, interval]; they hold to its end.
+    commands come from q(t − latency[b]) (cubic Hermite over the step holding that instant, from the
+    states and rates at its ends: an error of order dt⁴, where zerog.rig.sim reads its DOP853 dense
+    output) plus noise[b, interval]; they hold to its end.
     CMD (B, K, 1 + m): the commands in force at each output step.
     \"\"\"
     B, ny = y0.shape
@@ -67,36 +68,34 @@ def integrate(y0, dt, nsteps, qr, qdr, qddr, traj_of, out_steps, nsub, latency, 
         kb, gb, sb, ub, hb = KP[b], geo[b], servo[b], sus[b], gains[b]
         tr = traj_of[b]
         ns = nsub[b]
-        nint = (nsteps + ns - 1) // ns
-        edges = np.empty((nint + 1, ny))
-        edges[0] = y
+        hist = np.empty((nsteps + 1 if sampled[b] else 1, 2 * n))  # q, q̇ at every step (sampled runs)
         cpsi = 0.0
         ko = 0
         cont = not sampled[b]
         for s in range(nsteps + 1):
+            if not cont:
+                for j in range(2 * n):
+                    hist[s, j] = y[j]
             if not cont and s % ns == 0 and s < nsteps:
                 it = s // ns
-                edges[it] = y
-                ta = s * dt
-                tq = ta - latency[b]
+                tq = s * dt - latency[b]
                 if tq <= 0.0:
                     for j in range(n):
                         qm[j] = y0[b, j]
                 else:
-                    ia = int(tq / (ns * dt))
-                    if ia >= it:
-                        ia = it - 1
-                    while ia > 0 and ia * ns * dt > tq:
-                        ia -= 1
-                    while ia < it - 1 and (ia + 1) * ns * dt < tq:
-                        ia += 1
-                    h = ns * dt
-                    sa = (tq - ia * h) / h
+                    ia = int(tq / dt)
+                    if ia > s - 1:
+                        ia = s - 1
+                    if ia < 0:
+                        ia = 0
+                    sa = (tq - ia * dt) / dt
+                    if sa > 1.0:
+                        sa = 1.0
                     h00, h10 = 2 * sa ** 3 - 3 * sa ** 2 + 1, sa ** 3 - 2 * sa ** 2 + sa
                     h01, h11 = -2 * sa ** 3 + 3 * sa ** 2, sa ** 3 - sa ** 2
                     for j in range(n):
-                        qm[j] = (h00 * edges[ia, j] + h10 * h * edges[ia, n + j] + h01 * edges[ia + 1, j]
-                                 + h11 * h * edges[ia + 1, n + j])
+                        qm[j] = (h00 * hist[ia, j] + h10 * dt * hist[ia, n + j] + h01 * hist[ia + 1, j]
+                                 + h11 * dt * hist[ia + 1, n + j])
                 for j in range(n):
                     qm[j] += noise[b, it, j]
                 cpsi = qm[0] + gb[4]

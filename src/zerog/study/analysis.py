@@ -16,7 +16,14 @@
   then narrowed by bisection with extra runs to ``analysis.tolerance``
   (default 1e-4 of the range), ``bisection``;
 - ``sobol`` (Saltelli plans): first-order and total indices with their 95 %
-  confidence intervals (SALib ``sobol.analyze``) per objective column.
+  confidence intervals (SALib ``sobol.analyze``) per objective column;
+- ``integration`` (batched engine): ``tolerance`` (``engine.tolerance``), the
+  worst row's ``worst_error_est`` and its ``worst_id`` over every row that has
+  an estimate (column ``integration_error_est``: the step-doubling estimate of
+  :func:`zerog.study.batched.run_checked`, a fraction of each joint's peak
+  torque), ``over_tolerance`` (rows still over it at the finest step tried:
+  their status says so), and ``steps`` (how many rows come from each step,
+  ``engine_dt_s``).
 
 The margin of requirement ``x <= L`` is (L − x)/|L| (relative, so requirements
 on different objectives compare); the worst margin is the minimum over the
@@ -177,6 +184,27 @@ def _sobol(st, table, cols) -> dict | None:
     return res
 
 
+def _integration(st, table) -> dict | None:
+    """The batched integrator's error estimates over the table (None without that column or estimates)."""
+    if "integration_error_est" not in table.column_names:
+        return None
+    est = _col(table, "integration_error_est")
+    step = _col(table, "engine_dt_s")
+    has = ~np.isnan(est)
+    if not has.any():
+        return None
+    ids = np.asarray(table.column("id").to_pylist())
+    w = int(np.argmax(np.where(has, est, -np.inf)))
+    steps, counts = np.unique(step[has], return_counts=True)
+    return {"tolerance": st.engine_tolerance, "worst_error_est": float(est[w]), "worst_id": int(ids[w]),
+            "over_tolerance": int(np.sum(has & ~(est <= st.engine_tolerance))),
+            "unit": "fraction of each joint's peak torque",
+            "method": "step doubling: 2 x max |result at step h - result at h/2| over the samples, joints, "
+                      "torque and budget parts; the row reports the h/2 run; a row over the tolerance is run "
+                      "again at half the steps",
+            "steps": {f"{h:.6g}": int(c) for h, c in zip(steps, counts)}}
+
+
 def analyse(st, table, bisection, out, cols) -> dict:
     """summary.json's content (and the figures in ``out``)."""
     ok = _ok(table)
@@ -209,6 +237,9 @@ def analyse(st, table, bisection, out, cols) -> dict:
             best = bisection[0]
             req["parameters"][p].update(threshold_bisection=best["threshold"], bisection_tolerance=best["tolerance"])
         summ["requirement"] = req
+    integ = _integration(st, table)
+    if integ is not None:
+        summ["integration"] = integ
     sob = _sobol(st, table, cols)
     if sob is not None:
         summ["sobol"] = sob

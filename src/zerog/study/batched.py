@@ -13,8 +13,8 @@ What differs is only the integrator:
   result whatever the batch it runs in);
 - a sampled measurement (``rig.measurement.rate_hz``) is a zero-order hold on
   the step grid: at each sample instant (a multiple of ``dt``) the commands come
-  from q(t − latency), interpolated by the same cubic Hermite over the
-  measurement interval holding it, plus the same seeded noise
+  from q(t − latency), interpolated by cubic Hermite over the step holding that
+  instant (the reference reads its DOP853 dense output), plus the same seeded noise
   (``numpy.random.default_rng(seed).normal``, one draw of n per interval), as
   the reference does; so the sample interval must be a whole number of steps.
 
@@ -36,13 +36,40 @@ measurement's rate, latency and noise); scenarios in one call must share the
 arm's structure (joint count and types, convention, suspended links) and the
 sample times.
 
-Agreement with :func:`zerog.rig.simulate_rig` (tests/test_study_batched.py): the
-joint torques at every sample within ``AGREEMENT`` (1e-6) of each joint's peak
-torque at 1 ms steps (``AGREEMENT_SATURATED``, 1e-5, where a servo runs into a
-limit), the budget closing to 1e-9 N·m. Coulomb friction (smoothed by tanh over
+Error estimate (what a study runs, :func:`run_checked`): every scenario is
+integrated at ``dt`` and at ``dt/2``; the row reports the ``dt/2`` run, and its
+estimated error is ``SAFETY`` (2) × the largest difference between the two, over
+the samples, the joints, τ and the budget parts, as a fraction of each joint's
+peak torque (step doubling: for an error falling as h^p the finer run's error is
+1/(2^p − 1) of the difference; near a servo's limit the error is irregular in
+the step, hence the factor). A scenario over ``tolerance`` (default
+``TOLERANCE`` = 1e-6) is run again at half the steps (pair dt/2, dt/4, and so
+on, at most ``MAX_HALVINGS`` = 3 times); one still over it is reported with a
+note (a study marks its status). Why the fixed 1 ms step is not enough
+everywhere: where a servo reaches its acceleration or speed limit, its
+acceleration has a kink inside a step and RK4 loses its order there.
+
+Measured (tests/test_study_batched_accuracy.py) on 20 seeded variants of
+paper-rig (1 s motions; saturating carriages and boom, speed limits, sampling at
+50 to 200 Hz with latency and noise, continuous measurement, an ideal rig)
+against simulate_rig at rtol = atol = 1e-12: at a fixed 1 ms the worst τ error
+was 1.6e-6 of peak (three rigs over 1e-6, each with a servo at a limit), at
+0.5 ms 3.2e-7, 0.25 ms 2.0e-7, 0.125 ms 3.1e-8 (on a first family with
+motions of 1 to 2 s: 5.8e-6 at 1 ms, 9.9e-7 at 0.5 ms). Through
+:func:`run_checked` at dt = 1 ms every rig was within 2.0e-7 (τ and the budget
+parts), 15 rows from 0.5 ms and 5 re-run to 0.25 ms, each estimate above its
+row's true error (1.4× to 13× it where that error is above the reference's own
+floor of ~5e-8: the reference's error control is not reliable across a kink
+either; its runs at rtol 1e-11 and 1e-12 differed by up to 5.6e-7).
+
+Agreement of :func:`run_batch` alone (one fixed step) with
+:func:`zerog.rig.simulate_rig` (tests/test_study_batched.py): the joint torques
+at every sample within ``AGREEMENT`` (1e-6) of each joint's peak torque at 1 ms
+steps (``AGREEMENT_SATURATED``, 1e-5, where a servo runs into a limit), the
+budget closing to 1e-9 N·m. Coulomb friction (smoothed by tanh over
 ``zerog.arm.COULOMB_SMOOTHING`` = 1e-3 rad/s) is stiff near rest: on a 4-joint
 test arm with 0.1 N·m of it RK4 at 1 ms measured 1.7e-5 of peak, at 0.25 ms
-3e-8; a study of such an arm sets ``[engine] dt = 0.00025``.
+3e-8; the step doubling sees it and refines.
 """
 
 from __future__ import annotations
@@ -52,12 +79,22 @@ from dataclasses import fields, is_dataclass
 
 import numpy as np
 
-__all__ = ["simulate_batch", "run_batch", "BatchRun", "AGREEMENT", "AGREEMENT_SATURATED"]
+__all__ = ["simulate_batch", "run_batch", "run_checked", "error_estimate", "BatchRun", "AGREEMENT", "AGREEMENT_SATURATED", "TOLERANCE",
+           "MAX_HALVINGS", "SAFETY", "budget_of"]
 
-#: stated tolerance of the batched integrator against simulate_rig, relative to each joint's peak torque (1 ms)
+#: the batched integrator's target against simulate_rig, relative to each joint's peak torque
 AGREEMENT = 1e-6
-#: the same where a servo reaches a speed or acceleration limit (a kink inside a step: RK4 loses its order there)
+#: run_batch alone at a fixed 1 ms where a servo reaches a speed or acceleration limit (a kink inside a step:
+#: RK4 loses its order there); a study's rows are checked by step doubling instead (run_checked)
 AGREEMENT_SATURATED = 1e-5
+#: a study row's default ``engine.tolerance``: its estimated integration error, relative to each joint's peak torque
+TOLERANCE = AGREEMENT
+#: the step-doubling estimate is this × |coarse − fine|: with a kink inside a step (a servo at a limit) the
+#: error is irregular in the step, and the finer run's error exceeded the bare difference by up to 1.42× on
+#: the test family (tests/test_study_batched_accuracy.py); for an error falling as h^p it is ≤ 1/(2^p − 1)
+SAFETY = 2.0
+#: how many times a row over its tolerance is re-run at half the step (the finest step is dt / 2**(1 + this))
+MAX_HALVINGS = 3
 KP, KD = 400.0, 40.0  # simulate_rig's default gains, which zerog run and the reference engine use
 
 
@@ -270,30 +307,86 @@ def budget_of(br: BatchRun, b: int):
     return parts, total, closure
 
 
-def simulate_batch(scenarios, *, dt: float = 1e-3) -> list:
-    """The objectives (:mod:`zerog.study.objectives`) of each scenario, or its failure message (a str)."""
+def error_estimate(coarse: BatchRun, fine: BatchRun) -> np.ndarray:
+    """(B,) each scenario's step-doubling estimate of the finer run's integration error, as a fraction of
+    each joint's peak torque: ``SAFETY`` × the max over the samples, the joints and the quantities (τ and
+    each budget part) of |coarse − fine| / max_t |τ_fine,j|. A run that is not finite (a step too long for
+    a stiff scenario) gives inf."""
+    peak = np.max(np.abs(fine.tau), axis=1)  # (B, n)
+    d = np.max(np.abs(coarse.tau - fine.tau), axis=1)
+    d = np.maximum(d, np.max(np.abs(coarse.parts - fine.parts), axis=(1, 2)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(peak > 0, d / np.where(peak > 0, peak, 1.0), np.where(d > 0, np.inf, 0.0))
+    rel = np.where(np.isfinite(peak) & np.isfinite(d), rel, np.inf)
+    return SAFETY * np.max(rel, axis=1)
+
+
+def run_checked(scenarios, *, dt: float = 1e-3, tolerance: float = TOLERANCE, max_halvings: int = MAX_HALVINGS):
+    """Integrate at ``dt`` and ``dt/2``; the scenarios whose estimated error is over ``tolerance`` again at
+    half the steps, at most ``max_halvings`` times. Returns (runs, est, steps): per scenario its finest
+    run (a BatchRun and the row in it), the estimate of that run's error (:func:`error_estimate`, fraction of
+    each joint's peak torque) and its step (s)."""
+    B = len(scenarios)
+    runs: list = [None] * B
+    est, steps = np.full(B, np.inf), np.full(B, np.nan)
+    todo = np.arange(B)
+    h = dt
+    coarse = run_batch(scenarios, dt=h)
+    for _ in range(1 + max_halvings):
+        fine = run_batch([scenarios[i] for i in todo], dt=h / 2)
+        e = error_estimate(coarse, fine)
+        for r, i in enumerate(todo):
+            runs[i], est[i], steps[i] = (fine, r), e[r], h / 2
+        over = np.flatnonzero(~(e <= tolerance))
+        if not over.size:
+            break
+        todo, h = todo[over], h / 2
+        coarse = _rows(fine, over)
+    return runs, est, steps
+
+
+def _rows(br: BatchRun, idx) -> BatchRun:
+    """The scenarios ``idx`` of a batch run (the arrays' first axis)."""
+    kw = {k: (v[idx] if isinstance(v, np.ndarray) and v.ndim >= 2 and k != "t" else v) for k, v in br.__dict__.items()}
+    kw["rigs"] = [br.rigs[i] for i in idx]
+    return BatchRun(**kw)
+
+
+def simulate_batch(scenarios, *, dt: float = 1e-3, tolerance: float = TOLERANCE,
+                   max_halvings: int = MAX_HALVINGS) -> list:
+    """Each scenario's objectives (:mod:`zerog.study.objectives`) with ``integration_error_est`` (the
+    estimate of its integration error, fraction of each joint's peak torque), ``engine_dt_s`` (the step of
+    the run they come from) and ``integration_note`` (None, or why the estimate is over ``tolerance`` at the
+    finest step tried); or its failure message (a str). See :func:`run_checked`."""
     from .objectives import from_rig_arrays
 
     try:
-        br = run_batch(scenarios, dt=dt)
+        runs, est, steps = run_checked(scenarios, dt=dt, tolerance=tolerance, max_halvings=max_halvings)
     except Exception as e:  # noqa: BLE001 - a batch that cannot be set up: one scenario at a time says which
         if len(scenarios) == 1:
             return [str(e)]
-        return [r for sc in scenarios for r in simulate_batch([sc], dt=dt)]
+        return [r for sc in scenarios for r in simulate_batch([sc], dt=dt, tolerance=tolerance,
+                                                              max_halvings=max_halvings)]
     out = []
-    n, m = br.n, br.m
-    for b in range(len(scenarios)):
+    for (br, b), e, h in zip(runs, est, steps):
+        n, m = br.n, br.m
         y = br.Y[b]
         bad = ~np.all(np.isfinite(y), axis=1) | ~np.all(np.isfinite(br.tau[b]), axis=1)
         if bad.any():
             out.append(f"the coupled rig simulation diverged at t = {br.t[np.argmax(bad)]:.6g} s (batched RK4, "
-                       f"{dt:g} s steps)")
+                       f"{h:g} s steps)")
             continue
         parts, _, closure = budget_of(br, b)
-        out.append(from_rig_arrays(t=br.t, q=br.q[b], q_ref=br.q_ref[b], tau=br.tau[b], tau_orbit=br.tau_orbit[b],
-                                   parts=parts, closure=closure,
-                                   cable_angle=np.arccos(np.clip(br.uz[b], -1.0, 1.0)),
-                                   boom_rate=y[:, 2 * n + 1], boom_acc=br.acc[b, :, 0],
-                                   carriage_rate=y[:, 2 * n + 2 + m:], carriage_acc=br.acc[b, :, 1:],
-                                   rig=br.rigs[b]))
+        obj = from_rig_arrays(t=br.t, q=br.q[b], q_ref=br.q_ref[b], tau=br.tau[b], tau_orbit=br.tau_orbit[b],
+                              parts=parts, closure=closure,
+                              cable_angle=np.arccos(np.clip(br.uz[b], -1.0, 1.0)),
+                              boom_rate=y[:, 2 * n + 1], boom_acc=br.acc[b, :, 0],
+                              carriage_rate=y[:, 2 * n + 2 + m:], carriage_acc=br.acc[b, :, 1:],
+                              rig=br.rigs[b])
+        obj["integration_error_est"] = float(e)
+        obj["engine_dt_s"] = float(h)
+        obj["integration_note"] = None if e <= tolerance else (
+            f"integration error estimate {e:.3g} of peak torque is over engine.tolerance = {tolerance:g} at the "
+            f"finest step tried, {h:g} s; expected a smaller engine.dt (or engine.type = \"reference\")")
+        out.append(obj)
     return out

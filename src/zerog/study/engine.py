@@ -102,7 +102,7 @@ def _reference_rows(scs):
     return out
 
 
-def _batched_rows(scs, dt):
+def _batched_rows(scs, dt, tolerance):
     from .batched import simulate_batch
 
     out = {}
@@ -111,7 +111,7 @@ def _batched_rows(scs, dt):
         groups.setdefault(_structure_key(sc), []).append(i)
     for idx in groups.values():
         t0 = time.perf_counter()
-        res = simulate_batch([scs[i] for i in idx], dt=dt)
+        res = simulate_batch([scs[i] for i in idx], dt=dt, tolerance=tolerance)
         wall = (time.perf_counter() - t0) / len(idx)
         for i, r in zip(idx, res):
             out[i] = r
@@ -159,7 +159,7 @@ def run_chunk(st, ids, values, n: int, cables: tuple[int, ...]) -> dict:
         elif kind == "reference":
             res = _reference_rows(scs)
         else:
-            res = _batched_rows(scs, st.dt)
+            res = _batched_rows(scs, st.dt, st.engine_tolerance)
     except Exception as e:  # noqa: BLE001 - the whole batch failed: every row says why
         res = {j: _message(e) for j in scs}
     for j in scs:
@@ -180,6 +180,17 @@ def run_chunk(st, ids, values, n: int, cables: tuple[int, ...]) -> dict:
         bad = [c for c in cols if not np.isfinite(flat[j][c]) and OBJECTIVES[objective_of(c)][1] != "1"]
         if bad:
             status[j] = f"non-finite result in {', '.join(bad[:3])}"
+    # the batched integrator's step-doubling estimate (zerog.study.batched.run_checked) and the step of the
+    # run the row's objectives come from; a row still over engine.tolerance at the finest step is marked
+    est = [float("nan")] * len(ids)
+    step = [float("nan")] * len(ids)
+    for j, r in rows.items():
+        if "integration_error_est" in r:
+            est[j], step[j] = r["integration_error_est"], r["engine_dt_s"]
+            if r.get("integration_note") and status[j] == "ok":
+                status[j] = r["integration_note"]
+    out["integration_error_est"] = est
+    out["engine_dt_s"] = step
     out["status"] = status
     out["wall_time_s"] = wall
     out["engine"] = [kind] * len(ids)

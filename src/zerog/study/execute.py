@@ -75,7 +75,7 @@ def _record(st: Study, N: int, chunk: int, n: int, cables, columns) -> dict:
     rec.update({"zerog_version": ver, "scenarios": N, "chunk": chunk, "joints": n,
                 "cables": [k + 1 for k in cables], "objective_columns": columns,
                 "engine": engine_for(st),
-                "dt_s": st.dt})
+                "dt_s": st.dt, "engine_tolerance": st.engine_tolerance})
     return rec
 
 

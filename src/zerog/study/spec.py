@@ -33,7 +33,8 @@
 
     [engine]
     type = "auto"                    # auto | reference | batched
-    dt = 0.001                       # s, the batched integrator's step
+    dt = 0.001                       # s, the batched integrator's step (each row also runs at dt/2)
+    tolerance = 1e-6                 # a row's estimated integration error, fraction of each joint's peak torque
 
     [analysis]
     tolerance = 1e-5                 # bisection tolerance on the one varied parameter, in its unit
@@ -126,6 +127,7 @@ class Study:
     tolerance: float | None
     bisect: bool
     lines: dict = dc_field(default_factory=dict, repr=False)
+    engine_tolerance: float = 1e-6  # engine.tolerance: a batched row's estimated error, fraction of peak torque
 
     @property
     def has_rig(self) -> bool:
@@ -458,11 +460,15 @@ def loads_study(text: str, *, file: str = "<text>", base_dir: str | Path | None 
                         hint=f"add \"{req.objective}\" to objectives")
         reqs.append(req)
     eng = r.table(data, "engine")
-    r.unknown(eng, "engine", {"type", "dt"})
+    r.unknown(eng, "engine", {"type", "dt", "tolerance"})
     engine = r.string(eng, "engine.type", default="auto", choices=ENGINES)
     dt = r.number(eng, "engine.dt", default=1e-3, lo=0.0, lo_open=True, what="a step > 0 in s")
     if dt > 0.1:
         raise r.bad("engine.dt", dt, "a step of at most 0.1 s")
+    from .batched import TOLERANCE
+
+    etol = r.number(eng, "engine.tolerance", default=TOLERANCE, lo=0.0, lo_open=True,
+                    what="a fraction of each joint's peak torque > 0, e.g. 1e-6")
     an = r.table(data, "analysis")
     r.unknown(an, "analysis", {"tolerance", "bisect"})
     tol = r.number(an, "analysis.tolerance", default=None, required=False, lo=0.0, lo_open=True,
@@ -472,7 +478,7 @@ def loads_study(text: str, *, file: str = "<text>", base_dir: str | Path | None 
         raise r.bad("analysis.bisect", bisect, "true or false")
     sha = hashlib.sha256(text.encode("utf-8")).hexdigest()
     st = Study(name, description, file, text, sha, data["base"], base_file, base_folder, base, params, plan, samples,
-               seed, chunk, objectives, tuple(reqs), engine, dt, tol, bisect, r.lines)
+               seed, chunk, objectives, tuple(reqs), engine, dt, tol, bisect, r.lines, engine_tolerance=etol)
     # the base scenario itself (with [set]) must be valid
     from ..errors import ZerogError
     from ..scenario import from_data
