@@ -16,7 +16,7 @@ import pytest
 
 from zerog.rig import simulate_rig
 from zerog.scenario import builtin_path, from_data
-from zerog.study.batched import AGREEMENT, AGREEMENT_SATURATED, budget_of, run_batch
+from zerog.study.batched import AGREEMENT, AGREEMENT_SATURATED, TOLERANCE, budget_of, run_batch, run_checked
 from zerog.study.objectives import from_rig_result
 
 BASE = tomllib.loads(builtin_path("paper-rig").read_text(encoding="utf-8"))
@@ -152,3 +152,11 @@ def _general_arm_case(coulomb, dt):
     assert closure < 1e-9
     for name, ref in rr.budget.parts.items():
         assert np.all(np.max(np.abs(parts[name] - ref), axis=0) < _tol(rr) * peak), name
+    if coulomb:
+        # what a study runs (run_checked) from the default 1 ms: the step doubling sees the stiffness
+        # and halves the step until its estimate is within 1e-6; the result agrees, under its estimate
+        (got, b), est, step = (x[0] for x in run_checked([sc], dt=1e-3))
+        err = np.max(np.abs(got.tau[b] - rr.tau), axis=0) / peak
+        print("Coulomb arm through run_checked: step", step, "estimate", est, "error", err)
+        assert step < 1e-3 / 2 and est[()] <= TOLERANCE, (step, est)
+        assert np.all(err < AGREEMENT) and np.all(err <= max(est, 5e-8)), (err, est)

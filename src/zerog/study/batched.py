@@ -69,7 +69,8 @@ steps (``AGREEMENT_SATURATED``, 1e-5, where a servo runs into a limit), the
 budget closing to 1e-9 N·m. Coulomb friction (smoothed by tanh over
 ``zerog.arm.COULOMB_SMOOTHING`` = 1e-3 rad/s) is stiff near rest: on a 4-joint
 test arm with 0.1 N·m of it RK4 at 1 ms measured 1.7e-5 of peak, at 0.25 ms
-3e-8; the step doubling sees it and refines.
+3e-8; the step doubling sees it and refines (there, from 1 ms to 0.125 ms: estimate 5.5e-8,
+error 7.8e-10).
 """
 
 from __future__ import annotations
