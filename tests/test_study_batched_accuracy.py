@@ -231,3 +231,14 @@ def test_study_rows_carry_the_estimate_and_the_summary_the_worst(tmp_path, tol):
         assert not over.any()
     header = (tmp_path / "results.csv").read_text().splitlines()[0]
     assert "integration_error_est" in header and "engine_dt_s" in header
+
+
+@pytest.mark.parametrize("bad", ["0.0", "-1e-6", '"1e-6"'])
+def test_engine_tolerance_is_validated(bad):
+    """engine.tolerance must be a number > 0: the study file's error names the key and what was expected."""
+    from zerog.errors import StudyError
+    from zerog.study.spec import loads_study
+
+    with pytest.raises(StudyError) as e:
+        loads_study(STUDY.replace("tolerance = {tol}", f"tolerance = {bad}"), file="s.toml")
+    assert "engine.tolerance" in str(e.value) and "expected a fraction of each joint's peak torque > 0" in str(e.value)
