@@ -3,7 +3,8 @@
 Both runs: the paper arm on the paper's motion (0.5, −0.5, 1 °/s² from
 (−50°, 40°, −100°)), 3 s, 31 samples, the same controller and servo command law
 evaluated from each engine's own state. The tolerances come from measured error
-sources; see :mod:`zerog.crosscheck.mujoco_rig` for the full table.
+sources; see :mod:`zerog.crosscheck.mujoco_rig` for what is modelled how; the seeded family of rigs and user
+arms is in ``tests/test_rig_family.py``.
 """
 
 import numpy as np
@@ -71,20 +72,19 @@ def test_near_ideal_rig_agrees():
 
 
 def test_lagging_rig_agrees(lagging):
-    """Balance beams (soft MuJoCo equality constraints), 1 Hz servos: cables tilt up to 3.7e-3 rad.
+    """Balance beams (MuJoCo equality constraints, held hard by run_rig), 1 Hz servos: cables tilt up to 3.7e-3 rad.
 
-    Measured: Δ cable angle 9.0e-10 rad, Δτ/peak (1.8e-7, 1.6e-8, 1.2e-7), ΔT 7e-8 N (of 29 N), Δq 3e-11 rad,
-    boom 1.5e-9 rad, carriages 1.2e-9 m. Sources, one setting changed at a time:
-    drive compliance (MuJoCo's servos feel the cable loads, ∝ 1/drive inertia; 10× the inertia gives 10× less):
-    9.0e-10 rad, 1.8e-7 of τ1; RK4 step (0.5 → 0.25 ms): ≤ 3e-8 of τ; constraint softness (tc 2 → 4 ms):
-    ≤ 4e-8 of τ, ΔT → 6e-9 N; zerog's solve_ivp tolerance: 1e-9 of τ. Sum ≈ 2.5e-7 of peak τ, 1e-9 rad.
-    Tolerances: 2e-6 of peak τ, 1e-8 rad, 1e-6 N, 1e-9 rad of q, 1e-8 rad/m of boom/carriage (8–10×)."""
+    Measured (reference simulate_rig at rtol 1e-12): Δ cable angle 9.0e-10 rad, Δτ/peak (1.8e-7, 4.7e-8, 1.0e-7),
+    ΔT 9e-12 N (of 29 N; 7e-8 N with MuJoCo's soft cable, hard=False), Δq 3e-11 rad, boom 1.5e-9 rad, carriages
+    1.2e-9 m. The source left is the drive compliance (MuJoCo's servos feel the cable loads, ∝ 1/drive inertia:
+    100× the inertia takes τ1 from 1.8e-7 to 2e-9 of peak and the angle to 9e-12 rad).
+    Tolerances: 2e-6 of peak τ, 1e-8 rad, 1e-9 N, 1e-9 rad of q, 1e-8 rad/m of boom/carriage (≥ 8×)."""
     rig, r, o = lagging
     d = _diff(r, o)
     assert np.max(r.cable_angle) > 3e-3 and np.max(r.offset) > 5e-3  # a real lag
     assert d["angle"] < 1e-8, d
     assert np.all(d["tau"] < 2e-6), d
-    assert d["tension"] < 1e-6, d
+    assert d["tension"] < 1e-9, d
     assert d["q"] < 1e-9 and d["boom"] < 1e-8 and d["carriage"] < 1e-8 and d["length"] < 1e-8, d
     # the balance beams do work: the dynamic tension moves, and MuJoCo's beam angle is the cable's pay-out / a
     assert np.ptp(r.tension[:, 0]) > 5e-4
@@ -117,7 +117,8 @@ def test_straight_lever_departs_from_zerogs_beam_beyond_small_angles(lagging):
 
 def test_arm_at_rest_on_the_mujoco_rig():
     """Held still, the MuJoCo cables hang vertically with the static tensions and the joints hold −δ × the 1 g
-    torque, as in zerog (the start preload makes the constraint exact from the first sample)."""
+    torque, as in zerog (the cable constraint is held hard from the first sample; its tension drifts by 1.6e-9 N
+    in 1 s)."""
     rig = Rig.paper(ARM)
     hold = zerog.UniformAcceleration(q0=TRAJ.q0, qdd=np.zeros(3), duration=2.0)
     t = np.linspace(0.0, 0.5, 6)
@@ -175,10 +176,9 @@ def test_realistic_rig_agrees_sampled_speed_limited_with_friction_on_a_moved_bas
     speed-limited servo is a motor driven by the servo law from MuJoCo's state at every RK4 stage.
 
     The remaining modelling difference: the servo drive's finite inertia (the cable load moves a servo by
-    load/I, I = 1e6: zerog's servo rejects it entirely) and MuJoCo's soft cable constraint. Measured: Δτ/peak
-    ≤ (1.0e-8, 3.0e-7, 1.6e-7), Δ cable angle 6.3e-11 rad, boom 1.4e-10 rad, commands 1.4e-12 rad; neither
-    10× the drive inertia nor half the RK4 step moves Δτ (it is the beams' soft constraints); allowed: 2e-6
-    of peak and 1e-8 rad."""
+    load/I, I = 1e6: zerog's servo rejects it entirely) and RK4 at the speed-limit kink. Measured with MuJoCo's
+    soft cable (before run_rig held it hard): Δτ/peak ≤ (1.0e-8, 3.0e-7, 1.6e-7), Δ cable angle 6.3e-11 rad,
+    boom 1.4e-10 rad, commands 1.4e-12 rad; allowed: 2e-6 of peak and 1e-8 rad."""
     c, s = 0.0, 1.0
     base = np.array([[c, -s, 0, 0.5], [s, c, 0, -0.2], [0, 0, 1, 0.3], [0, 0, 0, 1.0]])
     arm = zerog.Arm([ARM.links[0], ARM.links[1], ARM.links[2]], convention=ARM.convention, base=base,

@@ -70,7 +70,8 @@ def test_arm_at_rest_on_the_rig_feels_the_static_tensions():
     assert np.max(np.degrees(r.cable_angle)) < 1e-9
     # residual gravity alone, −δ·(1 g holding torque of the links), δ = −0.5 %
     hold_1g = zerog.gravity_torque(ARM, zerog.Ground(), r.q)
-    assert np.allclose(r.tau[:, 1:], 0.005 * hold_1g[:, 1:], rtol=1e-9, atol=1e-12)
+    # atol: the PD loop (kp = 400) turns the integrator's 1e-13 rad into kp·M·δq ≈ 400·0.3·2e-13 ≈ 2.4e-11 N·m
+    assert np.allclose(r.tau[:, 1:], 0.005 * hold_1g[:, 1:], rtol=1e-9, atol=1e-10)
 
 
 def test_ideal_rig_equals_orbit():
@@ -228,7 +229,8 @@ def test_rig_follows_a_moved_and_turned_base():
 
 def test_paper_rig_scenario_end_to_end(tmp_path):
     """`zerog run paper-rig` as shipped, its MuJoCo cross-check on: the budget closes to ≤ 1e-9 N·m, the rig run
-    agrees with the same rig in MuJoCo within the stated tolerances (1e-5 of peak torque, 1e-6 rad of cable angle;
+    agrees with the same rig in MuJoCo within the stated tolerances (1e-6 of each joint's torque scale and of its own
+    peak torque, 1e-6 rad of cable angle;
     zerog.crosscheck.mujoco_rig.TOLERANCES), summary.json carries the budget, rig and crosscheck keys, the rig
     figures are written."""
     import json
@@ -270,8 +272,12 @@ def test_paper_rig_scenario_end_to_end(tmp_path):
     assert b["parts"]["residual_gravity"] == pytest.approx(np.max(np.abs(0.005 * hold), axis=0), rel=1e-9, abs=1e-12)
     assert b["parts"]["residual_gravity"][1] > 0.1  # and it is there: 0.5 % of ≈ 42 N·m
     cc = s["crosscheck"]
-    assert cc["passed"] and cc["tolerance"] == {"torque_rel": 1e-5, "cable_angle_rad": 1e-6}
-    assert max(cc["max_torque_rel_diff"]) <= 1e-5 and max(cc["max_cable_angle_diff_rad"]) <= 1e-6
+    assert cc["passed"] and cc["tolerance"] == {"torque_rel": 1e-6, "cable_angle_rad": 1e-6}
+    assert max(cc["max_torque_rel_diff"]) <= 1e-6 and max(cc["max_cable_angle_diff_rad"]) <= 1e-6
+    assert max(cc["max_torque_rel_diff_of_own_peak"]) <= 1e-6  # the stricter figure holds too
+    # the scale is at least each joint's peak (MuJoCo's, within 1e-6 of zerog's) and the 1 g torque where larger
+    assert np.all(np.array(cc["torque_scale_Nm"]) >= np.array(s["ground_test"]["peak_torque_Nm"]) * (1 - 1e-6))
+    assert cc["torque_scale_Nm"][1] > 100 * s["ground_test"]["peak_torque_Nm"][1]  # joint 2: ≈ 1/δ × its rig torque
     assert "within tolerance" in " ".join(proc.stdout.split())
 
 

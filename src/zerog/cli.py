@@ -432,7 +432,7 @@ def _print_run(sc, summ: dict, folder, written, elapsed: float) -> None:
         if "max_cable_angle_diff_rad" in cc:
             console.print(escape(f"MuJoCo rig run: max cable-angle difference {max(cc['max_cable_angle_diff_rad']):.1e} rad "
                                  f"(tolerance {cc['tolerance']['cable_angle_rad']:g} rad), torques within "
-                                 f"{max(cc['max_torque_rel_diff']):.1e} of peak (tolerance {cc['tolerance']['torque_rel']:g}): ")
+                                 f"{max(cc['max_torque_rel_diff']):.1e} of their scale (tolerance {cc['tolerance']['torque_rel']:g}): ")
                           + ("within tolerance" if cc.get("passed") else "[red]BEYOND TOLERANCE, FAILED[/red]"))
     for name, what in (("forward_mujoco_vs_motion", "MuJoCo forward run (RK4)"),
                        ("forward_model_vs_motion", "zerog forward run (solve_ivp)")):

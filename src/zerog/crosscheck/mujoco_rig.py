@@ -65,60 +65,62 @@ The model
     M_r/cos²φ: T = T_s + M_r·[s̈/(1 − (s/a)²) + s·ṡ²/(a²·(1 − (s/a)²)²)],
     s = L − L_start. zerog's model is its small-angle limit (a finding: 6.6e-5 N
     and 6.7e-4 of peak τ after 3 s of the paper's motion, φ ≈ 0.045 rad).
-- Soft constraint of a beam cable: solref :data:`CABLE_SOLREF` = (2 ms, 1)
-  (≥ 2·dt, MuJoCo's refsafe floor) and solimp :data:`CABLE_SOLIMP` with
-  d = 0.9999, the stiffest impedance MuJoCo allows. The cable starts stretched
-  by its load (from a_1 = a_ref − R·f, a_ref = −B·v − K·I·r, so a_1 = 0 needs
-  r = −(R·f + B·v)/(K·I); three fixed-point passes), so the run starts with
-  zerog's tension instead of a transient.
+- A beam cable held hard: MuJoCo's equality constraints are soft (a spring of
+  time constant ≥ 2·dt in series, impedance d < 1), and its constraint
+  acceleration is J·q̈ without J̇·q̇ (here the cable's |ḋ⊥|²/L and the points'
+  centripetal accelerations). Both made the cable a spring: errors of 1e-5 to
+  5e-4 of a joint's peak torque that did not move with the step (measured
+  before this change: 3.2e-6 on the shipped paper-rig, 4.5e-5 on a fast
+  rig, 6e-4 on a 4-joint arm). At every RK4 stage the run therefore sets the
+  rows' reference acceleration (``efc_aref``, after MuJoCo computed it and
+  before it solves) to a_ref = a* + R·A⁻¹(a* − a₀), with a* = MuJoCo's own
+  a_ref less the row's J̇·q̇ (from ``mj_jacSite``/``mj_jacDot``), A = J·M⁻¹·Jᵀ
+  (``mj_solveM``) and a₀ = J·q̈_smooth (``mj_fwdActuation`` and
+  ``mj_fwdAcceleration`` on MuJoCo's own forces): MuJoCo's soft solution
+  (A + R)·f = a_ref − a₀ is then the hard one, A·f = a* − a₀. The violation
+  left is RK4's (≤ 1e-13 m), held by MuJoCo's own Baumgarte terms with
+  :data:`CABLE_SOLREF` = (20 ms, 1) and :data:`CABLE_SOLIMP` (d = 0.9999).
+  ``run_rig(hard=False)`` keeps MuJoCo's soft cable (with the start preload of
+  the earlier model: r = −(R·f + B·v)/(K·I), three fixed-point passes).
+- Breakpoints of the motion: a step never straddles an instant where q̈_ref
+  jumps (a trapezoid's blend ends, :func:`zerog.rig.sim.motion_breakpoints`);
+  the run stops there as at a sample instant, and each step's reference comes
+  from inside its segment (:func:`zerog.rig.sim.piece_reference`), as in
+  ``simulate_rig``. Without that, RK4 across a jump of q̈_ref is first order:
+  4.2e-3 of peak on a user's 4-joint arm on a trapezoid.
 - Integration: RK4 (``opt.integrator``) at ``timestep`` (default 0.5 ms,
-  shortened to land on each output time); no geoms, so no contacts.
+  shortened to land on each output time, sample and measurement instant and
+  breakpoint); no geoms, so no contacts.
 
-Agreement and its tolerance (paper arm, the paper's motion from
-q0 = (−50°, 40°, −100°), 3 s, 31 samples; ``tests/test_mujoco_rig.py``)
------------------------------------------------------------------------
-*Lagging rig*: ``Rig.paper`` (balance beams, δ = −0.5 %) with 1 Hz, ζ = 0.7
-servos; largest cable angle 3.7e-3 rad, peak |τ| (0.093, 0.116, 0.039) N·m.
-Measured: max |Δ cable angle| 9.0e-10 rad; max |Δτ|/peak (1.8e-7, 1.6e-8,
-1.2e-7) per joint; |ΔT| 7e-8 N; |Δq| 3e-11 rad; boom 1.5e-9 rad, carriages
-1.2e-9 m. Sources, each measured by changing one setting:
+Agreement and its tolerance
+---------------------------
+Reference: ``simulate_rig(rtol=1e-12, atol=1e-12)``; its default (1e-10)
+differs from it by ≤ 8.9e-9 of peak on the shipped paper-rig and by ≤ 7.6e-7
+on a family of fast 2 s rigs (the largest at a servo speed-limit kink).
+Measured with MuJoCo 4.2 (0.5 ms RK4, drive inertia 1e6), relative to each
+joint's own peak:
 
-- drive compliance (1/I, above): 9.0e-10 rad of angle, 1.8e-7 of τ1;
-- RK4 step (0.5 → 0.25 ms): Δτ/peak moves by ≤ 3e-8, ΔT 7e-8 → 5e-9 N;
-- constraint softness (tc 2 → 4 ms): Δτ/peak moves by ≤ 4e-8, ΔT → 6e-9 N;
-  at tc = 2·dt (1 ms) the constraint mode is under-resolved: ΔT 1.3e-6 N,
-  Δτ/peak 3.6e-7. MuJoCo's default solimp (0.9, 0.95, …) is far softer: the
-  start preload misses by 0.28 N and Δτ/peak reaches 4.3e-4 for ~0.5 s;
-- zerog's own solve_ivp (rtol 1e-10 vs 1e-12): Δτ 1.2e-10 N·m (1e-9 of peak).
+- the shipped paper-rig (20 s, 2001 samples; sampled, noisy, speed-limited):
+  see :data:`TOLERANCE_BASIS`;
+- a seeded family of 20 rigs (``tests/test_rig_family.py``: δ ±3 %, hooks,
+  reflected masses 0.3–2·m, constant-force and beam unloaders, 0.5–5 Hz
+  servos that saturate in acceleration and speed, continuous or 20–100 Hz
+  measurement with latency and noise, 0.6 s fast motions): see
+  :data:`TOLERANCE_BASIS`;
+- a user's 4- and 5-joint arm on the paper-rig's servos with trapezoidal,
+  quintic and minimum-jerk motions: passes (judged by :func:`torque_scale`).
 
-Sum ≈ 2.5e-7 of peak τ and 1e-9 rad; the tests allow 2e-6 and 1e-8 rad (8–10×
-for platform and BLAS differences).
+What remains, each measured by changing one setting: the servo drives'
+finite inertia (a cable load moves a servo by load/I; 100× the inertia takes
+τ1 of the lagging rig from 1.8e-7 to 2e-9 of peak, but at 1e8 the Newton
+solver's tension is noisy at 1e-7 N on an arm at rest, so 1e6 stays); RK4 at
+a servo's speed-limit or acceleration kink (first order there: 1.2e-6 at a
+1 ms step, 6.9e-7 at 0.5 ms on the worst rig of the first family drawn).
 
-*Realistic rig* (``test_realistic_rig_agrees_…``): sampled at 50 Hz with 10 ms
-latency and 1e-4 rad noise, the boom's speed limit engaged, acceleration limits,
-viscous and Coulomb friction, a moved and turned base: Δτ/peak ≤ 3.0e-7,
-Δ cable angle 6.3e-11 rad, commands 1.4e-12 rad; allowed 2e-6 and 1e-8 rad.
-
-*The shipped paper-rig* (20 s, 2001 samples, ``zerog run paper-rig``):
-Δτ/peak (1.0e-7, 3.2e-6, 1.6e-6), Δ cable angle (5.8e-10, 1.0e-9) rad, ΔT
-5.5e-6 N, Δq 1.9e-11 rad (MuJoCo 4.0.1). The joint-2 torque difference grows
-as the motion speeds up: 8.5e-8 at 2 s, 2.9e-7 at 8 s, 9.7e-7 at 14 s, 3.2e-6
-at 20 s (about t² late in the run, like the velocities squared), with or
-without the measurement noise. It comes from the beams' soft cable
-constraints: it does not move with 10× the drive inertia, half the RK4 step or
-zerog's rtol 1e-12, and grows with the constraint's time constant (tc 4 ms:
-2.7× at 4 s; tc 1 ms with a 0.25 ms step: 1.4e-6 at 20 s, at twice the run
-time). A likely mechanism, not proven: MuJoCo's constraint acceleration is
-J·q̈ without J̇·q̇, so the cable's velocity-product term (|L̇⊥|²/L, growing
-with the speed squared) is held only through the soft constraint's spring.
-So the 1e-6 target holds for the cable angles (:data:`TOLERANCES`: 1e-6 rad)
-but not for the torques late in the run; their stated tolerance is 1e-5 of
-peak, 3× the measurement.
-
-*Near-ideal rig*: 50 Hz, ζ = 0.7 servos, ConstantForce (1 + δ)(m + hook)·g
-with hooks of 0.2·m; angles ≤ 7.6e-5 rad. Measured: Δangle 1.9e-11 rad,
-Δτ/peak ≤ 2.7e-10, tension identical; halving dt moves Δτ/peak by 2e-10.
-The tests allow 1e-9 rad and 1e-8.
+*Lagging rig* (``Rig.paper`` with 1 Hz, ζ = 0.7 servos, 3 s of the paper's
+motion), *straight lever* (``beam="lever"``, the reflected inertia M_r/cos²φ:
+6.6e-5 N and 6.7e-4 of peak τ after 3 s) and *near-ideal rig*: see
+``tests/test_mujoco_rig.py``.
 """
 
 from __future__ import annotations
@@ -134,19 +136,25 @@ from ..fields import loads
 from ..kinematics import as_joint_array
 from ..rig.geometry import RigGeometry
 from ..rig.parts import BalanceBeam, ConstantForce, Rig
-from ..rig.sim import SPEED_LIMIT_TAU, measurement_schedule
+from ..rig.sim import SPEED_LIMIT_TAU, measurement_schedule, motion_breakpoints, piece_reference
 from .mujoco import POINT_INERTIA, CrosscheckError, add_arm
 
-__all__ = ["MujocoRig", "build_rig", "run_rig", "check_rig", "TOLERANCES", "DRIVE_INERTIA", "BOOM_INERTIA", "CARRIAGE_MASS",
+__all__ = ["MujocoRig", "build_rig", "run_rig", "check_rig", "torque_scale", "TOLERANCES", "TOLERANCE_BASIS", "DRIVE_INERTIA", "BOOM_INERTIA", "CARRIAGE_MASS",
            "CABLE_SOLREF", "CABLE_SOLIMP"]
 
-#: Stated agreement of a rig run with MuJoCo's: the largest torque difference relative to each joint's peak
-#: torque, and the largest cable-angle difference (rad). Beyond either, the cross-check fails.
-#: Measured on the shipped paper-rig (20 s, 2001 samples; sampled, noisy, speed-limited): Δτ/peak (1.0e-7,
-#: 3.2e-6, 1.6e-6), Δ cable angle (5.8e-10, 1.0e-9) rad. The cable angles meet the 1e-6 rad target by 1000×;
-#: the torques miss the 1e-6 target late in the run (see the module docstring: the beams' soft constraints),
-#: so their tolerance is 1e-5, 3× the measurement.
-TOLERANCES = {"torque_rel": 1e-5, "cable_angle_rad": 1e-6}
+#: Stated agreement of a rig run with MuJoCo's: the largest torque difference relative to each joint's torque
+#: scale (:func:`torque_scale`: the larger of its peak torque and the peak 1 g torque of the same motion), and
+#: the largest cable-angle difference (rad). Beyond either, the cross-check fails. Measured to hold relative to
+#: each joint's own peak (the stricter figure) against a reference at rtol 1e-12: see :data:`TOLERANCE_BASIS`.
+TOLERANCES = {"torque_rel": 1e-6, "cable_angle_rad": 1e-6}
+#: What :data:`TOLERANCES` was measured on (written beside it in summary.json).
+TOLERANCE_BASIS = (
+    "measured with MuJoCo 4.2 (RK4 0.5 ms) against zerog.rig.simulate_rig(rtol=atol=1e-12), relative to each "
+    "joint's own peak torque: the shipped paper-rig (20 s) 9.9e-8, 1.0e-8, 6.3e-9; a seeded family of 20 rigs "
+    "(tests/test_rig_family.py: saturating servos, speed limits, latency, noise, both unloaders) at most 4.5e-7, "
+    "cable angles within 1.4e-8 rad; "
+    "user arms of 4 and 5 joints with trapezoidal, quintic and minimum-jerk motions pass; "
+    "simulate_rig's default rtol 1e-10 is within 8.9e-9 of peak of the 1e-12 run on the paper-rig")
 
 #: Reflected inertia of each servo drive (kg·m² on the boom hinge, kg on a carriage slide), as joint armature.
 DRIVE_INERTIA = 1.0e6
@@ -154,8 +162,9 @@ DRIVE_INERTIA = 1.0e6
 BOOM_INERTIA = 10.0
 #: Each carriage's own mass, kg.
 CARRIAGE_MASS = 1.0
-#: MuJoCo soft-constraint parameters of a balance-beam cable (time constant s, damping ratio).
-CABLE_SOLREF = (0.002, 1.0)
+#: MuJoCo constraint parameters of a balance-beam cable (time constant s, damping ratio): held hard (run_rig), only
+#: the stabilisation of RK4's drift (≤ 1e-13 m) acts through them; with hard=False they are the cable's softness.
+CABLE_SOLREF = (0.02, 1.0)
 #: Impedance of the cable equality: d = 0.9999 flat, the stiffest MuJoCo allows (its default is 0.9–0.95).
 CABLE_SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
 
@@ -194,6 +203,36 @@ class MujocoRig:
     beam: str  # 'drum' or 'lever'
     servo_inertia: np.ndarray  # (1 + m,) mass-matrix diagonal the servo gains were set with (boom, carriages)
     lateral: np.ndarray  # (m,) carriage track offsets, m
+
+
+def torque_scale(arm: Arm, rig: Rig, q, qd, qdd, tau, *, g: float) -> np.ndarray:
+    """The physical scale a rig run's torque difference is judged against, per joint (n,), N·m (N prismatic).
+
+    scale_j = max(peak_t |τ_j|, peak_t |τ_1g,j|, ``zerog.compare.TORQUE_FLOOR``): the joint's own peak torque
+    on the rig, or the torque the same motion needs in 1 g with the hooks and no cables,
+    τ_1g = M(q)·q̈ + h(q, q̇) + G(q) of arm plus hooks, whichever is larger. Why: the rig torque is what
+    remains of loads that cancel (gravity against the cables' static tension, to δ), and an engine's error,
+    like a model error of a given relative size, is a fraction of those loads, not of the remainder. A
+    joint the rig offloads almost exactly (a small peak, e.g. 3 mN·m of a wrist) is then judged on the loads
+    its engines did compute, and a joint whose own peak is the larger keeps its peak.
+
+    q, qd, qdd, tau : (K, n) the motion run and its joint torques; g : gravity, m/s².
+    """
+    from ..compare import TORQUE_FLOOR
+    from ..dynamics.rnea import rnea
+    from ..fields import Offload
+
+    n = arm.n
+    hooks, pts = [0.0] * n, [None] * n
+    for sp in rig.suspensions:
+        hooks[sp.link] = sp.hook_mass
+        pts[sp.link] = tuple(arm.links[sp.link].com if sp.point is None else sp.point)
+    field = Offload(added_mass=tuple(hooks), unloading_error=0.0, g=g, suspended=tuple(sp.link for sp in rig.suspensions),
+                    points=tuple(pts))
+    one_g = rnea(arm, pack(arm, loads(arm, field)), np.asarray(q, float), np.asarray(qd, float), np.asarray(qdd, float),
+                 lift=False)
+    return np.maximum.reduce([np.max(np.abs(np.asarray(tau, float)), axis=0), np.max(np.abs(one_g), axis=0),
+                              np.full(n, TORQUE_FLOOR)])
 
 
 def check_rig(arm: Arm, rig: Rig) -> None:
@@ -397,27 +436,44 @@ def _rows(d, eq_ids) -> np.ndarray:
     """The constraint rows of equalities ``eq_ids`` in the current ``d``."""
     import mujoco
 
-    eq_type = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+    n = d.nefc
+    types, ids = d.efc_type[:n], d.efc_id[:n]
+    eq = np.flatnonzero(types == int(mujoco.mjtConstraint.mjCNSTR_EQUALITY))
     rows = np.full(len(eq_ids), -1)
-    for r in range(d.nefc):
-        if d.efc_type[r] == eq_type:
-            hit = np.flatnonzero(eq_ids == d.efc_id[r])
-            if hit.size:
-                rows[hit[0]] = r
+    for k, e in enumerate(eq_ids):
+        hit = eq[ids[eq] == e]
+        if hit.size:
+            rows[k] = hit[0]
     if np.any(rows < 0):
         raise CrosscheckError("a balance-beam cable's equality constraint is missing from MuJoCo's constraint rows")
     return rows
 
 
+def _dense_rows(model, d, rows) -> np.ndarray:
+    """(len(rows), nv) dense rows of MuJoCo's constraint Jacobian efc_J (stored dense or sparse)."""
+    import mujoco
+
+    nv = model.nv
+    if not mujoco.mj_isSparse(model):
+        return np.asarray(d.efc_J).reshape(-1, nv)[rows].copy()
+    J = np.zeros((len(rows), nv))
+    for k, r in enumerate(rows):
+        a, n = d.efc_J_rowadr[r], d.efc_J_rownnz[r]
+        J[k, d.efc_J_colind[a:a + n]] = d.efc_J[a:a + n]
+    return J
+
+
 def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, timestep: float = 5e-4,
-            mj: MujocoRig | None = None, **build_kw) -> dict:
+            mj: MujocoRig | None = None, hard: bool = True, **build_kw) -> dict:
     """Run ``arm`` on ``rig`` along ``trajectory`` in MuJoCo (RK4), sampled at times ``t``.
 
     The joint controller (computed torque + PD with the ideal-rig model, gains
     ``kp``, ``kd``) and the servo commands are those of
     :func:`zerog.rig.simulate_rig`, evaluated from MuJoCo's own state at every
     RK4 stage. ``mj``: a model from :func:`build_rig` for this ``trajectory``'s
-    start (built here otherwise, with ``build_kw``).
+    start (built here otherwise, with ``build_kw``). ``hard``: hold the beam
+    cables as hard constraints (the default; see the module docstring), or
+    leave them to MuJoCo's soft solution (False).
 
     Returns
     -------
@@ -518,6 +574,75 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
                           pk.vmass, pk.vpoint, pk.lift, pk.lpoint, pk.g, True, no_ext, no_ext, no_ext, False, TAU)
         return TAU[0].copy()
 
+    eq_ids = mj.beam_equalities[beams]
+    any_beam = bool(np.any(beams))
+    jac = np.zeros((4, 3, model.nv))  # scratch: J and J̇ of the point and carriage sites
+
+    pt_sites = [int(x) for x in mj.point_sites[beams]]
+    car_sites = [int(x) for x in mj.carriage_sites[beams]]
+    pt_bodies = [int(model.site_bodyid[x]) for x in pt_sites]
+    car_bodies = [int(model.site_bodyid[x]) for x in car_sites]
+    b_tendons = mj.beam_tendons[beams]
+    b_len0 = model.tendon_length0[b_tendons]
+    poly = model.eq_data[eq_ids, :5].copy()  # c0..c4 of L − L_0 = poly(θ − θ_0); c0 moves, c2..c4 do not
+    nb = len(pt_sites)
+    jac = np.zeros((4 * max(nb, 1), 3, model.nv))  # scratch: J and J̇ of the point and carriage sites
+
+    calls = [(mujoco.mj_jacSite, jac[4 * k], None, pt_sites[k], jac[4 * k + 1], pt_sites[k], pt_bodies[k],
+              jac[4 * k + 2], car_sites[k], jac[4 * k + 3], car_sites[k], car_bodies[k]) for k in range(nb)]
+    pt_arr, car_arr = np.array(pt_sites, dtype=int), np.array(car_sites, dtype=int)
+    jac_used = jac[:4 * nb]
+    ddpoly_c = np.column_stack([2.0 * poly[:, 2], 6.0 * poly[:, 3], 12.0 * poly[:, 4]]) if nb else np.zeros((0, 3))
+    curved = bool(np.any(ddpoly_c))
+
+    def row_bias(data):
+        """(nb,) J̇·q̇ of each beam's equality row L − L_0 − poly(θ − θ_0), from MuJoCo's site Jacobians and their
+        time derivatives (mj_jacDot): u·(J̇_c − J̇_p)·q̇ + |ḋ⊥|²/L − poly''(θ − θ_0)·θ̇² (θ the beam angle, a fixed
+        tendon, linear in its joint)."""
+        xpos = data.site_xpos
+        for js, Jp, _, sp, Jdp, _sp, bp, Jc, sc, Jdc, _sc, bc in calls:
+            js(model, data, Jp, None, sp)
+            mujoco.mj_jacDot(model, data, Jdp, None, xpos[sp], bp)
+            js(model, data, Jc, None, sc)
+            mujoco.mj_jacDot(model, data, Jdc, None, xpos[sc], bc)
+        v = (jac_used @ data.qvel).reshape(nb, 4, 3)  # (nb, [ṗ, J̇_p·q̇, ċ, J̇_c·q̇], 3)
+        dvec = xpos[car_arr] - xpos[pt_arr]
+        L = np.sqrt((dvec * dvec).sum(1))
+        u = dvec / L[:, None]
+        dd = v[:, 2] - v[:, 0]
+        Ld = (u * dd).sum(1)
+        out = (u * (v[:, 3] - v[:, 1])).sum(1) + ((dd * dd).sum(1) - Ld * Ld) / L
+        if curved:
+            x = data.ten_length[b_tendons] - b_len0
+            out -= (ddpoly_c[:, 0] + x * (ddpoly_c[:, 1] + ddpoly_c[:, 2] * x)) * data.ten_velocity[b_tendons] ** 2
+        return out
+
+    eq_type = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+    sparse = bool(mujoco.mj_isSparse(model))
+    first = np.arange(nb)
+    eq_list = [int(e) for e in eq_ids]
+
+    def hold_cables(data):
+        """Make MuJoCo's soft cable equalities hard: set their reference accelerations so that the soft solution
+        (A + R)·f = a_ref − a_0 is the hard one, A·f = a* − a_0, with a* = MuJoCo's own stabilisation of the
+        violation less the row's J̇·q̇ (which MuJoCo's constraint acceleration J·q̈ omits). A = J·M⁻¹·Jᵀ and the
+        unconstrained a_0 = J·q̈_smooth come from MuJoCo's own M, J and forces at this stage."""
+        # equality rows come first in MuJoCo's constraint list; anything else is looked up
+        ids, types = data.efc_id, data.efc_type
+        rows = (first if data.nefc >= nb and all(ids[k] == eq_list[k] and types[k] == eq_type for k in range(nb))
+                else _rows(data, eq_ids))
+        mujoco.mj_fwdActuation(model, data)
+        mujoco.mj_fwdAcceleration(model, data)
+        J = _dense_rows(model, data, rows) if sparse else data.efc_J[:data.nefc * model.nv].reshape(-1, model.nv)[rows]
+        X = np.empty_like(J)
+        mujoco.mj_solveM(model, data, X, J)
+        aref = data.efc_aref
+        a_star = aref[rows] - row_bias(data)
+        r = a_star - J @ data.qacc_smooth
+        A = J @ X.T
+        f = r / A[0, 0] if nb == 1 else np.linalg.solve(A, r)
+        aref[rows] = a_star + data.efc_R[rows] * f
+
     def control(_model, data):
         try:
             q = data.qpos[mj.arm_qpos]
@@ -540,6 +665,8 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
                                            if limited[k] else c)
             if any_const:
                 data.ctrl[mj.cable_actuators[const]] = -mj.constant_tension[const]  # a tendon actuator pulls with −ctrl
+            if hard and any_beam:
+                hold_cables(data)
             last.update(tau=tau, psi_cmd=psi_cmd, r_cmd=r_cmd)
         except BaseException as exc:  # noqa: BLE001 — re-raised after the step, outside MuJoCo
             failures.append(exc)
@@ -588,6 +715,8 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
         events += [(float(ti), 1, i) for i, ti in enumerate(instants)]
         events += [(float(ti - lat), 0, i) for i, ti in enumerate(instants) if ti - lat > t[0] + 1e-12]
         measured = {}
+    # and each breakpoint of the reference motion (a step never straddles a jump of q̈_ref; kind 3: only a stop)
+    events += [(float(tb), 3, i) for i, tb in enumerate(motion_breakpoints(trajectory, t[0], t[-1]))]
     events.sort()
     stops: list = []  # (time, [(kind, index), ...]) with instants closer than 1e-9 s merged
     for tt, kind, idx in events:
@@ -613,7 +742,9 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
                 ti = instants[idx]
                 q_raw = measured.pop(idx) if ti - lat > t[0] + 1e-12 else q0
                 held["psi"], held["r"] = commands_of(q_raw + noise[idx])
-            else:
+            elif kind == 2:
+                # the output sample: the reference as the profile gives it at this instant (as zerog records it)
+                grid.update(t0=t[idx], half=1.0, ref=trajectory(np.array([t[idx]])))
                 record(idx)
 
     mujoco.set_mjcb_control(control)
@@ -625,14 +756,17 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
             # start each cable stretched by its load: MuJoCo's soft constraint gives a1 = a_ref − R·f (a1: the
             # constraint's acceleration), so a1 = 0 (an inextensible cable) needs the violation
             # r = −(R·f + B·v)/(K·I) (a_ref = −B·v − K·I·r); three fixed-point passes converge to round-off
-            for _ in range(3):
+            for _ in range(0 if hard else 3):
                 recentre()
         at_stop(stops[0][1])
         for (ta, _), (tb, todo) in zip(stops[:-1], stops[1:]):
             span = tb - ta
             steps = max(1, math.ceil(span / h0 - 1e-9))
             model.opt.timestep = h = span / steps
-            grid.update(t0=d.time, half=0.5 * h, ref=trajectory(d.time + 0.5 * h * np.arange(2 * steps + 1)))
+            # the reference at the stage times, from inside the segment at its ends (zerog.rig.sim.piece_reference:
+            # a profile gives, at a breakpoint, the next segment's value)
+            tg = d.time + 0.5 * h * np.arange(2 * steps + 1)
+            grid.update(t0=d.time, half=0.5 * h, ref=piece_reference(trajectory, tg, ta, tb))
             for _ in range(steps):
                 mujoco.mj_step(model, d)
             d.time = tb  # land exactly on the instant (the steps sum to it up to rounding)

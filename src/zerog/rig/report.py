@@ -68,26 +68,35 @@ def noise_driven(rr: RigResult, part: np.ndarray, *, share: float = 0.002) -> np
 def crosscheck(rr: RigResult, mj: dict, *, engine: str = "mujoco") -> dict:
     """The ``crosscheck`` section of a rig run: zerog's rig run against the same rig in MuJoCo.
 
-    Per joint the largest torque difference relative to max(peak |τ_MuJoCo|, the torque floor), per
-    cable the largest cable-angle difference (rad); each against its stated tolerance
+    Per joint the largest torque difference relative to the physical scale of
+    :func:`zerog.crosscheck.mujoco_rig.torque_scale` (the larger of the joint's peak |τ_MuJoCo| and the
+    peak 1 g torque of the same motion, arm plus hooks), and for reference relative to the joint's own
+    peak; per cable the largest cable-angle difference (rad); each against its stated tolerance
     (:data:`zerog.crosscheck.mujoco_rig.TOLERANCES`); ``passed`` is False beyond either (or for NaN).
     """
-    from ..crosscheck.mujoco_rig import TOLERANCES
+    from ..crosscheck.mujoco_rig import TOLERANCE_BASIS, TOLERANCES, torque_scale
 
-    rel = compare.max_rel_diff(rr.tau, mj["tau"])
+    diff = compare.max_abs_diff(rr.tau, mj["tau"])
+    scale = torque_scale(rr.arm, rr.rig, rr.q, rr.qd, rr.qdd, mj["tau"], g=rr.g)
+    rel = diff / scale
     dang = np.max(np.abs(rr.cable_angle - mj["cable_angle"]), axis=0)
     ok = bool(np.all(rel <= TOLERANCES["torque_rel"]) and np.all(dang <= TOLERANCES["cable_angle_rad"]))
     return {
         "engine": engine, "what": "the rig run (zerog.rig.simulate_rig) against the same rig in MuJoCo "
                                   "(zerog.crosscheck.mujoco_rig.run_rig): same controller, sample instants and noise",
         "max_torque_rel_diff": _lst(rel),
-        "relative_to": f"max(peak |tau_mujoco|, {compare.TORQUE_FLOOR:g} N·m) per joint",
-        "max_abs_error_Nm": _lst(compare.max_abs_diff(rr.tau, mj["tau"])),
+        "relative_to": ("torque scale per joint: max(peak |tau_mujoco|, peak |tau_1g| of the same motion (arm and "
+                        f"hooks in 1 g, no cables), {compare.TORQUE_FLOOR:g} N·m) "
+                        "(zerog.crosscheck.mujoco_rig.torque_scale)"),
+        "torque_scale_Nm": _lst(scale),
+        "max_torque_rel_diff_of_own_peak": _lst(compare.max_rel_diff(rr.tau, mj["tau"])),
+        "max_abs_error_Nm": _lst(diff),
         "max_cable_angle_diff_rad": _lst(dang),
         "max_tension_diff_N": _lst(np.max(np.abs(rr.tension - mj["tension"]), axis=0)),
         "max_angle_diff_rad": _lst(np.max(np.abs(rr.q - mj["q"]), axis=0)),
         "cables": [f"link {s.link + 1}" for s in rr.rig.suspensions],
         "tolerance": dict(TOLERANCES),
+        "tolerance_basis": TOLERANCE_BASIS,
         "passed": ok,
     }
 

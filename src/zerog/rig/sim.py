@@ -10,7 +10,10 @@ instant t_i the controller reads q(t_i − latency) (+ noise), computes the
 suspension points by forward kinematics and the servo commands, and holds them
 until t_(i+1) (zero-order hold); each interval is one ``solve_ivp`` call
 started from the previous one's end state. Continuous measurement uses the
-true q at every instant and needs no split.
+true q at every instant. Either way the run is also split at every
+breakpoint of the reference motion (:func:`motion_breakpoints`: where q̈_ref
+jumps, a trapezoid's blend ends), and each piece evaluates its reference from
+inside itself (:func:`piece_reference`), so no step straddles a jump.
 
 - Servos (:class:`~zerog.rig.parts.Servo`) are position loops stiff enough to
   reject the cable loads: the boom turns about joint 1's (vertical) axis and
@@ -83,7 +86,7 @@ from .geometry import RigGeometry
 from .parts import Rig, RigError, Servo
 
 __all__ = ["RigResult", "Budget", "simulate_rig", "servo_acceleration", "BUDGET_PARTS", "SPEED_LIMIT_TAU",
-           "measurement_schedule"]
+           "measurement_schedule", "motion_breakpoints", "piece_reference", "PIECE_MARGIN"]
 
 BUDGET_PARTS = ("residual_gravity", "added_inertia", "cable_angle", "friction", "remainder")
 #: s, how sharply a servo's speed limit engages: near ±v_max the acceleration relaxes ẋ to the limit with this time constant.
@@ -127,6 +130,64 @@ def measurement_schedule(rig: Rig, n: int, t0: float, t_end: float):
         for i in range(instants.size):
             noise[i] = rng.normal(0.0, meas.noise_rad, n)
     return instants, noise
+
+
+def motion_breakpoints(trajectory, t0: float, t_end: float) -> np.ndarray:
+    """The instants in (t0, t_end) where the reference motion is not smooth, s, sorted.
+
+    A trapezoid's blend ends (q̈ jumps), a piecewise polynomial's knots (q̈ or q⃛ jumps), a profile's start
+    and end (where it starts or stops holding still). An integrator that steps across such an instant
+    loses its order there (a jump in q̈ enters the computed torque M·q̈_ref and so q̇); both rig engines
+    therefore end a step on each of them and evaluate the reference of a step from inside the step
+    (see :func:`simulate_rig`). A profile of another kind gives none.
+    """
+    from ..trajectory import MinimumJerk, Trapezoidal, UniformAcceleration, _ThroughWaypoints
+
+    pts: list = []
+    if isinstance(trajectory, Trapezoidal):
+        T, tb = trajectory.duration, trajectory.blend_time
+        pts = [trajectory.t0, trajectory.t0 + T, *(trajectory.t0 + tb), *(trajectory.t0 + T - tb)]
+    elif isinstance(trajectory, _ThroughWaypoints):
+        pts = list(trajectory.times)
+    elif isinstance(trajectory, MinimumJerk):
+        pts = [trajectory.t0, trajectory.t0 + trajectory.duration]
+    elif isinstance(trajectory, UniformAcceleration):
+        pts = [trajectory.t0]
+    x = np.unique(np.asarray(pts, dtype=float))
+    x = x[(x > t0 + 1e-12) & (x < t_end - 1e-12)]
+    if x.size > 1:  # merge instants closer than 1e-9 s (a blend that ends where another joint's starts)
+        x = x[np.append(True, np.diff(x) > 1e-9)]
+    return x
+
+
+#: s, how far inside a piece between breakpoints its reference is evaluated (see :func:`piece_reference`);
+#: twice the 1e-9 s within which :func:`motion_breakpoints` merges instants.
+PIECE_MARGIN = 2e-9
+
+
+def piece_reference(trajectory, tt, ta: float, tb: float):
+    """The reference motion at times ``tt`` in a piece [ta, tb] that holds no breakpoint: (q, q̇, q̈), each
+    ``np.shape(tt) + (n,)``.
+
+    The profile is evaluated at tt clamped :data:`PIECE_MARGIN` inside the piece and carried to tt by its
+    Taylor series to second order (exact for a trapezoid; a quintic's error is its jerk × 1e-27 s³), so that
+    the ends of a piece take the piece's own segment: a profile returns, at a breakpoint, the value of the
+    segment that starts there (at its end time, that of its last segment), and two joints' breakpoints merged
+    into one instant may sit 1e-9 s apart. Both rig engines evaluate their steps' references with it.
+    """
+    tt = np.asarray(tt, dtype=float)
+    eps = min(PIECE_MARGIN, 0.25 * (tb - ta))
+    tc = np.clip(tt, ta + eps, tb - eps)
+    q, qd, qdd = trajectory(tc)
+    dt = (tt - tc)[..., None]
+    return q + dt * (qd + 0.5 * dt * qdd), qd + dt * qdd, qdd
+
+
+def _inside(trajectory, ta: float, tb: float):
+    """The reference of a piece [ta, tb] as a function of one time (see :func:`piece_reference`)."""
+    def ref(tt):
+        return piece_reference(trajectory, tt, ta, tb)
+    return ref
 
 
 @dataclass(frozen=True, eq=False)
@@ -269,6 +330,10 @@ def simulate_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40
     kp, kd : PD gains of the joint controller, 1/s² and 1/s (scalars or (n,))
     controller_loads : the joint controller's model (a :class:`zerog.fields.Loads`);
         default: the ideal rig, ``loads(arm, rig.field(arm, g))`` (see the module docstring).
+    rtol, atol : DOP853's tolerances. The default 1e-10 is within 8.9e-9 of each joint's peak torque of
+        a run at 1e-12 on the shipped paper-rig and within 7.6e-7 on fast 2 s rigs whose servos reach
+        their speed limits (the kink, where DOP853 loses its order); the MuJoCo cross-check's tolerance is
+        stated against the run at 1e-12 (:mod:`zerog.crosscheck.mujoco_rig`).
 
     Returns
     -------
@@ -288,51 +353,64 @@ def simulate_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40
     psi0, r0 = model.geo.commands(q0)
     y0 = np.concatenate([q0, qd0, [psi0, 0.0], r0, np.zeros(m)])
 
-    def rhs(tt, y, cmd):
-        out = _dynamics(model, trajectory, kp, kd, tt, y, cmd)
+    def rhs(tt, y, cmd, ref):
+        out = _dynamics(model, ref, kp, kd, tt, y, cmd)
         return np.concatenate([y[n:2 * n], out["qdd"], [y[2 * n + 1], out["psidd"]], y[2 * n + 2 + m:], out["rdd"]])
 
     meas = rig.measurement
     ys = np.empty((t.size, y0.size))
     cmds: list = [None] * t.size
-    if meas.rate_hz is None or rig.ideal:
-        sol = solve_ivp(rhs, (t[0], t[-1]), y0, method="DOP853", t_eval=t, rtol=rtol, atol=atol, args=(None,))
+    sampled = meas.rate_hz is not None and not rig.ideal
+    if sampled:
+        instants, noise = measurement_schedule(rig, n, t[0], t[-1])
+    else:
+        instants, noise = np.array([t[0]]), np.zeros((1, n))
+    # the run in pieces: a new piece at each sample instant (a new held command) and at each breakpoint of the
+    # reference motion (motion_breakpoints), so that no step straddles a discontinuity of either
+    bps = motion_breakpoints(trajectory, t[0], t[-1])
+    if bps.size and sampled:  # a breakpoint within 1e-9 s of a sample instant is that instant
+        bps = bps[np.min(np.abs(bps[:, None] - instants[None, :]), axis=1) > 1e-9]
+    edges = np.unique(np.concatenate([instants, bps, [t[-1]]]))
+    edges = edges[np.append(True, np.diff(edges) > 1e-12)]
+    edges[-1] = t[-1]
+    starts = np.searchsorted(edges, instants)  # the piece each sample instant opens
+    history: list = []  # (ta, tb, dense solution) of the last pieces
+
+    def q_at(tq):
+        """q at an earlier instant, from the dense output of the piece that holds it (DOP853's 7th order)."""
+        if tq <= t[0]:
+            return y0[:n]
+        for ta, tb, dense in reversed(history):
+            if ta <= tq <= tb:
+                return dense(tq)[:n]
+        return history[-1][2](history[-1][1])[:n]
+
+    y = y0
+    cmd = None
+    sample = 0
+    npieces = edges.size - 1
+    for i in range(npieces):
+        ta, tb = edges[i], edges[i + 1]
+        if sampled and sample < instants.size and starts[sample] == i:
+            q_meas = q_at(ta - meas.latency_s) + noise[sample]
+            cmd = model.geo.commands(q_meas)
+            sample += 1
+        last = i == npieces - 1
+        sel = np.flatnonzero((t >= ta) & ((t < tb) | last))
+        t_out = np.append(t[sel], tb) if sel.size == 0 or t[sel][-1] < tb else t[sel]
+        sol = solve_ivp(rhs, (ta, tb), y, method="DOP853", t_eval=t_out, rtol=rtol, atol=atol,
+                        args=(cmd, _inside(trajectory, ta, tb)), first_step=(tb - ta) if sampled else None,
+                        dense_output=sampled)
         if not sol.success:
             raise RigError(f"the coupled rig simulation failed at t = {sol.t[-1]:.6g} s: {sol.message}")
-        ys[:] = sol.y.T
-    else:
-        instants, noise = measurement_schedule(rig, n, t[0], t[-1])
-        edges = np.append(instants, t[-1])
-        history: list = []  # (ta, tb, dense solution) of the last intervals
-
-        def q_at(tq):
-            """q at an earlier instant, from the dense output of the interval that holds it (DOP853's 7th order)."""
-            if tq <= t[0]:
-                return y0[:n]
-            for ta, tb, dense in reversed(history):
-                if ta <= tq <= tb:
-                    return dense(tq)[:n]
-            return history[-1][2](history[-1][1])[:n]
-
-        y = y0
-        for i in range(instants.size):
-            ta, tb = edges[i], edges[i + 1]
-            q_meas = q_at(ta - meas.latency_s) + noise[i]
-            cmd = model.geo.commands(q_meas)
-            last = i == instants.size - 1
-            sel = np.flatnonzero((t >= ta) & ((t < tb) | last))
-            t_out = np.append(t[sel], tb) if sel.size == 0 or t[sel][-1] < tb else t[sel]
-            sol = solve_ivp(rhs, (ta, tb), y, method="DOP853", t_eval=t_out, rtol=rtol, atol=atol, args=(cmd,),
-                            first_step=tb - ta, dense_output=True)
-            if not sol.success:
-                raise RigError(f"the coupled rig simulation failed at t = {sol.t[-1]:.6g} s: {sol.message}")
-            if sel.size:
-                ys[sel] = sol.y.T[: sel.size]
-                for k in sel:
-                    cmds[k] = cmd
-            y = sol.y[:, -1].copy()
+        if sel.size:
+            ys[sel] = sol.y.T[: sel.size]
+            for k in sel:
+                cmds[k] = cmd
+        y = sol.y[:, -1].copy()
+        if sampled:
             history.append((ta, tb, sol.sol))
-            if len(history) > 64:
+            if len(history) > 256:
                 history.pop(0)
 
     # everything at the output samples, from the same function the integrator used
