@@ -131,3 +131,24 @@ def test_user_arm_on_a_rig_passes_its_check(n, profile):
     assert cc["passed"], cc
     assert np.all(np.array(cc["torque_scale_Nm"]) >= np.max(np.abs(o["tau"]), axis=0))
     assert max(cc["max_torque_rel_diff"]) > 0.0
+
+
+def test_breakpoints_and_the_reference_inside_a_piece():
+    """A trapezoid's q̈ jumps at its blend ends (hand derivation in zerog.trajectory.Trapezoidal: t_b = v/a, and
+    T − t_b); motion_breakpoints lists exactly those inside the run, and piece_reference gives, at a piece's ends,
+    the piece's own segment (a profile alone gives the next segment's value at a breakpoint), with q and q̇
+    continuous there to round-off."""
+    from zerog.rig.sim import motion_breakpoints, piece_reference
+
+    tr = zerog.Trapezoidal(q0=[0.0, 0.0], q1=[2.0, -1.0], v_max=1.0, a_max=2.0)  # T = 2.5, t_b = 0.5, 0.219224
+    tb = tr.blend_time
+    expected = np.sort([tb[0], tb[1], 2.5 - tb[0], 2.5 - tb[1]])
+    np.testing.assert_allclose(motion_breakpoints(tr, 0.0, 3.0), np.append(expected, 2.5), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(motion_breakpoints(tr, 0.0, 1.0), expected[:1 + int(expected[1] < 1.0)], atol=1e-15)
+    a, b = expected[0], expected[1]  # joint 2 ends its blend at a: q̈2 = −2 before, 0 after
+    q_in, qd_in, qdd_in = piece_reference(tr, np.array([a, b]), a, b)  # the piece after a
+    q_before, qd_before, qdd_before = piece_reference(tr, a, 0.0, a)  # the piece before a
+    assert qdd_in[0, 1] == 0.0 and qdd_before[1] == -2.0 and tr(a)[2][1] == 0.0
+    np.testing.assert_allclose(q_in[0], tr(a)[0], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(qd_before, tr(a)[1], rtol=0, atol=1e-15)
+    assert qdd_in[1, 0] == 2.0  # joint 1 still accelerating at b (its blend ends at 0.5)
