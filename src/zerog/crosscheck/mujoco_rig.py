@@ -640,7 +640,14 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
         a_star = aref[rows] - row_bias(data)
         r = a_star - J @ data.qacc_smooth
         A = J @ X.T
-        f = r / A[0, 0] if nb == 1 else np.linalg.solve(A, r)
+        if nb == 1:
+            f = r / A[0, 0]
+        elif nb == 2:  # Cramer's rule: A is 2×2 symmetric positive definite (two cables)
+            a00, a01, a11 = A[0, 0], A[0, 1], A[1, 1]
+            det = a00 * a11 - a01 * a01
+            f = np.array([a11 * r[0] - a01 * r[1], a00 * r[1] - a01 * r[0]]) / det
+        else:
+            f = np.linalg.solve(A, r)
         aref[rows] = a_star + data.efc_R[rows] * f
 
     def control(_model, data):
