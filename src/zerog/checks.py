@@ -54,7 +54,7 @@ TOLERANCES = {
 
 UNITS = {
     "inverse_vs_mujoco": "of each joint's torque scale (crosscheck.scale_Nm)",
-    "rig_torque_vs_mujoco": "of each joint's peak torque",
+    "rig_torque_vs_mujoco": "of each joint's torque scale (crosscheck.torque_scale_Nm)",
     "rig_cable_angle_vs_mujoco": "rad",
     "forward_mujoco_vs_motion": "rad (m for prismatic joints)",
     "forward_model_vs_motion": "rad (m for prismatic joints)",

@@ -63,6 +63,7 @@ import difflib
 import hashlib
 import json
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field as dc_field
 from importlib import resources
@@ -497,7 +498,7 @@ def loads_study(text: str, *, file: str = "<text>", base_dir: str | Path | None 
 
 
 #: columns every study's results have besides the parameters and objectives (zerog.study.engine, .execute)
-RESERVED_COLUMNS = ("id", "status", "wall_time_s", "engine", "origin")
+RESERVED_COLUMNS = ("id", "status", "wall_time_s", "engine", "origin", "integration_error_est", "engine_dt_s")
 
 
 def _reserved(name: str) -> bool:
@@ -505,8 +506,6 @@ def _reserved(name: str) -> bool:
     one of an objective's columns (``NAME_jJ``, ``NAME_linkK``, ``NAME_rotation``)."""
     if name in RESERVED_COLUMNS or name in OBJECTIVES:
         return True
-    import re
-
     m = re.fullmatch(r"(.+)_(j\d+|link\d+|rotation)", name)
     return bool(m) and m.group(1) in OBJECTIVES
 
