@@ -357,8 +357,6 @@ def _parameter(r: _R, pd, i: int, base: dict, base_file: str, used: set) -> Para
 
 def loads_study(text: str, *, file: str = "<text>", base_dir: str | Path | None = None) -> Study:
     """Parse and validate study TOML ``text`` (``file`` names it in messages; ``base_dir`` resolves ``base``)."""
-    import re
-
     from ..scenario import key_lines
 
     try:
