@@ -312,11 +312,20 @@ def test_strings_that_are_code_are_refused_or_kept_as_text(tmp_path):
 
 def test_the_package_never_evaluates_text():
     """No eval, exec, compile, pickle, marshal, sympify or parse_expr in zerog's source (words in
-    comments and docstrings do not count): nothing read from a file or a command line can run."""
+    comments and docstrings do not count): nothing read from a file or a command line can run.
+
+    One module is the exception, and only it: the kernel cache (``dynamics/_cache.py``) runs the modules
+    zerog generated, and numba's pickled machine code for them, from bytes whose hash line (over the file's
+    name and content), owner and mode it checked first (tests/test_kernel_cache.py: forged, copied,
+    foreign-owned and group-writable files are refused). Before, importlib and numba ran the same files
+    unchecked, out of this test's sight."""
     banned_calls = {"eval", "exec", "compile", "__import__"}
     banned_names = {"pickle", "cPickle", "dill", "marshal", "shelve", "sympify", "parse_expr"}
+    runs_checked_code = {"dynamics/_cache.py"}
     found = []
     for path in sorted(SRC.rglob("*.py")):
+        if str(path.relative_to(SRC)) in runs_checked_code:
+            continue
         toks = list(tokenize.generate_tokens(io.StringIO(path.read_text(encoding="utf-8")).readline))
         for k, tok in enumerate(toks):
             if tok.type != tokenize.NAME:
