@@ -100,21 +100,22 @@ def _user_arm(n: int) -> zerog.Arm:
     links = [zerog.Link(a=0.0, alpha=math.pi / 2, d=0.3, mass=4.0, com=(0.0, -0.15, 0.0),
                         inertia=(0.03, 0.005, 0.03), limits=lim, name="base")]
     for k, (l, m) in enumerate([(0.5, 3.0), (0.4, 2.0), (0.25, 1.0), (0.12, 0.4), (0.08, 0.2), (0.05, 0.1)][: n - 1]):
-        links.append(zerog.Link(a=l, mass=m, com=(-l / 2, 0.0, 0.0), inertia=(1e-4, m * l * l / 12, m * l * l / 12),
+        links.append(zerog.Link(a=l, mass=m, com=(-l / 2, 0.0, 0.0), inertia=(min(1e-4, m * l * l / 12), m * l * l / 12, m * l * l / 12),
                                 limits=lim, name=f"link {k + 2}"))
     return zerog.Arm(links, convention="standard", name=f"user-{n}")
 
 
-@pytest.mark.parametrize("n, profile", [(4, "trapezoidal"), (5, "quintic"), (4, "minimum-jerk")])
+@pytest.mark.parametrize("n, profile", [(4, "trapezoidal"), (5, "quintic"), (4, "minimum-jerk"), (6, "trapezoidal"),
+                                        (7, "minimum-jerk")])
 def test_user_arm_on_a_rig_passes_its_check(n, profile):
-    """A user's 4–5 joint arm hung at links 2..n on the paper-rig's servos (speed and acceleration limits, 50 Hz,
+    """A user's 4–7 joint arm hung at links 2..n on the paper-rig's servos (speed and acceleration limits, 50 Hz,
     5 ms latency, noise): the check `zerog run` makes (simulate_rig at its default tolerance against run_rig,
     judged by report.crosscheck) passes. The trapezoid's q̈ jumps at 7 instants, none on a sample instant;
     both engines end a step there (zerog.rig.sim.motion_breakpoints). Before that, the same run failed at
     1e-4 of peak; the soft MuJoCo cable at 6e-4."""
     arm = _user_arm(n)
-    q0 = np.radians([-50.0, 40.0, -100.0, 30.0, -20.0][:n])
-    dq = np.radians([20.0, -15.0, 25.0, -20.0, 30.0][:n])
+    q0 = np.radians([-50.0, 40.0, -100.0, 30.0, -20.0, 15.0, -10.0][:n])
+    dq = np.radians([20.0, -15.0, 25.0, -20.0, 30.0, -25.0, 20.0][:n])
     if profile == "trapezoidal":
         traj = zerog.Trapezoidal(q0=q0, q1=q0 + dq, v_max=np.radians(25.0), a_max=np.radians(40.0))
     elif profile == "quintic":
