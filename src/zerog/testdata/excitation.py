@@ -344,17 +344,6 @@ def _spectral_derivatives(x: np.ndarray, period: float):
     return d1, d2
 
 
-def _spectral_derivatives(x: np.ndarray, period: float):
-    """First and second time derivatives of samples of a periodic signal over one period (axis 0), by FFT."""
-    M = x.shape[0]
-    k = np.fft.fftfreq(M, d=period / M) * 2 * math.pi
-    X = np.fft.fft(x, axis=0)
-    shape = (M,) + (1,) * (x.ndim - 1)
-    d1 = np.real(np.fft.ifft(1j * k.reshape(shape) * X, axis=0))
-    d2 = np.real(np.fft.ifft(-(k**2).reshape(shape) * X, axis=0))
-    return d1, d2
-
-
 @dataclass(frozen=True)
 class JointBounds:
     """The limits an excitation keeps per joint, with where each came from (n joints; SI: rad or m per joint).
