@@ -97,8 +97,9 @@ def run(request):
     assert row["status"] == ["ok"] and row["engine"] == [{"reference": "reference", "auto": "batched"}[request.param]]
     if request.param == "reference":
         raw = simulate_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=sc.field.g)
-    else:
-        raw = _raw_batched(sc, st.dt)
+    else:  # the row comes from the step its error estimate was met at (engine.dt, halved as needed)
+        assert 0 < row["engine_dt_s"][0] <= st.dt
+        raw = _raw_batched(sc, row["engine_dt_s"][0])
     return st, sc, {k: v[0] for k, v in row.items()}, raw
 
 
@@ -172,7 +173,9 @@ def test_columns_are_the_documented_ones(run):
         per = {"max_cable_angle_deg": cables, "servo_limit_time_s": ["_rotation"] + cables,
                "budget_closure_Nm": [""]}.get(o, joints)
         expect += [o + s for s in per]
-    assert [c for c in row if c not in ("id", "status", "wall_time_s", "engine", st.parameters[0].name)] == expect
+    fixed = ("id", "status", "wall_time_s", "engine", "integration_error_est", "engine_dt_s", st.parameters[0].name)
+    assert [c for c in row if c not in fixed] == expect
+    assert {"integration_error_est", "engine_dt_s"} <= set(row)  # every row states its integration error and step
     # every objective of a rig scenario; a new one needs its independent check in this file
     assert len(st.objectives) == 19, st.objectives
 
