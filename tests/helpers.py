@@ -16,13 +16,16 @@ Nothing here takes a reference value from the code under test.
 
 from __future__ import annotations
 
+import copy
 import math
+import tomllib
 from functools import lru_cache
 
 import numpy as np
 
 import zerog
 from zerog import Arm, Ground, Link, Offload, Orbit
+from zerog.scenario import builtin_path, from_data
 
 # ---------------------------------------------------------------------------
 # draws
@@ -261,3 +264,27 @@ def mj_inverse(model, q, qd, qdd) -> np.ndarray:
         mujoco.mj_inverse(model, d)
         out[i] = d.qfrc_inverse
     return out
+
+
+# ---------------------------------------------------------------------------
+# scenarios
+# ---------------------------------------------------------------------------
+
+
+def paper_rig_variant(changes: dict, *, duration: float, samples: int, file: str, crosscheck: bool | None = None):
+    """The shipped paper-rig scenario with ``changes`` applied: {"a__b__0__c": value} sets a.b[0].c
+    (a digit is a 0-based list index). The [field] keys the rig derives are dropped, so changes to the
+    rig's unloaders are not contradicted; ``crosscheck`` sets run.crosscheck where given."""
+    d = copy.deepcopy(tomllib.loads(builtin_path("paper-rig").read_text(encoding="utf-8")))
+    for k in ("unloading_error", "suspended_links", "added_mass", "added_mass_model"):  # the rig's field
+        d.get("field", {}).pop(k, None)
+    if crosscheck is not None:
+        d["run"]["crosscheck"] = crosscheck
+    d["trajectory"]["duration"], d["trajectory"]["samples"] = duration, samples
+    for path, v in changes.items():
+        node = d
+        keys = path.split("__")
+        for k in keys[:-1]:
+            node = node[int(k)] if k.isdigit() else node.setdefault(k, {})
+        node[keys[-1]] = v
+    return from_data(d, file=file)

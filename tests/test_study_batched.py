@@ -8,32 +8,17 @@ kink inside a step and RK4 loses its order there: the stated tolerance is then
 AGREEMENT_SATURATED (1e-5).
 """
 
-import copy
-import tomllib
-
 import numpy as np
 import pytest
+from helpers import paper_rig_variant
 
 from zerog.rig import simulate_rig
-from zerog.scenario import builtin_path, from_data
 from zerog.study.batched import AGREEMENT, AGREEMENT_SATURATED, TOLERANCE, budget_of, run_batch, run_checked
 from zerog.study.objectives import from_rig_result
 
-BASE = tomllib.loads(builtin_path("paper-rig").read_text(encoding="utf-8"))
-
 
 def _scenario(duration=1.5, samples=151, **changes):
-    d = copy.deepcopy(BASE)
-    for k in ("unloading_error", "suspended_links", "added_mass", "added_mass_model"):  # the rig's field
-        d.get("field", {}).pop(k, None)
-    d["trajectory"]["duration"], d["trajectory"]["samples"] = duration, samples
-    for path, v in changes.items():
-        node = d
-        keys = path.split("__")
-        for k in keys[:-1]:
-            node = node[int(k)] if k.isdigit() else node.setdefault(k, {})
-        node[keys[-1]] = v
-    return from_data(d, file="test")
+    return paper_rig_variant(changes, duration=duration, samples=samples, file="test")
 
 
 def _random_rigs(seed):

@@ -26,36 +26,22 @@ What is asserted:
   summary states the worst estimate.
 """
 
-import copy
 import math
-import tomllib
 
 import numpy as np
 import pytest
+from helpers import paper_rig_variant
 
 from zerog.rig import simulate_rig
-from zerog.scenario import builtin_path, from_data
 from zerog.study.batched import AGREEMENT, TOLERANCE, budget_of, run_checked, simulate_batch
 from zerog.study.objectives import LIMIT_REL_A, LIMIT_REL_V
 
-BASE = tomllib.loads(builtin_path("paper-rig").read_text(encoding="utf-8"))
 REF_FLOOR = 5e-8  # of peak torque: below this the comparison measures the reference (see the module docstring)
 DT = 1e-3
 
 
 def _scenario(changes, duration=1.0, samples=101):
-    d = copy.deepcopy(BASE)
-    for k in ("unloading_error", "suspended_links", "added_mass", "added_mass_model"):  # the rig's field
-        d.get("field", {}).pop(k, None)
-    d["run"]["crosscheck"] = False
-    d["trajectory"]["duration"], d["trajectory"]["samples"] = duration, samples
-    for path, v in changes.items():
-        node = d
-        keys = path.split("__")
-        for k in keys[:-1]:
-            node = node[int(k)] if k.isdigit() else node.setdefault(k, {})
-        node[keys[-1]] = v
-    return from_data(d, file="family")
+    return paper_rig_variant(changes, duration=duration, samples=samples, file="family", crosscheck=False)
 
 
 def family(seed=19, count=20):
