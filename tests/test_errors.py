@@ -59,7 +59,7 @@ MODULES = sorted(str(p.relative_to(SRC)) for p in SRC.rglob("*.py"))
 
 def test_the_source_rules_see_every_module():
     """The parsed rules below run on every module of the package, the ones added later included."""
-    assert len(MODULES) > 60 and "study/engine.py" in MODULES and "testdata/identification.py" in MODULES
+    assert len(MODULES) > 60 and "study/engine.py" in MODULES and "groundtest/identification.py" in MODULES
 
 
 @pytest.mark.parametrize("module", MODULES)

@@ -127,7 +127,7 @@ def test_trajectory_csv_replays_as_a_table_scenario(excited):
     rounding (1e-10 of the peak: the quintic meets q, q̇, q̈ at every row, and the CSV holds them to repr)."""
     from zerog.dynamics import inverse_dynamics
     from zerog.scenario import load
-    from zerog.testdata.excitation import FourierTrajectory, RampedExcitation
+    from zerog.groundtest.excitation import FourierTrajectory, RampedExcitation
 
     _, out, d = excited
     (out / "replay.toml").write_text(REPLAY)

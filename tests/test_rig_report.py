@@ -109,7 +109,8 @@ def test_budget_at_the_peak_adds_up(run):
 
 
 def test_a_noiseless_rig_has_no_noise_bands():
-    from zerog.rig import Measurement, Rig, report, simulate_rig
+    from zerog.report import rig as report
+    from zerog.rig import Measurement, Rig, simulate_rig
 
     arm = zerog.paper_arm()
     traj = zerog.UniformAcceleration(q0=np.radians([-50.0, 40.0, -100.0]), qdd=np.radians([0.5, -0.5, 1.0]),

@@ -142,7 +142,7 @@ def test_per_joint_arm_keys_are_refused_beside_links():
 
 
 def test_log_columns_are_the_analyse_column_map():
-    from zerog.testdata.readers import ColumnMap
+    from zerog.groundtest.readers import ColumnMap
 
     sc = loads_text(_text(extra='[log.columns]\nt = "time[ms]"\nq2 = "enc2[deg]"\ntau1 = "trq1[mN*m]"'))
     assert sc.columns == ColumnMap.parse("t=time[ms], q2=enc2[deg], tau1=trq1[mN*m]", 2)

@@ -740,7 +740,7 @@ def analyse(
     Writes summary.json, parameters.csv, ground_torques.csv, orbit_torques.csv and figures. Exit status 4: written,
     but a suspension's unloading error cannot be given from this log (or the orbit prediction is refused).
     """
-    from .testdata.commands import analyse_command
+    from .groundtest.commands import analyse_command
 
     raise typer.Exit(analyse_command(log, scenario, out, columns, rate_hz, cutoff_hz, out_console, err_console,
                                      inertial))
@@ -775,7 +775,7 @@ def excite(
 
     Writes trajectory.csv (replays as \\[trajectory] type = "table"), motion.png and summary.json.
     """
-    from .testdata.commands import excite_command
+    from .groundtest.commands import excite_command
 
     raise typer.Exit(excite_command(scenario, out, harmonics, period, rate_hz, max_cable_angle_deg, seed, out_console,
                                     err_console, starts, max_joint_speed=max_joint_speed, max_joint_acc=max_joint_acc,

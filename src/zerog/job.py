@@ -232,8 +232,8 @@ def summary(jr: JobResult) -> dict:
     if "orbit" in fields:
         out["ground_vs_orbit"] = {"test_field": key,
                                   "max_abs_diff_Nm": _lst(compare.max_abs_diff(test.tau, fields["orbit"].tau))}
-    if jr.rig is not None:  # the ground test is the rig in the loop (zerog.rig.report)
-        from .rig import report as rig_report
+    if jr.rig is not None:  # the ground test is the rig in the loop (zerog.report.rig)
+        from .report import rig as rig_report
 
         out.update(rig_report.summary(jr.rig, mujoco=jr.rig_mujoco, engine=f"mujoco {jr.mujoco_version}"))
     judged = checks.verdicts(out, jr.tolerances)
@@ -271,8 +271,8 @@ def _csv(jr: JobResult):
     for k, res in jr.compare.items():
         header += [f"tau{j + 1}_{k}_model_{tu[j]}" for j in range(n)]
         cols.append(res.tau)
-    if jr.rig is not None:  # every rig series (zerog.rig.report.csv_columns)
-        from .rig import report as rig_report
+    if jr.rig is not None:  # every rig series (zerog.report.rig.csv_columns)
+        from .report import rig as rig_report
 
         h, c = rig_report.csv_columns(jr.rig, jr.rig_mujoco)
         header += h
@@ -317,7 +317,7 @@ def write(jr: JobResult, out_dir: str | Path, *, extra=()) -> list[Path]:
                                              revolute=bool(rev[j]), field_label=FIELD_LABELS[key],
                                              scale=float(scale[j]))))
     if jr.rig is not None:  # the ground test is the rig in the loop, the paper's model of the rig beside it
-        from .rig import report as rig_report
+        from .report import rig as rig_report
 
         plain = jr.compare["ground"].tau if "ground" in jr.compare else None
         figs += rig_report.figures(jr.rig, names=names, revolute=rev, plain_tau=plain, mujoco=jr.rig_mujoco)

@@ -44,7 +44,7 @@ class Scenario:
     kind : the trajectory type as written in the file ("uniform-acceleration", ...)
     lines : dotted key -> 1-based line in the file (for messages after loading)
     rig : the suspension rig of a ``[rig]`` section (:mod:`zerog.rig.config`), or None
-    columns : the ``[log] columns`` map (:class:`zerog.testdata.readers.ColumnMap`) ``zerog analyse`` reads a
+    columns : the ``[log] columns`` map (:class:`zerog.groundtest.readers.ColumnMap`) ``zerog analyse`` reads a
         log of this rig with when ``--columns`` is not given, or None (its default columns)
 
     The joints' friction and torque offsets are the arm's (``arm.links[k].viscous``, ``coulomb``,
@@ -71,7 +71,7 @@ class Scenario:
     def design_joint_params(self) -> dict:
         """The joints' friction and torque offsets as designed: {("j", j, name): value}, j 0-based, name one of
         "viscous" (N·m·s/rad), "coulomb" (N·m), "offset" (N·m) (N·s/m, N for a prismatic joint) — the keys
-        :mod:`zerog.testdata.identification` uses.
+        :mod:`zerog.groundtest.identification` uses.
 
         >>> sc = load("paper")
         >>> sc.design_joint_params()[("j", 0, "coulomb")]

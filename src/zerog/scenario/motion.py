@@ -278,7 +278,7 @@ def _log_section(r: _Reader, data: dict, arm: Arm):
     if not isinstance(cols, dict):
         raise r.bad("log.columns", cols, 'a table of KEY = "CHANNEL[UNIT]", e.g. [log.columns] q1 = "enc1[deg]"')
     from ..errors import LogError
-    from ..testdata.readers import ColumnMap
+    from ..groundtest.readers import ColumnMap
 
     n = arm.n
     names = ["t"] + [f"q{k}" for k in range(1, n + 1)] + [f"tau{k}" for k in range(1, n + 1)] + ["topic", "group"]

@@ -9,7 +9,7 @@ import pytest
 
 import zerog
 from zerog.errors import LogError, ZerogError
-from zerog.testdata import ColumnMap, read_log
+from zerog.groundtest import ColumnMap, read_log
 
 N = 3
 K = 201

@@ -2,7 +2,7 @@
 and angle-noise level with the mean bias in reported σ, the excitation's condition number against the paper's
 motion, and the fit time of a 10-minute 200 Hz log.
 
-Run:  .venv/bin/python benchmarks/testdata.py [--seeds 100] [--no-excitation]
+Run:  .venv/bin/python benchmarks/groundtest.py [--seeds 100] [--no-excitation]
 
 A ground log is made once by zerog.rig.simulate_rig (paper arm with joint friction on an ideal rig with
 δ = −2 % and +1 %, hooks 0.3 and 0.2 kg, reflected masses 2.5 and 1.5 kg, torque offsets, 200 Hz, 5 s). For each
@@ -22,9 +22,9 @@ import numpy as np
 import zerog
 from zerog.rig import BalanceBeam, Rig, Suspension, simulate_rig
 from zerog.scenario import load
-from zerog.testdata import FourierTrajectory, RigDesign, design_excitation, differentiate, identify, regressor
-from zerog.testdata.differentiation import smoothing_noise_std
-from zerog.testdata.excitation import regressor_condition
+from zerog.groundtest import FourierTrajectory, RigDesign, design_excitation, differentiate, identify, regressor
+from zerog.groundtest.differentiation import smoothing_noise_std
+from zerog.groundtest.excitation import regressor_condition
 
 TORQUE_NOISE = 0.002
 OFFSET = np.array([0.1, -0.05, 0.02])

@@ -1,4 +1,4 @@
-"""What ``zerog analyse`` writes: summary.json, CSV tables and figures of an :class:`~zerog.testdata.prediction.Analysis`.
+"""What ``zerog analyse`` writes: summary.json, CSV tables and figures of an :class:`~zerog.groundtest.prediction.Analysis`.
 
 Files (every one written atomically by :mod:`zerog.report.files`; summary.json last):
 

@@ -14,7 +14,7 @@ and its spectrum is known: the harmonics l·f_f only, well below the
 differentiator's cut-off.
 
 Design (:func:`design_excitation`): the coefficients (a, b, q0) minimise the
-condition number of the regressor (:mod:`zerog.testdata.identification`,
+condition number of the regressor (:mod:`zerog.groundtest.identification`,
 columns scaled to unit norm) along the motion, q0 held at the scenario's start
 posture, subject to, at every sample:
 the joint limits; the joint speed and acceleration limits; the rotation

@@ -1,14 +1,14 @@
 """From a measured ground test to an orbit prediction.
 
-- :mod:`~zerog.testdata.readers`: test logs in (CSV, LabVIEW TDMS, ROS 2 bags), checked and on one time base;
-- :mod:`~zerog.testdata.differentiation`: q̇, q̈ from measured angles (Savitzky–Golay), bandwidth stated;
-- :mod:`~zerog.testdata.identification`: the rig's and joints' parameters by weighted least squares;
-- :mod:`~zerog.testdata.prediction`: orbit torques from the test with their band; ground residuals; :func:`analyse`;
-- :mod:`~zerog.testdata.excitation`: Fourier-series excitation design;
-- :mod:`~zerog.testdata.outputs`: summary.json, CSV and figures of an analysis.
+- :mod:`~zerog.groundtest.readers`: test logs in (CSV, LabVIEW TDMS, ROS 2 bags), checked and on one time base;
+- :mod:`~zerog.groundtest.differentiation`: q̇, q̈ from measured angles (Savitzky–Golay), bandwidth stated;
+- :mod:`~zerog.groundtest.identification`: the rig's and joints' parameters by weighted least squares;
+- :mod:`~zerog.groundtest.prediction`: orbit torques from the test with their band; ground residuals; :func:`analyse`;
+- :mod:`~zerog.groundtest.excitation`: Fourier-series excitation design;
+- :mod:`~zerog.groundtest.outputs`: summary.json, CSV and figures of an analysis.
 
->>> import zerog.testdata as td
->>> td.ColumnMap.default(2).text()
+>>> import zerog.groundtest as gt
+>>> gt.ColumnMap.default(2).text()
 't=t_s[s], q1=q1_rad[rad], q2=q2_rad[rad], tau1=tau1_Nm[N*m], tau2=tau2_Nm[N*m]'
 """
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from zerog.scenario import load
-from zerog.testdata.excitation import FourierTrajectory, design_excitation, regressor_condition
-from zerog.testdata.identification import RigDesign, regressor
+from zerog.groundtest.excitation import FourierTrajectory, design_excitation, regressor_condition
+from zerog.groundtest.identification import RigDesign, regressor
 
 
 def test_fourier_series_formula():

@@ -1,6 +1,6 @@
 """From the ground test to the orbit: what the rig added, taken out, with its uncertainty.
 
-The measured torques are (:mod:`zerog.testdata.identification`)
+The measured torques are (:mod:`zerog.groundtest.identification`)
 
     τ_meas = τ_orbit(q, q̇, q̈) + G(q) + Y(q, q̇, q̈)·θ + ε,
 
@@ -17,7 +17,7 @@ not change in vacuum). Their 95 % band per sample and joint is
 ±t·√(σ_j² + (Y Σ_θ Yᵀ)_jj): the measurement noise σ_j of joint j (the
 identification's residual std) and the parameters' covariance Σ_θ. The band
 is for samples where q̈ is valid (away from velocity reversals, see
-:mod:`zerog.testdata.differentiation`); elsewhere the friction model's step
+:mod:`zerog.groundtest.differentiation`); elsewhere the friction model's step
 is not resolved and the band is marked not valid.
 
 zerog's own model of the same motion in orbit, τ_model = rnea(arm, Orbit, q, q̇, q̈)
@@ -179,7 +179,7 @@ def analyse(log: Log, scenario, *, cutoff_hz: float | None = None, friction: boo
     ``inertial``: also identify the links' inertial parameters with the rig's and joints' (reduced to the base
     set by the QR rank test; reported as ``Analysis.inertial``). The orbit prediction keeps the designed links.
     ``compensate``: remove the bias the differentiated angles' noise puts into least squares (the noise estimated
-    by the differentiator; :func:`zerog.testdata.identification.regressor_noise_gram`).
+    by the differentiator; :func:`zerog.groundtest.identification.regressor_noise_gram`).
     Raises LogError when the log's time base is implausible for a time in seconds (:func:`check_time_base`).
     """
     if isinstance(scenario, (str,)) or hasattr(scenario, "__fspath__"):

@@ -15,9 +15,9 @@ import pytest
 import zerog
 from zerog.kinematics import jacobian
 from zerog.rig import BalanceBeam, Rig, Suspension, simulate_rig
-from zerog.testdata.differentiation import differentiate
-from zerog.testdata.excitation import FourierTrajectory
-from zerog.testdata.identification import RigDesign, identify, regressor
+from zerog.groundtest.differentiation import differentiate
+from zerog.groundtest.excitation import FourierTrajectory
+from zerog.groundtest.identification import RigDesign, identify, regressor
 
 G = 9.81
 RATE = 200.0
@@ -154,7 +154,7 @@ def test_orbit_prediction_equals_the_simulated_orbit_torques(truth):
     """τ_orbit from the noisy ground log against the orbit torques of the motion the simulation ran (its reference
     motion's orbit torque plus the tracking remainder of its own budget): inside the 95 % band on ≥ 93 % of the
     valid samples of every joint, and not a vacuous band (mean half-width under 4 σ of the noise)."""
-    from zerog.testdata.prediction import predict_orbit
+    from zerog.groundtest.prediction import predict_orbit
 
     res, d = truth["res"], truth["d"]
     rng = np.random.default_rng(5)
@@ -214,7 +214,7 @@ def test_analyse_command_writes_the_report(truth, tmp_path):
     from typer.testing import CliRunner
 
     from zerog.cli import app
-    from zerog.testdata import write_csv
+    from zerog.groundtest import write_csv
 
     res = truth["res"]
     rng = np.random.default_rng(11)
@@ -260,7 +260,7 @@ def test_analyse_exits_4_when_delta_is_not_identifiable(truth, tmp_path):
     from typer.testing import CliRunner
 
     from zerog.cli import app
-    from zerog.testdata import write_csv
+    from zerog.groundtest import write_csv
 
     res = truth["res"]
     tau = res.tau + OFFSET + np.random.default_rng(11).normal(0.0, NOISE, res.tau.shape)
@@ -364,7 +364,7 @@ def test_band_variance_is_noise_plus_parameter_covariance(truth):
     σ_j² + (Y Σ_θ Yᵀ)_jj, summed here term by term in plain loops from the identification's σ and Σ, to 1e-9
     relative; both terms are large enough (each ≥ 1e-6 of the total on every sample, the parameters' term ≥ 10 % on
     some) that dropping either breaks the equality."""
-    from zerog.testdata.prediction import predict_orbit
+    from zerog.groundtest.prediction import predict_orbit
 
     res = truth["res"]
     K = 150
@@ -394,7 +394,7 @@ def test_servo_lag_with_sampled_measurement():
     (the integrator's own O(h) lag, ~1.5h at h = 1e-4 s, is below it; the sampled terms T/2 = 10 ms and the 5 ms
     latency are far above it); with continuous measurement by 2ζ/ω alone."""
     from zerog.rig import Measurement, Servo
-    from zerog.testdata.identification import servo_lag
+    from zerog.groundtest.identification import servo_lag
 
     servo = Servo(bandwidth_hz=2.0, damping=0.9)
     w, z = 2 * np.pi * 2.0, 0.9
@@ -424,7 +424,7 @@ def test_time_column_in_milliseconds_is_refused(truth, tmp_path):
     from typer.testing import CliRunner
 
     from zerog.cli import app
-    from zerog.testdata import write_csv
+    from zerog.groundtest import write_csv
 
     res = truth["res"]
     log = tmp_path / "ms.csv"
@@ -442,7 +442,7 @@ def test_residual_diagnostics_flag_a_wrong_arm(truth):
     the model explains it (residual RMS within 1.5× the noise the log implies, white beyond the differentiator's
     window). Analysed with link 3's centre of mass 5 cm further out than built (a mass distribution no hook or lift
     at the suspension point can stand in for): flagged, and the model error stated is above the noise."""
-    from zerog.testdata.differentiation import smoothing_noise_std
+    from zerog.groundtest.differentiation import smoothing_noise_std
 
     res, arm = truth["res"], truth["arm"]
     rng = np.random.default_rng(8)
@@ -494,8 +494,8 @@ def test_paper_motion_never_confidently_wrong(paper_motion_log, tmp_path):
     from typer.testing import CliRunner
 
     from zerog.cli import app
-    from zerog.testdata import write_csv
-    from zerog.testdata.identification import BOUNDS
+    from zerog.groundtest import write_csv
+    from zerog.groundtest.identification import BOUNDS
 
     sc, o = paper_motion_log
     given = 0
@@ -575,7 +575,7 @@ def test_coverage_with_angle_noise_on_the_mujoco_rig(mujoco_log):
     torque noise 2 mN·m, 100 seeds, the regressor built from the noisy log as zerog analyse does (q̇, q̈ by the
     differentiator, noise-compensated, bounds, Newey–West): the 95 % intervals of the parameters called identified
     hold the truth in 90-99 % of the cases pooled, each parameter identified on ≥ 20 seeds in ≥ 85 %.
-    The sweep over σ_q = 1e-5, 2e-5, 4e-5 is benchmarks/testdata.py's (CPU)."""
+    The sweep over σ_q = 1e-5, 2e-5, 4e-5 is benchmarks/groundtest.py's (CPU)."""
     arm, rig, o = mujoco_log
     design = RigDesign.from_rig(arm, rig, G)
     values = design.theta(arm)
@@ -605,8 +605,8 @@ def test_noise_free_rig_in_the_loop_states_its_model_error(mujoco_log):
     log's implied noise, so 'does not explain' it), but it is far below 2 % of the torques, so the orbit
     prediction is given with a band that carries it. (Issue 20 asks for 1e-3 relative here; the rotation and linear
     lags come back about 4 % off, see the report: the rig's servo model in full is not done.)"""
-    from zerog.testdata.differentiation import smoothing_noise_std
-    from zerog.testdata.prediction import predict_orbit
+    from zerog.groundtest.differentiation import smoothing_noise_std
+    from zerog.groundtest.prediction import predict_orbit
 
     arm, rig, o = mujoco_log
     design = RigDesign.from_rig(arm, rig, G)

@@ -16,7 +16,7 @@ import numpy as np
 
 from .. import compare
 from ..fields import describe
-from .sim import BUDGET_PARTS, RigResult
+from ..rig.sim import BUDGET_PARTS, RigResult
 
 __all__ = ["GROUND_TEST", "PAPER_MODEL", "summary", "crosscheck", "csv_columns", "figures", "servo_rows", "noise_driven"]
 
@@ -206,7 +206,7 @@ def csv_columns(rr: RigResult, mujoco: dict | None = None) -> tuple[list[str], n
 
 def figures(rr: RigResult, *, names, revolute, plain_tau=None, mujoco: dict | None = None) -> list[tuple[str, object]]:
     """The rig run's figures: (file name, matplotlib Figure) pairs; with ``mujoco``, ``jointN_crosscheck.png``."""
-    from ..report import figures as F
+    from . import figures as F
 
     rev = revolute
     out = []

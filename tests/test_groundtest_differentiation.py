@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from zerog.errors import LogError
-from zerog.testdata.differentiation import default_cutoff_hz, differentiate
+from zerog.groundtest.differentiation import default_cutoff_hz, differentiate
 
 FS = 200.0
 A, F, B = 0.5, 0.4, 0.02

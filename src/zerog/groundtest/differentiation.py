@@ -129,7 +129,7 @@ def differentiate(t, q, *, cutoff_hz: float | None = None, polyorder: int = 4) -
     h = np.diff(t)
     if t.size < 3 or not np.all(h > 0) or np.max(np.abs(h - h.mean())) > 1e-6 * h.mean():
         raise LogError("differentiate: expected at least 3 uniformly spaced, increasing times (read the log with "
-                       "zerog.testdata.read_log, which resamples)")
+                       "zerog.groundtest.read_log, which resamples)")
     if polyorder < 2:
         raise LogError(f"differentiate: polyorder = {polyorder}; expected ≥ 2 (q̈ needs a curvature)")
     dt = float(h.mean())

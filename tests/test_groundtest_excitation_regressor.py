@@ -1,7 +1,7 @@
 """The excitation's condition number against a regressor built here by finite differences of a torque model.
 
 ``zerog excite`` reports the condition number of the identification regressor along the designed motion
-(columns scaled to unit norm). Here the regressor is rebuilt without :mod:`zerog.testdata.identification`:
+(columns scaled to unit norm). Here the regressor is rebuilt without :mod:`zerog.groundtest.identification`:
 each column is the derivative, by finite differences, of the joint torques the ground test needs with
 respect to one parameter, the torques from :func:`zerog.inverse_dynamics` (Newton–Euler):
 
@@ -179,7 +179,7 @@ def condition_and_tolerance(Y, err):
 @pytest.fixture(scope="module")
 def designed():
     from zerog.scenario import load
-    from zerog.testdata.excitation import design_excitation
+    from zerog.groundtest.excitation import design_excitation
 
     sc = load("paper-rig")
     samples = 24
@@ -189,7 +189,7 @@ def designed():
 
 def test_keys_are_the_modelled_parameters(designed):
     """The regressor the excitation conditions holds exactly the parameters modelled here (order aside)."""
-    from zerog.testdata.identification import RigDesign, regressor
+    from zerog.groundtest.identification import RigDesign, regressor
 
     sc, ex, _ = designed
     q, qd, qdd = ex.trajectory(np.linspace(0, 5, 7))
@@ -227,7 +227,7 @@ def test_reference_condition_number(designed):
 def test_columns_match_the_identification_regressor(designed):
     """Column by column, the code's regressor against the FD one, within each column's FD error estimate
     (a wrongly signed or mislabelled column would leave κ unchanged but fail here)."""
-    from zerog.testdata.identification import RigDesign, regressor
+    from zerog.groundtest.identification import RigDesign, regressor
 
     sc, ex, samples = designed
     tt = np.arange(4 * samples) * ex.trajectory.duration / (4 * samples)

@@ -46,7 +46,7 @@ its designed value, and reported as such, never returned as an estimate.
 Then ordinary least squares gives each joint's residual variance σ_j²; the
 rows of joint j are weighted by 1/σ_j and solved again (the plain estimate,
 kept as ``theta_ls`` for comparison). What ``identify`` then does, in order
-(each step optional, all on by default in :func:`zerog.testdata.analyse`):
+(each step optional, all on by default in :func:`zerog.groundtest.analyse`):
 
 1. noisy regressor: the bias that the differentiated angles' noise puts into
    least squares is removed (bias-compensated least squares,
