@@ -998,6 +998,22 @@ qdd_deg_s2 = [0.5, -0.5, 1.0]
 duration = 2.0
 samples = 21
 """,
+    "target-number": """
+[arm]
+catalogue = "paper"
+[target]
+gravity = 2.5
+[field]
+type = "offload"
+g = 9.81
+unloading_error = -0.005
+[trajectory]
+type = "uniform-acceleration"
+q0_deg = [0.0, 10.0, -20.0]
+qdd_deg_s2 = [0.5, -0.5, 1.0]
+duration = 2.0
+samples = 21
+""",
 }
 
 #: Reviewed: the keys (generic form, list elements as []) where a negative number is a legal value.

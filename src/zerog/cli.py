@@ -405,6 +405,10 @@ def _print_run(sc, summ: dict, folder, written, elapsed: float) -> None:
         t.add_column("test − orbit, max", justify="right")
         if rig:
             t.add_column("model − orbit, max", justify="right")
+    target = summ.get("ground_vs_target")  # a test that stands for the Moon, Mars, ...: how far from there
+    if target:
+        t.add_column(escape(f"{target['target']} ({target['g_m_s2']:g} m/s²)"), justify="right")
+        t.add_column(escape(f"test − {target['target']}, max"), justify="right")
     verdict = {c["name"]: c for c in summ.get("checks", {}).get("items", [])}
     inv = verdict.get("rig_torque_vs_mujoco" if rig else "inverse_vs_mujoco", {})
     inv_tol = inv.get("tolerance", math.inf)
@@ -428,6 +432,9 @@ def _print_run(sc, summ: dict, folder, written, elapsed: float) -> None:
             row.append(f"{summ['ground_vs_orbit']['max_abs_diff_Nm'][j]:.4g}")
             if rig:
                 row.append(f"{summ['ground_vs_orbit']['paper_model_max_abs_diff_Nm'][j]:.4g}")
+        if target:
+            row.append(f"{summ['target']['peak_torque_Nm'][j]:.4g}")
+            row.append(f"{target['max_abs_diff_Nm'][j]:.4g}")
         t.add_row(*row)
     console.print(t)
     if "crosscheck" in summ:

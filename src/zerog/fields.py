@@ -31,6 +31,25 @@ weight the beam's pivot carries, not the cable (``reflected_mass``: kinetic
 energy ½·R_i·ż_p², no weight, no part of the lift). δ may differ link by link
 (``unloading_error`` as one value per link): each beam is set on its own.
 
+Target environments
+-------------------
+A rig may offload to a fraction of g rather than to zero: a lunar or Martian
+test (NASA's ARGOS offloads to 0 g, 1/6 g and 3/8 g). The *target* gravity g_t
+is then what the arm should feel: an ideal unloader carries the weight the
+target does not have, (m_i + M_i)·g − m_i·g_t (the device's own mass M_i does
+not exist in the target, so it is carried whole), and the unloading error δ is
+the error against that load:
+
+    T_i = (1 + δ)·((m_i + M_i)·g − m_i·g_t).
+
+With no device mass that weighs (M_i = 0: balance beams, whose counterweight's
+weight the pivot carries) this is (1 + δ)(1 − g_t/g)·m_i·g. ``Offload``'s own
+``unloading_error`` stays the error against the full weight (what every engine
+reads, δ_w with T_i = (1 + δ_w)(m_i + M_i)·g); :func:`weight_error` and
+:func:`target_error` convert, and :func:`target_field` gives the field a run is
+compared with (:class:`Orbit` for g_t = 0, else :class:`Ground` at g_t).
+:data:`TARGETS` names the usual ones.
+
 SI units: kg, m, m/s².
 """
 
@@ -46,10 +65,15 @@ from .arm import Arm
 from .errors import FieldError
 from .validate import number
 
-__all__ = ["Orbit", "Ground", "Offload", "Field", "Loads", "loads", "FieldError", "G_STANDARD", "describe", "ground_g"]
+__all__ = ["Orbit", "Ground", "Offload", "Field", "Loads", "loads", "FieldError", "G_STANDARD", "describe", "ground_g",
+           "TARGETS", "target_gravity", "target_field", "target_name", "weight_error", "target_error"]
 
 #: Standard gravity used when none is given, m/s² (DESIGN.md: g = 9.81 unless set).
 G_STANDARD = 9.81
+
+#: Named target environments, surface gravity in m/s²: the Moon 1.62 and Mars 3.71 (NASA's planetary fact
+#: sheets, nssdc.gsfc.nasa.gov/planetary/factsheet: 1.62 and 3.71 m/s²), and orbit 0.
+TARGETS = {"orbit": 0.0, "moon": 1.62, "mars": 3.71}
 
 
 def _number(value, what: str, unit: str = "", *, lo: float | None = None, lo_open: bool = False, hi: float | None = None, hi_open: bool = False) -> float:
@@ -110,6 +134,12 @@ class Offload:
         R_i, kg: inertia felt only along the vertical at the suspension point
         and carrying no weight (a balance beam's counterweight reflected
         through its lever). Must be 0 on links that are not suspended.
+    target_g : float
+        m/s², the gravity the offload is meant to leave (0: orbit, the default; 1.62: the Moon; see
+        :data:`TARGETS`). It does not change the physics: ``unloading_error`` is always against the full
+        weight. It says what the test stands for: :meth:`target_errors` gives δ against the target load, and
+        a run is compared with :func:`target_field`. Build from a δ against the target with
+        :meth:`to_target`.
 
     >>> Offload(added_mass=(0.0, 3.0, 2.0), unloading_error=-0.005, suspended=(1, 2)).unloading_error
     -0.005
@@ -122,6 +152,7 @@ class Offload:
     points: tuple[tuple[float, float, float] | None, ...] | None = None
     added_mass_model: Literal["comoving", "vertical"] = "comoving"
     reflected_mass: tuple[float, ...] | None = None
+    target_g: float = 0.0
 
     def __post_init__(self) -> None:
         try:
@@ -146,6 +177,10 @@ class Offload:
             object.__setattr__(self, "reflected_mass",
                                tuple(_number(r, f"Offload reflected_mass of link {i + 1}", "kg", lo=0.0) for i, r in enumerate(R)))
         object.__setattr__(self, "g", _number(self.g, "Offload g", "m/s²", lo=0.0))
+        object.__setattr__(self, "target_g", _number(self.target_g, "Offload target_g", "m/s²", lo=0.0))
+        if self.target_g > 0 and not self.target_g < self.g:
+            raise FieldError(f"Offload target_g = {self.target_g:g} m/s² is not below g = {self.g:g} m/s²; expected a "
+                             "target lighter than the test's gravity (0 for orbit)")
         if self.suspended is not None:
             s = tuple(self.suspended)
             for k in s:
@@ -182,6 +217,49 @@ class Offload:
             return d
         return (d,) * n
 
+    def target_errors(self, arm: Arm) -> tuple[float, ...]:
+        """δ of each link against its target load, (m + M)·g − m·g_t (:func:`target_error`); with
+        ``target_g`` = 0 the field's own δ. Entries of unsuspended links are 0.
+        """
+        n = arm.n
+        d = self.link_errors(n)
+        sus = range(n) if self.suspended is None else self.suspended
+        out = [0.0] * n
+        for k in sus:
+            out[k] = d[k] if self.target_g == 0 else target_error(d[k], arm.links[k].mass, self.added_mass[k],
+                                                                   self.g, self.target_g)
+        return tuple(out)
+
+    @classmethod
+    def to_target(cls, arm: Arm, *, added_mass, unloading_error, g: float, target_g: float, **kw) -> "Offload":
+        """The offload to ``target_g`` m/s² whose unloaders err by ``unloading_error`` δ against the target load:
+        each suspended link's cable pulls with (1 + δ)·((m + M)·g − m·g_t) (:func:`weight_error`).
+
+        ``unloading_error``: one δ or one per link; the rest as the class's parameters.
+
+        >>> import zerog
+        >>> f = Offload.to_target(zerog.paper_arm(), added_mass=(0.0, 0.0, 0.0), unloading_error=0.0, g=9.81,
+        ...                       target_g=1.62, suspended=(1, 2))
+        >>> round(f.unloading_error, 12), f.target_errors(zerog.paper_arm())
+        (-0.165137614679, (0.0, 0.0, 0.0))
+        """
+        n = arm.n
+        M = tuple(added_mass)
+        if len(M) != n:
+            raise FieldError(f"Offload added_mass has {len(M)} value(s); expected one per link ({n})")
+        d = unloading_error
+        ds = tuple(d) if isinstance(d, (list, tuple, np.ndarray)) else (d,) * n
+        if len(ds) != n:
+            raise FieldError(f"Offload unloading_error has {len(ds)} value(s); expected one δ per link ({n}) or one δ")
+        sus = tuple(range(n)) if kw.get("suspended") is None else tuple(kw["suspended"])
+        w = [0.0] * n
+        for k in sus:
+            if 0 <= k < n:
+                w[k] = weight_error(ds[k], arm.links[k].mass, M[k], g, target_g)
+        vals = [w[k] for k in sus if 0 <= k < n]
+        one = bool(vals) and max(vals) - min(vals) <= 1e-15 * max(1.0, max(abs(v) for v in vals))
+        return cls(added_mass=M, unloading_error=vals[0] if one else tuple(w), g=g, target_g=target_g, **kw)
+
     @property
     def is_paper_form(self) -> bool:
         """True when the field is the paper's form: one δ, no reflected (weightless) mass.
@@ -205,8 +283,83 @@ class Offload:
 Field = Orbit | Ground | Offload
 
 
-def describe(field: Field) -> dict:
+def target_gravity(target) -> float:
+    """g_t in m/s² of a target: a name of :data:`TARGETS` ("orbit", "moon", "mars") or a number ≥ 0.
+
+    >>> target_gravity("moon"), target_gravity(0), target_gravity(2.5)
+    (1.62, 0.0, 2.5)
+    """
+    if isinstance(target, str):
+        if target.lower() not in TARGETS:
+            raise FieldError(f"target = {target!r}; expected one of {', '.join(TARGETS)} or a gravity in m/s² (≥ 0)")
+        return TARGETS[target.lower()]
+    return _number(target, "target gravity", "m/s²", lo=0.0)
+
+
+def target_name(g_t: float) -> str:
+    """The name of a target gravity: "orbit", "moon", "mars", or the value in m/s².
+
+    >>> target_name(0.0), target_name(1.62), target_name(2.0)
+    ('orbit', 'moon', '2 m/s²')
+    """
+    for name, v in TARGETS.items():
+        if g_t == v:
+            return name
+    return f"{g_t:g} m/s²"
+
+
+def target_field(g_t: float) -> "Orbit | Ground":
+    """The field a ground test is compared with when it offloads to ``g_t`` m/s²: :class:`Orbit` for 0,
+    else :class:`Ground` at ``g_t`` (the arm in the target environment, on a fixed base).
+
+    >>> target_field(0.0), target_field(1.62)
+    (Orbit(), Ground(g=1.62))
+    """
+    g_t = target_gravity(g_t)
+    return Orbit() if g_t == 0.0 else Ground(g_t)
+
+
+def _target_share(link_mass: float, device_mass: float, g: float, g_t: float, what: str) -> float:
+    """(m + M)·g − m·g_t over (m + M)·g: the share of the weight an ideal unloader to g_t carries."""
+    g = _number(g, f"{what} g", "m/s²", lo=0.0, lo_open=True)
+    g_t = _number(g_t, f"{what} target gravity", "m/s²", lo=0.0)
+    if not g_t < g:
+        raise FieldError(f"{what}: target gravity {g_t:g} m/s² is not below the test's g = {g:g} m/s²; expected a "
+                         "target lighter than the ground (an offload carries weight, it never adds it)")
+    load = link_mass + device_mass
+    if not load > 0:
+        raise FieldError(f"{what}: link and device weigh nothing (m + M = {load:g} kg); expected mass under the cable")
+    return 1.0 - link_mass * g_t / (load * g)
+
+
+def weight_error(delta: float, link_mass: float, device_mass: float, g: float, g_t: float) -> float:
+    """δ_w against the full weight of the δ against the target load: (1 + δ_w)(m + M)g = (1 + δ)((m + M)g − m·g_t).
+
+    ``link_mass`` m and ``device_mass`` M in kg (M: the weighing device mass at the point; 0 for a balance beam
+    whose counterweight the pivot carries), g and g_t in m/s². For g_t = 0 it is δ itself.
+
+    >>> round(weight_error(0.0, 2.0, 0.0, 9.81, 1.62), 12)  # an ideal lunar offload carries 1 − 1.62/9.81
+    -0.165137614679
+    """
+    share = _target_share(link_mass, device_mass, g, g_t, "weight_error")
+    return delta if share == 1.0 else (1.0 + delta) * share - 1.0  # orbit: δ itself, not (1 + δ) − 1
+
+
+def target_error(delta_w: float, link_mass: float, device_mass: float, g: float, g_t: float) -> float:
+    """δ against the target load of the δ_w against the full weight (the inverse of :func:`weight_error`).
+
+    >>> round(target_error(weight_error(-0.005, 2.0, 2.0, 9.81, 3.71), 2.0, 2.0, 9.81, 3.71), 12)
+    -0.005
+    """
+    share = _target_share(link_mass, device_mass, g, g_t, "target_error")
+    return delta_w if share == 1.0 else (1.0 + delta_w) / share - 1.0
+
+
+def describe(field: Field, arm: Arm | None = None) -> dict:
     """A field as plain data with 1-based link numbers, for reports (``summary.json``); SI units.
+
+    With ``arm``, an offload to a target (``target_g`` > 0) also gives each link's δ against its target
+    load (``unloading_error_vs_target``, one per link, 0 on unsuspended links).
 
     >>> describe(Offload(added_mass=(0.0, 3.0, 2.0), unloading_error=-0.005, suspended=(1, 2)))["suspended_links"]
     [2, 3]
@@ -228,6 +381,13 @@ def describe(field: Field) -> dict:
            "links": "lists hold one value per link, link 1 first"}
     if field.points is not None:
         out["points_m"] = [None if p is None else list(p) for p in field.points]
+    if field.target_g > 0:
+        out["target_g"] = field.target_g
+        out["target"] = target_name(field.target_g)
+        out["unloading_error_is"] = ("against the full weight (m + M)·g; unloading_error_vs_target is against the "
+                                     "target load (m + M)·g − m·g_t")
+        if arm is not None:
+            out["unloading_error_vs_target"] = list(field.target_errors(arm))
     return out
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from . import checks, compare
-from .fields import Ground, Offload, Orbit, describe, ground_g
+from .fields import Ground, Offload, Orbit, describe, ground_g, target_name
 from .scenario import Scenario
 from .simulate import Feedforward, Result, compiled_forward_applies, forward, inverse
 
@@ -79,6 +79,11 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
             comps[key] = inverse(sc.arm, fld, sc.trajectory, sc.t, method=sc.method)
             if extra is not None:
                 comps[key] = replace(comps[key], tau=comps[key].tau + extra)
+    target_g = sc.target_g
+    if target_g > 0:  # the environment the test stands for: the arm on a fixed base at the target's gravity
+        comps["target"] = inverse(sc.arm, sc.target, sc.trajectory, sc.t, method=sc.method)
+        if extra is not None:
+            comps["target"] = replace(comps["target"], tau=comps["target"].tau + extra)
     mj_tau = fw_mj = fw_model = None
     version = ""
     has_rig = getattr(sc, "rig", None) is not None
@@ -116,6 +121,10 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
         say("arm and rig together (coupled run, error budget)")
         t1 = time.perf_counter()
         rig_result = simulate_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=sc.field.g)
+        if target_g > 0:  # the budget against the target environment (zerog.rig.sim.against_target)
+            from .rig import against_target
+
+            rig_result = against_target(rig_result, target_g)
         timings["rig"] = time.perf_counter() - t1
         if crosscheck:
             import mujoco
@@ -189,9 +198,10 @@ def summary(jr: JobResult) -> dict:
     key = FIELD_KEYS[type(sc.field)]
     out: dict = {
         "scenario": {"name": sc.name, "description": sc.description, "source": sc.source, "arm": sc.arm.name,
-                     "joints": sc.arm.n, "field": key, "field_description": describe(sc.field),
+                     "joints": sc.arm.n, "field": key, "field_description": describe(sc.field, sc.arm),
                      "samples": int(sc.t.size), "t_start_s": float(sc.t[0]), "t_end_s": float(sc.t[-1]),
-                     "method": sc.method},
+                     "method": sc.method, "target": target_name(sc.target_g),
+                     "target_g_m_s2": float(sc.target_g)},
         "units": "torques in N·m (N for prismatic joints), angles in rad",
     }
     if jr.mujoco_tau is not None:
@@ -232,6 +242,9 @@ def summary(jr: JobResult) -> dict:
     if "orbit" in fields:
         out["ground_vs_orbit"] = {"test_field": key,
                                   "max_abs_diff_Nm": _lst(compare.max_abs_diff(test.tau, fields["orbit"].tau))}
+    if "target" in fields:  # the question of a test that stands for the Moon, Mars, ...: how far from there
+        out["ground_vs_target"] = {"test_field": key, "target": target_name(sc.target_g), "g_m_s2": sc.target_g,
+                                   "max_abs_diff_Nm": _lst(compare.max_abs_diff(test.tau, fields["target"].tau))}
     if jr.rig is not None:  # the ground test is the rig in the loop (zerog.report.rig)
         from .report import rig as rig_report
 
@@ -326,9 +339,16 @@ def write(jr: JobResult, out_dir: str | Path, *, extra=()) -> list[Path]:
             figs.append(("ground_test_vs_orbit.png",
                          F.ground_vs_orbit_figure(test.t, test.tau, jr.compare["orbit"].tau, names=names, revolute=rev,
                                                 test_label=f"ground test ({FIELD_LABELS[key]})")))
+        if "target" in jr.compare:  # the test stands for the Moon, Mars, ...: the question is how far from there
+            where = target_name(sc.target_g)
+            figs.append(("ground_test_vs_target.png",
+                         F.ground_vs_orbit_figure(test.t, test.tau, jr.compare["target"].tau, names=names,
+                                                  revolute=rev, test_label=f"ground test ({FIELD_LABELS[key]})",
+                                                  reference=where, reference_label=f"{where} ({sc.target_g:g} m/s²)")))
+        labels = {"orbit": "orbit (0 g)", "ground": "plain 1 g", "target": f"{target_name(sc.target_g)} "
+                  f"({sc.target_g:g} m/s²)"}
         taus = {f"ground test ({FIELD_LABELS[key]})" if key == "offload" else key: test.tau}
-        taus.update({("orbit (0 g)" if k == "orbit" else "plain 1 g"): r.tau for k, r in jr.compare.items()
-                     if r is not test})
+        taus.update({labels[k]: r.tau for k, r in jr.compare.items() if r is not test})
         figs.append(("fields.png", F.fields_figure(test.t, taus, names=names, revolute=rev)))
 
     header, table = _csv(jr)

@@ -72,11 +72,12 @@ def crosscheck_figure(t, tau_model, tau_ref, *, joint: int, name: str, revolute:
 
 
 def ground_vs_orbit_figure(t, tau_test, tau_orbit, *, names, revolute, test_label: str, model_tau=None,
-                           model_label: str = ""):
+                           model_label: str = "", reference: str = "orbit", reference_label: str = "orbit (0 g)"):
     """One row per joint: the ground-test and orbit torques and their difference, on one axis.
 
     ``model_tau`` (K, n): a model of the ground test drawn beside it (in a rig run, the paper's model of
-    the rig), labelled ``model_label``, with its own difference from orbit.
+    the rig), labelled ``model_label``, with its own difference from orbit. ``reference`` and
+    ``reference_label`` name what ``tau_orbit`` is when the test stands for another target (the Moon, Mars).
     """
     plt = _plt()
     n = tau_test.shape[1]
@@ -85,14 +86,15 @@ def ground_vs_orbit_figure(t, tau_test, tau_orbit, *, names, revolute, test_labe
         ax = axes[j, 0]
         u = _unit(revolute[j])
         d = tau_test[:, j] - tau_orbit[:, j]
-        ax.plot(t, tau_orbit[:, j], color="C2", lw=2.0, label="orbit (0 g)")
+        ax.plot(t, tau_orbit[:, j], color="C2", lw=2.0, label=reference_label)
         ax.plot(t, tau_test[:, j], color="C0", lw=1.4, ls="--", label=test_label)
-        ax.plot(t, d, color="C3", lw=1.0, ls=":", label="ground test − orbit")
-        title = f"joint {j + 1} ({names[j]}): ground test departs from orbit by up to {np.max(np.abs(d)):.3g} {u}"
+        ax.plot(t, d, color="C3", lw=1.0, ls=":", label=f"ground test − {reference}")
+        title = (f"joint {j + 1} ({names[j]}): ground test departs from {reference} by up to "
+                 f"{np.max(np.abs(d)):.3g} {u}")
         if model_tau is not None:
             dm = model_tau[:, j] - tau_orbit[:, j]
             ax.plot(t, model_tau[:, j], color="C1", lw=1.0, ls="-.", label=model_label)
-            ax.plot(t, dm, color="C4", lw=0.9, ls=(0, (1, 2)), label=f"{model_label} − orbit")
+            ax.plot(t, dm, color="C4", lw=0.9, ls=(0, (1, 2)), label=f"{model_label} − {reference}")
             title += f"; the model by {np.max(np.abs(dm)):.3g} {u}"
         ax.axhline(0.0, color="0.6", lw=0.6)
         ax.set_ylabel(f"joint {j + 1} [{u}]")

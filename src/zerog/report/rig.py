@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import compare
-from ..fields import describe
+from ..fields import describe, target_name
 from ..rig.sim import BUDGET_PARTS, RigResult
 
 __all__ = ["GROUND_TEST", "PAPER_MODEL", "summary", "crosscheck", "csv_columns", "figures", "servo_rows", "noise_driven"]
@@ -108,7 +108,7 @@ def summary(rr: RigResult, *, mujoco: dict | None = None, engine: str = "mujoco"
     All per joint (1-based in every label); torques N·m (N for prismatic joints).
     """
     b = rr.budget
-    field = rr.rig.field(rr.arm, rr.g)
+    field = rr.rig.field(rr.arm, rr.g, target_g=rr.target_g)
     rows = servo_rows(rr)
     at = np.argmax(np.abs(b.total), axis=0)  # (n,) sample of each joint's peak |total|
     n = rr.arm.n
@@ -119,9 +119,12 @@ def summary(rr: RigResult, *, mujoco: dict | None = None, engine: str = "mujoco"
     return extra | {
         "ground_test": {"is": GROUND_TEST, "what": _WHAT_TEST,
                         "peak_torque_Nm": _lst(compare.peak(rr.tau)), "rms_torque_Nm": _lst(compare.rms(rr.tau))},
-        "paper_model": {"is": PAPER_MODEL, "what": _WHAT_MODEL, "field": describe(field),
+        "paper_model": {"is": PAPER_MODEL, "what": _WHAT_MODEL, "field": describe(field, rr.arm),
                         "unloading_error": (list(field.unloading_error) if isinstance(field.unloading_error, tuple)
                                             else field.unloading_error),
+                        **({} if not rr.target_g else {
+                            "unloading_error_vs_target": [list(field.target_errors(rr.arm))[k] for k in field.suspended],
+                            "unloading_error_vs_target_links": [k + 1 for k in field.suspended]}),
                         "suspended_links": [s + 1 for s in field.suspended],
                         "peak_torque_Nm": _lst(compare.peak(rr.tau_model)),
                         "rms_torque_Nm": _lst(compare.rms(rr.tau_model)),
@@ -129,10 +132,21 @@ def summary(rr: RigResult, *, mujoco: dict | None = None, engine: str = "mujoco"
         "ground_vs_orbit": {"test_field": "rig", "ground_test": GROUND_TEST,
                             "max_abs_diff_Nm": _lst(compare.max_abs_diff(rr.tau, rr.tau_orbit)),
                             "paper_model_max_abs_diff_Nm": _lst(compare.max_abs_diff(rr.tau_model, rr.tau_orbit))},
+        **({} if rr.tau_target is None else {"ground_vs_target": {
+            "test_field": "rig", "ground_test": GROUND_TEST, "target": target_name(rr.target_g),
+            "g_m_s2": rr.target_g,
+            "max_abs_diff_Nm": _lst(compare.max_abs_diff(rr.tau, rr.tau_target)),
+            "paper_model_max_abs_diff_Nm": _lst(compare.max_abs_diff(rr.tau_model, rr.tau_target))}}),
         "budget": {
-            "definition": ("total = tau_ground_test(t) - tau_orbit(t) of the reference motion, ground test = rig in "
+            "definition": (f"total = tau_ground_test(t) - tau_{'orbit' if rr.tau_target is None else 'target'}(t) "
+                           "of the reference motion"
+                           + ("" if rr.tau_target is None else
+                              f" (the arm on a fixed base at the target's {rr.target_g:g} m/s², "
+                              f"{target_name(rr.target_g)}; residual gravity is against the target's weight)")
+                           + ", ground test = rig in "
                            "the loop; model_* the same split of the paper's model of this rig (Rig.field); "
                            "difference_* = rig - model part by part; each set adds up to its total"),
+            "against": target_name(rr.target_g),
             "parts": {p: _lst(compare.peak(v)) for p, v in b.parts.items()},
             "total_peak_Nm": _lst(compare.peak(b.total)),
             "closure_error_Nm": float(b.closure_error),
@@ -220,8 +234,17 @@ def figures(rr: RigResult, *, names, revolute, plain_tau=None, mujoco: dict | No
             F.ground_vs_orbit_figure(rr.t, rr.tau, rr.tau_orbit, names=names, revolute=rev,
                                    test_label=f"ground test ({GROUND_TEST})", model_tau=rr.tau_model,
                                    model_label=f"{PAPER_MODEL} (Rig.field)"))]
+    if rr.tau_target is not None:  # the test stands for the Moon, Mars, ...: the question is how far from there
+        where = target_name(rr.target_g)
+        out.append(("ground_test_vs_target.png",
+                    F.ground_vs_orbit_figure(rr.t, rr.tau, rr.tau_target, names=names, revolute=rev,
+                                             test_label=f"ground test ({GROUND_TEST})", model_tau=rr.tau_model,
+                                             model_label=f"{PAPER_MODEL} (Rig.field)", reference=where,
+                                             reference_label=f"{where} ({rr.target_g:g} m/s²)")))
     taus = {f"ground test ({GROUND_TEST})": rr.tau, f"{PAPER_MODEL} (Rig.field)": rr.tau_model,
             "orbit (0 g)": rr.tau_orbit}
+    if rr.tau_target is not None:
+        taus[f"{target_name(rr.target_g)} ({rr.target_g:g} m/s²)"] = rr.tau_target
     if plain_tau is not None:
         taus["plain 1 g"] = plain_tau
     out.append(("fields.png", F.fields_figure(rr.t, taus, names=names, revolute=rev)))

@@ -5,7 +5,7 @@
 """
 
 from .parts import BalanceBeam, ConstantForce, Measurement, Rig, RigError, Servo, Suspension
-from .sim import BUDGET_PARTS, Budget, RigResult, servo_acceleration, simulate_rig
+from .sim import BUDGET_PARTS, Budget, RigResult, against_target, servo_acceleration, simulate_rig
 
 __all__ = ["BalanceBeam", "ConstantForce", "Measurement", "Rig", "RigError", "Servo", "Suspension",
-           "BUDGET_PARTS", "Budget", "RigResult", "servo_acceleration", "simulate_rig"]
+           "BUDGET_PARTS", "Budget", "RigResult", "against_target", "servo_acceleration", "simulate_rig"]

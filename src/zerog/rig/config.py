@@ -45,6 +45,7 @@ import numpy as np
 
 from ..arm import Arm
 from ..errors import ScenarioError, ZerogError
+from ..fields import weight_error
 from .parts import BalanceBeam, ConstantForce, Measurement, Rig, Servo, Suspension
 
 __all__ = ["parse_rig", "check_rig_along"]
@@ -69,6 +70,17 @@ def _servo(r, sec: dict, prefix: str, angular: bool, default: Servo) -> Servo:
 def _keyed(e: ZerogError) -> bool:
     """An error that already names its key (and carries the file:line prefix)."""
     return bool(getattr(e, "key", None)) or isinstance(e, ScenarioError)
+
+
+def _weight_error(r, sd: dict, p: str, link_mass: float, hook: float, g: float) -> float:
+    """``{p}.unloading_error``, against the target load (:attr:`r.target_g`), as δ against the full weight."""
+    delta = r.unloading_error(sd, p)
+    if not r.target_g:
+        return delta
+    if not r.target_g < g:
+        raise r.bad("field.g", g, f"a gravity above the target's {r.target_g:g} m/s² ([target] gravity): a rig "
+                                  "carries the weight the target does not have")
+    return weight_error(delta, link_mass, hook, g, r.target_g)
 
 
 def parse_rig(r, data: dict, arm: Arm, g: float) -> Rig | None:
@@ -124,8 +136,8 @@ def parse_rig(r, data: dict, arm: Arm, g: float) -> Rig | None:
                 raise r.err(f"{p}.force", "given both force and unloading_error; expected only one")
             if "force" in sd:
                 force = r.number(sd, f"{p}.force")
-            else:
-                delta = r.unloading_error(sd, p)
+            else:  # δ against the target load (the full weight in orbit; zerog.fields.weight_error)
+                delta = _weight_error(r, sd, p, arm.links[k].mass, hook, g)
                 force = (1.0 + delta) * load * g
             unloader = ConstantForce(force)
         else:
@@ -141,9 +153,9 @@ def parse_rig(r, data: dict, arm: Arm, g: float) -> Rig | None:
                                            beam_inertia=r.number(sd, f"{p}.beam_inertia"))
                 else:
                     refl = r.number(sd, f"{p}.reflected_mass", default=arm.links[k].mass)
-                    delta = r.unloading_error(sd, p)
                     if load <= 0:
                         raise r.bad(f"{p}.link", link, "a link with mass to suspend (this one carries none)")
+                    delta = _weight_error(r, sd, p, arm.links[k].mass, hook, g)
                     if "reflected_mass" not in sd and not refl > 0:
                         raise r.missing(f"{p}.reflected_mass", "a number > 0, in kg (the link has no mass to "
                                                                "default it to)")

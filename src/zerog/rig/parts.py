@@ -258,7 +258,7 @@ class Rig:
             raise RigError(f"the rig's boom turns about the upward vertical; joint 1's axis points along "
                            f"{np.round(z0, 6).tolist()}, expected (0, 0, 1) (tilt the base back upright)")
 
-    def field(self, arm: Arm, g: float) -> "Offload":
+    def field(self, arm: Arm, g: float, *, target_g: float = 0.0) -> "Offload":
         """The compound field this rig realises in its ideal limit, as a :class:`zerog.Offload`.
 
         Ideal limit: infinitely fast servos and continuous measurement, so
@@ -276,7 +276,10 @@ class Rig:
 
         ``unloading_error`` is one δ when all suspensions share it (to 1e-12),
         else one per link (0 on links no cable holds). g: m/s² (> 0; the
-        field's gravity, and the g the unloaders' static forces are taken at).
+        field's gravity, and the g the unloaders' static forces are taken at). ``target_g``: m/s², the
+        gravity the rig offloads to (0, orbit, by default), recorded in the field
+        (:attr:`zerog.Offload.target_g`); δ_k stays against the full weight, and
+        ``field.target_errors(arm)`` gives it against the target load.
 
         >>> import zerog
         >>> arm = zerog.paper_arm()
@@ -311,17 +314,27 @@ class Rig:
         delta = ds[0] if max(ds) - min(ds) <= 1e-12 else tuple(deltas)
         return Offload(added_mass=tuple(hooks), unloading_error=delta, g=g, suspended=susp,
                        points=None if all(p is None for p in pts) else tuple(pts), added_mass_model="comoving",
-                       reflected_mass=tuple(refl))
+                       reflected_mass=tuple(refl), target_g=target_g)
 
     @classmethod
-    def paper(cls, arm: Arm, *, unloading_error: float = -0.005, hook_fraction: float = 0.0, **kw) -> "Rig":
+    def paper(cls, arm: Arm, *, unloading_error: float = -0.005, hook_fraction: float = 0.0,
+              target_g: float = 0.0, g: float | None = None, **kw) -> "Rig":
         """The paper's rig on its arm: links 2..n hung at their centres of mass by balance beams whose
         counterweight reflects M_i = m_i along the cable and whose static force carries
-        (1 + δ)·(m_i + hook)·g, with a hook of ``hook_fraction``·m_i at each point."""
+        (1 + δ)·(m_i + hook)·g, with a hook of ``hook_fraction``·m_i at each point.
+
+        Offloading to a target gravity ``target_g`` > 0 (m/s², e.g. 1.62 for the Moon; the test's ``g``
+        must then be given), each beam carries (1 + δ)·((m_i + hook)·g − m_i·target_g): δ is the error
+        against the target load (:func:`zerog.fields.weight_error`)."""
+        from ..fields import weight_error
+
+        if target_g and g is None:
+            raise RigError(f"Rig.paper target_g = {target_g!r} m/s² needs the test's g; expected g in m/s² as well")
         sus = []
         for k in range(1, arm.n):
             m = arm.links[k].mass
             hook = hook_fraction * m
-            beam = BalanceBeam.matching(m + hook, m, unloading_error=unloading_error)
+            dw = unloading_error if not target_g else weight_error(unloading_error, m, hook, g, target_g)
+            beam = BalanceBeam.matching(m + hook, m, unloading_error=dw)
             sus.append(Suspension(link=k, unloader=beam, hook_mass=hook))
         return cls(tuple(sus), **kw)

@@ -85,7 +85,7 @@ from ..kinematics import as_joint_array
 from .geometry import RigGeometry
 from .parts import Rig, RigError, Servo
 
-__all__ = ["RigResult", "Budget", "simulate_rig", "servo_acceleration", "BUDGET_PARTS", "SPEED_LIMIT_TAU",
+__all__ = ["RigResult", "Budget", "simulate_rig", "against_target", "servo_acceleration", "BUDGET_PARTS", "SPEED_LIMIT_TAU",
            "measurement_schedule", "motion_breakpoints", "piece_reference", "PIECE_MARGIN"]
 
 BUDGET_PARTS = ("residual_gravity", "added_inertia", "cable_angle", "friction", "remainder")
@@ -241,6 +241,60 @@ class RigResult:
     arm: Arm
     rig: Rig
     g: float
+    target_g: float = 0.0  # m/s², what the budget is against (0: orbit; see against_target)
+    tau_target: np.ndarray | None = None  # the reference motion in the target environment, (K, n); None: orbit
+
+    @property
+    def tau_reference(self) -> np.ndarray:
+        """What the ground test is compared with, (K, n): the reference motion in orbit, or in the target
+        environment when the run is :func:`against_target`."""
+        return self.tau_orbit if self.tau_target is None else self.tau_target
+
+
+def against_target(rr: "RigResult", target_g: float) -> "RigResult":
+    """The same run with its budget taken against a target environment of gravity ``target_g`` m/s²
+    (the arm on a fixed base there, along the same reference motion) instead of orbit.
+
+    With G_t(q) the arm's gravity torque at g_t (its links only: hooks and unloaders do not exist there),
+    τ_target = τ_orbit + G_t(q_ref), and the parts still add up to τ − τ_target:
+
+    - residual gravity: G(q) − Σ Jᵀ·T_s·ẑ − G_t(q), the weight the rig leaves less the target's;
+    - remainder: dyn(q) − τ_orbit + G_t(q) − G_t(q_ref), the target torque of the motion actually run less
+      that of the reference (tracking);
+    - the paper's model: residual gravity G_field(q_ref) − G_t(q_ref), added inertia unchanged.
+
+    The other parts do not depend on the target. ``target_g`` = 0 returns ``rr`` unchanged.
+    """
+    from dataclasses import replace
+
+    from ..fields import Ground, target_gravity
+
+    g_t = target_gravity(target_g)
+    if g_t == 0.0:
+        return rr
+    if not g_t < rr.g:
+        raise RigError(f"against_target: target gravity {g_t:g} m/s² is not below the rig's g = {rr.g:g} m/s²; "
+                       "expected a lighter target")
+    arm = rr.arm
+    pk = pack(arm, loads(arm, Ground(g_t)))
+    zeros = np.zeros_like(rr.q)
+    G_q = rnea(arm, pk, rr.q, zeros, zeros)
+    G_ref = rnea(arm, pk, rr.q_ref, zeros, zeros)
+    b = rr.budget
+    parts = dict(b.parts)
+    parts["residual_gravity"] = b.parts["residual_gravity"] - G_q
+    parts["remainder"] = b.parts["remainder"] + G_q - G_ref
+    total = b.total - G_ref
+    model_parts = model_total = None
+    mclosure = b.model_closure_error
+    if b.model_parts is not None:
+        model_parts = dict(b.model_parts)
+        model_parts["residual_gravity"] = b.model_parts["residual_gravity"] - G_ref
+        model_total = b.model_total - G_ref
+        mclosure = float(np.max(np.abs(sum(model_parts.values()) - model_total)))
+    budget = Budget(total=total, parts=parts, closure_error=float(np.max(np.abs(sum(parts.values()) - total))),
+                    model_total=model_total, model_parts=model_parts, model_closure_error=mclosure)
+    return replace(rr, budget=budget, target_g=g_t, tau_target=rr.tau_orbit + G_ref)
 
 
 class _Model:

@@ -16,11 +16,11 @@ import numpy as np
 
 from ..arm import Arm
 from ..errors import ScenarioError, ZerogError
-from ..fields import Field, Ground, Offload, Orbit
+from ..fields import Field, Ground, Offload, Orbit, target_field, target_name
 from .motion import _check_mass_matrix, _log_section, _run_section, _trajectory
 from .reader import MAX_FILE_BYTES, _Reader
 from .rigfield import rig_field
-from .sections import _arm, _field
+from .sections import _arm, _field, target_section
 from .text import _toml_error, check_structure, key_lines, show_value
 
 
@@ -44,6 +44,8 @@ class Scenario:
     kind : the trajectory type as written in the file ("uniform-acceleration", ...)
     lines : dotted key -> 1-based line in the file (for messages after loading)
     rig : the suspension rig of a ``[rig]`` section (:mod:`zerog.rig.config`), or None
+    target_g : m/s², the ``[target] gravity`` the test stands for (0: orbit); an offload's δ is against its
+        load, (m + M)·g − m·g_t (:func:`zerog.fields.weight_error`)
     columns : the ``[log] columns`` map (:class:`zerog.groundtest.readers.ColumnMap`) ``zerog analyse`` reads a
         log of this rig with when ``--columns`` is not given, or None (its default columns)
 
@@ -67,6 +69,13 @@ class Scenario:
     lines: dict = dc_field(default_factory=dict, repr=False)
     rig: Any = None
     columns: Any = None
+    target_g: float = 0.0
+
+    @property
+    def target(self) -> Field:
+        """The field the ground test is compared with: :class:`~zerog.Orbit` unless ``[target] gravity`` says
+        otherwise (then :class:`~zerog.Ground` at that gravity; :func:`zerog.fields.target_field`)."""
+        return target_field(self.target_g)
 
     def design_joint_params(self) -> dict:
         """The joints' friction and torque offsets as designed: {("j", j, name): value}, j 0-based, name one of
@@ -176,6 +185,7 @@ def from_data(data: dict, *, file: str = "<data>", base: str | Path | None = Non
         r.joints_text = f"arm.links gives {arm.n} link{'s' if arm.n != 1 else ''}"
     else:
         r.joints_text = f"the {arm.name} arm has {arm.n} joint{'s' if arm.n != 1 else ''}"
+    r.target_g = target_section(r, data)
     rig = None
     if "rig" in data:  # one ground test, one field: the rig's (its reader uses this reader's messages)
         field, rig = rig_field(r, data, arm)
@@ -190,7 +200,7 @@ def from_data(data: dict, *, file: str = "<data>", base: str | Path | None = Non
         check_rig_along(r, rig, arm, traj(t)[0], t, field.g)
     _check_mass_matrix(r, arm, field, traj, t, data)
     return Scenario(name, description, arm, field, traj, t, method, compare, crosscheck, file, out,
-                    tuple(r.notes), kind, r.lines, rig, columns)
+                    tuple(r.notes), kind, r.lines, rig, columns, r.target_g)
 
 
 def builtin_path(name: str):
@@ -311,14 +321,17 @@ def describe(sc: Scenario) -> str:
                  f"link{'s' if len(s) > 1 else ''} {', '.join(str(k + 1) for k in s)} suspended")
         extra = ", vertical added mass" if f.added_mass_model == "vertical" else ""
         d = f.unloading_error
+        if f.target_g > 0:  # δ as the file gives it: against the target load
+            td = f.target_errors(arm)
+            d = td[s[0]] if s and max(td[k] for k in s) - min(td[k] for k in s) <= 1e-12 else td
         if isinstance(d, float):
-            ds = f"δ = {d * 100:.4g} %"
+            ds = f"δ = {_percent(d)}"
         else:  # one δ per suspended link
-            ds = "δ = " + ", ".join(f"{d[k] * 100:.4g} % (link {k + 1})" for k in s)
+            ds = "δ = " + ", ".join(f"{_percent(d[k])} (link {k + 1})" for k in s)
         if sc.rig is not None:  # one δ per suspension, with what it hangs
             dl = [d] * arm.n if isinstance(d, float) else list(d)
             refl = f.reflected_mass or (0.0,) * arm.n
-            per = "; ".join(f"link {k + 1}: δ = {dl[k] * 100:.4g} %, hook {f.added_mass[k]:.4g} kg, reflected mass "
+            per = "; ".join(f"link {k + 1}: δ = {_percent(dl[k])}, hook {f.added_mass[k]:.4g} kg, reflected mass "
                             f"{refl[k]:.4g} kg" for k in s)
             fd = f"offload field derived from the rig ({per})"
         else:
@@ -329,7 +342,19 @@ def describe(sc: Scenario) -> str:
         links = ", ".join(str(s.link + 1) for s in sc.rig.suspensions)
         many = "s" if len(sc.rig.suspensions) > 1 else ""
         rig = f", on the suspension rig (cable{many} to link{many} {links})"
-    return f"{sc.name} — {a}, {fd}{rig}, {sc.kind or 'trajectory'} over {span:g} s, {sc.t.size} samples"
+    target = ""
+    if sc.target_g > 0:
+        target = f", against the target {target_name(sc.target_g)} ({sc.target_g:g} m/s²; δ against its load)"
+    return f"{sc.name} — {a}, {fd}{rig}{target}, {sc.kind or 'trajectory'} over {span:g} s, {sc.t.size} samples"
+
+
+def _percent(d: float) -> str:
+    """δ as a percentage, 4 significant digits; a δ within 1e-12 of 0 (rounding of a derived δ) is 0.
+
+    >>> _percent(-0.005), _percent(-1.7e-17)
+    ('-0.5 %', '0 %')
+    """
+    return "0 %" if abs(d) < 1e-12 else f"{d * 100:.4g} %"
 
 
 #: MuJoCo's mjMINVAL: the smallest mass and inertia of a moving body it accepts (kg, kg·m²).

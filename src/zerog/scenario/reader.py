@@ -145,6 +145,7 @@ class _Reader:
         self.limit_keys: dict[int, str] = {}  # 0-based joint -> the key its limits come from
         self.joints_text = ""  # where the joint count comes from, for per-joint length errors
         self.variants: dict[str, str] = {}  # table -> its variant ("field" -> "offload"), for the declaration
+        self.target_g = 0.0  # m/s², the [target] gravity (read before the field: an offload's δ is against it)
 
     # -- messages -----------------------------------------------------------------
     def line_of(self, key: str) -> int | None:

@@ -43,7 +43,7 @@ def rig_field(r: _Reader, data: dict, arm: Arm) -> tuple[Offload, object]:
     rig = parse_rig(r, data, arm, g)
     by_link = {sp.link: i for i, sp in enumerate(rig.suspensions, start=1)}  # 0-based link -> table number
     try:
-        f = rig.field(arm, g)
+        f = rig.field(arm, g, target_g=r.target_g)
     except ZerogError as e:  # name the suspension of the link it is about
         m = re.search(r"link (\d+)", str(e))
         i = by_link.get(int(m.group(1)) - 1) if m else None
@@ -55,8 +55,7 @@ def rig_field(r: _Reader, data: dict, arm: Arm) -> tuple[Offload, object]:
 
     if "unloading_error" in sec:
         given = r.unloading_error(sec, "field")
-        d = f.unloading_error
-        ds = [d] * arm.n if isinstance(d, float) else list(d)
+        ds = list(f.target_errors(arm))  # against the target load, as the file's δ are
         for k in f.suspended:
             if abs(ds[k] - given) > TOL:
                 i = by_link[k]

@@ -420,6 +420,16 @@ class LogTable(_Table):
                                     'tau<k>_Nm')
 
 
+class TargetTable(_Table):
+    """The environment the test stands for: what the ground test is compared with, and what an offload leaves."""
+
+    gravity: Union[Literal["orbit", "moon", "mars"], Annotated[float, Field(ge=0, le=ACC_G)]] = Field(
+        "orbit", description='the target gravity: "orbit" (0, the default), "moon" (1.62 m/s²), "mars" (3.71 m/s²) '
+        "or a number in m/s²; an offload (or a rig) then carries the weight the target does not have, "
+        "(m + M)·g − m·g_t, and its unloading_error δ is against that load",
+        json_schema_extra={"x-unit": "m/s²"})
+
+
 # ---------------------------------------------------------------------------
 # the file
 # ---------------------------------------------------------------------------
@@ -438,6 +448,7 @@ class ScenarioFile(_Table):
     rig: RigTable = Field(None, description="the suspension test rig; with it, the compound field is derived from "
                           "the rig")
     log: LogTable = Field(None, description="how zerog analyse reads a log of this rig")
+    target: TargetTable = Field(None, description="the target environment (default orbit, zero g)")
 
 
 # ---------------------------------------------------------------------------
@@ -479,6 +490,7 @@ _TABLES: dict[str, dict[str, type[BaseModel]]] = {
     "rig.measurement": {"": MeasurementTable},
     "rig.suspension[]": {"": SuspensionTable},
     "log": {"": LogTable},
+    "target": {"": TargetTable},
 }
 
 

@@ -12,9 +12,9 @@ import numpy as np
 from ..arm import Arm, Link
 from ..arms import CATALOGUE, get_arm, paper_arm
 from ..errors import ZerogError
-from ..fields import Field, Ground, Offload, Orbit
+from ..fields import TARGETS, Field, Ground, Offload, Orbit
 from .reader import DEG, _choices_text, _number_text, _Reader, _type_hint, _vector_text
-from .schema import allowed, variants
+from .schema import ACC_G, allowed, variants
 from .text import show_value
 
 
@@ -285,7 +285,26 @@ def _field(r: _Reader, data: dict, arm: Arm) -> Field:
     else:
         raise r.bad("field.added_mass", am, f'"match" or a list of {arm.n} masses in kg')
     model = r.string(sec, "field.added_mass_model")
+    g_t = r.target_g
+    if g_t > 0 and not g_t < g:
+        raise r.bad("field.g", g, f"a gravity above the target's {g_t:g} m/s² ([target] gravity): an offload carries "
+                                  "the weight the target does not have")
     try:
+        if g_t > 0:  # δ in the file is against the target load, (m + M)·g − m·g_t (zerog.fields.weight_error)
+            return Offload.to_target(arm, added_mass=M, unloading_error=delta, g=g, target_g=g_t,
+                                     suspended=suspended, added_mass_model=model)
         return Offload(added_mass=M, unloading_error=delta, g=g, suspended=suspended, added_mass_model=model)
     except ZerogError as e:  # pragma: no cover - every value is checked above
         raise r.err("field", str(e)) from None
+
+
+def target_section(r: _Reader, data: dict) -> float:
+    """g_t in m/s² of the ``[target]`` table (0, orbit, when it is absent): a name or a number."""
+    sec = r.table(data, "target", required=False)
+    r.unknown(sec, "target", r.allowed("target"))
+    if "gravity" not in sec:
+        return 0.0
+    v = sec["gravity"]
+    if isinstance(v, str):
+        return TARGETS[r.string_value(v, "target.gravity", choices=tuple(TARGETS))]
+    return r.number_value(v, "target.gravity", lo=0.0, hi=ACC_G, unit="m/s²")

@@ -1,0 +1,187 @@
+"""Target environments (issue #24, Deliver 3): a rig that offloads to the Moon or Mars, not to zero g.
+
+The physics, by hand. Link k of mass m_k, hung at its centre of mass c_k by a cable that pulls up with
+T_k, with a hook of mass h_k at the same point. At a hold (q̇ = q̈ = 0) the joints carry the net weight
+
+    τ = Σ_k J_kᵀ·(m_k + h_k)·g·(−ẑ) + Σ_k J_kᵀ·T_k·ẑ      (J_k: the Jacobian of the point c_k)
+
+with the sign convention τ = G(q). An ideal unloader to the target gravity g_t carries the weight the
+target does not have, T_k = (m_k + h_k)·g − m_k·g_t, so the net force at c_k is m_k·g_t down, the arm's own
+weight in the target: τ = G_t(q), the holding torque at g_t. With an error δ against that load,
+T_k = (1 + δ)·((m_k + h_k)·g − m_k·g_t), the net force grows by −δ·((m_k + h_k)·g − m_k·g_t), so
+τ − G_t(q) = −δ × (the holding torque of the target load). The reference G_t(q) comes from MuJoCo (its
+own inverse dynamics of the bare arm under gravity g_t at rest), the target load's holding torque from
+MuJoCo too, with gravity 1 and each link's mass replaced by its target load in kg·(m/s²).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import zerog
+from zerog import job
+from zerog.crosscheck import mujoco as zm
+from zerog.errors import ZerogError
+from zerog.fields import Ground, TARGETS, target_error, weight_error
+from zerog.scenario import describe, loads_text
+
+G, G_MOON = 9.72, 1.62  # 1/6 g exactly: the test's gravity chosen so that the Moon is g/6
+Q_HOLD = [-0.7, 0.5, -1.4]
+
+RIG_HOLD = f"""
+name = "moon-hold"
+[arm]
+catalogue = "paper"
+[target]
+gravity = "moon"
+[field]
+type = "offload"
+g = {G}
+[trajectory]
+type = "uniform-acceleration"
+q0 = {Q_HOLD}
+qdd = [0.0, 0.0, 0.0]
+duration = 1.0
+samples = 11
+[run]
+crosscheck = false
+[rig]
+boom_height = 3.0
+[rig.measurement]
+noise_rad = 0.0
+[[rig.suspension]]
+link = 2
+unloader = "balance-beam"
+hook_mass = 0.1
+reflected_mass = 3.0
+unloading_error = DELTA
+[[rig.suspension]]
+link = 3
+unloader = "balance-beam"
+hook_mass = 0.1
+reflected_mass = 2.0
+unloading_error = DELTA
+"""
+
+
+def _mujoco_hold(arm, g: float) -> np.ndarray:
+    """MuJoCo's holding torques of the bare arm at gravity g, at Q_HOLD (its own inverse dynamics at rest)."""
+    model = zm.build(arm, Ground(g))
+    z = np.zeros((1, arm.n))
+    return zm.inverse(model, np.array([Q_HOLD]), z, z)[0]
+
+
+def _run(delta: float):
+    sc = loads_text(RIG_HOLD.replace("DELTA", repr(delta)))
+    return sc, job.compute(sc, crosscheck=False, forward_check=False)
+
+
+def test_moon_hold_on_an_ideal_offload_to_the_moon_feels_the_moons_weight():
+    """δ = 0 against the lunar load: the rig in the loop holds with the 1.62 m/s² holding torques (docstring)."""
+    sc, jr = _run(0.0)
+    tau_moon = _mujoco_hold(sc.arm, G_MOON)
+    scale = float(np.max(np.abs(tau_moon)))
+    assert scale > 1.0  # a real load, not a hold of nothing
+    want = np.broadcast_to(tau_moon, jr.rig.tau.shape)
+    # the paper's model of this rig (no integration): the lunar holding torques to rounding
+    np.testing.assert_allclose(jr.rig.tau_model, want, rtol=0, atol=1e-12 * scale)
+    # the rig in the loop, integrated by DOP853 at rtol 1e-10 under a stiff PD hold: its arm drifts by ~1e-9 rad
+    # and the PD answers with ~2e-7 of the peak (measured the same for an offload to orbit), so it is held to
+    # the rig check's 1e-6 of the peak (zerog.crosscheck.mujoco_rig.TOLERANCES["torque_rel"])
+    np.testing.assert_allclose(jr.rig.tau, want, rtol=0, atol=1e-6 * scale)
+    # the comparison is with the Moon, and the budget against it is empty
+    np.testing.assert_allclose(jr.compare["target"].tau, want, rtol=0, atol=1e-12 * scale)
+    assert np.max(np.abs(jr.rig.budget.total)) < 1e-6 * scale
+    assert np.max(np.abs(jr.rig.budget.model_total)) < 1e-12 * scale
+    summ = job.summary(jr)
+    assert summ["scenario"]["target"] == "moon" and summ["scenario"]["target_g_m_s2"] == G_MOON
+    assert max(summ["ground_vs_target"]["max_abs_diff_Nm"]) < 1e-6 * scale
+    assert summ["budget"]["against"] == "moon"
+    # ... and far from orbit: the Moon's weight is what the test is for
+    assert max(summ["ground_vs_orbit"]["max_abs_diff_Nm"]) == pytest.approx(float(np.max(np.abs(tau_moon))),
+                                                                             rel=1e-6)
+
+
+def test_delta_is_the_error_against_the_target_load():
+    """δ = −1 % against the lunar load: τ − G_t = −δ × the holding torque of the target load (docstring),
+    and the budget puts all of it in residual gravity."""
+    delta = -0.01
+    sc, jr = _run(delta)
+    arm = sc.arm
+    tau_moon = _mujoco_hold(arm, G_MOON)
+    # the target load of each suspended link, as a weight in N: (m + h)·g − m·g_t at the centre of mass
+    links = []
+    for k, lk in enumerate(arm.links):
+        w = (lk.mass + 0.1) * G - lk.mass * G_MOON if k in (1, 2) else 0.0
+        links.append(zerog.Link(a=lk.a, alpha=lk.alpha, d=lk.d, theta=lk.theta, joint=lk.joint, mass=w,
+                                com=lk.com, inertia=np.zeros((3, 3))))  # at rest only the weight counts
+    load_arm = zerog.Arm(tuple(links), name="target-load")
+    load_hold = _mujoco_hold(load_arm, 1.0)
+    expected = tau_moon - delta * load_hold
+    scale = float(np.max(np.abs(tau_moon)))
+    np.testing.assert_allclose(jr.rig.tau_model[-1], expected, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(jr.rig.tau[-1], expected, rtol=0, atol=1e-6 * scale)  # see the test above
+    np.testing.assert_allclose(jr.rig.budget.parts["residual_gravity"][-1], -delta * load_hold, rtol=0,
+                               atol=1e-6 * scale)
+    np.testing.assert_allclose(jr.rig.budget.model_parts["residual_gravity"][-1], -delta * load_hold, rtol=0,
+                               atol=1e-12 * scale)
+    # the file's δ is what check prints and what the field reports against the target
+    assert [round(d, 12) for d in jr.scenario.field.target_errors(arm)[1:]] == [delta, delta]
+    assert "δ = -1 %" in describe(sc)
+
+
+def test_offload_field_to_mars_holds_with_mars_weight():
+    """An offload field (no rig) with added mass "match" and δ = 0 against the Martian load holds with the
+    3.71 m/s² torques: each cable carries (m + M)·g − m·g_t and M sits at the centre of mass."""
+    text = f"""
+[arm]
+catalogue = "paper"
+[target]
+gravity = "mars"
+[field]
+type = "offload"
+g = 9.81
+unloading_error = 0.0
+suspended_links = [2, 3]
+[trajectory]
+type = "uniform-acceleration"
+q0 = {Q_HOLD}
+qdd = [0.0, 0.0, 0.0]
+duration = 1.0
+samples = 3
+[run]
+crosscheck = false
+"""
+    sc = loads_text(text)
+    assert sc.target_g == TARGETS["mars"] == 3.71
+    jr = job.compute(sc, crosscheck=False, forward_check=False)
+    tau_mars = _mujoco_hold(sc.arm, 3.71)
+    np.testing.assert_allclose(jr.test.tau[0], tau_mars, rtol=0, atol=1e-12 * float(np.max(np.abs(tau_mars))))
+
+
+def test_conversions_invert_and_orbit_changes_nothing():
+    """weight_error and target_error are inverses; with g_t = 0 both are the identity (orbit: today's δ)."""
+    for d in (-0.3, -0.005, 0.0, 0.02):
+        for m, M, g_t in ((3.0, 0.0, 1.62), (2.0, 2.0, 3.71), (1.0, 0.5, 0.0)):
+            w = weight_error(d, m, M, 9.81, g_t)
+            assert target_error(w, m, M, 9.81, g_t) == pytest.approx(d, abs=1e-15)
+            if g_t == 0:
+                assert w == d
+    # an ideal lunar offload of a hookless link carries 1 − g_t/g of its weight
+    assert 1 + weight_error(0.0, 3.0, 0.0, 9.72, 1.62) == pytest.approx(5 / 6, rel=1e-15)
+    assert math.isclose(TARGETS["moon"], 1.62) and math.isclose(TARGETS["mars"], 3.71)
+
+
+@pytest.mark.parametrize("target, words", [
+    ('"venus"', "target.gravity"),
+    ("-1.0", "target.gravity"),
+    ("12.0", "field.g"),  # a target heavier than the test's gravity: an offload cannot add weight
+])
+def test_bad_targets_are_refused_with_the_key(target, words):
+    text = RIG_HOLD.replace('gravity = "moon"', f"gravity = {target}").replace("DELTA", "0.0")
+    with pytest.raises(ZerogError) as e:
+        loads_text(text)
+    assert words in str(e.value)
