@@ -185,3 +185,67 @@ def test_bad_targets_are_refused_with_the_key(target, words):
     with pytest.raises(ZerogError) as e:
         loads_text(text)
     assert words in str(e.value)
+
+
+def test_a_study_of_a_moon_rig_takes_its_budget_against_the_moon():
+    """The batched study engine on paper-rig offloading to the Moon (δ −1 % against the lunar load, 1.5 s):
+    its torques and budget parts equal simulate_rig's taken against the Moon (against_target) within the
+    batched engine's stated agreement (zerog.study.batched.AGREEMENT of each joint's peak), and the
+    parts close on τ − τ_moon. The independent part: the Moon's own torques of the reference motion are
+    MuJoCo's (its inverse dynamics of the bare arm at 1.62 m/s²)."""
+    from helpers import paper_rig_variant
+
+    from zerog.rig import against_target, simulate_rig
+    from zerog.study.batched import AGREEMENT, budget_of, run_batch
+
+    sc = paper_rig_variant({"target__gravity": "moon", "rig__suspension__0__unloading_error": -0.01},
+                           duration=1.5, samples=151, file="moon-study")
+    assert sc.target_g == 1.62
+    rr = against_target(simulate_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=sc.field.g), sc.target_g)
+    q, qd, qdd = sc.trajectory(sc.t)
+    mj = zm.build(sc.arm, Ground(1.62))
+    tau_moon = zm.inverse(mj, q, qd, qdd)
+    peak = np.max(np.abs(rr.tau), axis=0)
+    np.testing.assert_allclose(rr.tau_reference, tau_moon, rtol=0, atol=1e-9 * float(peak.max()))
+    br = run_batch([sc])
+    np.testing.assert_array_less(np.max(np.abs(br.tau[0] - rr.tau), axis=0), AGREEMENT * peak)
+    np.testing.assert_allclose(br.tau_orbit[0], tau_moon, rtol=0, atol=1e-9 * float(peak.max()))
+    parts, total, closure = budget_of(br, 0)
+    assert closure < 1e-9
+    np.testing.assert_allclose(total, br.tau[0] - tau_moon, rtol=0, atol=1e-9 * float(peak.max()))
+    for name, ref in rr.budget.parts.items():
+        np.testing.assert_array_less(np.max(np.abs(parts[name] - ref), axis=0), AGREEMENT * peak)
+
+
+def test_rig_sizing_bounds_delta_against_the_moon():
+    """`size_rig` to the Moon: |δ| ≤ min_j f·peak|τ_moon,j| / max_t |hold_j|, hold the holding torque of the
+    target load (m + hook)·g − m·g_t (module docstring of zerog.rig.sizing). At the δ it gives, the field's
+    residual gravity along the motion (RNEA of the rig's field at rest less the Moon's weight, a second code
+    path) peaks at exactly f × the Moon's peak torque on the joint it names; the orbit sizing's bound is
+    another (the target load is lighter, the reference torques heavier)."""
+    from helpers import paper_rig_variant
+
+    from zerog.dynamics import inverse_dynamics
+    from zerog.fields import target_field
+    from zerog.rig.sizing import size_rig
+
+    sc = paper_rig_variant({"target__gravity": "moon"}, duration=4.0, samples=401, file="moon-size")
+    f = 0.01
+    s = size_rig(sc.arm, sc.rig, sc.trajectory, sc.t, max_cable_angle_deg=2.0, g=sc.field.g, torque_fraction=f,
+                 target_g=sc.target_g)
+    s0 = size_rig(sc.arm, sc.rig, sc.trajectory, sc.t, max_cable_angle_deg=2.0, g=sc.field.g, torque_fraction=f)
+    assert s.max_abs_delta != pytest.approx(s0.max_abs_delta, rel=1e-3)
+    d = s.max_abs_delta
+    assert 0 < d < 0.1
+    rig = paper_rig_variant({"target__gravity": "moon", "rig__suspension__0__unloading_error": d,
+                             "rig__suspension__1__unloading_error": d}, duration=4.0, samples=401,
+                            file="moon-size-at-bound")
+    q, qd, qdd = rig.trajectory(rig.t)
+    z = np.zeros_like(q)
+    residual = (inverse_dynamics(rig.arm, rig.field, q, z, z, method="rnea")
+                - inverse_dynamics(rig.arm, target_field(rig.target_g), q, z, z, method="rnea"))
+    peak_moon = np.max(np.abs(inverse_dynamics(rig.arm, target_field(rig.target_g), q, qd, qdd, method="rnea")), axis=0)
+    j = s.limiting_joint
+    assert np.max(np.abs(residual[:, j])) == pytest.approx(f * peak_moon[j], rel=1e-9)
+    for k in range(rig.arm.n):  # no other joint is over its share
+        assert np.max(np.abs(residual[:, k])) <= f * peak_moon[k] * (1 + 1e-9)

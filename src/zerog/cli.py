@@ -474,7 +474,7 @@ def _print_budget(sc, summ: dict) -> None:
     short = {"residual_gravity": "resid. g", "added_inertia": "added M", "cable_angle": "cable",
              "friction": "friction", "remainder": "tracking"}
     b = summ["budget"]
-    t = Table(title=escape("ground test − orbit, peak |part| per cause [N·m]: rig in the loop, the paper's model "
+    t = Table(title=escape(f"ground test − {b.get('against', 'orbit')}, peak |part| per cause [N·m]: rig in the loop, the paper's model "
                            "of this rig, and rig − model part by part"))
     t.add_column("joint", justify="left")
     t.add_column("", justify="left")
@@ -693,7 +693,7 @@ def size(
                                 "gravity-offload rig is sized against gravity: expected a scenario with a ground or "
                                 "offload field and g > 0", file=str(sc.source))
         s = size_rig(sc.arm, rig, sc.trajectory, sc.t, max_cable_angle_deg=max_cable_angle_deg, g=g,
-                     torque_fraction=torque_fraction)
+                     torque_fraction=torque_fraction, target_g=sc.target_g)
     except ZerogError as err:
         _fail(err, debug)
     t = Table(title=escape(f"{_sanitize(sc.name)}: servos to keep every cable within {max_cable_angle_deg:g}° "

@@ -18,7 +18,9 @@ smallest common bandwidth that keeps every cable within the allowed angle is
 found by bisection on that estimate (verify with :func:`zerog.rig.simulate_rig`).
 
 Unloading accuracy: with vertical cables the residual gravity torque is
-−δ × the 1 g holding torque of the suspended links and their hooks; keeping it
+−δ × the 1 g holding torque of the suspended links and their hooks (offloading to a
+target gravity g_t, of their target load (m + hook)·g − m·g_t, against the target's
+peak torques); keeping it
 under a fraction f of the orbit peak torque of every joint the motion loads by
 gravity needs |δ| ≤ min_j f·peak|τ_orbit,j| / max_t |τ_hold,j(t)|. A link no
 cable holds keeps its full weight: the gravity torque it puts on a joint is not
@@ -43,7 +45,7 @@ import numpy as np
 
 from ..arm import Arm
 from ..dynamics import inverse_dynamics
-from ..fields import Orbit
+from ..fields import target_field, target_gravity
 from ..kinematics import com_jacobians
 from .geometry import RigGeometry
 from .parts import Rig, RigError
@@ -103,7 +105,7 @@ def _derivs(x: np.ndarray, t: np.ndarray):
 
 
 def size_rig(arm: Arm, rig: Rig, trajectory, t, *, max_cable_angle_deg: float, g: float,
-             torque_fraction: float = 0.01, damping: float | None = None) -> Sizing:
+             torque_fraction: float = 0.01, damping: float | None = None, target_g: float = 0.0) -> Sizing:
     """Servo bandwidth, speed and acceleration, and unloading accuracy, for ``trajectory`` at times t.
 
     Parameters
@@ -112,6 +114,9 @@ def size_rig(arm: Arm, rig: Rig, trajectory, t, *, max_cable_angle_deg: float, g
     g : gravity, m/s² (no default: the scenario field's g)
     torque_fraction : residual gravity allowed, as a fraction of each joint's orbit peak torque
     damping : ζ of the servo loops (default: the rig's rotation servo's)
+    target_g : the gravity the rig offloads to, m/s² (0: orbit). The residual gravity is then −δ × the
+        holding torque of the target load, (m + hook)·g − m·g_t per suspended link, against a fraction of
+        each joint's peak torque in the target environment; a link no cable holds keeps g − g_t too much.
     """
     if not 0 < max_cable_angle_deg < 90:
         raise RigError(f"max cable angle = {max_cable_angle_deg!r}°; expected a number > 0 and < 90")
@@ -175,7 +180,7 @@ def size_rig(arm: Arm, rig: Rig, trajectory, t, *, max_cable_angle_deg: float, g
                                float(np.max(np.abs(rdd[:, i]))), noise_acc[1 + i]))
 
     # unloading accuracy: the suspended links (and hooks) hold under δ; the others keep their whole weight
-    tau_orbit = inverse_dynamics(arm, Orbit(), q, qd, qdd)
+    tau_orbit = inverse_dynamics(arm, target_field(target_g), q, qd, qdd)  # orbit, or the target's
     peak_orbit = np.max(np.abs(tau_orbit), axis=0)
     suspended = {s.link for s in rig.suspensions}
     Jz = com_jacobians(arm, q)[..., :, 2, :]  # (K, n links, n joints): d z_ck / dq
@@ -184,8 +189,11 @@ def size_rig(arm: Arm, rig: Rig, trajectory, t, *, max_cable_angle_deg: float, g
     for s in rig.suspensions:
         masses[s.link] = arm.links[s.link].mass + s.hook_mass
         free[s.link] = 0.0
-    hold = np.einsum("k,tkj->tj", masses * g, Jz)
-    per_link = np.abs(free[None, :, None] * g * Jz).max(axis=0)  # (n links, n joints)
+    g_t = target_gravity(target_g)
+    target_load = masses * g - np.where(masses > 0, arm.masses, 0.0) * g_t  # N: what each cable must carry
+    hold = np.einsum("k,tkj->tj", target_load, Jz)
+    excess = g - g_t  # a link no cable holds weighs this much more than in the target
+    per_link = np.abs(free[None, :, None] * excess * Jz).max(axis=0)  # (n links, n joints)
     scale = max(1.0, float(np.max(np.abs(np.einsum("k,tkj->tj", arm.masses * g, Jz)))))
     unloaded, unfixable = [], set()
     for k in range(arm.n):
@@ -197,7 +205,7 @@ def size_rig(arm: Arm, rig: Rig, trajectory, t, *, max_cable_angle_deg: float, g
                 continue
             frac = pk / peak_orbit[j] if peak_orbit[j] > 0 else math.inf
             unloaded.append(Unloaded(j, k, pk, frac))
-    free_hold = np.einsum("k,tkj->tj", free * g, Jz)
+    free_hold = np.einsum("k,tkj->tj", free * excess, Jz)
     for j in range(arm.n):
         if np.max(np.abs(free_hold[:, j])) > torque_fraction * peak_orbit[j] + 1e-12 * scale:
             unfixable.add(j)

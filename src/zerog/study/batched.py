@@ -241,34 +241,44 @@ def run_batch(scenarios, *, dt: float = 1e-3) -> BatchRun:
         mod.record(Yg, Cg, smp, qr_o, qdr_o, qddr_o, tr, *par, *rec)
         for a, o in zip(outs, (Yg, Cg, *rec)):
             a[idx] = o
-    TORB, BARE = _orbit_torques(scenarios, traj_of, qr_o, qdr_o, qddr_o, Y[:, :, :n], Y[:, :, n:2 * n], QDD)
+    TORB, BARE, GT = _orbit_torques(scenarios, traj_of, qr_o, qdr_o, qddr_o, Y[:, :, :n], Y[:, :, n:2 * n], QDD)
     # the budget (zerog.rig.sim): residual gravity G − Σ T_s J_z; added inertia [M q̈ + C q̇]_plant − bare
-    # − Σ (T − T_s) J_u; cable angle −Σ T_s (J_u − J_z); friction τ_f; remainder bare − τ_orbit
+    # − Σ (T − T_s) J_u; cable angle −Σ T_s (J_u − J_z); friction τ_f; remainder bare − τ_orbit. Against a
+    # [target] (zerog.rig.sim.against_target): τ_orbit is the target's, the residual less the target's weight
+    # G_t(q), the remainder plus it
     Ts = sus[:, None, :, 3, None]
-    PARTS = np.stack([G - np.sum(Ts * JZ, axis=2), MH - BARE - np.sum((TEN[..., None] - Ts) * JU, axis=2),
-                      -np.sum(Ts * (JU - JZ), axis=2), TAUF, BARE - TORB], axis=2)
+    PARTS = np.stack([G - np.sum(Ts * JZ, axis=2) - GT, MH - BARE - np.sum((TEN[..., None] - Ts) * JU, axis=2),
+                      -np.sum(Ts * (JU - JZ), axis=2), TAUF, BARE + GT - TORB], axis=2)
     return BatchRun(t=t, Y=Y, CMD=CMD, q=Y[:, :, :n], qd=Y[:, :, n:2 * n], qdd=QDD, tau=TAU, tau_f=TAUF,
                     tau_orbit=TORB, parts=PARTS, tension=TEN, uz=UZ, acc=ACC, q_ref=qr_o[traj_of],
                     n=n, m=m, rigs=[sc.rig for sc in scenarios])
 
 
 def _orbit_torques(scenarios, traj_of, qr_o, qdr_o, qddr_o, q, qd, qdd):
-    """(τ_orbit at the reference, the bare arm in orbit at the actual motion), (B, K, n) each, by RNEA."""
+    """(τ_orbit at the reference, the bare arm in orbit at the actual motion, the target's gravity torque G_t
+    at the actual motion), (B, K, n) each, by RNEA. With a ``[target]`` (g_t > 0) the first is the reference
+    motion in the target environment (:func:`zerog.fields.target_field`); in orbit the third is 0."""
     from ..dynamics import inverse_dynamics
-    from ..fields import Orbit
+    from ..fields import Ground, Orbit, target_field
 
-    torb, bare = np.full(q.shape, np.nan), np.full(q.shape, np.nan)
+    torb, bare, gt = np.full(q.shape, np.nan), np.full(q.shape, np.nan), np.zeros(q.shape)
     ref: dict = {}
     for b, sc in enumerate(scenarios):
-        key = (sc.arm, int(traj_of[b]))
+        g_t = getattr(sc, "target_g", 0.0)  # a hand-made scenario (no [target]) is against orbit, as before
+        key = (sc.arm, int(traj_of[b]), g_t)
         if key not in ref:
             tr = key[1]
-            ref[key] = inverse_dynamics(sc.arm, Orbit(), qr_o[tr], qdr_o[tr], qddr_o[tr], method="rnea")
+            ref[key] = inverse_dynamics(sc.arm, target_field(g_t), qr_o[tr], qdr_o[tr], qddr_o[tr], method="rnea")
         torb[b] = ref[key]
         ok = np.all(np.isfinite(q[b]), axis=1) & np.all(np.isfinite(qdd[b]), axis=1)
         if ok.any():
             bare[b, ok] = inverse_dynamics(sc.arm, Orbit(), q[b, ok], qd[b, ok], qdd[b, ok], method="rnea")
-    return torb, bare
+            if g_t > 0:
+                z = np.zeros_like(q[b, ok])
+                gt[b, ok] = inverse_dynamics(sc.arm, Ground(g_t), q[b, ok], z, z, method="rnea")
+        if g_t > 0:
+            gt[b, ~ok] = np.nan
+    return torb, bare, gt
 
 
 def _compiled_groups(S):

@@ -71,32 +71,32 @@ def _g(sc) -> float:
 def _inverse_rows(scs):
     """Objectives of field-only scenarios, batched over those sharing arm and field."""
     from ..dynamics import inverse_dynamics
-    from ..fields import Orbit
+    from ..fields import target_field
     from .objectives import from_inverse
 
     out = {}
     groups: dict = {}
     for i, sc in scs.items():
-        groups.setdefault((sc.arm, sc.field, sc.t.size), []).append(i)
-    for (arm, field, _), idx in groups.items():
+        groups.setdefault((sc.arm, sc.field, sc.t.size, sc.target_g), []).append(i)
+    for (arm, field, _, g_t), idx in groups.items():
         refs = [scs[i].trajectory(scs[i].t) for i in idx]
         q, qd, qdd = (np.stack([r[k] for r in refs]) for k in range(3))  # (B, K, n)
         tau = inverse_dynamics(arm, field, q, qd, qdd)
-        tau_o = inverse_dynamics(arm, Orbit(), q, qd, qdd)
+        tau_o = inverse_dynamics(arm, target_field(g_t), q, qd, qdd)  # orbit, or the [target] the test is for
         for b, i in enumerate(idx):
             out[i] = from_inverse(tau[b], tau_o[b])
     return out
 
 
 def _reference_rows(scs):
-    from ..rig import simulate_rig
+    from ..rig import against_target, simulate_rig
     from .objectives import from_rig_result
 
     out = {}
     for i, sc in scs.items():
         t0 = time.perf_counter()
         try:
-            rr = simulate_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=_g(sc))
+            rr = against_target(simulate_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=_g(sc)), sc.target_g)
             out[i] = from_rig_result(rr)
         except Exception as e:  # noqa: BLE001 - a failing scenario is a row with its message
             out[i] = _message(e)

@@ -178,7 +178,7 @@ def from_rig_arrays(*, t, q, q_ref, tau, tau_orbit, parts: dict, closure: float,
 
 def from_rig_result(rr) -> dict[str, np.ndarray]:
     """The objectives of a :class:`zerog.rig.RigResult`."""
-    return from_rig_arrays(t=rr.t, q=rr.q, q_ref=rr.q_ref, tau=rr.tau, tau_orbit=rr.tau_orbit, parts=rr.budget.parts,
+    return from_rig_arrays(t=rr.t, q=rr.q, q_ref=rr.q_ref, tau=rr.tau, tau_orbit=rr.tau_reference, parts=rr.budget.parts,
                            closure=rr.budget.closure_error, cable_angle=rr.cable_angle,
                            boom_rate=rr.boom_rate, boom_acc=rr.boom_acc, carriage_rate=rr.carriage_rate,
                            carriage_acc=rr.carriage_acc, rig=rr.rig)
