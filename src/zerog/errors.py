@@ -46,6 +46,7 @@ __all__ = [
     "JointLimitError",
     "ScenarioError",
     "OutputError",
+    "ReportError",
     "StudyError",
     "StudyWarning",
     "CodegenError",
@@ -260,6 +261,23 @@ class OutputError(ZerogError, OSError):
     ----------
     path : str
         The file or folder concerned.
+    """
+
+    def __init__(self, message: str, *, path: str = ""):
+        super().__init__(message)
+        self.path = path
+
+
+class ReportError(ZerogError):
+    """A report cannot be made from a folder, or a report cannot be read (:mod:`zerog.report.html`).
+
+    The folder is not a complete zerog output (no manifest), a file it lists is missing or was
+    changed since zerog wrote it, or a file given as a report holds no zerog report data.
+
+    Attributes
+    ----------
+    path : str
+        The folder or file concerned.
     """
 
     def __init__(self, message: str, *, path: str = ""):

@@ -56,7 +56,8 @@ from .files import JOURNAL as _JOURNAL
 from .files import check_target_file, check_writable_dir, existing, new_folder_mode, signals_held, write_bytes
 from .files import fsync_dir as _fsync_dir
 
-__all__ = ["MANIFEST", "FolderState", "inspect", "check_run_folder", "write_run", "output_lock", "manifest_files"]
+__all__ = ["MANIFEST", "FolderState", "inspect", "check_run_folder", "write_run", "add_output", "output_lock",
+           "manifest_files"]
 
 #: The manifest's name inside an output folder.
 MANIFEST = ".zerog-manifest.json"
@@ -396,3 +397,47 @@ def _in_place(folder, real: Path, state: FolderState, outputs: list[Output]) -> 
         if isinstance(e, OutputError):
             raise
         raise OutputError(f"cannot write the output folder {folder}: {e.strerror or e}", path=str(folder)) from e
+
+
+def add_output(folder: str | os.PathLike, name: str, data: bytes) -> Path:
+    """Add one file (or replace zerog's own file ``name``) in a complete run folder, and list it in the manifest.
+
+    For a file made from a finished run (``report.html``, :mod:`zerog.report.html`): the rest of the folder is
+    left as it is. Under the folder's lock; the manifest lists the file, with its old content's hash beside the
+    new one, before the file is written, then the new content only, so the file is zerog's at every moment.
+
+    Raises
+    ------
+    OutputError
+        The folder holds no complete run (no manifest, or one marked incomplete), ``name`` is a foreign
+        file there, or the folder cannot be written.
+    """
+    if name == MANIFEST or "/" in name or os.sep in name:
+        raise OutputError(f"output name {name!r}: expected a plain file name other than {MANIFEST}", path=str(folder))
+    with output_lock(folder) as real:
+        state = inspect(folder)
+        manifest = real / MANIFEST
+        try:
+            whole = json.loads(manifest.read_text(encoding="utf-8")) if state.managed else None
+        except (OSError, ValueError):
+            whole = None
+        if not state.managed or not isinstance(whole, dict) or not whole.get("complete", False):
+            raise OutputError(f"output folder {folder} holds no complete zerog run (no manifest {MANIFEST}, or one "
+                              "marked incomplete); expected the folder of a finished run", path=str(folder))
+        _refuse_collisions(folder, state, _collisions(state, [name], False))
+        old = manifest_files(real) or {}
+        known = {n: old[n] for n in state.ours}
+        entry = _entry(data)
+        before = known.get(name)
+        try:
+            known[name] = {"sha256": ([before["sha256"]] if before and isinstance(before.get("sha256"), str) else [])
+                           + [entry["sha256"]]}
+            write_bytes(manifest, _manifest_bytes(known, complete=True))
+            write_bytes(real / name, data)
+            known[name] = entry
+            write_bytes(manifest, _manifest_bytes(known, complete=True))
+        except OSError as e:
+            if isinstance(e, OutputError):
+                raise
+            raise OutputError(f"cannot write {name} into {folder}: {e.strerror or e}", path=str(folder)) from e
+    return Path(folder) / name

@@ -7,7 +7,7 @@ import difflib
 import os
 import stat
 import tomllib
-from dataclasses import dataclass, field as dc_field
+from dataclasses import dataclass, field as dc_field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -46,6 +46,7 @@ class Scenario:
     rig : the suspension rig of a ``[rig]`` section (:mod:`zerog.rig.config`), or None
     columns : the ``[log] columns`` map (:class:`zerog.groundtest.readers.ColumnMap`) ``zerog analyse`` reads a
         log of this rig with when ``--columns`` is not given, or None (its default columns)
+    text : the TOML text it was read from ("" when built from data): the run's provenance records it
 
     The joints' friction and torque offsets are the arm's (``arm.links[k].viscous``, ``coulomb``,
     ``torque_offset``); :meth:`design_joint_params` gives them as the identification's design values.
@@ -67,6 +68,7 @@ class Scenario:
     lines: dict = dc_field(default_factory=dict, repr=False)
     rig: Any = None
     columns: Any = None
+    text: str = dc_field(default="", repr=False, compare=False)
 
     def design_joint_params(self) -> dict:
         """The joints' friction and torque offsets as designed: {("j", j, name): value}, j 0-based, name one of
@@ -103,7 +105,7 @@ def loads_text(text: str, *, file: str = "<text>", base: str | Path | None = Non
         raise _toml_error(text, file, e) from None
     except RecursionError:
         raise ScenarioError(f"{file}: invalid TOML: arrays or tables nested too deeply", file=file) from None
-    return from_data(data, file=file, base=base, lines=key_lines(text))
+    return replace(from_data(data, file=file, base=base, lines=key_lines(text)), text=text)
 
 
 #: Deepest nesting of tables and lists :func:`from_data` accepts (a scenario needs 4).
