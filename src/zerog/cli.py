@@ -246,6 +246,8 @@ def run(
     allow_outside: bool = typer.Option(False, "--allow-outside", help=_ALLOW_OUTSIDE_HELP),
     debug: bool = typer.Option(False, "--debug", help="show the traceback of an error"),
     allow_large: bool = typer.Option(False, "--allow-large", help=ALLOW_LARGE_HELP),
+    report: bool = typer.Option(False, "--report", help="also write report.html, the offline HTML report (see "
+                                                        "`zerog report`), as one of the run's files"),
 ) -> None:
     """Run a scenario: torques by the model and by MuJoCo, and beside them on orbit and in 1 g.
 
@@ -271,7 +273,7 @@ def run(
     old_int = signal.getsignal(signal.SIGINT)
     old = signal.signal(signal.SIGTERM, on_term) if main else None
     try:
-        _run(scenario, out, crosscheck, debug, state, allow_outside, allow_large)
+        _run(scenario, out, crosscheck, debug, state, allow_outside, allow_large, report)
     except KeyboardInterrupt as e:
         if main:  # a second Ctrl-C must not cut the message short
             signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -287,7 +289,7 @@ def run(
 
 
 def _run(scenario: str, out: Optional[str], crosscheck: Optional[bool], debug: bool, state: _RunState,
-         allow_outside: bool = False, allow_large: bool = False) -> None:
+         allow_outside: bool = False, allow_large: bool = False, report: bool = False) -> None:
     import contextlib
     import time
 
@@ -334,7 +336,7 @@ def _run(scenario: str, out: Optional[str], crosscheck: Optional[bool], debug: b
                 state.done = done
                 partial = getattr(failure, "partial", None)
                 extra = [("forward_partial.csv", _partial_forward_csv(partial))] if partial is not None else []
-                written = job.write(jr, folder, extra=extra)
+                written = job.write(jr, folder, extra=extra, report=report)
     except ZerogError as err:
         if state.done is not None:  # the outputs could not be written: say what became of the folder
             from .report.outdir import MANIFEST
@@ -719,6 +721,40 @@ def size(
     else:
         console.print(escape("unloading accuracy: no joint carries the weight of a suspended link; δ does not matter"))
     console.print("(estimate from the loops' error series; check it with `zerog run` on a scenario with those servos)")
+
+
+@app.command("report")
+def report_cmd(
+    folder: str = typer.Argument(..., help="the output folder of a `zerog run`"),
+    out: Optional[str] = typer.Option(None, "--out", help="the report file (default: report.html in the folder, "
+                                                          "listed in its manifest)"),
+    verify: Optional[str] = typer.Option(None, "--verify", help="a report file: say whether FOLDER still holds the "
+                                                                "files it states, byte for byte"),
+    debug: bool = typer.Option(False, "--debug", help="show the traceback of an error"),
+) -> None:
+    """Write a run's report: one offline HTML file (answer, evidence, figures, 3-D view, provenance), or verify one.
+
+    The same folder always gives the same bytes. With --verify REPORT, nothing is written: exit status 0 when
+    the folder matches the report, 1 when a file differs (each difference is printed). Exit status 2: bad
+    input (not a complete run folder, a file changed since zerog wrote it, not a report).
+    """
+    from .errors import ZerogError
+    from .report import html as report_html
+
+    try:
+        if verify is not None:
+            v = report_html.verify(verify, folder)
+            for problem in v.problems:
+                err_console.print(f"[red]differs:[/red] {escape(_sanitize(problem))}")
+            if not v.matches:
+                err_console.print(f"{escape(folder)} does not match {escape(verify)} ({len(v.problems)} differences)")
+                raise typer.Exit(1)
+            out_console.print(f"{escape(folder)} matches {escape(verify)}: {v.checked} files, byte for byte")
+            return
+        path = report_html.write_report(folder, out)
+    except ZerogError as err:
+        _fail(err, debug, 2)
+    out_console.print(f"wrote {escape(str(path))} ({path.stat().st_size / 1e6:.2f} MB)")
 
 
 @app.command()

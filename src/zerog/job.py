@@ -291,10 +291,13 @@ FIELD_LABELS = {"offload": "compound force field", "ground": "1 g field", "orbit
 OUTPUT_PATTERNS = ("timeseries.csv", "summary.json", "*.png")
 
 
-def write(jr: JobResult, out_dir: str | Path, *, extra=()) -> list[Path]:
+def write(jr: JobResult, out_dir: str | Path, *, extra=(), report: bool = False) -> list[Path]:
     """Write timeseries.csv, the PNG figures and summary.json into ``out_dir`` as one whole run; return the paths.
 
     ``extra``: more (name, bytes) outputs of the same run (``forward_partial.csv``).
+    ``report``: also write ``report.html`` (:mod:`zerog.report.html`), made from the run's other outputs before
+    anything is put in place; it is one of the run's outputs (in the folder's manifest), and the manifest it
+    embeds lists every other output.
     The folder ends up holding either its earlier complete run or this one
     (:func:`zerog.report.outdir.write_run`: staging and swap, zerog's manifest,
     a lock against a second writer); files zerog did not write are never
@@ -339,4 +342,9 @@ def write(jr: JobResult, out_dir: str | Path, *, extra=()) -> list[Path]:
     outputs += [(fname, (lambda fig=fig: F.png_bytes(fig))) for fname, fig in figs]
     outputs += list(extra)
     outputs.append(("summary.json", (json.dumps(summary(jr), indent=2) + "\n").encode("utf-8")))
+    if report:
+        from .report.html import REPORT_NAME, parse_run, render_run
+
+        outputs = [(name, value() if callable(value) else value) for name, value in outputs]
+        outputs.append((REPORT_NAME, render_run(parse_run(dict(outputs), where=str(out)))))
     return write_run(out, outputs)
