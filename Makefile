@@ -5,7 +5,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 
-.PHONY: run test clean
+.PHONY: run test clean chromium
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -23,7 +23,16 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 run: $(VENV)/.installed-run
 	$(BIN)/zerog run
 
-test: $(VENV)/.installed-test
+# The report's browser tests need Debian's chromium and chromium-driver: installed here where they are
+# absent and this is root on a system with apt-get; otherwise a one-line note (those tests then say why they skip).
+chromium:
+	@if [ -x /usr/bin/chromium ] && [ -x /usr/bin/chromedriver ]; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	  echo "installing Debian chromium and chromium-driver for the report's browser tests"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver; \
+	else echo "note: /usr/bin/chromium or /usr/bin/chromedriver is absent and cannot be installed here (needs root and apt-get): the report's browser tests will be skipped, saying so"; fi
+
+test: $(VENV)/.installed-test chromium
 	$(BIN)/zerog run
 	$(BIN)/python -m pytest
 

@@ -240,8 +240,9 @@ def summary(jr: JobResult) -> dict:
     out["checks"] = {"passed": not checks.failed(judged), "failed": [c.name for c in checks.failed(judged)],
                      "items": [c.as_dict() for c in judged]}
     out["timings_s"] = {k: round(v, 4) for k, v in jr.timings.items()}
-    from .report.provenance import provenance
+    from .report.provenance import geometry, provenance
 
+    out["geometry"] = geometry(sc)  # the arm's D-H frames and the rig's parts: the report's 3-D view
     out["provenance"] = provenance(sc)  # what made the figures: scenario text and hash, versions, date
     return out
 

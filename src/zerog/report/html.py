@@ -209,10 +209,24 @@ def json_for_script(obj) -> str:
 
 def _round(a, digits: int = 7) -> list:
     """A list of floats rounded to ``digits`` significant digits (None for NaN/inf): the page's curves."""
-    out = []
-    for x in np.asarray(a, dtype=float).ravel().tolist():
-        out.append(float(f"{x:.{digits}g}") if math.isfinite(x) else None)
+    a = np.asarray(a, dtype=float).ravel()
+    finite = np.isfinite(a)
+    safe = np.where(finite & (a != 0.0), np.abs(a), 1.0)
+    scale = 10.0 ** (digits - 1 - np.floor(np.log10(safe)))
+    with np.errstate(over="ignore", invalid="ignore"):
+        r = np.round(a * scale) / scale
+    r = np.where(np.isfinite(r), r, a)  # a scale that overflows (tiny numbers): keep the value
+    out = r.tolist()
+    if not finite.all():
+        out = [x if f else None for x, f in zip(out, finite.tolist())]
     return out
+
+
+def _rows(a, digits: int = 7) -> list:
+    """(F, ...) array -> F lists (each row flattened), rounded as :func:`_round` does."""
+    a = np.asarray(a, dtype=float)
+    flat = np.array(_round(a, digits), dtype=float).reshape(a.shape[0], -1)
+    return flat.tolist()
 
 
 def _stride(k: int, most: int) -> np.ndarray:
@@ -270,17 +284,17 @@ def _units(header: list, j: int) -> str:
     return "N·m"
 
 
-def _joint_names(sc, n: int) -> list[str]:
+def _joint_names(arm, n: int) -> list[str]:
     names = []
     for j in range(n):
         nm = ""
-        if sc is not None:
-            nm = sc.arm.links[j].name or ""
+        if arm is not None and j < arm.n:
+            nm = arm.links[j].name or ""
         names.append(f"joint {j + 1}" + (f" ({nm})" if nm else ""))
     return names
 
 
-def _figures(run: RunData, names: list[str], sc) -> _Figures:
+def _figures(run: RunData, names: list[str], limits: dict) -> _Figures:
     s, h = run.summary, run.header
     n = int(s["scenario"]["joints"])
     t = run.column("t_s")
@@ -380,7 +394,7 @@ def _figures(run: RunData, names: list[str], sc) -> _Figures:
             pos, cmd = run.column(f"{sv}_pos_{unit}"), run.column(f"{sv}_cmd_{unit}")
             rate = run.column(f"{sv}_rate_{unit}_s")
             data = [_line(x, F.col(pos), "position", _COLORS[0]), _line(x, F.col(cmd), "command", _COLORS[1], dash="dash")]
-            lim = _servo_limit(sc, sv)
+            lim = limits.get("rotation" if sv == "boom" else "linear")
             if rate is not None:
                 data.append(_line(x, F.col(rate), f"speed ({unit}/s, right axis)", _COLORS[2], axis="y2", width=1.2))
                 if lim is not None:
@@ -394,40 +408,50 @@ def _figures(run: RunData, names: list[str], sc) -> _Figures:
     return F
 
 
-def _servo_limit(sc, servo: str) -> float | None:
-    if sc is None or getattr(sc, "rig", None) is None:
-        return None
-    spec = sc.rig.rotation if servo == "boom" else sc.rig.linear
-    v = getattr(spec, "v_max", None)
-    return float(v) if v is not None and math.isfinite(float(v)) else None
+def _servo_limits(run: RunData) -> dict:
+    """{"rotation": v_max rad/s, "linear": v_max m/s} of the rig's servos as the run recorded them (no key: no limit)."""
+    rig = run.summary.get("geometry", {}).get("rig") or {}
+    out = {}
+    for key, rec in (("rotation", "rotation_v_max_rad_s"), ("linear", "linear_v_max_m_s")):
+        v = rig.get(rec)
+        if isinstance(v, (int, float)) and math.isfinite(float(v)):
+            out[key] = float(v)
+    return out
 
 
 # ---------------------------------------------------------------------------
 # the 3-D scene
 # ---------------------------------------------------------------------------
 
-def _scenario(run: RunData):
-    """The run's scenario, read back from the text its provenance recorded; None if it recorded none."""
-    from ..scenario import loads_text
+def _arm(run: RunData):
+    """The run's arm rebuilt from its recorded geometry (summary.json ``geometry.arm``); None if none is recorded.
 
-    text = run.summary.get("provenance", {}).get("scenario", {}).get("text", "")
-    if not text:
+    Only the D-H rows, joint types, centres of mass and the base are recorded: enough for the frames
+    (:func:`zerog.kinematics.frames`); the masses are not needed to draw it.
+    """
+    from ..arm import arm_from_rows
+    from ..errors import ZerogError
+
+    geo = run.summary.get("geometry", {}).get("arm")
+    if not isinstance(geo, dict):
         return None
     try:
-        return loads_text(text, file="scenario recorded in summary.json")
-    except Exception:  # noqa: BLE001 - a scenario an older zerog wrote: the report goes on without the 3-D view
+        rows = [{"a": lk["a"], "alpha": lk["alpha"], "d": lk["d"], "theta": lk["theta"], "joint": lk["joint"],
+                 "com": tuple(lk["com"]), "name": lk.get("name", ""), "mass": 1.0} for lk in geo["links"]]
+        return arm_from_rows(rows, convention=geo["convention"], base=np.array(geo["base"], dtype=float))
+    except (ZerogError, KeyError, TypeError):
         return None
 
 
-def _scene(run: RunData, sc) -> dict | None:
+def _scene(run: RunData, arm) -> dict | None:
     """Frame origins, joint axes, centres of mass and (rig) boom, carriages and suspension points, per frame."""
     from ..kinematics import frames
 
-    if sc is None:
+    if arm is None:
         return None
-    arm = sc.arm
     n = arm.n
-    rig = getattr(sc, "rig", None) is not None and "rig" in run.summary
+    rgeo = run.summary.get("geometry", {}).get("rig")
+    rig = isinstance(rgeo, dict) and "rig" in run.summary
     qnames = [next((c for c in run.header if re.fullmatch(rf"q{j + 1}_rig_(rad|m)", c)), None) if rig else
               next((c for c in run.header if re.fullmatch(rf"q{j + 1}_(rad|m)", c)), None) for j in range(n)]
     if any(c is None for c in qnames):
@@ -440,30 +464,19 @@ def _scene(run: RunData, sc) -> dict | None:
     zaxes = Fr[:, :, :3, 2]
     com = np.array([lk.com for lk in arm.links])
     coms = np.einsum("fkij,kj->fki", Fr[:, 1:, :3, :3], com) + Fr[:, 1:, :3, 3]
-    out = {"t": _round(t[idx]), "origins": [_round(o, 6) for o in origins.reshape(idx.size, -1)],
-           "zaxes": [_round(z, 5) for z in zaxes.reshape(idx.size, -1)],
-           "coms": [_round(c, 6) for c in coms.reshape(idx.size, -1)],
+    out = {"t": _round(t[idx]), "origins": _rows(origins, 6),
+           "zaxes": _rows(zaxes, 5), "coms": _rows(coms, 6),
            "joints": n, "convention": arm.convention, "rig": None}
     reach = float(np.max(np.linalg.norm(origins - origins[:, :1], axis=-1))) if n else 1.0
     if rig:
-        r = sc.rig
-        Fz = frames(arm, np.zeros(n))
-        z0 = Fz[0, :3, 2] if arm.convention != "modified" else Fz[1, :3, 2]
-        pivot = (Fz[0, :3, 3] if arm.convention != "modified" else Fz[1, :3, 3])[:2]
-        x1 = Fz[1, :3, 0]
-        psi0 = math.atan2(x1[1], x1[0])
-        top = float(np.array(arm.base)[2, 3]) + r.boom_height
-        links = [s_.link for s_ in r.suspensions]
-        pts = np.array([arm.links[s_.link].com if s_.point is None else s_.point for s_ in r.suspensions], float)
+        sus = rgeo["suspensions"]
+        links = [int(x["link"]) - 1 for x in sus]
+        pts = np.array([x["point"] for x in sus], dtype=float)
+        pivot = np.array(rgeo["pivot"], dtype=float)
+        lateral = np.array([x["lateral"] for x in sus], dtype=float)
         P = np.einsum("fkij,kj->fki", Fr[:, [k + 1 for k in links], :3, :3], pts) + Fr[:, [k + 1 for k in links], :3, 3]
         boom = run.column("boom_pos_rad")
-        psi = boom[idx] if boom is not None else Q[:, 0] + psi0
-        q0 = Q[0]
-        F0 = frames(arm, q0)
-        P0 = np.einsum("kij,kj->ki", F0[[k + 1 for k in links], :3, :3], pts) + F0[[k + 1 for k in links], :3, 3]
-        f0 = np.array([-math.sin(psi[0]), math.cos(psi[0])])
-        lateral = [float((P0[i, :2] - pivot) @ f0) if s_.lateral_offset is None else float(s_.lateral_offset)
-                   for i, s_ in enumerate(r.suspensions)]
+        psi = boom[idx] if boom is not None else Q[:, 0] + float(rgeo["psi_offset"])
         radii = []
         for k in links:
             c = run.column(f"carriage{k + 1}_pos_m")
@@ -471,11 +484,11 @@ def _scene(run: RunData, sc) -> dict | None:
         e = np.stack([np.cos(psi), np.sin(psi)], axis=-1)
         f = np.stack([-np.sin(psi), np.cos(psi)], axis=-1)
         C = np.stack([pivot + radii[i][:, None] * e + lateral[i] * f for i in range(len(links))], axis=1)  # (F, m, 2)
-        reach = max(reach, float(np.nanmax(np.abs(np.array(radii)))) if radii else reach)
-        out["rig"] = {"pivot": _round(pivot, 6), "top": float(f"{top:.6g}"), "links": [k + 1 for k in links],
-                      "psi": _round(psi, 6), "carriages": [_round(c, 6) for c in C.reshape(idx.size, -1)],
-                      "points": [_round(p, 6) for p in P.reshape(idx.size, -1)],
-                      "z0_vertical": bool(abs(z0[2]) > 1 - 1e-9)}
+        if radii:
+            reach = max(reach, float(np.nanmax(np.abs(np.array(radii)))))
+        out["rig"] = {"pivot": _round(pivot, 6), "top": float(f"{float(rgeo['top']):.6g}"),
+                      "links": [k + 1 for k in links], "psi": _round(psi, 6), "carriages": _rows(C, 6),
+                      "points": _rows(P, 6)}
     out["reach"] = float(f"{max(reach, 1e-3):.6g}")
     return out
 
@@ -625,28 +638,47 @@ def _credibility(s: dict, checks: list[dict], params: list[dict], has_rig: bool)
 # the page
 # ---------------------------------------------------------------------------
 
+_ENV = None
+
+
 def _env():
+    global _ENV
+    if _ENV is not None:
+        return _ENV
     import jinja2
 
-    return jinja2.Environment(loader=jinja2.PackageLoader("zerog.report", "templates"),
+    _ENV = jinja2.Environment(loader=jinja2.PackageLoader("zerog.report", "templates"),
                               autoescape=jinja2.select_autoescape(default=True, default_for_string=True),
                               undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True,
                               keep_trailing_newline=True)
+    return _ENV
 
 
 def _csp_hash(script: str) -> str:
     return "'sha256-" + base64.b64encode(hashlib.sha256(script.encode("utf-8")).digest()).decode("ascii") + "'"
 
 
-_PLOTLY: str | None = None
+_PLOTLY: tuple[str, str] | None = None
 
 
-def _plotly_js() -> str:
+def _plotly_js() -> tuple[str, str]:
+    """(plotly.js source, its version): the file the plotly package ships, read without importing plotly."""
     global _PLOTLY
     if _PLOTLY is None:
-        from plotly.offline import get_plotlyjs
+        import importlib.util
 
-        _PLOTLY = get_plotlyjs().replace("</script", "<\\/script")
+        spec = importlib.util.find_spec("plotly")
+        path = None
+        if spec is not None and spec.submodule_search_locations:
+            path = Path(list(spec.submodule_search_locations)[0]) / "package_data" / "plotly.min.js"
+        if path is not None and path.is_file():
+            js = path.read_text(encoding="utf-8")
+        else:  # pragma: no cover - a plotly laid out otherwise
+            from plotly.offline import get_plotlyjs
+
+            js = get_plotlyjs()
+        m = re.search(r"plotly\.js v(\d+\.\d+\.\d+)", js[:500])
+        _PLOTLY = (js.replace("</script", "<\\/script"), m.group(1) if m else "unknown")
     return _PLOTLY
 
 
@@ -664,23 +696,21 @@ def manifest_of(files: dict[str, bytes]) -> dict:
 
 def render_run(run: RunData) -> bytes:
     """The report of a run, as bytes (UTF-8 HTML); the same run gives the same bytes."""
-    import plotly
-
     s = run.summary
     n = int(s["scenario"]["joints"])
-    sc = _scenario(run)
-    names = _joint_names(sc, n)
+    arm = _arm(run)
+    names = _joint_names(arm, n)
     prov = s.get("provenance", {})
     sc_text = prov.get("scenario", {}).get("text", "")
     checks = _checks(s, names)
     params = _parameters(sc_text) if sc_text else []
-    figs = _figures(run, names, sc)
-    scene = _scene(run, sc)
+    figs = _figures(run, names, _servo_limits(run))
+    scene = _scene(run, arm)
     manifest = manifest_of(run.files)
     data = {"figures": [{"id": f["id"], "figure": f["figure"]} for f in figs.items], "scene": scene,
             "verdicts": {c["name"]: c["passed"] for c in checks}}
     app_js = _static("report.js")
-    plotly_js = _plotly_js()
+    plotly_js, plotly_version = _plotly_js()
     csp = ("default-src 'none'; script-src " + _csp_hash(plotly_js) + " " + _csp_hash(app_js)
            + "; style-src 'unsafe-inline'; img-src data: blob:; font-src data:; connect-src 'none'; "
            "base-uri 'none'; form-action 'none'; frame-src 'none'; object-src 'none'; worker-src 'none'")
@@ -696,7 +726,7 @@ def render_run(run: RunData) -> bytes:
         "closure": _closure(s), "credibility": _credibility(s, checks, params, "rig" in s), "params": params,
         "fig_groups": fig_groups, "has_scene": scene is not None, "has_rig": "rig" in s,
         "prov": prov, "sc_text": sc_text, "versions": versions, "files": files,
-        "plotly_version": plotly.__version__, "thinned": figs.thinned, "samples": int(run.table.shape[0]),
+        "plotly_version": plotly_version, "thinned": figs.thinned, "samples": int(run.table.shape[0]),
         "data_json": json_for_script(data), "manifest_json": json_for_script(manifest),
         "plotly_js": plotly_js, "app_js": app_js, "csp": csp, "css": _static("report.css"),
         "date": prov.get("date_utc", "not recorded"),

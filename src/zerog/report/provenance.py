@@ -18,10 +18,12 @@ import os
 import platform
 import subprocess
 import sys
+
+import numpy as np
 from importlib import metadata
 from pathlib import Path
 
-__all__ = ["provenance", "DISTRIBUTIONS", "code_commit"]
+__all__ = ["provenance", "geometry", "DISTRIBUTIONS", "code_commit"]
 
 #: The distributions whose versions a run records (the engines and the numerical libraries its figures rest on).
 DISTRIBUTIONS = ("numpy", "numba", "scipy", "sympy", "mujoco", "matplotlib", "pydantic")
@@ -74,3 +76,34 @@ def provenance(sc, *, now: datetime.datetime | None = None) -> dict:
         "versions": {name: _version(name) for name in DISTRIBUTIONS},
         "date_utc": now.astimezone(datetime.timezone.utc).replace(microsecond=0).isoformat(),
     }
+
+
+def geometry(sc) -> dict:
+    """The ``geometry`` section of summary.json: what the report's 3-D view is drawn from.
+
+    arm : convention, base (4×4, m), and per link its D-H row (a m, alpha rad, d m, theta rad), joint type,
+        centre of mass (m, in its link frame) and name; the joint variable adds to theta or d
+    rig (a run with a rig) : pivot (x, y of the boom's axis, m), top (world height of the carriage pulleys, m),
+        psi_offset (rad), and per suspension its link (1-based), point (m, in the link's frame) and lateral
+        offset of its carriage track (m) (:class:`zerog.rig.geometry.RigGeometry`); the servos' speed limits
+        rotation_v_max_rad_s, linear_v_max_m_s (None: no limit)
+    """
+    arm = sc.arm
+    out = {"arm": {"convention": arm.convention, "base": np.asarray(arm.base, dtype=float).tolist(),
+                   "links": [{"a": float(lk.a), "alpha": float(lk.alpha), "d": float(lk.d), "theta": float(lk.theta),
+                              "joint": lk.joint, "com": [float(c) for c in lk.com], "name": lk.name or ""}
+                             for lk in arm.links]}}
+    rig = getattr(sc, "rig", None)
+    if rig is not None:
+        from ..rig.geometry import RigGeometry
+
+        q0 = np.asarray(sc.trajectory(sc.t[0])[0], dtype=float)
+        g = RigGeometry(arm, rig, q0)
+        lim = {k: (float(v) if v is not None and np.isfinite(float(v)) else None)
+               for k, v in (("rotation_v_max_rad_s", getattr(rig.rotation, "v_max", None)),
+                            ("linear_v_max_m_s", getattr(rig.linear, "v_max", None)))}
+        out["rig"] = {"pivot": [float(x) for x in g.pivot], "top": float(g.top), "psi_offset": float(g.psi_offset),
+                      **lim,
+                      "suspensions": [{"link": int(k) + 1, "point": [float(x) for x in p], "lateral": float(y)}
+                                      for k, p, y in zip(g.links, g.points, g.lateral)]}
+    return out
