@@ -474,7 +474,8 @@ def _scene(run: RunData, arm) -> dict | None:
         pts = np.array([x["point"] for x in sus], dtype=float)
         pivot = np.array(rgeo["pivot"], dtype=float)
         lateral = np.array([x["lateral"] for x in sus], dtype=float)
-        P = np.einsum("fkij,kj->fki", Fr[:, [k + 1 for k in links], :3, :3], pts) + Fr[:, [k + 1 for k in links], :3, 3]
+        Fs = Fr[:, [k + 1 for k in links]]  # (F, m, 4, 4) the suspended links' frames
+        P = np.einsum("fkij,kj->fki", Fs[..., :3, :3], pts) + Fs[..., :3, 3]
         boom = run.column("boom_pos_rad")
         psi = boom[idx] if boom is not None else Q[:, 0] + float(rgeo["psi_offset"])
         radii = []

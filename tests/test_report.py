@@ -1,0 +1,377 @@
+"""The run report (zerog.report.html): deterministic, verifiable, escaped, and checked in a real browser.
+
+One paper run (and one short rig run) per session, shared by every test here. The browser tests open the
+reports in Debian's headless Chromium through chromedriver (selenium); where /usr/bin/chromium or
+/usr/bin/chromedriver is absent they are skipped with that reason (``make test`` installs them where it can).
+Screenshots are kept in each test's tmp folder.
+
+Reference values: the verdicts and figures the page shows are compared with summary.json, the file the run
+wrote (zerog.job.summary), never with the report code's own tables; "changed" is judged by SHA-256 computed
+here with hashlib.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import html.parser
+import json
+import re
+import shutil
+import tempfile
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from zerog import job
+from zerog.errors import ReportError
+from zerog.report import html as report_html
+from zerog.report.outdir import MANIFEST
+from zerog.scenario import builtin_path, loads_text
+
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMEDRIVER = Path("/usr/bin/chromedriver")
+
+HOSTILE_NAME = "<script>window.zerogPwned=1<img src=x onerror=window.zerogPwned=2>"
+HOSTILE_DESCRIPTION = ('</script><script>window.zerogPwned=3</script><!--<img src=x onerror="window.zerogPwned=4"> '
+                       '& "quotes" \u2028')
+
+
+def _scenario_text(builtin: str, **changes) -> str:
+    """A built-in scenario's text with some top-level or [trajectory] keys changed (TOML written by hand)."""
+    text = builtin_path(builtin).read_text(encoding="utf-8")
+    for key, value in changes.items():
+        line = f"{key} = {json.dumps(value)}"
+        text, count = re.subn(rf"(?m)^{key} = .*$", lambda m: line, text, count=1)
+        assert count == 1, key
+    return text
+
+
+def _run(folder: Path, text: str, *, report: bool = True) -> Path:
+    sc = loads_text(text, file=f"<{folder.name}>")
+    jr = job.compute(sc)
+    job.write(jr, folder, report=report)
+    return folder
+
+
+@pytest.fixture(scope="session")
+def paper_run(tmp_path_factory) -> Path:
+    """The built-in paper scenario, run once, its report written with it (zerog run --report)."""
+    folder = tmp_path_factory.mktemp("report-paper") / "paper"
+    return _run(folder, builtin_path("paper").read_text(encoding="utf-8"))
+
+
+@pytest.fixture(scope="session")
+def hostile_run(tmp_path_factory) -> Path:
+    """A short paper run whose name and description hold script tags and an onerror attribute."""
+    folder = tmp_path_factory.mktemp("report-hostile") / "hostile"
+    text = _scenario_text("paper", name=HOSTILE_NAME, description=HOSTILE_DESCRIPTION, duration=2.0, samples=101)
+    return _run(folder, text)
+
+
+@pytest.fixture(scope="session")
+def rig_run(tmp_path_factory) -> Path:
+    """The built-in paper-rig scenario shortened to 2 s (201 samples): boom, carriages, cables, budget."""
+    folder = tmp_path_factory.mktemp("report-rig") / "rig"
+    return _run(folder, _scenario_text("paper-rig", duration=2.0, samples=201))
+
+
+# ---------------------------------------------------------------------------
+# without a browser
+# ---------------------------------------------------------------------------
+
+def test_report_is_deterministic_and_part_of_the_run(paper_run, tmp_path):
+    """Two reports of one folder are byte-identical (and equal the one written with the run); the run's manifest
+    lists report.html with its SHA-256; the report's own manifest lists every other file with its SHA-256."""
+    first = report_html.build(paper_run)
+    second = report_html.build(paper_run)
+    assert first == second
+    assert first == (paper_run / "report.html").read_bytes()
+    manifest = json.loads((paper_run / MANIFEST).read_text())["files"]
+    assert manifest["report.html"]["sha256"] == hashlib.sha256(first).hexdigest()
+    stated = report_html.embedded_manifest(first)["files"]
+    assert set(stated) == set(manifest) - {"report.html"}
+    for name, entry in stated.items():
+        assert entry["sha256"] == hashlib.sha256((paper_run / name).read_bytes()).hexdigest(), name
+    out = report_html.write_report(paper_run, tmp_path / "again.html")
+    assert out.read_bytes() == first
+
+
+def test_verify_detects_one_changed_byte_in_every_file(paper_run, tmp_path):
+    """--verify: the untouched folder matches; one byte changed in any file it states, a file removed, or a file of
+    zerog's that it does not state, each makes it not match and names the file."""
+    report = paper_run / "report.html"
+    assert report_html.verify(report, paper_run).matches
+    stated = sorted(report_html.embedded_manifest(report.read_bytes())["files"])
+    assert {"summary.json", "timeseries.csv"} <= set(stated)
+    for name in stated:
+        copy = tmp_path / f"copy-{name}"
+        shutil.copytree(paper_run, copy)
+        data = bytearray((copy / name).read_bytes())
+        data[len(data) // 2] ^= 0x01
+        (copy / name).write_bytes(bytes(data))
+        v = report_html.verify(report, copy)
+        assert not v.matches and any(p.startswith(f"{name}:") for p in v.problems), (name, v.problems)
+    gone = tmp_path / "gone"
+    shutil.copytree(paper_run, gone)
+    (gone / "summary.json").unlink()
+    assert not report_html.verify(report, gone).matches
+
+
+def test_verify_on_the_command_line(paper_run, tmp_path):
+    """`zerog report --verify` exits 0 on a match and 1 on a mismatch; `zerog report` refuses a changed folder (2)."""
+    from typer.testing import CliRunner
+
+    from zerog.cli import app
+
+    runner = CliRunner()
+    ok = runner.invoke(app, ["report", "--verify", str(paper_run / "report.html"), str(paper_run)])
+    assert ok.exit_code == 0, ok.output
+    copy = tmp_path / "changed"
+    shutil.copytree(paper_run, copy)
+    with open(copy / "timeseries.csv", "ab") as fh:
+        fh.write(b"\n")
+    bad = runner.invoke(app, ["report", "--verify", str(paper_run / "report.html"), str(copy)])
+    assert bad.exit_code == 1
+    refused = runner.invoke(app, ["report", str(copy), "--out", str(tmp_path / "r.html")])
+    assert refused.exit_code == 2 and not (tmp_path / "r.html").exists()
+    with pytest.raises(ReportError, match="changed since zerog wrote it"):
+        report_html.build(copy)
+
+
+class _Scripts(html.parser.HTMLParser):
+    """Every element and attribute of a page, as an HTML parser sees them."""
+
+    def __init__(self):
+        super().__init__()
+        self.scripts, self.handlers, self.title = [], [], ""
+        self._in_title = False
+
+    def handle_starttag(self, tag, attrs):
+        if tag == "script":
+            self.scripts.append(dict(attrs))
+        self.handlers += [k for k, _ in attrs if k.startswith("on")]
+        self._in_title = tag == "title"
+
+    def handle_data(self, data):
+        if self._in_title:
+            self.title += data
+
+    def handle_endtag(self, tag):
+        self._in_title = False
+
+
+def test_scenario_text_is_escaped(hostile_run):
+    """A name and description with script tags and onerror: the parsed page holds only zerog's four scripts and no
+    event-handler attribute, and the title shows the name as text."""
+    page = (hostile_run / "report.html").read_text(encoding="utf-8")
+    p = _Scripts()
+    p.feed(page)
+    assert [s.get("type") for s in p.scripts] == ["application/json", "application/json", None, None]
+    assert p.handlers == []
+    assert HOSTILE_NAME in p.title
+    assert "window.zerogPwned" in page  # the text is there, as text
+
+
+def test_shown_verdicts_equal_summary(paper_run):
+    """Every check of summary.json appears with its own verdict, and the page's evidence rows per joint equal
+    summary.json's per-joint figures against the tolerance."""
+    summary = json.loads((paper_run / "summary.json").read_text())
+    page = (paper_run / "report.html").read_text(encoding="utf-8")
+    shown = dict(re.findall(r'<tr data-check="([a-z_]+)" data-passed="(true|false)"><td><code>', page))
+    want = {c["name"]: ("true" if c["passed"] else "false") for c in summary["checks"]["items"]}
+    assert shown == want and len(want) == 3
+    rows = re.findall(r'<tr data-check="inverse_vs_mujoco" data-item="[^"]*" data-passed="(true|false)">', page)
+    tol = next(c["tolerance"] for c in summary["checks"]["items"] if c["name"] == "inverse_vs_mujoco")
+    assert rows == ["true" if v <= tol else "false" for v in summary["crosscheck"]["max_rel_error"]]
+
+
+def test_provenance_is_the_runs(paper_run):
+    """The scenario text shown hashes to the SHA-256 shown (computed here), and the versions shown are the ones the
+    run recorded in summary.json."""
+    summary = json.loads((paper_run / "summary.json").read_text())
+    prov = summary["provenance"]
+    text = builtin_path("paper").read_text(encoding="utf-8")
+    assert prov["scenario"]["text"] == text
+    assert prov["scenario"]["sha256"] == hashlib.sha256(text.encode()).hexdigest()
+    page = (paper_run / "report.html").read_text(encoding="utf-8")
+    assert f'<code id="scenario-sha256">{prov["scenario"]["sha256"]}</code>' in page
+    assert tomllib.loads(html_unescape(re.search(r'<pre id="scenario-text">(.*?)</pre>', page, re.S).group(1))) == \
+        tomllib.loads(text)
+    for dist, version in prov["versions"].items():
+        assert f"<th>{dist}</th><td class=\"mono\">{version}</td>" in page
+
+
+def html_unescape(s: str) -> str:
+    import html as h
+
+    return h.unescape(s)
+
+
+def test_report_size_and_content(rig_run):
+    """A rig run's report holds the budget waterfall, the cable and servo figures and the rig in its 3-D scene."""
+    page = (rig_run / "report.html").read_bytes()
+    assert len(page) < 10e6
+    data = json.loads(re.search(rb'<script type="application/json" id="zerog-data">(.*?)</script>', page, re.S)
+                      .group(1).decode())
+    kinds = [d["type"] for f in data["figures"] for d in f["figure"]["data"]]
+    assert "waterfall" in kinds
+    scene = data["scene"]
+    summary = json.loads((rig_run / "summary.json").read_text())
+    assert scene["rig"]["links"] == summary["rig"]["suspended_links"]
+    assert len(scene["rig"]["carriages"]) == len(scene["t"]) == len(scene["origins"])
+
+
+# ---------------------------------------------------------------------------
+# in a browser
+# ---------------------------------------------------------------------------
+
+_LISTEN = """
+window.__zerogCsp = [];
+document.addEventListener('securitypolicyviolation', function (e) {
+  window.__zerogCsp.push(e.violatedDirective + ' ' + e.blockedURI);
+});
+"""
+
+
+@pytest.fixture(scope="module")
+def browser(tmp_path_factory):
+    if not (CHROMIUM.exists() and CHROMEDRIVER.exists()):
+        pytest.skip(f"the browser tests need Debian's chromium and chromium-driver ({CHROMIUM}, {CHROMEDRIVER}); "
+                    "they are absent here (`make test` installs them as root with apt-get)")
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    opts = webdriver.ChromeOptions()
+    profile = tempfile.mkdtemp(prefix="zerog-chromium-", dir=tmp_path_factory.mktemp("chromium"))
+    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                "--disable-extensions", "--disable-default-apps", "--host-resolver-rules=MAP * ~NOTFOUND",
+                "--window-size=1280,1000", f"--user-data-dir={profile}"):
+        opts.add_argument(arg)
+    opts.binary_location = str(CHROMIUM)
+    opts.set_capability("goog:loggingPrefs", {"browser": "ALL", "performance": "ALL"})
+    driver = webdriver.Chrome(service=Service(str(CHROMEDRIVER)), options=opts)
+    driver.execute_cdp_cmd("Network.enable", {})
+    driver.execute_cdp_cmd("Page.addScriptToEvaluateOnNewDocument", {"source": _LISTEN})
+    yield driver
+    driver.quit()
+
+
+def _open(driver, page: Path):
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    driver.get_log("browser")
+    driver.get_log("performance")
+    driver.get(page.resolve().as_uri())
+    n = len(json.loads(re.search(r'<script type="application/json" id="zerog-data">(.*?)</script>',
+                                 page.read_text(encoding="utf-8"), re.S).group(1))["figures"])
+    WebDriverWait(driver, 600).until(lambda d: d.execute_script(
+        "return window.zerogReport && (window.zerogReport.figuresDrawn + window.zerogReport.figuresFailed.length)")
+        == n)
+    return n
+
+
+def _requests(driver) -> list[str]:
+    urls = []
+    for entry in driver.get_log("performance"):
+        msg = json.loads(entry["message"])["message"]
+        if msg.get("method") == "Network.requestWillBeSent":
+            urls.append(msg["params"]["request"]["url"])
+    return urls
+
+
+def _check_page(driver, page: Path, shots: Path) -> dict:
+    """The checks every report must pass in the browser; returns what the page reports of itself."""
+    n = _open(driver, page)
+    state = driver.execute_script("return window.zerogReport")
+    assert state["figuresFailed"] == [] and state["figuresDrawn"] == n and n > 0
+    # every figure: a plotly SVG of non-zero size with drawn curves
+    sizes = driver.execute_script("""
+      return Array.from(document.querySelectorAll('div.plot')).map(function (el) {
+        var svg = el.querySelector('svg.main-svg'); var r = svg ? svg.getBoundingClientRect() : {width: 0, height: 0};
+        return [el.id, r.width, r.height, el.querySelectorAll('path.js-line, g.waterfall path').length];
+      });""")
+    assert len(sizes) == n
+    for fid, w, h, curves in sizes:
+        assert w > 100 and h > 100 and curves > 0, (fid, w, h, curves)
+    errors = [e for e in driver.get_log("browser") if e["level"] in ("SEVERE", "ERROR")]
+    assert errors == []
+    assert driver.execute_script("return window.__zerogCsp") == []
+    assert driver.execute_script("return window.zerogPwned === undefined")
+    resources = driver.execute_script("return performance.getEntriesByType('resource').map(e => e.name)")
+    assert resources == []
+    own = page.resolve().as_uri()
+    # the page's requests: none but itself (chrome:// and devtools:// are the browser's own pages, not the report's)
+    assert [u for u in _requests(driver)
+            if u != own and not u.startswith(("data:", "blob:", "about:", "chrome:", "chrome-untrusted:", "devtools:"))] == []
+    driver.save_screenshot(str(shots / f"{page.parent.name}-top.png"))
+    return state
+
+
+def _scene_shots(driver, shots: Path, tag: str) -> tuple[bytes, bytes]:
+    canvas = driver.find_element("id", "scene")
+    driver.execute_script("arguments[0].scrollIntoView()", canvas)
+    first = canvas.screenshot_as_png
+    (shots / f"{tag}-scene-start.png").write_bytes(first)
+    driver.execute_script("var s = document.getElementById('slider'); s.value = s.max;"
+                          "s.dispatchEvent(new Event('input'));")
+    assert driver.execute_script("return window.zerogReport.sceneFrame") == \
+        int(driver.execute_script("return document.getElementById('slider').max"))
+    last = canvas.screenshot_as_png
+    (shots / f"{tag}-scene-end.png").write_bytes(last)
+    return first, last
+
+
+def _verdicts_shown(driver) -> dict:
+    return driver.execute_script("""
+      var out = {};
+      document.querySelectorAll('#verdicts tr[data-check]').forEach(function (tr) {
+        out[tr.dataset.check] = tr.querySelector('td.verdict').textContent.trim();
+      });
+      return out;""")
+
+
+def _blank(png: bytes) -> bool:
+    """Whether a screenshot is one colour (nothing drawn), decoded with matplotlib's PNG reader."""
+    import io
+
+    import matplotlib.image as mpimg
+    import numpy as np
+
+    img = mpimg.imread(io.BytesIO(png), format="png")
+    return bool(np.all(img == img[0, 0]))
+
+
+def test_paper_report_in_chromium(browser, paper_run, tmp_path):
+    """The paper run's report: no console error, no request, no CSP violation, every figure drawn, the 3-D view
+    drawn and moved by the slider (two screenshots differ), the verdicts shown equal summary.json's."""
+    _check_page(browser, paper_run / "report.html", tmp_path)
+    first, last = _scene_shots(browser, tmp_path, "paper")
+    assert not _blank(first) and first != last
+    summary = json.loads((paper_run / "summary.json").read_text())
+    assert _verdicts_shown(browser) == {c["name"]: "PASS" if c["passed"] else "FAIL" for c in summary["checks"]["items"]}
+    overall = browser.execute_script("return document.getElementById('overall').dataset.passed")
+    assert overall == ("true" if summary["checks"]["passed"] else "false")
+
+
+def test_rig_report_in_chromium(browser, rig_run, tmp_path):
+    """The rig run's report: the same checks; the cable-angle factor changes the scene too."""
+    _check_page(browser, rig_run / "report.html", tmp_path)
+    first, last = _scene_shots(browser, tmp_path, "rig")
+    assert not _blank(first) and first != last
+    browser.execute_script("var e = document.getElementById('exaggerate'); e.value = '200';"
+                           "e.dispatchEvent(new Event('input'));")
+    exaggerated = browser.find_element("id", "scene").screenshot_as_png
+    (tmp_path / "rig-scene-exaggerated.png").write_bytes(exaggerated)
+    assert exaggerated != last
+    summary = json.loads((rig_run / "summary.json").read_text())
+    assert _verdicts_shown(browser) == {c["name"]: "PASS" if c["passed"] else "FAIL" for c in summary["checks"]["items"]}
+
+
+def test_hostile_names_do_not_run_in_chromium(browser, hostile_run, tmp_path):
+    """The scenario's script tags and onerror attribute do not run: window.zerogPwned stays undefined, no CSP
+    violation (nothing of theirs even tried), and the title and description show their text."""
+    _check_page(browser, hostile_run / "report.html", tmp_path)
+    assert browser.find_element("id", "title").text == HOSTILE_NAME
+    assert browser.find_element("id", "description").text.startswith("</script><script>window.zerogPwned=3")
