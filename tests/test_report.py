@@ -290,7 +290,9 @@ def _check_page(driver, page: Path, shots: Path) -> dict:
     sizes = driver.execute_script("""
       return Array.from(document.querySelectorAll('div.plot')).map(function (el) {
         var svg = el.querySelector('svg.main-svg'); var r = svg ? svg.getBoundingClientRect() : {width: 0, height: 0};
-        return [el.id, r.width, r.height, el.querySelectorAll('path.js-line, g.waterfall path').length];
+        var drawn = Array.from(el.querySelectorAll('g.trace path')).filter(function (p) {
+          var d = p.getAttribute('d'); return d && d.length > 2 && d !== 'M0,0Z'; });
+        return [el.id, r.width, r.height, drawn.length];
       });""")
     assert len(sizes) == n
     for fid, w, h, curves in sizes:
