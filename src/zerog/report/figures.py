@@ -106,22 +106,37 @@ def ground_vs_orbit_figure(t, tau_test, tau_orbit, *, names, revolute, test_labe
 
 
 def fields_figure(t, taus: dict, *, names, revolute):
-    """One row per joint: the torque under each field in ``taus`` (label -> (K, n))."""
+    """One row per joint: the torque under each field in ``taus`` (label -> (K, n)).
+
+    A series whose label starts with "plain 1 g" is drawn on its own (right) axis, so that the ground test
+    and orbit, which the offload brings close together, are not flattened into one line beside the full
+    weight; the legend sits below the plots, off the data.
+    """
     plt = _plt()
     n = next(iter(taus.values())).shape[1]
-    fig, axes = plt.subplots(n, 1, figsize=(7.5, 2.4 * n), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(n, 1, figsize=(7.5, 2.4 * n + 0.6), sharex=True, squeeze=False)
     styles = ["-", "--", ":", "-."]
+    handles = []
     for j in range(n):
         ax = axes[j, 0]
+        right = None
         for k, (label, tau) in enumerate(taus.items()):
-            ax.plot(t, tau[:, j], ls=styles[k % 4], lw=1.5, label=label)
+            one_g = label.startswith("plain 1 g")
+            if one_g and right is None:
+                right = ax.twinx()
+            target = right if one_g else ax
+            (h,) = target.plot(t, tau[:, j], ls=styles[k % 4], lw=1.5, label=label + (" (right axis)" if one_g else ""),
+                               color=f"C{k}")
+            if j == 0:
+                handles.append(h)
         ax.set_ylabel(f"joint {j + 1} [{_unit(revolute[j])}]")
+        if right is not None:
+            right.set_ylabel(f"1 g [{_unit(revolute[j])}]", fontsize=8)
         ax.set_title(f"joint {j + 1} ({names[j]})", fontsize=9)
         ax.grid(alpha=0.3)
-        if j == 0:
-            ax.legend(loc="best", fontsize=8)
     axes[-1, 0].set_xlabel("time [s]")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.6 / (2.4 * n + 0.6) + 0.02, 1, 1))
+    fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 2), fontsize=8, frameon=False)
     return fig
 
 
