@@ -50,7 +50,8 @@ import numpy as np
 
 from ..errors import ReportError
 
-__all__ = ["REPORT_NAME", "RunData", "read_run", "render_run", "build", "write_report", "verify", "Verification",
+__all__ = ["REPORT_NAME", "RunData", "read_run", "render_run", "render_folder", "read_folder_files", "folder_kind",
+           "build", "write_report", "verify", "Verification",
            "embedded_manifest", "json_for_script", "CHECK_WHAT"]
 
 #: The report's name inside a run folder.
@@ -737,8 +738,16 @@ def render_run(run: RunData) -> bytes:
 
 
 def build(folder: str | os.PathLike) -> bytes:
-    """The report of the run in ``folder`` (bytes); see :func:`read_run` for what it refuses."""
-    return render_run(read_run(folder))
+    """The report of the zerog folder ``folder`` (bytes): a run's (:func:`render_run`), else a study's or an
+    analysis's (:func:`render_folder`); see :func:`read_files` for what it refuses."""
+    files = read_folder_files(folder)
+    try:
+        summary = json.loads(files["summary.json"].decode("utf-8"))
+    except (KeyError, UnicodeDecodeError, ValueError):
+        summary = {}
+    if isinstance(summary, dict) and folder_kind(summary) == "run" and "timeseries.csv" in files:
+        return render_run(parse_run(files, where=str(folder)))
+    return render_folder(files, where=str(folder))
 
 
 def write_report(folder: str | os.PathLike, out: str | os.PathLike | None = None) -> Path:
@@ -750,15 +759,131 @@ def write_report(folder: str | os.PathLike, out: str | os.PathLike | None = None
     """
     data = build(folder)
     if out is None:
-        from .outdir import add_output
+        from .outdir import add_output, manifest_files
 
-        add_output(folder, REPORT_NAME, data)
-        return Path(folder) / REPORT_NAME
+        if manifest_files(folder) is not None:
+            add_output(folder, REPORT_NAME, data)
+            return Path(folder) / REPORT_NAME
+        out = Path(folder) / REPORT_NAME  # a folder without zerog's manifest (a study's, an analysis's)
     from .files import write_bytes
 
     out = Path(out)
     write_bytes(out, data)
     return out
+
+
+# ---------------------------------------------------------------------------
+# study and analysis folders (and any other zerog folder): the generic report
+# ---------------------------------------------------------------------------
+
+#: Files larger than this are listed with their SHA-256 but not shown in the page.
+MAX_SHOWN_BYTES = 8_000_000
+
+
+def folder_kind(summary: dict) -> str:
+    """"run", "study", "analysis" or "folder", from the keys of a folder's summary.json."""
+    if "checks" in summary and "scenario" in summary and "units" in summary:
+        return "run"
+    if any(k in summary for k in ("study", "plan", "requirement", "requirements", "sobol", "percentiles")):
+        return "study"
+    if any(k in summary for k in ("identified", "parameters", "identification", "orbit_prediction", "log")):
+        return "analysis"
+    return "folder"
+
+
+def read_folder_files(folder: str | os.PathLike) -> dict[str, bytes]:
+    """The files of a zerog output folder: those of its manifest (checked, :func:`read_files`) where it has one,
+    else every regular, non-hidden file directly in it (a study's or an analysis's folder), the report left out."""
+    from .outdir import manifest_files
+
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise ReportError(f"{folder}: not a folder; expected the output folder of zerog run, study or analyse",
+                          path=str(folder))
+    if manifest_files(folder) is not None:
+        return read_files(folder)
+    out = {}
+    for p in sorted(folder.iterdir()):
+        if p.name.startswith(".") or p.name == REPORT_NAME or p.is_symlink() or not p.is_file():
+            continue
+        out[p.name] = p.read_bytes()
+    if "summary.json" not in out:
+        raise ReportError(f"{folder}: has no summary.json; expected the output folder of zerog run, study or analyse",
+                          path=str(folder))
+    return out
+
+
+def _tree(value, depth: int = 0):
+    """summary.json as nested rows for the template: (key, text or None, children)."""
+    if isinstance(value, dict):
+        return [{"key": str(k), **_node(v, depth + 1)} for k, v in value.items()]
+    return []
+
+
+def _node(v, depth: int) -> dict:
+    if isinstance(v, dict) and depth < 8:
+        return {"text": None, "children": _tree(v, depth)}
+    if isinstance(v, list) and v and all(isinstance(x, dict) for x in v) and depth < 8:
+        return {"text": None, "children": [{"key": f"[{i + 1}]", **_node(x, depth + 1)} for i, x in enumerate(v)]}
+    if isinstance(v, list):
+        return {"text": ", ".join(_g(x, 6) if isinstance(x, float) else json.dumps(x, ensure_ascii=False) if not
+                                  isinstance(x, str) else x for x in v), "children": []}
+    if isinstance(v, float):
+        return {"text": _g(v, 6), "children": []}
+    return {"text": v if isinstance(v, str) else json.dumps(v, ensure_ascii=False), "children": []}
+
+
+def _csv_table(data: bytes) -> dict | None:
+    import csv
+
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        return None
+    rows = list(csv.reader(io.StringIO(text)))
+    if not rows:
+        return None
+    return {"header": rows[0], "rows": rows[1:]}
+
+
+def render_folder(files: dict[str, bytes], *, where: str = "folder") -> bytes:
+    """The report of a study's or an analysis's folder (any zerog folder with a summary.json), as bytes.
+
+    Its summary (every key, escaped), every table (CSV, all rows), every figure (PNG, inline), provenance where
+    the folder records it, and every file with its SHA-256; the embedded manifest as for a run.
+    """
+    try:
+        summary = json.loads(files["summary.json"].decode("utf-8"))
+    except (KeyError, UnicodeDecodeError, ValueError):
+        raise ReportError(f"{where}: summary.json is missing or not JSON; expected zerog's summary", path=where) from None
+    if not isinstance(summary, dict):
+        raise ReportError(f"{where}: summary.json is not a JSON object; expected zerog's summary", path=where)
+    kind = folder_kind(summary)
+    tables, images = [], []
+    for name, data in sorted(files.items()):
+        if len(data) > MAX_SHOWN_BYTES:
+            continue
+        if name.endswith(".csv"):
+            t = _csv_table(data)
+            if t is not None:
+                tables.append({"name": name, **t, "id": f"table-{len(tables) + 1}"})
+        elif name.endswith(".png") and data.startswith(b"\x89PNG"):
+            images.append({"name": name, "src": "data:image/png;base64," + base64.b64encode(data).decode("ascii"),
+                           "id": f"image-{len(images) + 1}"})
+    manifest = manifest_of(files)
+    app_js = _static("folder.js")
+    csp = ("default-src 'none'; script-src " + _csp_hash(app_js) + "; style-src 'unsafe-inline'; img-src data:; "
+           "connect-src 'none'; base-uri 'none'; form-action 'none'; frame-src 'none'; object-src 'none'")
+    titles = {"study": "zerog study report", "analysis": "zerog ground-test analysis report",
+              "run": "zerog run report", "folder": "zerog report"}
+    study = summary.get("study") if isinstance(summary.get("study"), dict) else {}
+    name = summary.get("name") or study.get("name") or Path(where).name
+    ctx = {"kind": kind, "title": titles[kind], "name": str(name), "tree_rows": _tree(summary), "tables": tables,
+           "images": images, "files": [{"name": k, "bytes": v["bytes"], "sha256": v["sha256"]}
+                                       for k, v in manifest["files"].items()],
+           "prov": summary.get("provenance", {}) if isinstance(summary.get("provenance"), dict) else {},
+           "manifest_json": json_for_script(manifest), "app_js": app_js, "csp": csp, "css": _static("report.css")}
+    return _env().get_template("folder.html.j2").render(**ctx).encode("utf-8")
 
 
 # ---------------------------------------------------------------------------
@@ -828,9 +953,11 @@ def verify(report: str | os.PathLike, folder: str | os.PathLike) -> Verification
         if len(data) != entry.get("bytes") or _sha(data) != entry.get("sha256"):
             problems.append(f"{name}: changed: the report states {entry.get('bytes')} bytes with SHA-256 "
                             f"{entry.get('sha256')}, the folder holds {len(data)} bytes with SHA-256 {_sha(data)}")
-    listed = manifest_files(folder) or {}
+    listed = manifest_files(folder)
+    if listed is None:  # a study's or an analysis's folder: its regular files
+        listed = {p.name: {} for p in folder.iterdir() if p.is_file() and not p.is_symlink() and not p.name.startswith(".")}
     for name in sorted(set(listed) - set(stated) - {REPORT_NAME}):
-        problems.append(f"{name}: in the folder's zerog manifest but not in the report (a later run?)")
+        problems.append(f"{name}: in the folder but not in the report (written later?)")
     return Verification(not problems, tuple(problems), len(stated))
 
 
