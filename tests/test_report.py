@@ -222,6 +222,50 @@ def test_report_size_and_content(rig_run):
     assert len(scene["rig"]["carriages"]) == len(scene["t"]) == len(scene["origins"])
 
 
+@pytest.fixture(scope="session")
+def study_like_folder(tmp_path_factory) -> Path:
+    """A folder as `zerog study` and `zerog analyse` leave it (no manifest): summary.json, a CSV and a PNG, with
+    script tags and an onerror attribute in a name, a message and a column header."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    folder = tmp_path_factory.mktemp("report-study") / "study"
+    folder.mkdir()
+    summary = {"study": {"name": HOSTILE_NAME}, "requirement": {"delta_max": 7e-6, "how": "interpolation"},
+               "failed": [{"id": 3, "message": HOSTILE_DESCRIPTION}]}
+    (folder / "summary.json").write_text(json.dumps(summary, indent=2), encoding="utf-8")
+    (folder / "results.csv").write_text(f'id,"{HOSTILE_NAME}"\n1,0.5\n2,0.25\n', encoding="utf-8")
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [0, 1])
+    fig.savefig(folder / "admissible_map.png")
+    plt.close(fig)
+    return folder
+
+
+def test_study_folder_report(study_like_folder, tmp_path):
+    """A folder without a manifest: deterministic, its texts escaped (two scripts of zerog's, no handler), its
+    table in full, and --verify catches one changed byte in each file."""
+    first = report_html.build(study_like_folder)
+    assert first == report_html.build(study_like_folder)
+    page = first.decode("utf-8")
+    p = _Scripts()
+    p.feed(page)
+    assert [s.get("type") for s in p.scripts] == ["application/json", None] and p.handlers == []
+    assert page.count("<td class=\"num\">0.25</td>") == 1
+    out = tmp_path / "study.html"
+    out.write_bytes(first)
+    assert report_html.verify(out, study_like_folder).matches
+    for name in ("summary.json", "results.csv", "admissible_map.png"):
+        copy = tmp_path / f"copy-{name}"
+        shutil.copytree(study_like_folder, copy)
+        data = bytearray((copy / name).read_bytes())
+        data[-1] ^= 0x01
+        (copy / name).write_bytes(bytes(data))
+        assert not report_html.verify(out, copy).matches, name
+
+
 # ---------------------------------------------------------------------------
 # in a browser
 # ---------------------------------------------------------------------------
@@ -377,3 +421,21 @@ def test_hostile_names_do_not_run_in_chromium(browser, hostile_run, tmp_path):
     _check_page(browser, hostile_run / "report.html", tmp_path)
     assert browser.find_element("id", "title").text == HOSTILE_NAME
     assert browser.find_element("id", "description").text.startswith("</script><script>window.zerogPwned=3")
+
+
+def test_study_folder_report_in_chromium(browser, study_like_folder, tmp_path):
+    """The study-like folder's report in the browser: its figure drawn, nothing of the folder's text runs."""
+    page = tmp_path / "study.html"
+    page.write_bytes(report_html.build(study_like_folder))
+    browser.get_log("browser")
+    browser.get(page.resolve().as_uri())
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    WebDriverWait(browser, 600).until(lambda d: d.execute_script(
+        "return window.zerogReport && window.zerogReport.figuresDrawn + window.zerogReport.figuresFailed.length") == 1)
+    assert browser.execute_script("return window.zerogReport.figuresFailed") == []
+    assert browser.execute_script("return window.zerogPwned === undefined")
+    assert browser.execute_script("return window.__zerogCsp") == []
+    assert [e for e in browser.get_log("browser") if e["level"] in ("SEVERE", "ERROR")] == []
+    assert browser.find_element("id", "title").text == HOSTILE_NAME
+    browser.save_screenshot(str(tmp_path / "study-top.png"))
