@@ -770,6 +770,7 @@ def analyse(
                                               help="differentiator cut-off (default min(rate/25, 10 Hz))"),
     inertial: bool = typer.Option(False, "--inertial",
                                   help="also identify the links' inertial parameters (base set by QR)"),
+    report: bool = typer.Option(False, "--report", help="also write report.html (see `zerog report`) into the folder"),
 ) -> None:
     """Analyse a ground-test log: identify the rig and the joints, predict the orbit torques with their band.
 
@@ -779,7 +780,7 @@ def analyse(
     from .groundtest.commands import analyse_command
 
     raise typer.Exit(analyse_command(log, scenario, out, columns, rate_hz, cutoff_hz, out_console, err_console,
-                                     inertial))
+                                     inertial, report))
 
 
 @app.command()

@@ -36,8 +36,11 @@ def read_column_map(text: str | None, n: int):
 
 
 def analyse_command(log_path: str, scenario: str, out: str | None, columns: str | None, rate_hz: float | None,
-                    cutoff_hz: float | None, console, err_console, inertial: bool = False) -> int:
-    """Run the analysis, write the files, print the tables; return the exit status."""
+                    cutoff_hz: float | None, console, err_console, inertial: bool = False, report: bool = False) -> int:
+    """Run the analysis, write the files, print the tables; return the exit status.
+
+    ``report``: also write ``report.html`` into the folder (:func:`zerog.report.html.write_report`) after its files.
+    """
     from rich.markup import escape
     from rich.table import Table
 
@@ -147,6 +150,14 @@ def analyse_command(log_path: str, scenario: str, out: str | None, columns: str 
         console.print("[yellow]warning:[/yellow] zerog's orbit model leaves the test's 95 % band on more than 10 % of "
                       "the samples of a joint: the arm's masses or inertias differ from the scenario's")
     console.print(f"wrote {len(written)} files to {escape(str(folder))}")
+    if report:
+        from ..report.html import write_report
+
+        try:
+            console.print(f"wrote {escape(str(write_report(folder)))}")
+        except ZerogError as e:
+            err_console.print(f"[red]error:[/red] the report: {escape(str(e))}")
+            return 1
     missing = [s for s in idf.suspensions(a.arm) if not s["unloading_error"]["identified"]]
     for s in missing:
         err_console.print(f"[red]not identifiable:[/red] suspension {s['suspension']} (link {s['link']})'s unloading "

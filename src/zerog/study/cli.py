@@ -51,6 +51,7 @@ def study(
                                    "127.0.0.1 (default: no HTTP port at all)"),
     resume: bool = typer.Option(False, "--resume", help="run only the scenarios the folder has no result for"),
     debug: bool = typer.Option(False, "--debug", help="show the traceback of an error"),
+    report: bool = typer.Option(False, "--report", help="also write report.html (see `zerog report`) into the folder"),
 ) -> None:
     """Run a study: many scenarios from one file, on Dask; results.parquet, results.csv, summary.json, figures.
 
@@ -107,12 +108,14 @@ def study(
         _fail(err, debug, 2)
     finally:
         signal.signal(signal.SIGTERM, old)
-    _print(st, table, out)
+    _print(st, table, out, report, debug)
 
 
-def _print(st, table, out) -> None:
+def _print(st, table, out, report: bool = False, debug: bool = False) -> None:
     import json
     from pathlib import Path
+
+    from ..errors import ZerogError
 
     from .execute import default_out
 
@@ -147,6 +150,13 @@ def _print(st, table, out) -> None:
                           f"{per[top]['ST_conf']:.2g})")
     out_console.print(f"wrote {escape(str(folder))}: results.parquet, results.csv, summary.json, "
                       f"{len(summ.get('figures', []))} figures")
+    if report:
+        from ..report.html import write_report
+
+        try:
+            out_console.print(f"wrote {escape(str(write_report(folder)))}")
+        except ZerogError as err:
+            _fail(err, debug, 1)
     if sc["ok"] == 0:
         raise typer.Exit(1)
 
