@@ -616,8 +616,8 @@ def _credibility(s: dict, checks: list[dict], params: list[dict], has_rig: bool)
     stated = [p for p in params if p["pedigree"] != "not stated by the scenario"]
     ped = (f"The scenario states {len(params)} values (table below); "
            + (f"{len(stated)} of them carry a pedigree (scenario table [pedigree])." if stated else
-              "none carries a stated pedigree (published, measured or assumed): a reviewer must take each from the "
-              "scenario's source."))
+              "none carries a stated pedigree (published, measured or assumed; the scenario's [pedigree] table "
+              "says which): a reviewer must take each from the scenario's source."))
     return [
         {"factor": "Verification", "text": verif},
         {"factor": "Validation", "text": "This run compares model with model (zerog against MuJoCo), not with measured "

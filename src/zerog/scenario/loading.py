@@ -17,7 +17,7 @@ import numpy as np
 from ..arm import Arm
 from ..errors import ScenarioError, ZerogError
 from ..fields import Field, Ground, Offload, Orbit
-from .motion import _check_mass_matrix, _log_section, _run_section, _trajectory
+from .motion import _check_mass_matrix, _log_section, _pedigree_section, _run_section, _trajectory
 from .reader import MAX_FILE_BYTES, _Reader
 from .rigfield import rig_field
 from .sections import _arm, _field
@@ -186,6 +186,7 @@ def from_data(data: dict, *, file: str = "<data>", base: str | Path | None = Non
     traj, t, kind = _trajectory(r, data, arm, Path(base) if base is not None else None)
     method, compare, crosscheck, out = _run_section(r, data, Path(base) if base is not None else None)
     columns = _log_section(r, data, arm)
+    _pedigree_section(r, data)  # checked here; the report reads it from the scenario text the run records
     if rig is not None:
         from ..rig.config import check_rig_along
 

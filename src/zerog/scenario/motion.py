@@ -268,6 +268,20 @@ def _table(r: _Reader, sec: dict, arm: Arm, base: Path | None):
         raise r.err(key, str(e)) from None
 
 
+#: The first word of a ``[pedigree]`` value.
+PEDIGREES = ("published", "measured", "assumed")
+
+
+def _pedigree_section(r: _Reader, data: dict) -> dict:
+    """``[pedigree]``: dotted key -> "published" | "measured" | "assumed" [": source"], checked; {} if none."""
+    ped = r.table(data, "pedigree", required=False)
+    for k, v in ped.items():
+        kind = v.split(":", 1)[0].strip() if isinstance(v, str) else None
+        if kind not in PEDIGREES or any(ord(c) < 32 for c in v):
+            raise r.bad(f"pedigree.{k}", v, '"published", "measured" or "assumed", optionally followed by ": SOURCE"')
+    return dict(ped)
+
+
 def _log_section(r: _Reader, data: dict, arm: Arm):
     """``[log] columns``: the column map ``zerog analyse`` reads a log with (its ``--columns`` format), or None."""
     log = r.table(data, "log", required=False)

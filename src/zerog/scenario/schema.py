@@ -438,6 +438,10 @@ class ScenarioFile(_Table):
     rig: RigTable = Field(None, description="the suspension test rig; with it, the compound field is derived from "
                           "the rig")
     log: LogTable = Field(None, description="how zerog analyse reads a log of this rig")
+    pedigree: dict[str, str] = Field(None, description='where values of this file come from, for the report\'s input '
+                                     'pedigree: dotted key = "published", "measured" or "assumed", optionally with '
+                                     'its source after a colon, e.g. "field.unloading_error" = "published: seed paper, '
+                                     'Results"; keys not named are shown as not stated')
 
 
 # ---------------------------------------------------------------------------
