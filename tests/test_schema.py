@@ -26,10 +26,14 @@ RIG_TEXT = builtin_path("paper-rig").read_text(encoding="utf-8")
 PAPER_TEXT = builtin_path("paper").read_text(encoding="utf-8")
 
 
+#: Declared keys whose value is a table of the user's own keys (dict[str, str]): leaves, not tables of declared keys.
+FREE_FORM = {"pedigree", "log.columns"}
+
+
 def _leaves(d, prefix=""):
     for k, v in d.items():
         key = f"{prefix}.{k}" if prefix else k
-        if isinstance(v, dict):
+        if isinstance(v, dict) and key not in FREE_FORM:
             yield from _leaves(v, key)
         elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
             for x in v:
