@@ -66,6 +66,8 @@ def hostile_run(tmp_path_factory) -> Path:
     """A short paper run whose name and description hold script tags and an onerror attribute."""
     folder = tmp_path_factory.mktemp("report-hostile") / "hostile"
     text = _scenario_text("paper", name=HOSTILE_NAME, description=HOSTILE_DESCRIPTION, duration=2.0, samples=101)
+    text += ('\n[pedigree]\n"field.unloading_error" = "published: seed paper, Results"\n'
+             f'"arm.parameters.l2" = {json.dumps("assumed: " + HOSTILE_DESCRIPTION)}\n')
     return _run(folder, text)
 
 
@@ -171,6 +173,16 @@ def test_scenario_text_is_escaped(hostile_run):
     assert p.handlers == []
     assert HOSTILE_NAME in p.title
     assert "window.zerogPwned" in page  # the text is there, as text
+
+
+def test_pedigree_is_the_scenarios(hostile_run):
+    """The scenario's [pedigree] table appears beside its keys (escaped); a key it does not name says so."""
+    page = (hostile_run / "report.html").read_text(encoding="utf-8")
+    rows = dict(re.findall(r'<tr><td><code>([a-z_.0-9]+)</code></td><td class="mono">[^<]*</td><td>([^<]*)</td></tr>',
+                           page))
+    assert rows["field.unloading_error"] == "published: seed paper, Results"
+    assert html_unescape(rows["arm.parameters.l2"]) == "assumed: " + HOSTILE_DESCRIPTION
+    assert rows["arm.parameters.l1"] == "not stated by the scenario"
 
 
 def test_shown_verdicts_equal_summary(paper_run):
