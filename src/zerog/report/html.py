@@ -602,8 +602,9 @@ def _credibility(s: dict, checks: list[dict], params: list[dict], has_rig: bool)
     failed = [c for c in checks if not c["passed"]]
     verif = (f"{len(passed)} of {len(checks)} checks within their stated tolerance"
              + (f"; beyond it: {', '.join(c['name'] for c in failed)}" if failed else "")
-             + ". The model's torques are compared with an independent multibody engine (MuJoCo: "
-             + s.get("crosscheck", {}).get("engine", "not run") + ") that shares no code with zerog, and replayed "
+             + ". The model's torques are compared with an independent multibody engine ("
+             + s.get("crosscheck", {}).get("engine", "MuJoCo, not run").replace("mujoco", "MuJoCo")
+             + ") that shares no code with zerog, and replayed "
              "forward in both engines (see the evidence table).")
     mf = s.get("model_forward", {})
     unc = ("The forward check's figure includes the integration error estimate of zerog's RK4 run "
