@@ -307,7 +307,7 @@ def _run(scenario: str, out: Optional[str], crosscheck: Optional[bool], debug: b
     if out is None:
         _inside_scenario_folder(sc, debug, allow_outside)
     folder = Path(out) if out else (sc.out if sc.out is not None else Path("zerog-out") / sc.name)
-    _check_out(folder, out is not None, debug, patterns=job.OUTPUT_PATTERNS)
+    _check_out(folder, out is not None, debug, patterns=job.OUTPUT_PATTERNS + (("report.html",) if report else ()))
     for note in sc.notes:
         err_console.print(f"[yellow]note:[/yellow] {escape(_sanitize(note))}")
     state.folder = folder
