@@ -7,7 +7,7 @@ import difflib
 import os
 import stat
 import tomllib
-from dataclasses import dataclass, field as dc_field
+from dataclasses import dataclass, field as dc_field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -17,7 +17,7 @@ import numpy as np
 from ..arm import Arm
 from ..errors import ScenarioError, ZerogError
 from ..fields import Field, Ground, Offload, Orbit, target_field, target_name
-from .motion import _check_mass_matrix, _log_section, _run_section, _trajectory
+from .motion import _check_mass_matrix, _log_section, _pedigree_section, _run_section, _trajectory
 from .reader import MAX_FILE_BYTES, _Reader
 from .rigfield import rig_field
 from .sections import _arm, _field, target_section
@@ -48,6 +48,7 @@ class Scenario:
         load, (m + M)·g − m·g_t (:func:`zerog.fields.weight_error`)
     columns : the ``[log] columns`` map (:class:`zerog.groundtest.readers.ColumnMap`) ``zerog analyse`` reads a
         log of this rig with when ``--columns`` is not given, or None (its default columns)
+    text : the TOML text it was read from ("" when built from data): the run's provenance records it
 
     The joints' friction and torque offsets are the arm's (``arm.links[k].viscous``, ``coulomb``,
     ``torque_offset``); :meth:`design_joint_params` gives them as the identification's design values.
@@ -70,6 +71,7 @@ class Scenario:
     rig: Any = None
     columns: Any = None
     target_g: float = 0.0
+    text: str = dc_field(default="", repr=False, compare=False)
 
     @property
     def target(self) -> Field:
@@ -112,7 +114,7 @@ def loads_text(text: str, *, file: str = "<text>", base: str | Path | None = Non
         raise _toml_error(text, file, e) from None
     except RecursionError:
         raise ScenarioError(f"{file}: invalid TOML: arrays or tables nested too deeply", file=file) from None
-    return from_data(data, file=file, base=base, lines=key_lines(text))
+    return replace(from_data(data, file=file, base=base, lines=key_lines(text)), text=text)
 
 
 #: Deepest nesting of tables and lists :func:`from_data` accepts (a scenario needs 4).
@@ -194,6 +196,7 @@ def from_data(data: dict, *, file: str = "<data>", base: str | Path | None = Non
     traj, t, kind = _trajectory(r, data, arm, Path(base) if base is not None else None)
     method, compare, crosscheck, out = _run_section(r, data, Path(base) if base is not None else None)
     columns = _log_section(r, data, arm)
+    _pedigree_section(r, data)  # checked here; the report reads it from the scenario text the run records
     if rig is not None:
         from ..rig.config import check_rig_along
 
