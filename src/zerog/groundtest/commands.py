@@ -19,19 +19,12 @@ __all__ = ["analyse_command", "excite_command", "read_column_map"]
 
 def read_column_map(text: str | None, n: int):
     """``--columns``: a map text (``q1=enc1[deg], ...``) or ``@FILE`` naming a text file holding one."""
-    from .readers import ColumnMap
+    from .readers import ColumnMap, read_column_map_file
 
     if not text:
         return None
     if text.startswith("@"):
-        from ..errors import LogError
-
-        p = Path(text[1:])
-        try:
-            body = p.read_text(encoding="utf-8")
-        except OSError as e:
-            raise LogError(f"column map file {p}: {e.strerror or e}", file=str(p)) from None
-        return ColumnMap.parse(body, n, where=str(p))
+        return read_column_map_file(text[1:], n)  # a regular UTF-8 file only (a FIFO would block)
     return ColumnMap.parse(text, n, where="--columns")
 
 

@@ -57,9 +57,11 @@ from dataclasses import KW_ONLY, dataclass
 
 import numpy as np
 
+from ..errors import IdentificationError
 from ..trajectory import Trajectory
 
 __all__ = ["FourierTrajectory", "RampedExcitation", "Excitation", "Limit", "design_excitation", "write_excitation",
+           "check_excitation_options", "EXCITE_LIMITS",
            "excitation_figure", "regressor_condition", "motion_limits", "blend"]
 
 
@@ -364,8 +366,6 @@ def joint_bounds(scenario, *, max_joint_speed: float | None, max_joint_acc: floa
                  max_cable_angle_deg: float) -> JointBounds:
     """Each joint's speed and acceleration limit from the scenario (``velocity_limit``, ``acceleration_limit``), else
     from the option; the excursion and the cable angle from the options. IdentificationError when neither gives one."""
-    from ..errors import IdentificationError
-
     arm = scenario.arm
     lines = scenario.lines if isinstance(scenario.lines, dict) else {}
     sources = {}
@@ -464,6 +464,59 @@ def motion_limits(arm, rig, design, t, q, qd, qdd, period, *, q_center, bounds: 
     return out
 
 
+#: The documented bounds of an excitation design (README "Limits"): what the optimiser and the written file can take
+EXCITE_LIMITS = {
+    "harmonics": 20,  # per joint: 2·n·L coefficients, each a finite-difference gradient column (Swevers et al.: 5)
+    "rate_hz": 1e4,  # the written trajectory's sample rate, Hz (a rig's measure → command loop: 1 kHz on paper-rig)
+    "samples": 200_001,  # samples of trajectory.csv: what a [trajectory] type = "table" scenario may hold
+    "periods": 1000,  # the whole motion (ramps and cycles) in periods: the limit checks sample each period
+    "starts": 100,  # optimiser starts
+}
+
+
+def _whole(name: str, v, lo: int, hi: int, what: str) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
+        raise IdentificationError(f"{name} = {v!r}; expected a whole number of {what} from {lo} to {hi}")
+    return int(v)
+
+
+def _positive(name: str, v, hi: float, unit: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not (
+            math.isfinite(v) and 0 < v <= hi):
+        raise IdentificationError(f"{name} = {v!r}{' ' + unit if unit else ''}; expected a finite number > 0 and at "
+                                  f"most {hi:g}{' ' + unit if unit else ''}")
+    return float(v)
+
+
+def check_excitation_options(*, harmonics, period, rate_hz, ramp=None, cycles=1, starts=2, seed=0, maxiter=30,
+                             samples=96) -> float:
+    """Refuse options :func:`design_excitation` cannot honour within :data:`EXCITE_LIMITS`, before any work; the ramp
+    (s; default one period). IdentificationError naming the option, its value and the bound."""
+    L = EXCITE_LIMITS
+    _whole("harmonics", harmonics, 1, L["harmonics"], "harmonics")
+    _whole("cycles", cycles, 0, L["periods"], "periods between the ramps")
+    _whole("starts", starts, 1, L["starts"], "optimiser starts")
+    _whole("maxiter", maxiter, 1, 10_000, "optimiser iterations")
+    _whole("samples", samples, 8, 10_000, "limit-check samples per period")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise IdentificationError(f"seed = {seed!r}; expected a whole number ≥ 0")
+    period = _positive("period", period, 1e6, "s")
+    rate_hz = _positive("rate_hz", rate_hz, L["rate_hz"], "Hz")
+    ramp = period if ramp is None else _positive("ramp", ramp, 1e6, "s")
+    total = 2 * ramp + cycles * period
+    if total / period > L["periods"]:
+        raise IdentificationError(f"ramps of {ramp:g} s and {cycles} cycle(s) of {period:g} s make {total / period:.4g} "
+                                  f"periods; expected at most {L['periods']} (shorter ramps or fewer cycles)")
+    k = int(round(total * rate_hz)) + 1
+    if k > L["samples"]:
+        raise IdentificationError(f"{total:g} s of motion at {rate_hz:g} Hz makes {k} samples; expected at most "
+                                  f"{L['samples']} in trajectory.csv (a lower rate_hz or a shorter motion)")
+    if rate_hz * period < 2 * harmonics:
+        raise IdentificationError(f"rate_hz = {rate_hz:g} Hz samples the highest harmonic ({harmonics / period:g} Hz) "
+                                  f"fewer than twice a period; expected at least {2 * harmonics / period:g} Hz")
+    return ramp
+
+
 def design_excitation(scenario, *, harmonics: int = 3, period: float = 10.0, rate_hz: float = 100.0,
                       max_cable_angle_deg: float = 1.0, span_deg: float = 45.0, max_joint_speed: float | None = 1.0,
                       max_joint_acc: float | None = 2.0, ramp: float | None = None, cycles: int = 1, seed: int = 0,
@@ -480,22 +533,14 @@ def design_excitation(scenario, *, harmonics: int = 3, period: float = 10.0, rat
     """
     from scipy.optimize import minimize
 
-    from ..errors import IdentificationError
     from .identification import RigDesign, regressor
 
+    ramp = check_excitation_options(harmonics=harmonics, period=period, rate_hz=rate_hz, ramp=ramp, cycles=cycles,
+                                    starts=starts, seed=seed, maxiter=maxiter, samples=samples)
     if isinstance(scenario, str) or hasattr(scenario, "__fspath__"):
         from ..scenario import load
 
         scenario = load(scenario)
-    if not (isinstance(harmonics, int) and harmonics >= 1):
-        raise IdentificationError(f"harmonics = {harmonics!r}; expected an integer ≥ 1")
-    if isinstance(cycles, bool) or not isinstance(cycles, int) or cycles < 0:
-        raise IdentificationError(f"cycles = {cycles!r}; expected a whole number ≥ 0 of periods between the ramps")
-    if not (period > 0 and rate_hz > 0):
-        raise IdentificationError(f"period = {period!r} s, rate = {rate_hz!r} Hz; expected both > 0")
-    ramp = period if ramp is None else ramp
-    if not (isinstance(ramp, (int, float)) and math.isfinite(ramp) and ramp > 0):
-        raise IdentificationError(f"ramp = {ramp!r} s; expected a time > 0 s")
     arm = scenario.arm
     bounds = joint_bounds(scenario, max_joint_speed=max_joint_speed, max_joint_acc=max_joint_acc, span_deg=span_deg,
                           max_cable_angle_deg=max_cable_angle_deg)

@@ -40,7 +40,7 @@ from ..arm import Arm
 from ..errors import IdentificationError, LogError
 from .differentiation import Derivatives, differentiate, smoothing_noise_std
 from .identification import RATIO_REFUSE, Identification, RigDesign, identify, regressor
-from .readers import Log
+from .readers import PLAUSIBLE_RATE_HZ, Log
 
 __all__ = ["OrbitPrediction", "GroundComparison", "Analysis", "predict_orbit", "compare_ground", "analyse"]
 
@@ -154,8 +154,6 @@ class Analysis:
     inertial: Identification | None = None
 
 
-#: a ground test's sample rate must lie within these, Hz, for its time column to be taken as seconds
-PLAUSIBLE_RATE_HZ = (2.0, 1e5)
 
 
 def check_time_base(log: Log) -> None:

@@ -39,17 +39,30 @@ Checks (in this order, per channel)
 from __future__ import annotations
 
 import csv
+import datetime as _dt
 import math
+import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import LogError
+from ..errors import ArgumentError, LogError
+from ..safeio import check_regular, open_regular, read_regular, size_text
 
 __all__ = ["Log", "ColumnMap", "read_log", "read_csv", "read_tdms", "read_rosbag", "write_csv",
-           "ANGLE_UNITS", "TORQUE_UNITS", "TIME_UNITS"]
+           "ANGLE_UNITS", "TORQUE_UNITS", "TIME_UNITS", "LIMITS", "PLAUSIBLE_RATE_HZ", "read_column_map_file"]
+
+#: The documented limits of a log (README "Limits"); read at call time, so a test may lower them.
+LIMITS = {
+    "log_bytes": 1024**3,  # a log file (CSV, TDMS) or a ROS 2 bag's files together
+    "log_samples": 5_000_000,  # samples of a channel, and of the uniform time base (over 1 h at 1 kHz)
+    "column_map_bytes": 64 * 1024,  # a column map file (--columns @FILE)
+    "abs_value": 1e9,  # |angle| in rad (m), |torque| in N·m (N): beyond it a sample is corrupt, not measured
+}
+#: a ground test's sample rate must lie within these, Hz, for its time column to be taken in its stated unit
+PLAUSIBLE_RATE_HZ = (2.0, 1e5)
 
 #: unit name → factor to SI, for joint values (rad for revolute, m for prismatic joints)
 ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180.0, "°": math.pi / 180.0, "mrad": 1e-3, "m": 1.0, "mm": 1e-3}
@@ -104,6 +117,7 @@ class ColumnMap:
         base = cls.default(n)
         time, q, tau = base.time, list(base.q), list(base.tau)
         topic = group = None
+        seen: dict[str, str] = {}
         for raw in re.split(r"[,\n]", text):
             item = raw.strip()
             if not item or item.startswith("#"):
@@ -113,6 +127,11 @@ class ColumnMap:
                 raise LogError(f"{where}: {item!r}; expected KEY=CHANNEL[UNIT], e.g. q1=enc1[deg] or t=time[ms]")
             key, idx, name, unit = m.group(1).lower(), m.group(2), m.group(3).strip().strip("\"'"), m.group(4)
             unit = unit.strip() if unit else None
+            entry = key + (str(int(idx)) if idx else "")
+            if entry in seen:
+                raise LogError(f"{where}: {entry} is given twice ({seen[entry]!r} and {item!r}); expected each of "
+                               f"t, q1..q{n}, tau1..tau{n}, topic and group at most once")
+            seen[entry] = item
             if key in ("topic", "group") and not idx:
                 if key == "topic":
                     topic = name
@@ -221,6 +240,9 @@ def _clean_channel(file: str, name: str, t: np.ndarray, v: np.ndarray, rows: np.
         notes.append(f"{name}: {dup.size} duplicate time stamp(s) at row(s) {_rows(dup, rows)}; kept the first sample "
                      f"of each (values differed by up to {spread:.3g})")
         t, v, rows = t[keep], v[keep], rows[keep]
+        if t.size < 2:
+            raise LogError(f"{file}: all {dup.size + 1} time stamps of channel {name!r} are equal ({t[0]:.9g} s); "
+                           "expected time stamps that advance from sample to sample", file=file, channel=name)
     nan = ~np.isfinite(v)
     if nan.all():
         raise LogError(f"{file}: channel {name!r} holds no finite value; expected numbers", file=file, channel=name)
@@ -236,7 +258,35 @@ def _clean_channel(file: str, name: str, t: np.ndarray, v: np.ndarray, rows: np.
         v = v.copy()
         v[nan] = np.interp(t[nan], t[~nan], v[~nan])
         notes.append(f"{name}: {int(nan.sum())} NaN sample(s) at row(s) {_rows(np.flatnonzero(nan), rows)} interpolated linearly")
+    big = np.flatnonzero(np.abs(v) > LIMITS["abs_value"])
+    if big.size:
+        r = int(rows[big[0]])
+        raise LogError(f"{file}: row {r}: channel {name!r} is {v[big[0]]:.6g}; expected a measured value of magnitude "
+                       f"at most {LIMITS['abs_value']:g} (a corrupt sample: cut it out or fill it)",
+                       file=file, channel=name, row=r)
     return t, v, rows
+
+
+def _check_time_step(file: str, h: float, time: tuple[str, str | None]) -> None:
+    """Refuse a median time step ``h`` (s) implausible for a ground test in the time's stated unit, naming the
+    column and the unit that would make it plausible. ``time``: (column, unit as declared; None for stamps)."""
+    lo, hi = PLAUSIBLE_RATE_HZ
+    rate = 1.0 / h
+    if lo <= rate <= hi:
+        return
+    col, unit = time
+    if unit is None:
+        raise LogError(f"{file}: the time stamps of {col} are {h:.6g} s apart (a sample rate of {rate:.6g} Hz); "
+                       f"expected a ground test sampled at {lo:g} Hz to {hi:g} Hz", file=file, channel=col)
+    raw = h / TIME_UNITS[unit]
+    fits = [u for u in ("s", "ms", "us", "ns") if u != unit and lo <= 1.0 / (raw * TIME_UNITS[u]) <= hi]
+    guess = {"ms": " (a time column in milliseconds?)", "us": " (a time column in microseconds?)",
+             "ns": " (a time column in nanoseconds?)", "s": " (a time column in seconds?)"}
+    hint = (guess[fits[0]] + f": declare its unit in the column map, t={col}[{fits[0]}] (e.g. t=time[ms])") if fits \
+        else " (a time column in minutes or hours?): convert it to s or declare its unit in the column map (e.g. t=time[ms])"
+    raise LogError(f"{file}: the median time step of column {col!r} is {raw:.6g} {unit}, a sample rate of {rate:.6g} Hz"
+                   f"{hint}; expected a ground test sampled at {lo:g} Hz to {hi:g} Hz in the unit stated ({unit})",
+                   file=file, channel=col)
 
 
 def _check_angle(file: str, name: str, unit: str, v: np.ndarray, joint: int, revolute: bool, lim) -> None:
@@ -260,9 +310,16 @@ def _check_angle(file: str, name: str, unit: str, v: np.ndarray, joint: int, rev
 
 
 def _assemble(file: str, fmt: str, chans: list[tuple[str, np.ndarray, np.ndarray, int]], cmap: ColumnMap, arm,
-              *, rate_hz: float | None, max_gap: float, max_nan_run: int, notes: list[str]) -> Log:
-    """chans: (name, t in s, values in declared units, row of each sample) for q1..qn then tau1..taun."""
+              *, rate_hz: float | None, max_gap: float, max_nan_run: int, notes: list[str],
+              time: tuple[str, str | None] | None = None) -> Log:
+    """chans: (name, t in s, values in declared units, row of each sample) for q1..qn then tau1..taun.
+    ``time``: the time's column and declared unit (None: stamps, whose unit is their own), for messages."""
     n = cmap.n
+    time = time or cmap.time
+    for name, t, _, _ in chans:
+        if len(t) > LIMITS["log_samples"]:
+            raise LogError(f"{file}: channel {name!r} has {len(t)} samples; expected at most {LIMITS['log_samples']} "
+                           "(split the log)", file=file, channel=name)
     units = [u for _, u in cmap.q] + [u for _, u in cmap.tau]
     rev = np.ones(n, bool) if arm is None else np.asarray(arm.revolute, bool)
     lims = [(-math.inf, math.inf)] * n if arm is None else [tuple(x) for x in arm.qlim]
@@ -286,9 +343,12 @@ def _assemble(file: str, fmt: str, chans: list[tuple[str, np.ndarray, np.ndarray
 
     # gaps and the common time base
     steps = [np.median(np.diff(t)) for _, t, _, _ in clean[:n]]
-    h = 1.0 / rate_hz if rate_hz else float(np.median(steps))
-    if not h > 0:
-        raise LogError(f"{file}: the angle channels' median time step is {h!r} s; expected > 0", file=file)
+    h_log = float(np.median(steps))
+    if not h_log > 0:  # more than half the stamps repeat
+        raise LogError(f"{file}: the angle channels' median time step is 0 s (most time stamps repeat the one "
+                       f"before); expected time stamps that advance from sample to sample", file=file)
+    _check_time_step(file, h_log, time)
+    h = 1.0 / rate_hz if rate_hz is not None else h_log
     for name, t, _, rows in clean:
         d = np.diff(t)
         med = float(np.median(d))
@@ -311,6 +371,9 @@ def _assemble(file: str, fmt: str, chans: list[tuple[str, np.ndarray, np.ndarray
         vals = [c[2] for c in clean]
     else:
         K = int(math.floor((t1 - t0) / h * (1 + 1e-12))) + 1
+        if K > LIMITS["log_samples"]:
+            raise LogError(f"{file}: resampling {t1 - t0:.6g} s at {1 / h:.6g} Hz makes {K} samples; expected at most "
+                           f"{LIMITS['log_samples']} (a lower rate_hz, or split the log)", file=file)
         t = t0 + h * np.arange(K)
         vals = [np.interp(t, ct, cv) for _, ct, cv, _ in clean]
         notes.append(f"resampled by linear interpolation onto a uniform {1 / h:.6g} Hz time base "
@@ -318,6 +381,43 @@ def _assemble(file: str, fmt: str, chans: list[tuple[str, np.ndarray, np.ndarray
     V = np.column_stack(vals)
     return Log(t=t, q=V[:, :n], tau=V[:, n:], rate_hz=1.0 / h, file=file, format=fmt,
                channels=tuple(c[0] for c in clean), notes=tuple(notes))
+
+
+def read_column_map_file(path, n: int) -> ColumnMap:
+    """A column map from a text file (``--columns @FILE``): a regular UTF-8 file of at most
+    ``LIMITS["column_map_bytes"]``; anything else (a FIFO, a device, other bytes) is a LogError naming it."""
+    p = _path(path, "column map file")
+    data = read_regular(p, max_bytes=LIMITS["column_map_bytes"], error=LogError,
+                        expected="a column map text file (q1=enc1[deg], ...)")
+    try:
+        body = data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise LogError(f"column map file {p}: byte {e.start} ({data[e.start:e.start + 1]!r}) is not UTF-8 text; "
+                       "expected a UTF-8 text file (q1=enc1[deg], ...)", file=str(p)) from None
+    return ColumnMap.parse(body, n, where=str(p))
+
+
+def _path(path, what: str = "log") -> Path:
+    """``path`` as a Path: a str or an os.PathLike giving a str; anything else (bytes too) is an ArgumentError."""
+    if isinstance(path, Path):
+        return path
+    fs = os.fspath(path) if isinstance(path, (str, os.PathLike)) else None
+    if not isinstance(fs, str):
+        raise ArgumentError(f"{what} path {path!r} ({type(path).__name__}); expected a str or pathlib.Path"
+                            + (" (decode bytes with os.fsdecode)" if isinstance(path, bytes) or isinstance(fs, bytes)
+                               else ""))
+    return Path(fs)
+
+
+def _check_rate(rate_hz) -> None:
+    """``rate_hz`` is None (the angle channels' median rate) or a finite rate within PLAUSIBLE_RATE_HZ's upper end."""
+    if rate_hz is None:
+        return
+    hi = PLAUSIBLE_RATE_HZ[1]
+    if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float, np.integer, np.floating)) or not (
+            math.isfinite(rate_hz) and 0 < rate_hz <= hi):
+        raise LogError(f"rate_hz = {rate_hz!r}: expected a sample rate > 0 and at most {hi:g} Hz to resample onto, "
+                       "or None for the log's own (median) rate")
 
 
 def _want(cmap: ColumnMap | str | None, arm, n: int | None) -> ColumnMap:
@@ -341,25 +441,36 @@ def _want(cmap: ColumnMap | str | None, arm, n: int | None) -> ColumnMap:
 
 def read_csv(path, *, arm=None, n: int | None = None, columns: ColumnMap | str | None = None,
              rate_hz: float | None = None, max_gap: float = 5.0, max_nan_run: int = 3) -> Log:
-    """Read a CSV log (header row first; ``#`` lines are comments; delimiter , ; or tab)."""
-    file = str(path)
+    """Read a CSV log (header row first; ``#`` lines are comments; delimiter , ; or tab).
+
+    Only a regular file of at most ``LIMITS["log_bytes"]`` with at most ``LIMITS["log_samples"]`` data rows is
+    read (both refused before any number is parsed). The numbers are parsed by pyarrow's CSV reader; a cell it
+    cannot take is looked up row by row for the message. The time column holds numbers (in the map's unit) or
+    ISO 8601 time stamps (``2024-05-01T12:00:00.125Z``), which become seconds since the first.
+    """
+    p = _path(path)
+    file = str(path) if isinstance(path, (str, Path)) else str(p)
     cmap = _want(columns, arm, n)
+    _check_rate(rate_hz)
+    raw = read_regular(p, max_bytes=LIMITS["log_bytes"], error=LogError, expected="a CSV log file")
     try:
-        text = Path(path).read_text(encoding="utf-8-sig")
-    except OSError as e:
-        raise LogError(f"{file}: cannot read the log: {e.strerror or e}", file=file) from None
+        text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as e:
         raise LogError(f"{file}: byte {e.start}: not UTF-8 text; expected a CSV file", file=file) from None
+    del raw
     lines = [(i, ln) for i, ln in enumerate(text.splitlines(), 1) if ln.strip() and not ln.lstrip().startswith("#")]
+    del text
     if not lines:
         raise LogError(f"{file}: no header row; expected a CSV file with columns such as {cmap.time[0]}, "
                        f"{cmap.q[0][0]}, {cmap.tau[0][0]}", file=file)
+    if len(lines) - 1 > LIMITS["log_samples"]:
+        raise LogError(f"{file}: {len(lines) - 1} data rows; expected at most {LIMITS['log_samples']} (split the log)",
+                       file=file)
     try:
         dialect = csv.Sniffer().sniff(lines[0][1], delimiters=",;\t")
     except csv.Error:
         dialect = csv.excel
-    rows = list(csv.reader([ln for _, ln in lines], dialect))
-    header = [h.strip() for h in rows[0]]
+    header = [h.strip() for h in next(csv.reader([lines[0][1]], dialect))]
     idx = {h: k for k, h in enumerate(header)}
     need = [cmap.time[0]] + [c for c, _ in cmap.q] + [c for c, _ in cmap.tau]
     missing = [c for c in need if c not in idx]
@@ -375,29 +486,128 @@ def read_csv(path, *, arm=None, n: int | None = None, columns: ColumnMap | str |
         raise LogError(f"{file}:{lines[0][0]}: missing column(s) {', '.join(what)}; the header has {header}. "
                        f"Expected the default columns t_s, q<k>_rad, tau<k>_Nm or a column map saying which is which",
                        file=file, channel=missing[0], row=lines[0][0])
-    data = np.full((len(rows) - 1, len(need)), np.nan)
-    cols = [idx[c] for c in need]
-    for r, row in enumerate(rows[1:]):
-        line = lines[r + 1][0]
-        for j, k in enumerate(cols):
-            cell = row[k].strip() if k < len(row) else ""
+    if len(lines) - 1 < 2:
+        raise LogError(f"{file}: {len(lines) - 1} data row(s); expected at least 2", file=file)
+    row_lines = np.array([ln for ln, _ in lines[1:]])  # rows are reported as lines of the file
+    unique = [c for c in dict.fromkeys(need)]
+    cols = _csv_columns(file, lines, header, idx, unique, dialect)
+    notes: list[str] = []
+    tcol = cmap.time[0]
+    tv = cols[tcol]
+    time_unit: str | None = cmap.time[1]
+    if tv.dtype.kind == "M":  # ISO 8601 stamps
+        ts = (tv - tv[0]) / np.timedelta64(1, "ns") * 1e-9
+        notes.append(f"{tcol}: ISO 8601 time stamps converted to s since the first ({np.datetime_as_string(tv[0])})"
+                     + (f"; the map's unit {cmap.time[1]!r} does not apply to stamps" if cmap.time[1] != "s" else ""))
+        time_unit = None
+    else:
+        ts = tv * TIME_UNITS[cmap.time[1]]
+        if cmap.time[1] != "s":
+            notes.append(f"{tcol}: time converted from {cmap.time[1]} to s")
+    chans = [(c, ts, cols[c], row_lines) for c in need[1:]]
+    return _assemble(file, "csv", chans, cmap, arm, rate_hz=rate_hz, max_gap=max_gap, max_nan_run=max_nan_run,
+                     notes=notes, time=(tcol, time_unit))
+
+
+_NULLS = ["", "nan", "NaN", "NAN", "na", "NA", "Na", "null", "NULL", "Null"]
+
+
+def _csv_columns(file: str, lines, header, idx, need, dialect) -> dict:
+    """The columns ``need`` of the CSV ``lines`` ((line number, text), header first) as float arrays (NaN for an empty
+    or NA cell; the time column as datetime64[ns] if it holds ISO 8601 stamps). pyarrow parses; a cell it cannot
+    take is found row by row (:func:`_csv_columns_slow`), which gives the message or the numbers."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    if len(set(header)) != len(header):
+        return _csv_columns_slow(file, lines, idx, need, dialect)
+    tcol = need[0]
+    first = next(csv.reader([lines[1][1]], dialect))
+    t0 = first[idx[tcol]].strip() if idx[tcol] < len(first) else ""
+    stamps = _is_stamp(t0)
+    types = {c: pa.float64() for c in need}
+    if stamps:
+        types[tcol] = pa.string()
+    body = "\n".join(ln for _, ln in lines).encode("utf-8")
+    try:
+        tab = pacsv.read_csv(
+            pa.BufferReader(body),
+            read_options=pacsv.ReadOptions(column_names=header, skip_rows=1, block_size=1 << 24),
+            parse_options=pacsv.ParseOptions(delimiter=dialect.delimiter, quote_char=dialect.quotechar or False),
+            convert_options=pacsv.ConvertOptions(column_types=types, include_columns=list(need), null_values=_NULLS,
+                                                 strings_can_be_null=True))
+    except (pa.ArrowInvalid, pa.ArrowTypeError):
+        return _csv_columns_slow(file, lines, idx, need, dialect)
+    if tab.num_rows != len(lines) - 1:
+        return _csv_columns_slow(file, lines, idx, need, dialect)
+    out = {}
+    for c in need:
+        if c == tcol and stamps:
+            out[c] = _stamps(file, tab.column(c).to_pylist(), c, lines)
+        else:
+            out[c] = tab.column(c).to_numpy(zero_copy_only=False).astype(float)
+    return out
+
+
+def _csv_columns_slow(file: str, lines, idx, need, dialect) -> dict:
+    """:func:`_csv_columns` cell by cell with the csv module: a short row's missing cells are empty; a cell that is
+    no number is a LogError naming its line and column."""
+    rows = list(csv.reader([ln for _, ln in lines[1:]], dialect))
+    tcol = need[0]
+    first = rows[0][idx[tcol]].strip() if idx[tcol] < len(rows[0]) else ""
+    stamps = _is_stamp(first)
+    out = {}
+    for c in need:
+        k = idx[c]
+        cells = [row[k].strip() if k < len(row) else "" for row in rows]
+        if c == tcol and stamps:
+            out[c] = _stamps(file, cells, c, lines)
+            continue
+        v = np.full(len(cells), np.nan)
+        for r, cell in enumerate(cells):
             if cell == "" or cell.lower() in ("nan", "na", "null"):
                 continue
             try:
-                data[r, j] = float(cell)
+                v[r] = float(cell)
             except ValueError:
-                raise LogError(f"{file}:{line}: column {need[j]!r} = {cell!r}; expected a number",
-                               file=file, channel=need[j], row=line) from None
-    if data.shape[0] < 2:
-        raise LogError(f"{file}: {data.shape[0]} data row(s); expected at least 2", file=file)
-    row_lines = np.array([ln for ln, _ in lines[1:]])  # rows are reported as lines of the file
-    ts = data[:, 0] * TIME_UNITS[cmap.time[1]]
-    notes: list[str] = []
-    if cmap.time[1] != "s":
-        notes.append(f"{cmap.time[0]}: time converted from {cmap.time[1]} to s")
-    chans = [(need[j], ts, data[:, j], row_lines) for j in range(1, len(need))]
-    return _assemble(file, "csv", chans, cmap, arm, rate_hz=rate_hz, max_gap=max_gap, max_nan_run=max_nan_run,
-                     notes=notes)
+                line = lines[r + 1][0]
+                raise LogError(f"{file}:{line}: column {c!r} = {cell!r}; expected a number",
+                               file=file, channel=c, row=line) from None
+        out[c] = v
+    return out
+
+
+_STAMP = re.compile(r"\d{4}-\d\d-\d\d[T ]\d\d:\d\d(:\d\d(\.\d+)?)?(Z|[+-]\d\d:?\d\d)?")
+
+
+def _is_stamp(cell: str) -> bool:
+    return bool(_STAMP.fullmatch(cell.strip()))
+
+
+def _stamps(file: str, cells, col: str, lines) -> np.ndarray:
+    """ISO 8601 time stamps (all with a UTC offset or all without) as datetime64[ns] (UTC where an offset is given)."""
+    out = np.empty(len(cells), dtype="datetime64[ns]")
+    aware = None
+    epoch = {False: _dt.datetime(1970, 1, 1), True: _dt.datetime(1970, 1, 1, tzinfo=_dt.timezone.utc)}
+    for r, cell in enumerate(cells):
+        line = lines[r + 1][0]
+        try:
+            d = _dt.datetime.fromisoformat(cell.strip()) if cell is not None else None
+        except ValueError:
+            d = None
+        if d is None:
+            raise LogError(f"{file}:{line}: column {col!r} = {cell!r}; expected an ISO 8601 time stamp like the first "
+                           "row's (2024-05-01T12:00:00.125Z)", file=file, channel=col, row=line)
+        a = d.tzinfo is not None
+        if aware is None:
+            aware = a
+        elif a != aware:
+            raise LogError(f"{file}:{line}: column {col!r} = {cell!r}: a time stamp {'with' if a else 'without'} a UTC "
+                           f"offset among stamps {'without' if a else 'with'} one; expected all of one kind",
+                           file=file, channel=col, row=line)
+        delta = d - epoch[a]
+        out[r] = np.datetime64(delta.days * 86400 * 10**6 + delta.seconds * 10**6 + delta.microseconds, "us")
+    return out
 
 
 def write_csv(path, t, q, tau, *, header_note: str = "") -> None:
@@ -432,12 +642,14 @@ def read_tdms(path, *, arm=None, n: int | None = None, columns: ColumnMap | str 
     """
     from nptdms import TdmsFile
 
-    file = str(path)
+    p = _path(path)
+    file = str(path) if isinstance(path, (str, Path)) else str(p)
     cmap = _want(columns, arm, n)
+    _check_rate(rate_hz)
+    fh = open_regular(p, max_bytes=LIMITS["log_bytes"], error=LogError, expected="a TDMS log file")
     try:
-        tdms = TdmsFile.read(path)
-    except FileNotFoundError:
-        raise LogError(f"{file}: no such file", file=file) from None
+        with fh:
+            tdms = TdmsFile.read(fh)
     except Exception as e:  # npTDMS raises plain ValueError/KeyError on a damaged file
         raise LogError(f"{file}: not a readable TDMS file ({type(e).__name__}: {e})", file=file) from None
     names = [c for c, _ in cmap.q] + [c for c, _ in cmap.tau]
@@ -461,8 +673,28 @@ def read_tdms(path, *, arm=None, n: int | None = None, columns: ColumnMap | str 
     tcol = cmap.time[0]
     tshared = None
     notes: list[str] = []
+    time: tuple[str, str | None] = (tcol, cmap.time[1])
     if tcol in chan_names:
-        tshared = np.asarray(group[tcol][:], dtype=float) * TIME_UNITS[cmap.time[1]]
+        raw_t = np.asarray(group[tcol][:])
+        if raw_t.dtype.kind == "M":  # LabVIEW timestamps (npTDMS: datetime64)
+            if raw_t.size == 0:
+                raise LogError(f"{file}: time channel {tcol!r} is empty; expected a time stamp per sample", file=file,
+                               channel=tcol)
+            tshared = (raw_t - raw_t[0]) / np.timedelta64(1, "ns") * 1e-9
+            notes.append(f"{tcol}: LabVIEW time stamps converted to s since the first "
+                         f"({np.datetime_as_string(raw_t[0])} UTC)"
+                         + (f"; the map's unit {cmap.time[1]!r} does not apply to stamps" if cmap.time[1] != "s"
+                            else ""))
+            time = (f"time channel {tcol!r}", None)
+        elif raw_t.dtype.kind in "iuf":
+            tshared = raw_t.astype(float) * TIME_UNITS[cmap.time[1]]
+            if cmap.time[1] != "s":
+                notes.append(f"{tcol}: time converted from {cmap.time[1]} to s")
+        else:
+            raise LogError(f"{file}: time channel {tcol!r} holds {raw_t.dtype} values; expected numbers (in the map's "
+                           "unit) or LabVIEW time stamps", file=file, channel=tcol)
+    else:
+        time = (f"the waveform time track (wf_increment) of group {group.name!r}", None)
     chans = []
     for name, unit in zip(names, units):
         ch = group[name]
@@ -495,7 +727,7 @@ def read_tdms(path, *, arm=None, n: int | None = None, columns: ColumnMap | str 
                            f"lengths", file=file, channel=name)
         chans.append((name, t, data, np.arange(1, t.size + 1)))
     return _assemble(file, "tdms", chans, cmap, arm, rate_hz=rate_hz, max_gap=max_gap, max_nan_run=max_nan_run,
-                     notes=notes)
+                     notes=notes, time=time)
 
 
 # ---------------------------------------------------------------------------
@@ -516,8 +748,10 @@ def read_rosbag(path, *, arm=None, n: int | None = None, columns: ColumnMap | st
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
-    file = str(path)
-    p = Path(path)
+    p = _path(path, "bag")
+    file = str(path) if isinstance(path, (str, Path)) else str(p)
+    _check_rate(rate_hz)
+    _check_bag_files(p, file)
     nn = n if n is not None else (arm.n if arm is not None else None)
     if nn is None and isinstance(columns, ColumnMap):
         nn = columns.n
@@ -544,19 +778,32 @@ def read_rosbag(path, *, arm=None, n: int | None = None, columns: ColumnMap | st
         if len(topics) > 1:
             raise LogError(f"{file}: JointState on several topics {topics}; expected one: say which (topic=...)",
                            file=file)
+        count = sum(c.msgcount for c in conns)
+        if count == 0:
+            raise LogError(f"{file}: topic {topics[0]} ({JOINT_STATE}) holds no messages; expected at least 2 "
+                           "JointState messages", file=file, channel=topics[0])
+        if count > LIMITS["log_samples"]:
+            raise LogError(f"{file}: topic {topics[0]} holds {count} messages; expected at most {LIMITS['log_samples']} "
+                           "(split the bag)", file=file, channel=topics[0])
         stamps, pos, eff, names0 = [], [], [], None
         rows: list[dict] = []
-        for k, (conn, ts, raw) in enumerate(reader.messages(connections=conns)):
-            msg = reader.deserialize(raw, conn.msgtype)
-            st = msg.header.stamp
-            stamp = st.sec + st.nanosec * 1e-9
+        for k, (conn, ts, raw) in enumerate(reader.messages(connections=conns), 1):
+            try:
+                msg = reader.deserialize(raw, conn.msgtype)
+                st = msg.header.stamp
+                stamp = st.sec + st.nanosec * 1e-9
+                names = list(msg.name)
+                position = np.asarray(msg.position, float).tolist()
+                effort = np.asarray(msg.effort, float).tolist()
+            except Exception as e:  # rosbags' deserializers raise plain errors on damaged bytes
+                raise LogError(f"{file}: message {k} on {conn.topic} (recorded at {ts * 1e-9:.9f} s) is damaged and "
+                               f"cannot be read ({type(e).__name__}: {e}); expected a {JOINT_STATE} message (cut the "
+                               "bag before it or re-record)", file=file, channel=conn.topic, row=k) from None
             if stamp == 0.0:
                 stamp = ts * 1e-9
-            names = list(msg.name)
             if names0 is None:
                 names0 = names
-            rows.append(dict(zip(names, zip(np.asarray(msg.position, float).tolist() + [math.nan] * len(names),
-                                            np.asarray(msg.effort, float).tolist() + [math.nan] * len(names)))))
+            rows.append(dict(zip(names, zip(position + [math.nan] * len(names), effort + [math.nan] * len(names)))))
             stamps.append(stamp)
     finally:
         reader.close()
@@ -586,13 +833,34 @@ def read_rosbag(path, *, arm=None, n: int | None = None, columns: ColumnMap | st
             vals = np.array([r[nm][part] if nm in r else math.nan for r in rows])
             label = f"{nm}.{'position' if part == 0 else 'effort'}"
             chans.append((label, t, vals, np.arange(1, t.size + 1)))
-    return _assemble(file, "ros2", chans, cmap, arm, rate_hz=rate_hz, max_gap=max_gap, max_nan_run=max_nan_run, notes=[])
+    return _assemble(file, "ros2", chans, cmap, arm, rate_hz=rate_hz, max_gap=max_gap, max_nan_run=max_nan_run,
+                     notes=["time: the JointState header stamps (sec + nanosec, s; the recording time where a stamp "
+                            "is 0)"], time=(f"the header stamps on {topics[0]}", None))
+
+
+def _check_bag_files(p: Path, file: str) -> None:
+    """A bag is a folder (or one .mcap/.db3 file) of regular files within ``LIMITS["log_bytes"]`` together."""
+    try:
+        st = os.stat(p)
+    except OSError:
+        raise LogError(f"{file}: no such bag", file=file) from None
+    import stat as _stat
+
+    parts = [p] if not _stat.S_ISDIR(st.st_mode) else [f for f in sorted(p.iterdir())
+                                                       if f.suffix in (".mcap", ".db3", ".yaml")]
+    total = 0
+    for f in parts:
+        total += check_regular(f, expected="a ROS 2 bag's file (metadata.yaml, .db3 or .mcap)", error=LogError)
+    if total > LIMITS["log_bytes"]:
+        raise LogError(f"{file}: the bag's files hold {size_text(total)}; expected at most "
+                       f"{size_text(LIMITS['log_bytes'])} (split the bag)", file=file)
 
 
 def read_log(path, *, arm=None, n: int | None = None, columns: ColumnMap | str | None = None,
              rate_hz: float | None = None, max_gap: float = 5.0, max_nan_run: int = 3) -> Log:
     """Read a log, the format told by the path: ``.csv``/``.txt``, ``.tdms``, a ROS 2 bag folder (or its ``.mcap``/``.db3``)."""
-    p = Path(path)
+    p = _path(path)
+    _check_rate(rate_hz)
     kw = dict(arm=arm, n=n, columns=columns, rate_hz=rate_hz, max_gap=max_gap, max_nan_run=max_nan_run)
     if p.is_dir() or p.suffix.lower() in (".mcap", ".db3"):
         if not p.is_dir():
