@@ -16,7 +16,7 @@ import numpy as np
 
 from .arm import Arm
 from . import ik_closed_form as _cf
-from .errors import IKNotFoundError, NonFiniteError, ShapeError, SingularityWarning, UnreachableError
+from .errors import ArgumentError, IKNotFoundError, NonFiniteError, ShapeError, SingularityWarning, UnreachableError
 from .validate import require_arm
 
 __all__ = [
@@ -57,6 +57,7 @@ def as_joint_array(arm: Arm, q, what: str = "q", *, finite: bool = True) -> np.n
     """
     if type(arm) is not Arm:
         require_arm(arm)
+    require_real(q, what)
     try:
         arr = np.asarray(q, dtype=float)
     except (TypeError, ValueError):
@@ -68,6 +69,15 @@ def as_joint_array(arm: Arm, q, what: str = "q", *, finite: bool = True) -> np.n
     if finite:
         require_finite(arr, what)
     return arr
+
+
+def require_real(x, what: str = "q") -> None:
+    """An ArgumentError if ``x`` holds complex numbers (converting them to float would drop the imaginary part)."""
+    kind = x.dtype.kind if isinstance(x, np.ndarray) else (
+        "c" if isinstance(x, complex) else (np.asarray(x).dtype.kind if isinstance(x, (list, tuple)) else ""))
+    if kind == "c":
+        raise ArgumentError(f"{what} holds complex numbers; expected real joint values (zerog never drops an "
+                            "imaginary part: pass x.real if that is what is meant)")
 
 
 def require_finite(arr: np.ndarray, what: str = "q") -> None:

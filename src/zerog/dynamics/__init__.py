@@ -41,7 +41,7 @@ from ..errors import (
 )
 from ..fields import Field, Ground, Loads, Offload, Orbit, loads
 from ..validate import require_arm
-from ..kinematics import all_finite, as_joint_array, require_finite
+from ..kinematics import all_finite, as_joint_array, require_finite, require_real
 from .lagrange import CompiledDynamics, compile_dynamics, generated_module
 from .rnea import ExternalWrench, Packed, _rnea_counted, pack, rnea, rnea_forward, rnea_mass_matrix
 
@@ -169,7 +169,10 @@ def _shapes_text(names, arrays) -> str:
 
 
 def _call(fn, names, arrays, *args, **kw):
-    """``fn(*args, *arrays, **kw)``, with numpy's broadcasting failure turned into a ShapeError naming the shapes."""
+    """``fn(*args, *arrays, **kw)``, with numpy's broadcasting failure turned into a ShapeError naming the shapes
+    (complex inputs are an ArgumentError: their imaginary part would be dropped)."""
+    for nm, a in zip(names, arrays):
+        require_real(a, nm)
     try:
         return fn(*args, *arrays, **kw)
     except ZerogError:

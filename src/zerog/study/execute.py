@@ -141,6 +141,43 @@ def security_from_files(ca_file, cert, key):
                     require_encryption=True)
 
 
+#: seconds to reach a --scheduler and hear it answer as a Dask scheduler (README "Limits")
+CONNECT_TIMEOUT_S = 30.0
+
+
+def probe_scheduler(scheduler: str, security=None, timeout: float = CONNECT_TIMEOUT_S) -> None:
+    """Connect to ``scheduler`` and ask for its identity, all within ``timeout`` s; StudyError if nothing there
+    answers as a Dask scheduler (a closed port, a server that says nothing or something else, a TLS mismatch).
+
+    dask's Client waits past its own ``timeout`` on a server that accepts and stays silent: this bounds it."""
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def ask():
+        kw = security.get_connection_args("client") if security is not None else {}
+        comm = await connect(scheduler, timeout=timeout, **kw)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            reply = await comm.read()
+        finally:
+            await comm.close()
+        return reply
+
+    hint = ("expected the address `dask scheduler` prints, e.g. tcp://127.0.0.1:8786 (a TLS scheduler: "
+            "tls://HOST:PORT with --tls-ca-file, --tls-cert and --tls-key)")
+    try:
+        reply = asyncio.run(asyncio.wait_for(ask(), timeout))
+    except (asyncio.TimeoutError, TimeoutError):
+        raise StudyError(f"--scheduler {scheduler}: no Dask scheduler answered within {timeout:g} s; {hint}") from None
+    except Exception as e:  # distributed's comm raises OSError, CommClosedError, ssl and decoding errors
+        raise StudyError(f"--scheduler {scheduler}: cannot reach a Dask scheduler there ({type(e).__name__}: {e}); "
+                         f"{hint}") from None
+    if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
+        raise StudyError(f"--scheduler {scheduler}: the server there is not a Dask scheduler (it answered "
+                         f"{str(reply)[:80]!r}); {hint}")
+
+
 class _Cluster:
     """A Dask client on a scheduler address, or on a LocalCluster of processes we own.
 
@@ -148,7 +185,8 @@ class _Cluster:
     127.0.0.1, and no HTTP port (dashboard, /health, /metrics) unless ``dashboard``.
     """
 
-    def __init__(self, workers: int | None, scheduler: str | None, security=None, dashboard: bool = False):
+    def __init__(self, workers: int | None, scheduler: str | None, security=None, dashboard: bool = False,
+                 connect_timeout: float = CONNECT_TIMEOUT_S):
         import logging
 
         import dask
@@ -158,8 +196,9 @@ class _Cluster:
         self.cluster = None
         self.dashboard_link = None
         if scheduler:
+            probe_scheduler(scheduler, security, connect_timeout)
             try:
-                self.client = Client(scheduler, timeout=30, security=security)
+                self.client = Client(scheduler, timeout=connect_timeout, security=security)
             except (OSError, TimeoutError) as e:
                 raise StudyError(f"--scheduler {scheduler}: cannot reach a Dask scheduler there ({e}); expected "
                                  "the address `dask scheduler` prints, e.g. tcp://127.0.0.1:8786 (a TLS scheduler: "
@@ -248,9 +287,34 @@ def _submit_all(cl: _Cluster, st: Study, todo: dict, n: int, cables, on_done) ->
         raise
 
 
+def check_targets(out: Path, st: Study) -> None:
+    """Refuse, before anything is computed, a study folder whose output files (study.json, results.parquet,
+    results.csv, summary.json, the figures, chunks/ and its files) exist as anything but regular files (a symbolic
+    link, a FIFO, a folder, a device): OutputError naming the first (:func:`zerog.report.files.check_target_file`)."""
+    from ..errors import OutputError
+    from ..report.files import check_target_file
+    from .objectives import OBJECTIVES
+
+    out = Path(out)
+    if not out.is_dir():
+        return
+    names = ["study.json", "results.parquet", "results.csv", "summary.json", "admissible_map.png"]
+    names += [f"objective_{o}.png" for o in st.objectives] + [f"sobol_{o}.png" for o in OBJECTIVES]
+    for nm in names:
+        check_target_file(out / nm, what="study output file")
+    d = out / "chunks"
+    if d.is_symlink() or (d.exists() and not d.is_dir()):
+        raise OutputError(f"study chunk folder {d} exists and is not a folder (or is a symbolic link); expected a "
+                          "folder zerog writes its chunks in (zerog leaves it alone)", path=str(d))
+    if d.is_dir():
+        for f in sorted(d.iterdir()):
+            if f.name.endswith((".parquet", ".jsonl")):
+                check_target_file(f, what="study chunk file")
+
+
 def run(study: Study | str | Path, out: str | Path | None = None, *, workers: int | None = None,
         scheduler: str | None = None, resume: bool = False, progress: bool = False, analyse: bool = True,
-        say=None, security=None, dashboard: bool = False):
+        say=None, security=None, dashboard: bool = False, connect_timeout: float = CONNECT_TIMEOUT_S):
     """Run ``study`` (a :class:`Study`, a study file or a built-in name); return the results as a pyarrow Table.
 
     Parameters
@@ -265,6 +329,7 @@ def run(study: Study | str | Path, out: str | Path | None = None, *, workers: in
     security : a :class:`distributed.security.Security` for a ``tls://`` scheduler
         (:func:`security_from_files`); the local cluster makes its own
     dashboard : serve the local cluster's dashboard on 127.0.0.1 (port 8787, or another if taken)
+    connect_timeout : s to reach ``scheduler`` and hear it answer as a Dask scheduler (:func:`probe_scheduler`)
 
     Raises
     ------
@@ -275,6 +340,9 @@ def run(study: Study | str | Path, out: str | Path | None = None, *, workers: in
     """
     check_workers(workers)
     check_scheduler(scheduler, security)
+    if isinstance(connect_timeout, bool) or not isinstance(connect_timeout, (int, float)) or not (
+            math.isfinite(connect_timeout) and connect_timeout > 0):
+        raise StudyError(f"connect_timeout = {connect_timeout!r}: expected a time > 0 s")
     st = study if isinstance(study, Study) else load_study(study)
     out = Path(out) if out is not None else default_out(st)
     ids, vals = plan_table(st)
@@ -287,6 +355,7 @@ def run(study: Study | str | Path, out: str | Path | None = None, *, workers: in
     from ..report.outdir import output_lock
 
     check_writable_dir(out)
+    check_targets(out, st)
     with _one_run_per_folder_here(out), output_lock(out):
         rec_old = read_record(out)
         if rec_old is None and has_chunk_files(out):
@@ -302,7 +371,7 @@ def run(study: Study | str | Path, out: str | Path | None = None, *, workers: in
         state = {"done": 0}
         try:
             return _run_in(st, out, workers, scheduler, rec_old, ids, vals, N, n, cables, cols, progress, analyse,
-                           say, state, security, dashboard)
+                           say, state, security, dashboard, connect_timeout)
         except StudyStopped:
             raise
         except KeyboardInterrupt as e:  # running, assembling or analysing: every completed chunk is kept
@@ -361,11 +430,11 @@ def _usable_chunks(out: Path, st: Study, ids: np.ndarray, chunk: int, nchunks: i
 
 
 def _run_in(st, out, workers, scheduler, rec_old, ids, vals, N, n, cables, cols, progress, analyse, say, state,
-            security=None, dashboard=False):
+            security=None, dashboard=False, connect_timeout=CONNECT_TIMEOUT_S):
     """The body of :func:`run` once the folder is checked; ``state["done"]`` counts the completed scenarios."""
     from ..report.files import write_json
 
-    cl = _Cluster(workers, scheduler, security, dashboard)
+    cl = _Cluster(workers, scheduler, security, dashboard, connect_timeout)
     if cl.dashboard_link and say is not None:
         say(f"dashboard: {cl.dashboard_link}")
     extras: list = []

@@ -28,6 +28,9 @@ import io
 import json
 from pathlib import Path
 
+from ..errors import StudyError
+from ..safeio import read_regular
+
 __all__ = ["chunk_path", "write_chunk", "read_chunks", "write_results", "done_chunks", "read_record", "LEDGER",
            "read_ledger", "check_chunk", "has_chunk_files"]
 
@@ -117,10 +120,10 @@ def check_chunk(path: Path, entry: dict | None, first: int, last: int) -> str | 
         return "not in the study's ledger (not written by this study)"
     if entry.get("ids") != [first, last] or entry.get("rows") != last - first + 1:
         return f"the ledger records ids {entry.get('ids')}, expected [{first}, {last}]"
-    try:
-        data = Path(path).read_bytes()
-    except OSError as e:
-        return f"cannot be read ({e.strerror or e})"
+    try:  # only a regular file (a FIFO would block)
+        data = read_regular(path, max_bytes=1 << 34, error=StudyError, expected="a chunk file")
+    except StudyError as e:
+        return str(e).split(": ", 1)[-1]
     if hashlib.sha256(data).hexdigest() != entry.get("sha256"):
         return "its content changed since it was written (SHA-256 differs from the ledger's)"
     try:

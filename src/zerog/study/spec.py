@@ -63,6 +63,7 @@ import difflib
 import hashlib
 import json
 import math
+import os
 import re
 import tomllib
 from dataclasses import dataclass, field as dc_field
@@ -70,6 +71,7 @@ from importlib import resources
 from pathlib import Path
 
 from ..errors import StudyError
+from ..safeio import read_regular
 from .keys import KeyProblem, applied, get_value, set_value
 from .objectives import OBJECTIVES, Requirement, parse_requirement
 
@@ -81,6 +83,8 @@ DISTRIBUTIONS = {"uniform": ("low", "high"), "normal": ("mean", "std"),
                  "truncated-normal": ("mean", "std", "low", "high")}
 _TOP = {"name", "description", "base", "objectives", "requirements", "set", "plan", "parameter", "engine", "analysis"}
 MAX_SCENARIOS = 1_000_000
+#: the largest study file (and base scenario file) read, bytes (README "Limits"; the built-ins are about 2 KiB)
+MAX_STUDY_BYTES = 1024 * 1024
 #: [field] keys a scenario with a [rig] derives from the rig (zerog.scenario.rigfield)
 RIG_DERIVED_FIELD_KEYS = ("unloading_error", "suspended_links", "added_mass", "added_mass_model")
 
@@ -235,25 +239,40 @@ class _R:
         return v
 
 
-def _base(r: _R, data: dict, base_dir: Path | None):
-    """The base scenario's TOML (dict), its name in messages and its folder."""
+def _base(r: _R, data: dict, base_dir: Path | None, allow_outside: bool = False):
+    """The base scenario's TOML (dict), its name in messages and its folder.
+
+    As for a scenario's ``run.out``, a study reaches only into its own folder: a ``base`` path that is absolute,
+    starts with ~ or climbs out with .. (symbolic links followed) is refused unless ``allow_outside``."""
     from ..scenario import builtin_path, builtin_scenarios
 
     name = r.string(data, "base")
+    if not name.strip() or any(ord(c) < 32 or ord(c) == 127 for c in name):
+        raise r.bad("base", name, "a built-in scenario name or a scenario file's path, without control characters")
     p = Path(name)
     if not p.suffix and name in builtin_scenarios():
         text = builtin_path(name).read_text(encoding="utf-8")
         return tomllib.loads(text), f"builtin:{name}", None
-    path = (base_dir / p) if (base_dir is not None and not p.is_absolute()) else p
-    if not path.is_file():
+    folder = base_dir if base_dir is not None else Path.cwd()
+    px = p.expanduser()
+    path = px if px.is_absolute() else folder / px
+    if not allow_outside:
+        real, top = Path(os.path.realpath(path)), Path(os.path.realpath(folder))
+        if top not in real.parents:
+            raise r.bad("base", name, f"a built-in scenario or a scenario file inside the study's folder {top}",
+                        hint=f"it leads to {real}; copy the scenario into the study's folder")
+    if not path.exists():
         close = difflib.get_close_matches(name, builtin_scenarios(), n=1)
         hint = f'did you mean the built-in "{close[0]}"?' if close else ""
         raise r.bad("base", name, f"a built-in scenario ({', '.join(builtin_scenarios())}) or a scenario file "
                                   "(relative to the study file)", hint=hint or f"{path} does not exist")
     try:
-        text = path.read_text(encoding="utf-8")
-        return tomllib.loads(text), str(path), str(path.parent)
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
+        raw = read_regular(path, max_bytes=MAX_STUDY_BYTES, error=StudyError, expected="a scenario .toml file")
+    except StudyError as e:
+        raise r.bad("base", name, "a readable TOML scenario file", hint=str(e)) from None
+    try:
+        return tomllib.loads(raw.decode("utf-8")), str(path), str(path.parent)
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
         raise r.bad("base", name, "a readable TOML scenario file", hint=str(e)) from None
 
 
@@ -277,8 +296,12 @@ def _range(r: _R, v, key: str):
     a = r.number(v, f"{key}.from")
     b = r.number(v, f"{key}.to")
     n = r.integer(v, f"{key}.n", lo=1, what="a whole number of points ≥ 1")
-    if n < 1:
-        raise r.bad(f"{key}.n", n, "a whole number of points ≥ 1")
+    if n > MAX_SCENARIOS:  # before any point is made
+        raise r.bad(f"{key}.n", n, f"a whole number of points ≤ {MAX_SCENARIOS} (a study makes at most "
+                                   f"{MAX_SCENARIOS} scenarios)")
+    if not math.isfinite(b - a):
+        raise r.bad(f"{key}.to", v["to"], f"an end whose distance from from = {a:g} is a finite number",
+                    hint="the range's span overflows the floating-point range")
     spacing = r.string(v, f"{key}.spacing", default="linear", choices=("linear", "log"))
     if a == b and n > 1:
         raise r.bad(f"{key}.to", v["to"], f"a number other than from = {a:g}",
@@ -287,7 +310,10 @@ def _range(r: _R, v, key: str):
         raise r.bad(f"{key}.from" if a <= 0 else f"{key}.to", a if a <= 0 else b, "a number > 0 for a log range")
     import numpy as np
 
-    pts = np.geomspace(a, b, n) if spacing == "log" else np.linspace(a, b, n)
+    with np.errstate(all="ignore"):
+        pts = np.geomspace(a, b, n) if spacing == "log" else np.linspace(a, b, n)
+    if not np.isfinite(pts).all():
+        raise r.bad(key, v, "a range whose points are finite numbers", hint="its points overflow the floating-point range")
     return tuple(float(x) for x in pts), spacing, (a, b)
 
 
@@ -302,6 +328,12 @@ def _distribution(r: _R, v, key: str) -> Distribution:
                     hint="a negative or zero spread is no distribution")
     if "low" in ps and not ps["high"] > ps["low"]:
         raise r.bad(f"{key}.high", v["high"], f"a number > low = {ps['low']:g}", hint="the interval is empty")
+    if "low" in ps and not math.isfinite(ps["high"] - ps["low"]):
+        raise r.bad(f"{key}.high", v["high"], f"a number whose distance from low = {ps['low']:g} is finite",
+                    hint="the interval's width overflows the floating-point range")
+    if "std" in ps and not (math.isfinite(ps["mean"] + 10 * ps["std"]) and math.isfinite(ps["mean"] - 10 * ps["std"])):
+        raise r.bad(f"{key}.std", v["std"], "a spread whose draws stay finite numbers",
+                    hint="mean ± 10 std overflows the floating-point range")
     if kind == "truncated-normal" and not ps["low"] <= ps["mean"] <= ps["high"]:
         raise r.bad(f"{key}.mean", v["mean"], f"a mean within [low, high] = [{ps['low']:g}, {ps['high']:g}]")
     return Distribution(kind, ps)
@@ -355,8 +387,10 @@ def _parameter(r: _R, pd, i: int, base: dict, base_file: str, used: set) -> Para
                      base_values=tuple(base_values))
 
 
-def loads_study(text: str, *, file: str = "<text>", base_dir: str | Path | None = None) -> Study:
-    """Parse and validate study TOML ``text`` (``file`` names it in messages; ``base_dir`` resolves ``base``)."""
+def loads_study(text: str, *, file: str = "<text>", base_dir: str | Path | None = None,
+                allow_outside: bool = False) -> Study:
+    """Parse and validate study TOML ``text`` (``file`` names it in messages; ``base_dir`` resolves ``base``, which
+    must lie inside that folder, or the current one, unless ``allow_outside``)."""
     from ..scenario import key_lines
 
     try:
@@ -375,11 +409,13 @@ def loads_study(text: str, *, file: str = "<text>", base_dir: str | Path | None 
     r.unknown(data, "", _TOP)
     default_name = "study" if file.startswith("<") else Path(file.split(":", 1)[-1]).stem
     name = r.string(data, "name", default=default_name)
-    if not name.strip() or any(c in name for c in "/\\:") or name in (".", "..") or len(name) > 100:
-        raise r.bad("name", name, "a plain name of at most 100 characters, without / \\ or :")
+    if not name.strip() or any(c in name for c in "/\\:") or name in (".", "..") or len(name) > 100 or any(
+            ord(c) < 32 or 127 <= ord(c) < 160 for c in name):
+        raise r.bad("name", name, "a plain name of at most 100 characters, without / \\ or : or control characters "
+                                  "(NUL, escape, new line, ...)")
     description = r.string(data, "description", default="")
     bdir = Path(base_dir) if base_dir is not None else None
-    base, base_file, base_folder = _base(r, data, bdir)
+    base, base_file, base_folder = _base(r, data, bdir, allow_outside)
     if "rig" in base and isinstance(base.get("field"), dict):
         # with a [rig] the field is the rig's (zerog.scenario.rigfield): the derived keys the base repeats
         # would disagree with a varied rig, so they are left to the rig
@@ -535,21 +571,29 @@ def builtin_studies() -> list[str]:
     return sorted(p.name[:-5] for p in d.iterdir() if p.name.endswith(".toml"))
 
 
-def load_study(path_or_name: str | Path) -> Study:
-    """Load a study file, or a built-in study by name (``"paper-rig-requirements"``)."""
+def load_study(path_or_name: str | Path, *, allow_outside: bool = False) -> Study:
+    """Load a study file, or a built-in study by name (``"paper-rig-requirements"``).
+
+    Only a regular file of at most :data:`MAX_STUDY_BYTES` is read (a FIFO, a device or a larger file is refused
+    before it is read); its ``base`` must lie inside its folder unless ``allow_outside``."""
+    if isinstance(path_or_name, bytes) or not isinstance(path_or_name, (str, os.PathLike)):
+        from ..errors import ArgumentError
+
+        raise ArgumentError(f"study {path_or_name!r} ({type(path_or_name).__name__}); expected a str or pathlib.Path")
     p = Path(path_or_name)
     if not p.suffix and not p.exists() and str(path_or_name) in builtin_studies():
         return loads_study(builtin_path(str(path_or_name)).read_text(encoding="utf-8"), file=f"builtin:{path_or_name}")
-    if not p.is_file():
+    if not p.exists():
         close = difflib.get_close_matches(p.stem, builtin_studies(), n=1)
         hint = f" (did you mean the built-in {close[0]!r}?)" if close else ""
         raise StudyError(f"{p}: no such file{hint}; expected a study .toml file or a built-in name "
                          f"({', '.join(builtin_studies())})", file=str(p))
+    raw = read_regular(p, max_bytes=MAX_STUDY_BYTES, error=StudyError, expected="a study .toml file")
     try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as e:
-        raise StudyError(f"{p}: cannot read it as UTF-8 text: {e}", file=str(p)) from None
-    return loads_study(text.removeprefix("\ufeff"), file=str(p), base_dir=p.parent)
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise StudyError(f"{p}: byte {e.start} is not UTF-8 text; expected a study .toml file", file=str(p)) from None
+    return loads_study(text.removeprefix("\ufeff"), file=str(p), base_dir=p.parent, allow_outside=allow_outside)
 
 
 def dumps_record(st: Study) -> str:
