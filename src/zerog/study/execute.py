@@ -343,6 +343,8 @@ def run(study: Study | str | Path, out: str | Path | None = None, *, workers: in
     if isinstance(connect_timeout, bool) or not isinstance(connect_timeout, (int, float)) or not (
             math.isfinite(connect_timeout) and connect_timeout > 0):
         raise StudyError(f"connect_timeout = {connect_timeout!r}: expected a time > 0 s")
+    if scheduler is not None:  # before the study is built: a scheduler that does not answer costs connect_timeout
+        probe_scheduler(scheduler, security, connect_timeout)
     st = study if isinstance(study, Study) else load_study(study)
     out = Path(out) if out is not None else default_out(st)
     ids, vals = plan_table(st)
