@@ -277,3 +277,23 @@ def test_duplicate_column_map_entries_are_refused():
         readers.ColumnMap.parse("q1=a[deg], q2=x, q1=b", N)
     with pytest.raises(LogError, match="t is given twice"):
         readers.ColumnMap.parse("t=time[ms]\nt=clock", N)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# the command line: these are bad input, exit 2, one clear line, no traceback
+# ---------------------------------------------------------------------------------------------------------------
+
+
+def test_cli_exit_status_2_for_a_fifo_log_and_unbounded_excite(tmp_path):
+    from typer.testing import CliRunner
+
+    from zerog.cli import app
+
+    with fifo_with_writer(tmp_path / "pipe.csv", _csv_bytes()) as p:
+        r = CliRunner().invoke(app, ["analyse", str(p), "--scenario", "paper", "--out", str(tmp_path / "o")])
+    assert r.exit_code == 2, r.output
+    assert "named pipe" in r.output and "Traceback" not in r.output
+    r = CliRunner().invoke(app, ["excite", "--scenario", "paper", "--harmonics", "1000", "--out", str(tmp_path / "e")])
+    assert r.exit_code == 2, r.output
+    assert "harmonics = 1000" in r.output and "Traceback" not in r.output
+    assert not (tmp_path / "o").exists() and not (tmp_path / "e").exists()

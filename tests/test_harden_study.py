@@ -14,7 +14,7 @@ from test_harden_logs import fifo_with_writer
 
 from zerog.errors import OutputError, StudyError
 from zerog.study import load_study, loads_study
-from zerog.study.spec import MAX_SCENARIOS, MAX_STUDY_BYTES
+from zerog.study.spec import MAX_SCENARIOS
 
 STUDY = '''{head}
 base = "{base}"
@@ -41,6 +41,8 @@ def test_fifo_study_file_is_not_no_such_file(tmp_path):
 
 def test_large_study_file_is_refused_by_size(tmp_path):
     """A study file over MAX_STUDY_BYTES (a sparse file: nothing written) is refused before it is parsed."""
+    from zerog.study.spec import MAX_STUDY_BYTES
+
     p = tmp_path / "big.toml"
     with open(p, "wb") as fh:
         fh.truncate(100 * 1024 * 1024)
