@@ -457,20 +457,37 @@ def read_csv(path, *, arm=None, n: int | None = None, columns: ColumnMap | str |
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as e:
         raise LogError(f"{file}: byte {e.start}: not UTF-8 text; expected a CSV file", file=file) from None
+    body = raw[3:] if raw.startswith(b"\xef\xbb\xbf") else raw
     del raw
-    lines = [(i, ln) for i, ln in enumerate(text.splitlines(), 1) if ln.strip() and not ln.lstrip().startswith("#")]
-    del text
-    if not lines:
-        raise LogError(f"{file}: no header row; expected a CSV file with columns such as {cmap.time[0]}, "
-                       f"{cmap.q[0][0]}, {cmap.tau[0][0]}", file=file)
-    if len(lines) - 1 > LIMITS["log_samples"]:
-        raise LogError(f"{file}: {len(lines) - 1} data rows; expected at most {LIMITS['log_samples']} (split the log)",
+
+    def all_lines():
+        return [(i, ln) for i, ln in enumerate(text.splitlines(), 1) if ln.strip() and not ln.lstrip().startswith("#")]
+
+    if b"#" in body or b"\r" in body or _BLANK_LINE.search(body) or not body.strip():
+        lines = all_lines()  # comments or blank lines: each row's line number from the list
+        if not lines:
+            raise LogError(f"{file}: no header row; expected a CSV file with columns such as {cmap.time[0]}, "
+                           f"{cmap.q[0][0]}, {cmap.tau[0][0]}", file=file)
+        head_line, head_text = lines[0]
+        first_text = lines[1][1] if len(lines) > 1 else ""
+        row_lines = np.array([ln for ln, _ in lines[1:]], dtype=np.int64)
+        body = "\n".join(ln for _, ln in lines).encode("utf-8")
+    else:  # the common case: a header and one row a line; row k is line k + 1, no list of lines is made
+        lines = None
+        end = body.find(b"\n")
+        head_line, head_text = 1, body[: end if end >= 0 else len(body)].decode("utf-8")
+        nrows = body.count(b"\n") - (1 if body.endswith(b"\n") else 0) if end >= 0 else 0
+        end2 = body.find(b"\n", end + 1) if end >= 0 else -1
+        first_text = body[end + 1: end2 if end2 >= 0 else len(body)].decode("utf-8") if end >= 0 else ""
+        row_lines = np.arange(2, nrows + 2, dtype=np.int64)
+    if row_lines.size > LIMITS["log_samples"]:
+        raise LogError(f"{file}: {row_lines.size} data rows; expected at most {LIMITS['log_samples']} (split the log)",
                        file=file)
     try:
-        dialect = csv.Sniffer().sniff(lines[0][1], delimiters=",;\t")
+        dialect = csv.Sniffer().sniff(head_text, delimiters=",;\t")
     except csv.Error:
         dialect = csv.excel
-    header = [h.strip() for h in next(csv.reader([lines[0][1]], dialect))]
+    header = [h.strip() for h in next(csv.reader([head_text], dialect))]
     idx = {h: k for k, h in enumerate(header)}
     need = [cmap.time[0]] + [c for c, _ in cmap.q] + [c for c, _ in cmap.tau]
     missing = [c for c in need if c not in idx]
@@ -483,14 +500,15 @@ def read_csv(path, *, arm=None, n: int | None = None, columns: ColumnMap | str |
                 k = [x for x, _ in cmap.q].index(c) + 1 if c in [x for x, _ in cmap.q] else None
                 what.append(f"{c!r} (joint {k}'s angle)" if k else
                             f"{c!r} (joint {[x for x, _ in cmap.tau].index(c) + 1}'s torque)")
-        raise LogError(f"{file}:{lines[0][0]}: missing column(s) {', '.join(what)}; the header has {header}. "
+        raise LogError(f"{file}:{head_line}: missing column(s) {', '.join(what)}; the header has {header}. "
                        f"Expected the default columns t_s, q<k>_rad, tau<k>_Nm or a column map saying which is which",
-                       file=file, channel=missing[0], row=lines[0][0])
-    if len(lines) - 1 < 2:
-        raise LogError(f"{file}: {len(lines) - 1} data row(s); expected at least 2", file=file)
-    row_lines = np.array([ln for ln, _ in lines[1:]])  # rows are reported as lines of the file
+                       file=file, channel=missing[0], row=head_line)
+    if row_lines.size < 2:
+        raise LogError(f"{file}: {row_lines.size} data row(s); expected at least 2", file=file)
     unique = [c for c in dict.fromkeys(need)]
-    cols = _csv_columns(file, lines, header, idx, unique, dialect)
+    cols = _csv_columns(file, body, first_text, row_lines, lambda: lines or all_lines(), header, idx, unique,
+                        dialect)
+    del body, text
     notes: list[str] = []
     tcol = cmap.time[0]
     tv = cols[tcol]
@@ -512,23 +530,24 @@ def read_csv(path, *, arm=None, n: int | None = None, columns: ColumnMap | str |
 _NULLS = ["", "nan", "NaN", "NAN", "na", "NA", "Na", "null", "NULL", "Null"]
 
 
-def _csv_columns(file: str, lines, header, idx, need, dialect) -> dict:
-    """The columns ``need`` of the CSV ``lines`` ((line number, text), header first) as float arrays (NaN for an empty
-    or NA cell; the time column as datetime64[ns] if it holds ISO 8601 stamps). pyarrow parses; a cell it cannot
-    take is found row by row (:func:`_csv_columns_slow`), which gives the message or the numbers."""
+def _csv_columns(file: str, body: bytes, first_text: str, row_lines, get_lines, header, idx, need, dialect) -> dict:
+    """The columns ``need`` of the CSV ``body`` (header line first, then one row a line) as float arrays (NaN for an
+    empty or NA cell; the time column as datetime64[ns] if it holds ISO 8601 stamps). pyarrow parses; a cell it
+    cannot take is found row by row (:func:`_csv_columns_slow` over ``get_lines()``: (line number, text), header
+    first), which gives the message or the numbers. ``row_lines``: each row's line in the file."""
     import pyarrow as pa
+    import pyarrow.compute as pc
     import pyarrow.csv as pacsv
 
     if len(set(header)) != len(header):
-        return _csv_columns_slow(file, lines, idx, need, dialect)
+        return _csv_columns_slow(file, get_lines(), idx, need, dialect, row_lines)
     tcol = need[0]
-    first = next(csv.reader([lines[1][1]], dialect))
+    first = next(csv.reader([first_text], dialect))
     t0 = first[idx[tcol]].strip() if idx[tcol] < len(first) else ""
     stamps = _is_stamp(t0)
     types = {c: pa.float64() for c in need}
     if stamps:
         types[tcol] = pa.string()
-    body = "\n".join(ln for _, ln in lines).encode("utf-8")
     try:
         tab = pacsv.read_csv(
             pa.BufferReader(body),
@@ -537,19 +556,19 @@ def _csv_columns(file: str, lines, header, idx, need, dialect) -> dict:
             convert_options=pacsv.ConvertOptions(column_types=types, include_columns=list(need), null_values=_NULLS,
                                                  strings_can_be_null=True))
     except (pa.ArrowInvalid, pa.ArrowTypeError):
-        return _csv_columns_slow(file, lines, idx, need, dialect)
-    if tab.num_rows != len(lines) - 1:
-        return _csv_columns_slow(file, lines, idx, need, dialect)
+        return _csv_columns_slow(file, get_lines(), idx, need, dialect, row_lines)
+    if tab.num_rows != row_lines.size:
+        return _csv_columns_slow(file, get_lines(), idx, need, dialect, row_lines)
     out = {}
     for c in need:
         if c == tcol and stamps:
-            out[c] = _stamps(file, tab.column(c).to_pylist(), c, lines)
+            out[c] = _stamps(file, tab.column(c).to_pylist(), c, row_lines)
         else:
-            out[c] = tab.column(c).to_numpy(zero_copy_only=False).astype(float)
+            out[c] = np.asarray(pc.fill_null(tab.column(c), math.nan).combine_chunks(), dtype=float)
     return out
 
 
-def _csv_columns_slow(file: str, lines, idx, need, dialect) -> dict:
+def _csv_columns_slow(file: str, lines, idx, need, dialect, row_lines) -> dict:
     """:func:`_csv_columns` cell by cell with the csv module: a short row's missing cells are empty; a cell that is
     no number is a LogError naming its line and column."""
     rows = list(csv.reader([ln for _, ln in lines[1:]], dialect))
@@ -561,7 +580,7 @@ def _csv_columns_slow(file: str, lines, idx, need, dialect) -> dict:
         k = idx[c]
         cells = [row[k].strip() if k < len(row) else "" for row in rows]
         if c == tcol and stamps:
-            out[c] = _stamps(file, cells, c, lines)
+            out[c] = _stamps(file, cells, c, row_lines)
             continue
         v = np.full(len(cells), np.nan)
         for r, cell in enumerate(cells):
@@ -577,6 +596,7 @@ def _csv_columns_slow(file: str, lines, idx, need, dialect) -> dict:
     return out
 
 
+_BLANK_LINE = re.compile(rb"(?:^|\n)[ \t]*\n|\n[ \t]+$")
 _STAMP = re.compile(r"\d{4}-\d\d-\d\d[T ]\d\d:\d\d(:\d\d(\.\d+)?)?(Z|[+-]\d\d:?\d\d)?")
 
 
@@ -584,13 +604,13 @@ def _is_stamp(cell: str) -> bool:
     return bool(_STAMP.fullmatch(cell.strip()))
 
 
-def _stamps(file: str, cells, col: str, lines) -> np.ndarray:
+def _stamps(file: str, cells, col: str, row_lines) -> np.ndarray:
     """ISO 8601 time stamps (all with a UTC offset or all without) as datetime64[ns] (UTC where an offset is given)."""
     out = np.empty(len(cells), dtype="datetime64[ns]")
     aware = None
     epoch = {False: _dt.datetime(1970, 1, 1), True: _dt.datetime(1970, 1, 1, tzinfo=_dt.timezone.utc)}
     for r, cell in enumerate(cells):
-        line = lines[r + 1][0]
+        line = int(row_lines[r])
         try:
             d = _dt.datetime.fromisoformat(cell.strip()) if cell is not None else None
         except ValueError:
