@@ -454,16 +454,19 @@ def read_csv(path, *, arm=None, n: int | None = None, columns: ColumnMap | str |
     _check_rate(rate_hz)
     raw = read_regular(p, max_bytes=LIMITS["log_bytes"], error=LogError, expected="a CSV log file")
     try:
-        text = raw.decode("utf-8-sig")
+        raw.decode("utf-8-sig")  # checked whole; the text itself is made only where lines are needed
     except UnicodeDecodeError as e:
         raise LogError(f"{file}: byte {e.start}: not UTF-8 text; expected a CSV file", file=file) from None
     body = raw[3:] if raw.startswith(b"\xef\xbb\xbf") else raw
     del raw
+    whole = body
 
     def all_lines():
-        return [(i, ln) for i, ln in enumerate(text.splitlines(), 1) if ln.strip() and not ln.lstrip().startswith("#")]
+        return [(i, ln) for i, ln in enumerate(whole.decode("utf-8").splitlines(), 1)
+                if ln.strip() and not ln.lstrip().startswith("#")]
 
-    if b"#" in body or b"\r" in body or _BLANK_LINE.search(body) or not body.strip():
+    if (not body or body[:1] in (b"\n", b" ", b"\t") or b"#" in body or b"\r" in body or b"\n\n" in body
+            or b"\n " in body or b"\n\t" in body):
         lines = all_lines()  # comments or blank lines: each row's line number from the list
         if not lines:
             raise LogError(f"{file}: no header row; expected a CSV file with columns such as {cmap.time[0]}, "
@@ -508,7 +511,7 @@ def read_csv(path, *, arm=None, n: int | None = None, columns: ColumnMap | str |
     unique = [c for c in dict.fromkeys(need)]
     cols = _csv_columns(file, body, first_text, row_lines, lambda: lines or all_lines(), header, idx, unique,
                         dialect)
-    del body, text
+    del body, whole
     notes: list[str] = []
     tcol = cmap.time[0]
     tv = cols[tcol]
@@ -536,7 +539,6 @@ def _csv_columns(file: str, body: bytes, first_text: str, row_lines, get_lines, 
     cannot take is found row by row (:func:`_csv_columns_slow` over ``get_lines()``: (line number, text), header
     first), which gives the message or the numbers. ``row_lines``: each row's line in the file."""
     import pyarrow as pa
-    import pyarrow.compute as pc
     import pyarrow.csv as pacsv
 
     if len(set(header)) != len(header):
@@ -564,8 +566,20 @@ def _csv_columns(file: str, body: bytes, first_text: str, row_lines, get_lines, 
         if c == tcol and stamps:
             out[c] = _stamps(file, tab.column(c).to_pylist(), c, row_lines)
         else:
-            out[c] = np.asarray(pc.fill_null(tab.column(c), math.nan).combine_chunks(), dtype=float)
+            chunks = [_float_chunk(ch) for ch in tab.column(c).chunks]
+            out[c] = np.concatenate(chunks) if chunks else np.zeros(0)
     return out
+
+
+def _float_chunk(ch) -> np.ndarray:
+    """A pyarrow float64 array as numpy, a null as NaN: read from its buffers (Arrow's columnar layout: a validity
+    bitmap, least significant bit first, and the values), which imports nothing more (to_numpy would load pandas)."""
+    validity, data = ch.buffers()[:2]
+    v = np.frombuffer(data, dtype=np.float64, count=len(ch) + ch.offset)[ch.offset:].copy()
+    if ch.null_count:
+        bits = np.unpackbits(np.frombuffer(validity, dtype=np.uint8), bitorder="little")[ch.offset:ch.offset + len(ch)]
+        v[bits == 0] = np.nan
+    return v
 
 
 def _csv_columns_slow(file: str, lines, idx, need, dialect, row_lines) -> dict:
@@ -596,7 +610,6 @@ def _csv_columns_slow(file: str, lines, idx, need, dialect, row_lines) -> dict:
     return out
 
 
-_BLANK_LINE = re.compile(rb"(?:^|\n)[ \t]*\n|\n[ \t]+$")
 _STAMP = re.compile(r"\d{4}-\d\d-\d\d[T ]\d\d:\d\d(:\d\d(\.\d+)?)?(Z|[+-]\d\d:?\d\d)?")
 
 
