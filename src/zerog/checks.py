@@ -31,6 +31,11 @@ A run computes its torques with zerog's model and checks them three ways
     against the tolerances the rig's cross-check states
     (:data:`zerog.crosscheck.mujoco_rig.TOLERANCES`, in ``summary.json``).
 
+``rig_engine_error``
+    a rig run on the compiled engine (``rig_engine`` in ``summary.json``, :func:`zerog.job.rig_run`): its
+    step-doubling estimate of the integration error, a fraction of each joint's peak torque, against the
+    scenario's ``engine.tolerance`` (stated in the section).
+
 A check whose figure exceeds its tolerance (or is NaN) **fails**:
 ``summary.json`` says so under ``checks``, the table marks it, and
 ``zerog run`` exits with status 3 after writing every output.
@@ -58,6 +63,7 @@ UNITS = {
     "rig_cable_angle_vs_mujoco": "rad",
     "forward_mujoco_vs_motion": "rad (m for prismatic joints)",
     "forward_model_vs_motion": "rad (m for prismatic joints)",
+    "rig_engine_error": "of each joint's peak torque (estimated integration error of the rig run)",
 }
 
 #: Where each check's per-joint figures are in summary.json: (section, key).
@@ -94,8 +100,8 @@ class Check:
 
     def sentence(self) -> str:
         state = "within" if self.passed else "BEYOND"
-        return (f"{self.name}: {self.value:.3g} on {self.what} {self.joint}, {state} its tolerance {self.tolerance:g} "
-                f"{self.unit}")
+        on = "over every joint" if self.joint == 0 else f"on {self.what} {self.joint}"  # 0: one figure for all
+        return f"{self.name}: {self.value:.3g} {on}, {state} its tolerance {self.tolerance:g} {self.unit}"
 
 
 def verdicts(summary: dict, tolerances: dict | None = None) -> list[Check]:
@@ -115,6 +121,11 @@ def verdicts(summary: dict, tolerances: dict | None = None) -> list[Check]:
         worst = max(range(len(values)), key=lambda j: math.inf if math.isnan(values[j]) else values[j])
         what = "cable" if name == "rig_cable_angle_vs_mujoco" else "joint"
         out.append(Check(name, float(values[worst]), worst + 1, float(tol[name]), UNITS[name], what))
+    eng = summary.get("rig_engine", {})
+    if "integration_error_est" in eng:  # one figure over all joints: the run's estimate, joint 0 = all
+        out.append(Check("rig_engine_error", float(eng["integration_error_est"]), 0,
+                         float((tolerances or {}).get("rig_engine_error", eng["tolerance"])), UNITS["rig_engine_error"],
+                         "joint"))
     return out
 
 

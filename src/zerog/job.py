@@ -36,6 +36,7 @@ class JobResult:
     rig: object = None  # zerog.rig.RigResult when the scenario has a [rig]
     rig_mujoco: dict | None = None  # the same rig run in MuJoCo (zerog.crosscheck.mujoco_rig.run_rig)
     tolerances: dict = dc_field(default_factory=dict)  # check name -> tolerance, over zerog.checks.TOLERANCES
+    rig_engine: dict | None = None  # which engine ran the rig and its error estimate (rig_run)
 
 
 def _joint_extra(sc: Scenario, res: Result) -> np.ndarray | None:
@@ -110,12 +111,11 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
         fw_model = model_forward(sc, {**checks.TOLERANCES, **(tolerances or {})}["forward_model_vs_motion"])
         timings["model_forward"] = time.perf_counter() - t1
     rig_result = rig_mj = None
+    rig_engine = None
     if has_rig:
-        from .rig import simulate_rig
-
         say("arm and rig together (coupled run, error budget)")
         t1 = time.perf_counter()
-        rig_result = simulate_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=sc.field.g)
+        rig_result, rig_engine = rig_run(sc)
         timings["rig"] = time.perf_counter() - t1
         if crosscheck:
             import mujoco
@@ -129,7 +129,55 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
             timings["mujoco_rig"] = time.perf_counter() - t1
     timings["total"] = time.perf_counter() - t0
     return JobResult(sc, test, mj_tau, comps, fw_mj, fw_model, timings, version, rig_result, rig_mj,
-                     dict(tolerances or {}))
+                     dict(tolerances or {}), rig_engine)
+
+
+def rig_run(sc: Scenario):
+    """The rig-in-the-loop run of ``sc`` by its ``[engine]``: (RigResult, the engine's summary section).
+
+    ``auto`` / ``batched``: the compiled fixed-step RK4 of :mod:`zerog.study.batched`, at ``engine.dt``
+    and half of it with step doubling, halving again while the estimate is over ``engine.tolerance``
+    (:func:`zerog.study.batched.run_checked`); every series of the result is that run's
+    (:func:`zerog.study.batched.rig_result`). Where the compiled engine does not apply (a measurement
+    interval or sample spacing that is not a whole number of steps, a run whose state is not finite),
+    ``auto`` falls back to ``reference`` and the section says why; ``batched`` raises the reason.
+    ``reference``: :func:`zerog.rig.simulate_rig` (solve_ivp, DOP853 at its default tolerances).
+    The section: ``type`` (the engine that ran), ``requested``, ``what``; for the compiled engine
+    ``dt_s`` (the step of the reported run), ``integration_error_est`` and ``tolerance`` (fractions of
+    each joint's peak torque); ``fallback_reason`` where auto fell back. The check ``rig_engine_error``
+    (:mod:`zerog.checks`) fails when the estimate is over the tolerance.
+    """
+    from .errors import SimulationError, ZerogError
+    from .rig import simulate_rig
+
+    requested = getattr(sc, "engine", "auto")
+    reason = None
+    if requested in ("auto", "batched"):
+        from .study import batched
+
+        try:
+            runs, est, steps = batched.run_checked([sc], dt=sc.engine_dt, tolerance=sc.engine_tolerance)
+            br, b = runs[0]
+            if not (np.all(np.isfinite(br.Y[b])) and np.all(np.isfinite(br.tau[b]))):
+                raise SimulationError(f"the compiled run's state is not finite (at {sc.engine_dt:g} s steps and finer)")
+        except ZerogError as e:
+            if requested == "batched":
+                raise
+            reason = str(e)
+        else:
+            e = float(est[0])
+            return batched.rig_result(br, b, sc), {
+                "type": "batched", "requested": requested,
+                "what": "compiled fixed-step RK4 with step doubling (zerog.study.batched), the model of "
+                        "zerog.rig.simulate_rig",
+                "dt_s": float(steps[0]), "integration_error_est": e, "tolerance": float(sc.engine_tolerance),
+                "relative_to": "each joint's peak torque", "passed": bool(e <= sc.engine_tolerance)}
+    rr = simulate_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=sc.field.g)
+    info = {"type": "reference", "requested": requested,
+            "what": "zerog.rig.simulate_rig: solve_ivp (DOP853, rtol = atol = 1e-10)"}
+    if reason is not None:
+        info["fallback_reason"] = reason
+    return rr, info
 
 
 def crosscheck_scale(jr: JobResult) -> np.ndarray:
@@ -235,7 +283,10 @@ def summary(jr: JobResult) -> dict:
     if jr.rig is not None:  # the ground test is the rig in the loop (zerog.report.rig)
         from .report import rig as rig_report
 
-        out.update(rig_report.summary(jr.rig, mujoco=jr.rig_mujoco, engine=f"mujoco {jr.mujoco_version}"))
+        out.update(rig_report.summary(jr.rig, mujoco=jr.rig_mujoco, engine=f"mujoco {jr.mujoco_version}",
+                                      rig_engine=jr.rig_engine))
+        if jr.rig_engine is not None:
+            out["rig_engine"] = dict(jr.rig_engine)
     judged = checks.verdicts(out, jr.tolerances)
     out["checks"] = {"passed": not checks.failed(judged), "failed": [c.name for c in checks.failed(judged)],
                      "items": [c.as_dict() for c in judged]}

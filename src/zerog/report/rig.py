@@ -24,8 +24,19 @@ __all__ = ["GROUND_TEST", "PAPER_MODEL", "summary", "crosscheck", "csv_columns",
 GROUND_TEST = "rig in the loop"
 PAPER_MODEL = "paper's model of this rig"
 
-_WHAT_TEST = ("the arm on its rig in the loop (zerog.rig.simulate_rig): sampled measurement, servo dynamics and "
+_WHAT_TEST = ("the arm on its rig in the loop ({engine}): sampled measurement, servo dynamics and "
               "limits, cable angles, unloader dynamics, joint friction, tracking")
+
+
+def engine_text(rig_engine: dict | None) -> str:
+    """Which engine ran the rig (the ``rig_engine`` section of :func:`zerog.job.rig_run`), in a few words."""
+    if not rig_engine or rig_engine.get("type") == "reference":
+        text = "zerog.rig.simulate_rig"
+        if rig_engine and rig_engine.get("fallback_reason"):
+            text += f", the compiled engine not applying: {rig_engine['fallback_reason']}"
+        return text
+    return (f"compiled RK4, zerog.study.batched, {rig_engine['dt_s'] * 1e3:g} ms steps, estimated error "
+            f"{rig_engine['integration_error_est']:.1e} of peak torque, tolerance {rig_engine['tolerance']:g}")
 _WHAT_MODEL = ("the paper's compound field of this rig, Rig.field (its ideal limit: infinitely fast servos, continuous "
                "measurement, vertical cables), along the reference motion")
 
@@ -65,7 +76,7 @@ def noise_driven(rr: RigResult, part: np.ndarray, *, share: float = 0.002) -> np
     return out
 
 
-def crosscheck(rr: RigResult, mj: dict, *, engine: str = "mujoco") -> dict:
+def crosscheck(rr: RigResult, mj: dict, *, engine: str = "mujoco", rig_engine: dict | None = None) -> dict:
     """The ``crosscheck`` section of a rig run: zerog's rig run against the same rig in MuJoCo.
 
     Per joint the largest torque difference relative to the physical scale of
@@ -82,7 +93,7 @@ def crosscheck(rr: RigResult, mj: dict, *, engine: str = "mujoco") -> dict:
     dang = np.max(np.abs(rr.cable_angle - mj["cable_angle"]), axis=0)
     ok = bool(np.all(rel <= TOLERANCES["torque_rel"]) and np.all(dang <= TOLERANCES["cable_angle_rad"]))
     return {
-        "engine": engine, "what": "the rig run (zerog.rig.simulate_rig) against the same rig in MuJoCo "
+        "engine": engine, "what": f"the rig run ({engine_text(rig_engine)}) against the same rig in MuJoCo "
                                   "(zerog.crosscheck.mujoco_rig.run_rig): same controller, sample instants and noise",
         "max_torque_rel_diff": _lst(rel),
         "relative_to": ("torque scale per joint: max(peak |tau_mujoco|, peak |tau_1g| of the same motion (arm and "
@@ -101,9 +112,10 @@ def crosscheck(rr: RigResult, mj: dict, *, engine: str = "mujoco") -> dict:
     }
 
 
-def summary(rr: RigResult, *, mujoco: dict | None = None, engine: str = "mujoco") -> dict:
+def summary(rr: RigResult, *, mujoco: dict | None = None, engine: str = "mujoco", rig_engine: dict | None = None) -> dict:
     """summary.json sections of a rig run: ``ground_test``, ``paper_model``, ``ground_vs_orbit``, ``budget``, ``rig``,
-    and with ``mujoco`` (a :func:`zerog.crosscheck.mujoco_rig.run_rig` result) ``crosscheck``.
+    and with ``mujoco`` (a :func:`zerog.crosscheck.mujoco_rig.run_rig` result) ``crosscheck``; ``rig_engine``
+    (:func:`zerog.job.rig_run`) names the engine that ran the rig in ``ground_test.what``.
 
     All per joint (1-based in every label); torques N·m (N for prismatic joints).
     """
@@ -115,9 +127,9 @@ def summary(rr: RigResult, *, mujoco: dict | None = None, engine: str = "mujoco"
     diff = b.difference
     rms_total = compare.rms(b.total)
     noisy = {p: noise_driven(rr, v).tolist() for p, v in {**b.parts, "total": b.total}.items()}
-    extra = {} if mujoco is None else {"crosscheck": crosscheck(rr, mujoco, engine=engine)}
+    extra = {} if mujoco is None else {"crosscheck": crosscheck(rr, mujoco, engine=engine, rig_engine=rig_engine)}
     return extra | {
-        "ground_test": {"is": GROUND_TEST, "what": _WHAT_TEST,
+        "ground_test": {"is": GROUND_TEST, "what": _WHAT_TEST.format(engine=engine_text(rig_engine)),
                         "peak_torque_Nm": _lst(compare.peak(rr.tau)), "rms_torque_Nm": _lst(compare.rms(rr.tau))},
         "paper_model": {"is": PAPER_MODEL, "what": _WHAT_MODEL, "field": describe(field),
                         "unloading_error": (list(field.unloading_error) if isinstance(field.unloading_error, tuple)

@@ -17,7 +17,7 @@ import numpy as np
 from ..arm import Arm
 from ..errors import ScenarioError, ZerogError
 from ..fields import Field, Ground, Offload, Orbit
-from .motion import _check_mass_matrix, _log_section, _run_section, _trajectory
+from .motion import _check_mass_matrix, _engine_section, _log_section, _run_section, _trajectory
 from .reader import MAX_FILE_BYTES, _Reader
 from .rigfield import rig_field
 from .sections import _arm, _field
@@ -44,6 +44,9 @@ class Scenario:
     kind : the trajectory type as written in the file ("uniform-acceleration", ...)
     lines : dotted key -> 1-based line in the file (for messages after loading)
     rig : the suspension rig of a ``[rig]`` section (:mod:`zerog.rig.config`), or None
+    engine, engine_dt, engine_tolerance : the ``[engine]`` of a rig run: "auto", "batched" (the compiled
+        integrator, :mod:`zerog.study.batched`) or "reference" (:func:`zerog.rig.simulate_rig`); its step, s,
+        and its tolerance on the estimated integration error (fraction of each joint's peak torque)
     columns : the ``[log] columns`` map (:class:`zerog.groundtest.readers.ColumnMap`) ``zerog analyse`` reads a
         log of this rig with when ``--columns`` is not given, or None (its default columns)
 
@@ -67,6 +70,9 @@ class Scenario:
     lines: dict = dc_field(default_factory=dict, repr=False)
     rig: Any = None
     columns: Any = None
+    engine: str = "auto"
+    engine_dt: float = 1e-3
+    engine_tolerance: float = 1e-6
 
     def design_joint_params(self) -> dict:
         """The joints' friction and torque offsets as designed: {("j", j, name): value}, j 0-based, name one of
@@ -184,13 +190,14 @@ def from_data(data: dict, *, file: str = "<data>", base: str | Path | None = Non
     traj, t, kind = _trajectory(r, data, arm, Path(base) if base is not None else None)
     method, compare, crosscheck, out = _run_section(r, data, Path(base) if base is not None else None)
     columns = _log_section(r, data, arm)
+    engine = _engine_section(r, data, rig is not None)
     if rig is not None:
         from ..rig.config import check_rig_along
 
         check_rig_along(r, rig, arm, traj(t)[0], t, field.g)
     _check_mass_matrix(r, arm, field, traj, t, data)
     return Scenario(name, description, arm, field, traj, t, method, compare, crosscheck, file, out,
-                    tuple(r.notes), kind, r.lines, rig, columns)
+                    tuple(r.notes), kind, r.lines, rig, columns, *engine)
 
 
 def builtin_path(name: str):

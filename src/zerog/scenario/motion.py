@@ -318,6 +318,18 @@ def _run_section(r: _Reader, data: dict, base: Path | None):
     return method, tuple(compare), crosscheck, out
 
 
+def _engine_section(r: _Reader, data: dict, has_rig: bool) -> tuple[str, float, float]:
+    """[engine]: (type, dt s, tolerance) of the rig-in-the-loop run; without a [rig], a note that it does nothing."""
+    eng = r.table(data, "engine", required=False)
+    r.unknown(eng, "engine", r.allowed("engine"))
+    kind = r.string(eng, "engine.type", choices=r.declared("engine.type").choices)
+    dt = r.number(eng, "engine.dt")
+    tol = r.number(eng, "engine.tolerance")
+    if eng and not has_rig:
+        r.note("engine", "has no effect without a [rig] (it chooses the engine of the rig-in-the-loop run)")
+    return kind, dt, tol
+
+
 #: (arm, field, shape, digest of the postures) of motions whose mass matrix passed, most recent last: a
 #: study's scenarios often share the arm, the field and the motion (only the rig's servos differ).
 _MASS_OK: dict = {}

@@ -325,6 +325,27 @@ class RunTable(_Table):
 
 
 # ---------------------------------------------------------------------------
+# [engine]
+# ---------------------------------------------------------------------------
+
+#: The engines of a rig run: auto and batched (the compiled fixed-step integrator), reference (simulate_rig).
+RIG_ENGINES = ("auto", "batched", "reference")
+
+
+class EngineTable(_Table):
+    """The engine of the rig-in-the-loop run (a scenario with a [rig]; without one it has no effect)."""
+
+    type: Literal["auto", "batched", "reference"] = Field(
+        "auto", description="auto or batched: the compiled RK4 integrator with step doubling "
+        "(zerog.study.batched; auto falls back to reference, saying why, where it does not apply); reference: "
+        "zerog.rig.simulate_rig (adaptive DOP853)")
+    dt: float = _num("the compiled integrator's step; each run also goes at dt/2, and again at half the step "
+                     "while its error estimate is over tolerance", "s", 1e-3, gt=0, le=0.1)
+    tolerance: float = _num("the compiled run's largest estimated integration error, a fraction of each joint's "
+                            "peak torque; beyond it the run's engine check fails", "", 1e-6, gt=0, le=1)
+
+
+# ---------------------------------------------------------------------------
 # [rig]
 # ---------------------------------------------------------------------------
 
@@ -437,6 +458,7 @@ class ScenarioFile(_Table):
     run: RunTable = Field(None, description="how to run it")
     rig: RigTable = Field(None, description="the suspension test rig; with it, the compound field is derived from "
                           "the rig")
+    engine: EngineTable = Field(None, description="the engine of the rig-in-the-loop run")
     log: LogTable = Field(None, description="how zerog analyse reads a log of this rig")
 
 
@@ -474,6 +496,7 @@ _TABLES: dict[str, dict[str, type[BaseModel]]] = {
                    for m in (UniformAcceleration, Trapezoidal, MinimumJerk, Cubic, Quintic, TableMotion)},
     "run": {"": RunTable},
     "rig": {"": RigTable},
+    "engine": {"": EngineTable},
     "rig.rotation": {"": RotationServo},
     "rig.linear": {"": LinearServo},
     "rig.measurement": {"": MeasurementTable},

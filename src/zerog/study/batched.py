@@ -82,7 +82,7 @@ import numpy as np
 
 from ..errors import StudyError
 
-__all__ = ["simulate_batch", "run_batch", "run_checked", "error_estimate", "BatchRun", "AGREEMENT", "AGREEMENT_SATURATED", "TOLERANCE",
+__all__ = ["simulate_batch", "run_batch", "rig_result", "run_checked", "error_estimate", "BatchRun", "AGREEMENT", "AGREEMENT_SATURATED", "TOLERANCE",
            "MAX_HALVINGS", "SAFETY", "budget_of"]
 
 #: the batched integrator's target against simulate_rig, relative to each joint's peak torque
@@ -393,3 +393,64 @@ def simulate_batch(scenarios, *, dt: float = 1e-3, tolerance: float = TOLERANCE,
             f"finest step tried, {h:g} s; expected a smaller engine.dt (or engine.type = \"reference\")")
         out.append(obj)
     return out
+
+
+def rig_result(br: BatchRun, b: int, sc):
+    """Scenario ``b`` of a batch run as a :class:`zerog.rig.RigResult`, every series the reports use.
+
+    The states, q̈, τ, τ_f, the tensions, the servo commands and accelerations and the budget parts are the
+    compiled run's (:func:`run_batch`); from its states, by the geometry of :mod:`zerog.rig.geometry`
+    (as :func:`zerog.rig.simulate_rig` does): the suspension points and carriages, hence each cable's
+    direction, length, angle from vertical (arccos u_z), horizontal offset and horizontal force T·|u_xy|;
+    the reference motion, its orbit torques and the paper's model of this rig (:meth:`Rig.field` along
+    the reference, by Newton–Euler) exactly as simulate_rig computes them. ``sc``: the scenario of row b.
+    """
+    from ..dynamics.rnea import pack, rnea
+    from ..fields import loads
+    from ..kinematics import frames
+    from ..rig.geometry import RigGeometry
+    from ..rig.sim import BUDGET_PARTS as PARTS_ORDER, Budget, RigResult
+
+    arm, rig, g = sc.arm, sc.rig, sc.field.g
+    n, m = br.n, br.m
+    t = br.t
+    y = br.Y[b]
+    q, qd = y[:, :n], y[:, n:2 * n]
+    q_ref, qd_ref, qdd_ref = sc.trajectory(t)
+    geo = RigGeometry(arm, rig, q[0])
+    F = frames(arm, q)[:, geo.links + 1]  # (K, m, 4, 4): the suspended links' frames
+    P = np.einsum("kmij,mj->kmi", F[:, :, :3, :3], geo.points) + F[:, :, :3, 3]
+    psi, r = y[:, 2 * n], y[:, 2 * n + 2:2 * n + 2 + m]
+    if rig.ideal:
+        c = np.concatenate([P[:, :, :2], np.full((t.size, m, 1), geo.top)], axis=2)
+    else:
+        e = np.stack([np.cos(psi), np.sin(psi)], axis=1)[:, None, :]
+        f = np.stack([-np.sin(psi), np.cos(psi)], axis=1)[:, None, :]
+        xy = r[:, :, None] * e + geo.lateral[None, :, None] * f + geo.pivot
+        c = np.concatenate([xy, np.full((t.size, m, 1), geo.top)], axis=2)
+    d = c - P
+    L = np.linalg.norm(d, axis=2)
+    u = d / L[:, :, None]
+    T = br.tension[b]
+    parts = {p: br.parts[b, :, i, :] for i, p in enumerate(PARTS_ORDER)}
+    tau, tau_orbit = br.tau[b], br.tau_orbit[b]
+    total = tau - tau_orbit
+    field_model = pack(arm, loads(arm, rig.field(arm, g)))
+    tau_model = rnea(arm, field_model, q_ref, qd_ref, qdd_ref)
+    zeros = np.zeros_like(q)
+    g_model = rnea(arm, field_model, q_ref, zeros, zeros)
+    model_parts = dict(residual_gravity=g_model, added_inertia=tau_model - g_model - tau_orbit, cable_angle=zeros,
+                       friction=zeros.copy(), remainder=zeros.copy())
+    model_total = tau_model - tau_orbit
+    budget = Budget(total=total, parts=parts, closure_error=float(np.max(np.abs(sum(parts.values()) - total))),
+                    model_total=model_total, model_parts=model_parts,
+                    model_closure_error=float(np.max(np.abs(sum(model_parts.values()) - model_total))))
+    return RigResult(
+        t=t, q=q, qd=qd, qdd=br.qdd[b], q_ref=q_ref, tau=tau, tau_orbit=tau_orbit, tau_model=tau_model,
+        boom=psi, boom_cmd=br.CMD[b, :, 0], boom_rate=y[:, 2 * n + 1], boom_acc=br.acc[b, :, 0],
+        carriage=r, carriage_cmd=br.CMD[b, :, 1:], carriage_rate=y[:, 2 * n + 2 + m:], carriage_acc=br.acc[b, :, 1:],
+        tension=T, cable_angle=np.arccos(np.clip(u[:, :, 2], -1.0, 1.0)),
+        offset=np.linalg.norm(d[:, :, :2], axis=2), cable_length=L,
+        horizontal_force=T * np.linalg.norm(u[:, :, :2], axis=2),
+        budget=budget, arm=arm, rig=rig, g=g,
+    )
