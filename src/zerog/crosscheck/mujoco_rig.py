@@ -464,7 +464,7 @@ def _dense_rows(model, d, rows) -> np.ndarray:
 
 
 def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, timestep: float = 5e-4,
-            mj: MujocoRig | None = None, hard: bool = True, **build_kw) -> dict:
+            mj: MujocoRig | None = None, hard: bool = True, compiled: bool = True, **build_kw) -> dict:
     """Run ``arm`` on ``rig`` along ``trajectory`` in MuJoCo (RK4), sampled at times ``t``.
 
     The joint controller (computed torque + PD with the ideal-rig model, gains
@@ -473,7 +473,9 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
     RK4 stage. ``mj``: a model from :func:`build_rig` for this ``trajectory``'s
     start (built here otherwise, with ``build_kw``). ``hard``: hold the beam
     cables as hard constraints (the default; see the module docstring), or
-    leave them to MuJoCo's soft solution (False).
+    leave them to MuJoCo's soft solution (False). ``compiled``: the callback's arithmetic in numba
+    (:mod:`zerog.crosscheck._mujoco_rig_kernels`: the same operations, one call each for the controller, the
+    cables' J̇·q̇ and their hard hold), or all of it in NumPy (False, the reference the tests compare with).
 
     Returns
     -------
@@ -595,6 +597,26 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
     ddpoly_c = np.column_stack([2.0 * poly[:, 2], 6.0 * poly[:, 3], 12.0 * poly[:, 4]]) if nb else np.zeros((0, 3))
     curved = bool(np.any(ddpoly_c))
 
+    if compiled:
+        from . import _mujoco_rig_kernels as kern
+
+        pt_i, car_i = np.array(pt_sites, dtype=np.int64), np.array(car_sites, dtype=np.int64)
+        bt_i = np.asarray(b_tendons, dtype=np.int64)
+        bias_out = np.empty(nb)
+        jac_list = [(js, Jp, sp, Jdp, bp, Jc, sc, Jdc, bc) for js, Jp, _, sp, Jdp, _sp, bp, Jc, sc, Jdc, _sc, bc in calls]
+        jacDot = mujoco.mj_jacDot
+
+    def row_bias_fast(data):
+        xpos = data.site_xpos
+        for js, Jp, sp, Jdp, bp, Jc, sc, Jdc, bc in jac_list:
+            js(model, data, Jp, None, sp)
+            jacDot(model, data, Jdp, None, xpos[sp], bp)
+            js(model, data, Jc, None, sc)
+            jacDot(model, data, Jdc, None, xpos[sc], bc)
+        kern.row_bias(jac_used, data.qvel, xpos, pt_i, car_i, curved, ddpoly_c, data.ten_length, data.ten_velocity,
+                      bt_i, b_len0, bias_out)
+        return bias_out
+
     def row_bias(data):
         """(nb,) J̇·q̇ of each beam's equality row L − L_0 − poly(θ − θ_0), from MuJoCo's site Jacobians and their
         time derivatives (mj_jacDot): u·(J̇_c − J̇_p)·q̇ + |ḋ⊥|²/L − poly''(θ − θ_0)·θ̇² (θ the beam angle, a fixed
@@ -637,6 +659,10 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
         X = np.empty_like(J)
         mujoco.mj_solveM(model, data, X, J)
         aref = data.efc_aref
+        if compiled:
+            kern.hold_solve(J, X, aref, np.asarray(rows, dtype=np.int64), row_bias_fast(data), data.qacc_smooth,
+                            data.efc_R)
+            return
         a_star = aref[rows] - row_bias(data)
         r = a_star - J @ data.qacc_smooth
         A = J @ X.T
@@ -649,6 +675,38 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
         else:
             f = np.linalg.solve(A, r)
         aref[rows] = a_star + data.efc_R[rows] * f
+
+    if compiled:
+        servo_par = np.array([[sv.omega, sv.damping, sv.v_max, sv.a_max] for sv in servos], dtype=float)
+        arm_qpos_i, arm_dof_i = np.asarray(mj.arm_qpos, dtype=np.int64), np.asarray(mj.arm_dof, dtype=np.int64)
+        point_sites_i = np.asarray(mj.point_sites, dtype=np.int64)
+        sq_i, sd_i, sa_i = (np.asarray(x, dtype=np.int64) for x in (servo_qpos, servo_dof, servo_act))
+        kp_c, kd_c = np.ascontiguousarray(kp, dtype=float), np.ascontiguousarray(kd, dtype=float)
+        sinert = np.ascontiguousarray(mj.servo_inertia, dtype=float)
+        pivot = np.ascontiguousarray(geo.pivot, dtype=float)
+        r_zero = np.zeros(m_c)
+        cable_act_const = mj.cable_actuators[const]
+        tension_const = -mj.constant_tension[const]
+
+    def control_fast(_model, data):
+        try:
+            qr, qdr, qddr = reference(data.time)
+            r_cmd = np.empty(m_c)
+            hr = held["r"] if sampled else r_zero
+            psi_cmd = kern.control_step(
+                data.qpos, data.qvel, arm_qpos_i, arm_dof_i, qr, qdr, qddr, kp_c, kd_c, Q, QD, V, TAU, pk.dh, pk.trig,
+                pk.rev, pk.modified, pk.base, pk.mass, pk.com, pk.inertia, pk.vmass, pk.vpoint, pk.lift, pk.lpoint,
+                pk.g, no_ext, coulomb, has_coulomb, COULOMB_SMOOTHING, sampled, held["psi"] if sampled else 0.0, hr,
+                data.site_xpos, point_sites_i, pivot, psi_offset, servo_par, sq_i, sd_i, limited, sa_i, sinert,
+                SPEED_LIMIT_TAU, data.ctrl, data.qfrc_applied, r_cmd)
+            if any_const:
+                data.ctrl[cable_act_const] = tension_const
+            if hard and any_beam:
+                hold_cables(data)
+            last.update(tau=TAU[0].copy(), psi_cmd=psi_cmd, r_cmd=r_cmd)
+        except BaseException as exc:  # noqa: BLE001 — re-raised after the step, outside MuJoCo
+            failures.append(exc)
+            data.qfrc_applied[:] = math.nan
 
     def control(_model, data):
         try:
@@ -754,7 +812,7 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
                 grid.update(t0=t[idx], half=1.0, ref=trajectory(np.array([t[idx]])))
                 record(idx)
 
-    mujoco.set_mjcb_control(control)
+    mujoco.set_mjcb_control(control_fast if compiled else control)
     h0 = float(model.opt.timestep)
     try:
         if sampled:  # the first command, before anything is evaluated
