@@ -37,6 +37,7 @@ class JobResult:
     rig_mujoco: dict | None = None  # the same rig run in MuJoCo (zerog.crosscheck.mujoco_rig.run_rig)
     tolerances: dict = dc_field(default_factory=dict)  # check name -> tolerance, over zerog.checks.TOLERANCES
     rig_engine: dict | None = None  # which engine ran the rig and its error estimate (rig_run)
+    cpu_timings: dict = dc_field(default_factory=dict)  # stage -> CPU s of this process (timings: wall s)
 
 
 def _joint_extra(sc: Scenario, res: Result) -> np.ndarray | None:
@@ -64,13 +65,15 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
     say = progress or (lambda msg: None)
     crosscheck = sc.crosscheck if crosscheck is None else crosscheck
     timings = {}
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
+    cpu = {}
     say("model torques")
     test = inverse(sc.arm, sc.field, sc.trajectory, sc.t, method=sc.method)
     extra = _joint_extra(sc, test)
     if extra is not None:
         test = replace(test, tau=test.tau + extra)
     timings["model"] = time.perf_counter() - t0
+    cpu["model"] = time.process_time() - c0
     comps = {}
     for key in sc.compare:
         fld = Orbit() if key == "orbit" else Ground(ground_g(sc.field))
@@ -90,33 +93,37 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
 
         version = mujoco.__version__
         say("MuJoCo inverse dynamics")
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         mj = zm.build(sc.arm, sc.field, timestep=mujoco_timestep)
         mj_tau = zm.inverse(mj, test.q, test.qd, test.qdd)
         if extra is not None:
             mj_tau = mj_tau + extra
         timings["mujoco_inverse"] = time.perf_counter() - t1
+        cpu["mujoco_inverse"] = time.process_time() - c1
         if forward_check:
             say("MuJoCo forward run (RK4) under the model torques")
-            t1 = time.perf_counter()
+            t1, c1 = time.perf_counter(), time.process_time()
             ff = Feedforward(sc.arm, sc.field, sc.trajectory)
             t_end = float(sc.t[-1] - sc.t[0])
             q0, qd0, _ = sc.trajectory(sc.t[0])
             ts, qs, _ = zm.forward(mj, q0, qd0, lambda tt: ff(tt + sc.t[0], None, None), t_end)
             fw_mj = (ts + sc.t[0], qs)
             timings["mujoco_forward"] = time.perf_counter() - t1
+            cpu["mujoco_forward"] = time.process_time() - c1
     if forward_check:
         say("zerog forward run (compiled RK4) under the model torques")
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         fw_model = model_forward(sc, {**checks.TOLERANCES, **(tolerances or {})}["forward_model_vs_motion"])
         timings["model_forward"] = time.perf_counter() - t1
+        cpu["model_forward"] = time.process_time() - c1
     rig_result = rig_mj = None
     rig_engine = None
     if has_rig:
         say("arm and rig together (coupled run, error budget)")
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         rig_result, rig_engine = rig_run(sc)
         timings["rig"] = time.perf_counter() - t1
+        cpu["rig"] = time.process_time() - c1
         if crosscheck:
             import mujoco
 
@@ -124,12 +131,14 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
 
             version = mujoco.__version__
             say("the rig run in MuJoCo (cross-check)")
-            t1 = time.perf_counter()
+            t1, c1 = time.perf_counter(), time.process_time()
             rig_mj = zmr.run_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=sc.field.g)
             timings["mujoco_rig"] = time.perf_counter() - t1
+            cpu["mujoco_rig"] = time.process_time() - c1
     timings["total"] = time.perf_counter() - t0
+    cpu["total"] = time.process_time() - c0
     return JobResult(sc, test, mj_tau, comps, fw_mj, fw_model, timings, version, rig_result, rig_mj,
-                     dict(tolerances or {}), rig_engine)
+                     dict(tolerances or {}), rig_engine, cpu)
 
 
 def rig_run(sc: Scenario):
