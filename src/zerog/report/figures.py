@@ -17,16 +17,22 @@ import numpy as np
 __all__ = ["crosscheck_figure", "ground_vs_orbit_figure", "fields_figure", "excitation_figure", "png_bytes"]
 
 
+_PLT: list = []  # pyplot, once its backend is set up (Agg, once a process)
+
+
 def _plt():
-    import matplotlib
+    if not _PLT:
+        import matplotlib
 
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
+        matplotlib.use("Agg", force=True)
+        import matplotlib.pyplot as plt
 
-    return plt
+        _PLT.append(plt)
+    return _PLT[0]
 
 
 def png_bytes(fig, dpi: int = 120) -> bytes:
+    """The PNG of ``fig`` (closed after)."""
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
     _plt().close(fig)
