@@ -36,6 +36,8 @@ class JobResult:
     rig: object = None  # zerog.rig.RigResult when the scenario has a [rig]
     rig_mujoco: dict | None = None  # the same rig run in MuJoCo (zerog.crosscheck.mujoco_rig.run_rig)
     tolerances: dict = dc_field(default_factory=dict)  # check name -> tolerance, over zerog.checks.TOLERANCES
+    rig_engine: dict | None = None  # which engine ran the rig and its error estimate (rig_run)
+    cpu_timings: dict = dc_field(default_factory=dict)  # stage -> CPU s of this process (timings: wall s)
 
 
 def _joint_extra(sc: Scenario, res: Result) -> np.ndarray | None:
@@ -63,13 +65,15 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
     say = progress or (lambda msg: None)
     crosscheck = sc.crosscheck if crosscheck is None else crosscheck
     timings = {}
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
+    cpu = {}
     say("model torques")
     test = inverse(sc.arm, sc.field, sc.trajectory, sc.t, method=sc.method)
     extra = _joint_extra(sc, test)
     if extra is not None:
         test = replace(test, tau=test.tau + extra)
     timings["model"] = time.perf_counter() - t0
+    cpu["model"] = time.process_time() - c0
     comps = {}
     for key in sc.compare:
         fld = Orbit() if key == "orbit" else Ground(ground_g(sc.field))
@@ -94,38 +98,37 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
 
         version = mujoco.__version__
         say("MuJoCo inverse dynamics")
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         mj = zm.build(sc.arm, sc.field, timestep=mujoco_timestep)
         mj_tau = zm.inverse(mj, test.q, test.qd, test.qdd)
         if extra is not None:
             mj_tau = mj_tau + extra
         timings["mujoco_inverse"] = time.perf_counter() - t1
+        cpu["mujoco_inverse"] = time.process_time() - c1
         if forward_check:
             say("MuJoCo forward run (RK4) under the model torques")
-            t1 = time.perf_counter()
+            t1, c1 = time.perf_counter(), time.process_time()
             ff = Feedforward(sc.arm, sc.field, sc.trajectory)
             t_end = float(sc.t[-1] - sc.t[0])
             q0, qd0, _ = sc.trajectory(sc.t[0])
             ts, qs, _ = zm.forward(mj, q0, qd0, lambda tt: ff(tt + sc.t[0], None, None), t_end)
             fw_mj = (ts + sc.t[0], qs)
             timings["mujoco_forward"] = time.perf_counter() - t1
+            cpu["mujoco_forward"] = time.process_time() - c1
     if forward_check:
         say("zerog forward run (compiled RK4) under the model torques")
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         fw_model = model_forward(sc, {**checks.TOLERANCES, **(tolerances or {})}["forward_model_vs_motion"])
         timings["model_forward"] = time.perf_counter() - t1
+        cpu["model_forward"] = time.process_time() - c1
     rig_result = rig_mj = None
+    rig_engine = None
     if has_rig:
-        from .rig import simulate_rig
-
         say("arm and rig together (coupled run, error budget)")
-        t1 = time.perf_counter()
-        rig_result = simulate_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=sc.field.g)
-        if target_g > 0:  # the budget against the target environment (zerog.rig.sim.against_target)
-            from .rig import against_target
-
-            rig_result = against_target(rig_result, target_g)
+        t1, c1 = time.perf_counter(), time.process_time()
+        rig_result, rig_engine = rig_run(sc)  # against the [target] where there is one (rig_run)
         timings["rig"] = time.perf_counter() - t1
+        cpu["rig"] = time.process_time() - c1
         if crosscheck:
             import mujoco
 
@@ -133,12 +136,64 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
 
             version = mujoco.__version__
             say("the rig run in MuJoCo (cross-check)")
-            t1 = time.perf_counter()
+            t1, c1 = time.perf_counter(), time.process_time()
             rig_mj = zmr.run_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=sc.field.g)
             timings["mujoco_rig"] = time.perf_counter() - t1
+            cpu["mujoco_rig"] = time.process_time() - c1
     timings["total"] = time.perf_counter() - t0
+    cpu["total"] = time.process_time() - c0
     return JobResult(sc, test, mj_tau, comps, fw_mj, fw_model, timings, version, rig_result, rig_mj,
-                     dict(tolerances or {}))
+                     dict(tolerances or {}), rig_engine, cpu)
+
+
+def rig_run(sc: Scenario):
+    """The rig-in-the-loop run of ``sc`` by its ``[engine]``: (RigResult, the engine's summary section).
+
+    ``auto`` / ``batched``: the compiled fixed-step RK4 of :mod:`zerog.study.batched`, at ``engine.dt``
+    and half of it with step doubling, halving again while the estimate is over ``engine.tolerance``
+    (:func:`zerog.study.batched.run_checked`); every series of the result is that run's
+    (:func:`zerog.study.batched.rig_result`). Where the compiled engine does not apply (a measurement
+    interval or sample spacing that is not a whole number of steps, a run whose state is not finite),
+    ``auto`` falls back to ``reference`` and the section says why; ``batched`` raises the reason.
+    ``reference``: :func:`zerog.rig.simulate_rig` (solve_ivp, DOP853 at its default tolerances).
+    The section: ``type`` (the engine that ran), ``requested``, ``what``; for the compiled engine
+    ``dt_s`` (the step of the reported run), ``integration_error_est`` and ``tolerance`` (fractions of
+    each joint's peak torque); ``fallback_reason`` where auto fell back. The check ``rig_engine_error``
+    (:mod:`zerog.checks`) fails when the estimate is over the tolerance.
+    """
+    from .errors import SimulationError, ZerogError
+    from .rig import against_target, simulate_rig
+
+    requested = getattr(sc, "engine", "auto")
+    reason = None
+    if requested in ("auto", "batched"):
+        from .study import batched
+
+        try:
+            runs, est, steps = batched.run_checked([sc], dt=sc.engine_dt, tolerance=sc.engine_tolerance)
+            br, b = runs[0]
+            if not (np.all(np.isfinite(br.Y[b])) and np.all(np.isfinite(br.tau[b]))):
+                raise SimulationError(f"the compiled run's state is not finite (at {sc.engine_dt:g} s steps and finer)")
+        except ZerogError as e:
+            if requested == "batched":
+                raise
+            reason = str(e)
+        else:
+            e = float(est[0])
+            return batched.rig_result(br, b, sc), {
+                "type": "batched", "requested": requested,
+                "what": "compiled fixed-step RK4 with step doubling (zerog.study.batched), the model of "
+                        "zerog.rig.simulate_rig",
+                "dt_s": float(steps[0]), "integration_error_est": e, "tolerance": float(sc.engine_tolerance),
+                "relative_to": "each joint's peak torque", "passed": bool(e <= sc.engine_tolerance)}
+    rr = simulate_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=sc.field.g)
+    if sc.target_g > 0:  # the budget against the target environment, as the compiled engine's is
+        rr = against_target(rr, sc.target_g)
+    info = {"type": "reference", "requested": requested,
+            "what": "zerog.rig.simulate_rig: solve_ivp (DOP853, rtol = atol = 1e-10)"}
+    if reason is not None:
+        info["fallback_reason"] = reason
+    return rr, info
 
 
 def crosscheck_scale(jr: JobResult) -> np.ndarray:
@@ -248,7 +303,10 @@ def summary(jr: JobResult) -> dict:
     if jr.rig is not None:  # the ground test is the rig in the loop (zerog.report.rig)
         from .report import rig as rig_report
 
-        out.update(rig_report.summary(jr.rig, mujoco=jr.rig_mujoco, engine=f"mujoco {jr.mujoco_version}"))
+        out.update(rig_report.summary(jr.rig, mujoco=jr.rig_mujoco, engine=f"mujoco {jr.mujoco_version}",
+                                      rig_engine=jr.rig_engine))
+        if jr.rig_engine is not None:
+            out["rig_engine"] = dict(jr.rig_engine)
     judged = checks.verdicts(out, jr.tolerances)
     out["checks"] = {"passed": not checks.failed(judged), "failed": [c.name for c in checks.failed(judged)],
                      "items": [c.as_dict() for c in judged]}
