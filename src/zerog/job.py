@@ -37,6 +37,33 @@ class JobResult:
     rig_mujoco: dict | None = None  # the same rig run in MuJoCo (zerog.crosscheck.mujoco_rig.run_rig)
     tolerances: dict = dc_field(default_factory=dict)  # check name -> tolerance, over zerog.checks.TOLERANCES
 
+    # In a notebook (zerog.tables): the run's timeseries.csv as a DataFrame / Dataset, its checks, its summary.
+    def to_dataframe(self, form: str = "wide"):
+        """timeseries.csv of this run as a pandas DataFrame indexed by ``t_s``, the same columns (``form="long"``:
+        one row per sample and series)."""
+        from .tables import frame
+
+        return frame(*_csv(self), form=form)
+
+    def to_xarray(self):
+        """timeseries.csv of this run as an xarray Dataset over ``time``, ``joint``, ``cable``, ``part`` (the torque's
+        parts; a rig's budget over ``budget_part``), units as attributes."""
+        from .tables import dataset
+
+        return dataset(*_csv(self), attrs={"scenario": self.scenario.name, "arm": self.scenario.arm.name},
+                       part_dims={"budget_parts": "budget_part"})
+
+    def checks_dataframe(self):
+        """The run's cross-checks, one row each: name, worst value, the joint or cable, tolerance, unit, passed."""
+        import pandas as pd
+
+        return pd.DataFrame(summary(self)["checks"]["items"])
+
+    def _repr_html_(self) -> str:
+        from .tables import html_run_summary
+
+        return html_run_summary(summary(self))
+
 
 def _joint_extra(sc: Scenario, res: Result) -> np.ndarray | None:
     """(K, n) the joints' friction and torque offsets along ``res`` (:func:`zerog.arm.joint_torque`), None if none."""

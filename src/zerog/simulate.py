@@ -101,6 +101,45 @@ class Result:
     def completed(self) -> bool:
         return self.status == "completed"
 
+    def to_dataframe(self, form: str = "wide"):
+        """The run as a pandas DataFrame, one row per sample indexed by ``t_s``, units in the column names.
+
+        Columns as in timeseries.csv (:func:`zerog.tables.result_columns`): ``q1_rad``…, ``qd1_rad_s``…,
+        ``qdd1_rad_s2``…, ``tau1_offload_model_Nm``… (a forward run: ``…_applied_…``), the parts
+        ``tau1_offload_inertial_Nm``…; ``form="long"``: one row per sample and series (:mod:`zerog.tables`).
+        """
+        from .tables import frame, result_columns
+
+        return frame(*result_columns(self), form=form)
+
+    def to_xarray(self):
+        """The run as an xarray Dataset over ``time`` and ``joint`` (and ``part`` for the torque's parts), units as
+        attributes (:mod:`zerog.tables`)."""
+        from .fields import describe
+        from .tables import dataset, result_columns
+
+        return dataset(*result_columns(self), attrs={"kind": self.kind, "status": self.status, "arm": self.arm.name,
+                                                     "field": describe(self.field), "integrator": self.integrator})
+
+    def _repr_html_(self) -> str:
+        from . import compare
+        from .fields import describe
+        from .tables import TORQUE_PARTS, html_summary, html_table
+
+        lines = [f"{self.kind} run of {self.arm.name} ({self.arm.n} joints) in {describe(self.field)}",
+                 f"{self.t.size} samples, t = {self.t[0]:g} … {self.t[-1]:g} s; status: {self.status}"
+                 + (f" ({self.message})" if self.message else "")]
+        if self.q_error is not None:
+            lines.append(f"largest estimated integration error of q: {float(np.max(self.q_error)):.3g} (rad | m)")
+        pk = compare.peak(self.tau)
+        rms = compare.rms(self.tau)
+        parts = {p: compare.peak(getattr(self.parts, p)) for p in TORQUE_PARTS}
+        unit = ["N·m" if r else "N" for r in self.arm.revolute]
+        rows = [[j + 1, unit[j], pk[j], rms[j], *(parts[p][j] for p in TORQUE_PARTS)] for j in range(self.arm.n)]
+        return html_summary("zerog Result", lines, [html_table(
+            rows, ["joint", "unit", "peak |τ|", "RMS τ", *(f"peak |{p}|" for p in TORQUE_PARTS)],
+            caption="torques per joint")])
+
 
 def _times(t, what: str = "t") -> np.ndarray:
     t = numbers(t, what, error=SimulationError, unit="s", expected="increasing sample times in s")

@@ -153,6 +153,68 @@ class Analysis:
     notes: tuple[str, ...]
     inertial: Identification | None = None
 
+    def _columns(self):
+        """t_s, the differentiated motion, then the columns of ground_torques.csv and orbit_torques.csv."""
+        n = self.arm.n
+        d, g, o = self.derivatives, self.ground, self.orbit
+        rev = self.arm.revolute
+        qu = ["rad" if r else "m" for r in rev]
+        header = (["t_s"] + [f"q{j + 1}_{qu[j]}" for j in range(n)] + [f"qd{j + 1}_{qu[j]}_s" for j in range(n)]
+                  + [f"qdd{j + 1}_{qu[j]}_s2" for j in range(n)]
+                  + [f"tau{j}_{kind}_Nm" for kind in ("measured", "designed", "identified") for j in range(1, n + 1)]
+                  + [f"tau{j}_orbit_Nm" for j in range(1, n + 1)] + [f"tau{j}_orbit_lo95_Nm" for j in range(1, n + 1)]
+                  + [f"tau{j}_orbit_hi95_Nm" for j in range(1, n + 1)] + [f"tau{j}_model_Nm" for j in range(1, n + 1)]
+                  + [f"tau{j}_friction_Nm" for j in range(1, n + 1)] + ["valid"])
+        table = np.column_stack([d.t, d.q, d.qd, d.qdd, g.measured, g.designed, g.identified, o.tau_orbit,
+                                 o.tau_orbit - o.band, o.tau_orbit + o.band, o.tau_model, o.tau_friction,
+                                 o.valid.astype(float)])
+        return header, table
+
+    def to_dataframe(self, form: str = "wide"):
+        """The analysis per sample as a pandas DataFrame indexed by ``t_s``: the differentiated motion (``q1_rad``,
+        ``qd1_rad_s``, ``qdd1_rad_s2``…), the columns of ground_torques.csv (``tau1_measured_Nm``,
+        ``tau1_designed_Nm``, ``tau1_identified_Nm``…) and orbit_torques.csv (``tau1_orbit_Nm`` with its 95 % band
+        ``tau1_orbit_lo95_Nm``/``…_hi95_Nm``, ``tau1_model_Nm``, ``tau1_friction_Nm``…, ``valid`` 1/0);
+        ``form="long"``: one row per sample and series. The parameters: :meth:`parameters_dataframe`."""
+        from ..tables import frame
+
+        return frame(*self._columns(), form=form)
+
+    def to_xarray(self):
+        """The analysis per sample as an xarray Dataset over ``time`` and ``joint``, units as attributes."""
+        from ..tables import dataset
+
+        return dataset(*self._columns(), attrs={"scenario": self.scenario_name, "log": self.log.file})
+
+    def parameters_dataframe(self):
+        """parameters.csv as a DataFrame: every parameter's name, unit, design, value, std, 95 % interval, whether
+        it is identified, and why not."""
+        import pandas as pd
+
+        return pd.DataFrame([{"name": p.name, "unit": p.unit, "design": p.design, "value": p.value, "std": p.std,
+                              "ci95_low": None if p.ci95 is None else p.ci95[0],
+                              "ci95_high": None if p.ci95 is None else p.ci95[1], "identified": p.identified,
+                              "reason": p.reason} for p in self.identification.parameters])
+
+    def _repr_html_(self) -> str:
+        from ..tables import html_summary, html_table
+
+        o = self.orbit
+        inside = o.inside()
+        lines = [f"{self.log.file}: {self.log.t.size} samples at {self.log.rate_hz:g} Hz against {self.scenario_name}",
+                 f"{sum(p.identified for p in self.identification.parameters)} of "
+                 f"{len(self.identification.parameters)} parameters identified; condition number "
+                 f"{self.identification.condition:.3g}"]
+        lines.append(f"orbit prediction refused: {o.refused}" if o.refused else
+                     "zerog's orbit model lies inside the 95 % band on "
+                     + ", ".join(f"{100 * x:.1f} %" for x in inside) + " of the valid samples (joints 1…n)")
+        rows = [[p.name, p.unit, p.design, "" if p.value is None else p.value,
+                 "" if p.ci95 is None else f"[{p.ci95[0]:.4g}, {p.ci95[1]:.4g}]",
+                 "yes" if p.identified else f"no: {p.reason}"] for p in self.identification.parameters]
+        return html_summary("zerog Analysis", lines, [html_table(rows, ["parameter", "unit", "design", "value",
+                                                                        "95 % interval", "identified"],
+                                                                 caption="evidence: the parameters")])
+
 
 #: a ground test's sample rate must lie within these, Hz, for its time column to be taken as seconds
 PLAUSIBLE_RATE_HZ = (2.0, 1e5)

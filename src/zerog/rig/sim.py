@@ -242,6 +242,33 @@ class RigResult:
     rig: Rig
     g: float
 
+    def _columns(self):
+        from ..report.rig import csv_columns
+
+        h, c = csv_columns(self)
+        return ["t_s", *h], np.hstack([np.asarray(self.t, float)[:, None], c])
+
+    def to_dataframe(self, form: str = "wide"):
+        """Every series of the run, budget included, as a pandas DataFrame indexed by ``t_s``: the rig's columns of
+        timeseries.csv (:func:`zerog.report.rig.csv_columns`: ``tau1_rig_Nm``, ``budget1_cable_angle_Nm``,
+        ``cable2_angle_deg``, ``carriage2_pos_m``…, numbers 1-based); ``form="long"``: one row per sample and series."""
+        from ..tables import frame
+
+        return frame(*self._columns(), form=form)
+
+    def to_xarray(self):
+        """The run as an xarray Dataset over ``time``, ``joint``, ``cable`` (the link number it holds) and ``part``
+        (the budget's parts: ``budget_parts``, with ``budget_total`` beside it); units as attributes."""
+        from ..tables import dataset
+
+        return dataset(*self._columns(), attrs={"arm": self.arm.name, "g_m_s2": float(self.g)})
+
+    def _repr_html_(self) -> str:
+        from ..report.rig import summary
+        from ..tables import html_rig_summary
+
+        return html_rig_summary(summary(self))
+
 
 class _Model:
     """Everything the right-hand side needs, precomputed once per run: the geometry and the dynamics models."""

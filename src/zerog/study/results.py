@@ -26,10 +26,14 @@ from __future__ import annotations
 
 import io
 import json
+import re
+
+import numpy as np
+from dataclasses import dataclass
 from pathlib import Path
 
 __all__ = ["chunk_path", "write_chunk", "read_chunks", "write_results", "done_chunks", "read_record", "LEDGER",
-           "read_ledger", "check_chunk", "has_chunk_files"]
+           "read_ledger", "check_chunk", "has_chunk_files", "StudyResults", "read_results"]
 
 #: the chunk ledger's path inside a study folder
 LEDGER = "chunks/ledger.jsonl"
@@ -184,3 +188,165 @@ def read_record(out: Path) -> dict | None:
         return json.loads(p.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
+
+
+_PER = re.compile(r"^(?P<name>.+)_(?P<kind>j|link)(?P<k>\d+)$")
+
+
+@dataclass(frozen=True, eq=False)
+class StudyResults:
+    """A study's folder read back: its table (one row per scenario), its summary and its record.
+
+    ``table``: the pyarrow Table of results.parquet (columns as in results.csv: ``id``, every varied
+    parameter named as its key in the study file's units, every objective per joint ``NAME_j1``… or per
+    cable ``NAME_link2``… (the link it holds, 1-based; a servo objective ``NAME_rotation`` and
+    ``NAME_link2``…), ``status``, ``integration_error_est``, ``engine_dt_s``, ``wall_time_s``, ``engine``,
+    ``origin``); ``summary``: summary.json (derived requirement, percentiles, Sobol indices) or None;
+    ``record``: study.json.
+
+    >>> StudyResults.__name__
+    'StudyResults'
+    """
+
+    out: Path
+    table: object
+    summary: dict | None
+    record: dict | None
+
+    @classmethod
+    def read(cls, out) -> "StudyResults":
+        """Read the folder a study wrote (:func:`zerog.study.run`); raises StudyError where there is no table."""
+        import pyarrow.parquet as pq
+
+        from ..errors import StudyError
+
+        out = Path(out)
+        p = out / "results.parquet"
+        if not p.is_file():
+            raise StudyError(f"{out}: no results.parquet; expected the folder of a finished study (zerog study NAME "
+                             "--out DIR)", file=str(out))
+        summ = None
+        if (out / "summary.json").is_file():
+            summ = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+        return cls(out, pq.read_table(p), summ, read_record(out))
+
+    @property
+    def parameters(self) -> list[str]:
+        """The varied parameters' names (the study file's keys)."""
+        rec = self.record or {}
+        names = (self.summary or {}).get("parameters") or rec.get("parameters") or []
+        return [x if isinstance(x, str) else x.get("name") for x in names]
+
+    def to_dataframe(self, form: str = "wide"):
+        """The table as a pandas DataFrame indexed by ``id``, the columns of results.csv (``form="wide"``), or tidy
+        (``form="long"``): one row per scenario and objective value, with columns ``id``, every parameter,
+        ``objective``, ``joint``, ``cable``, ``servo``, ``unit``, ``column``, ``value``."""
+        import pandas as pd
+
+        from ..errors import ArgumentError
+        from .objectives import OBJECTIVES
+
+        df = self.table.to_pandas().set_index("id")
+        if form == "wide":
+            return df
+        if form != "long":
+            raise ArgumentError(f"form = {form!r}; expected 'wide' or 'long'")
+        params = [p for p in self.parameters if p in df.columns]
+        rows = []
+        for c in df.columns:
+            obj, joint, cable, servo = _objective_of(c)
+            if obj is None:
+                continue
+            rows.append(pd.DataFrame({"id": df.index, **{p: df[p].to_numpy() for p in params}, "objective": obj,
+                                      "joint": pd.array([joint] * len(df), dtype="Int64"),
+                                      "cable": pd.array([cable] * len(df), dtype="Int64"), "servo": servo,
+                                      "unit": OBJECTIVES[obj][1], "column": c, "value": df[c].to_numpy(float)}))
+        return pd.concat(rows, ignore_index=True)
+
+    def to_xarray(self):
+        """The table as an xarray Dataset over ``scenario`` (the ids), ``joint`` and ``cable``: one variable per
+        objective, the parameters, ``status`` and the engine's columns as variables over ``scenario``; units as
+        attributes (``1`` for a fraction)."""
+        import xarray as xr
+
+        from .objectives import OBJECTIVES
+
+        df = self.to_dataframe()
+        ids = df.index.to_numpy()
+        per: dict[str, dict] = {}
+        plain = {}
+        for c in df.columns:
+            obj, joint, cable, servo = _objective_of(c)
+            if obj is None:
+                plain[c] = (("scenario",), df[c].to_numpy())
+                continue
+            e = per.setdefault(obj, {})
+            e[joint if joint is not None else cable if cable is not None else servo] = df[c].to_numpy(float)
+        data = dict(plain)
+        coords: dict = {"scenario": ("scenario", ids, {"long_name": "scenario id"})}
+        for obj, cells in per.items():
+            kind = OBJECTIVES[obj][0]
+            keys = list(cells)
+            if kind == "scenario":
+                data[obj] = (("scenario",), cells[None], {"units": OBJECTIVES[obj][1]})
+                continue
+            dim = {"joint": "joint", "cable": "cable", "servo": "servo"}[kind]
+            if dim in coords and list(coords[dim][1]) != keys:
+                keys = list(coords[dim][1])
+            coords.setdefault(dim, (dim, np.array(keys, dtype=object if dim == "servo" else int)))
+            data[obj] = (("scenario", dim), np.stack([cells[k] for k in keys], axis=1), {"units": OBJECTIVES[obj][1]})
+        return xr.Dataset(data, coords=coords, attrs={"study": (self.summary or {}).get("study", ""),
+                                                      "folder": str(self.out)})
+
+    def _repr_html_(self) -> str:
+        from ..tables import html_summary, html_table
+
+        s = self.summary or {}
+        lines = [f"study {s.get('study', self.out.name)}: plan {s.get('plan', '?')}, "
+                 f"{self.table.num_rows} scenarios over {', '.join(self.parameters) or 'no parameter'}"]
+        sc = s.get("scenarios")
+        if sc:
+            lines.append(f"{sc['ok']} ok, {sc['failed']} failed")
+        if "admissible" in s:
+            a = s["admissible"]
+            lines.append(f"{a['scenarios']} of {a['of']} scenarios meet {' and '.join(a['requirements'])}")
+        tables = []
+        req = s.get("requirement")
+        if req:
+            rows = [[k, *(v.get(x, "") for x in ("threshold", "admissible", "threshold_bisection", "note"))]
+                    for k, v in req.get("parameters", {}).items()]
+            if rows:
+                tables.append(html_table(rows, ["parameter", "threshold (grid)", "admissible", "threshold (bisection)",
+                                                "note"],
+                                         caption="derived requirement"))
+        objs = s.get("objectives", {})
+        if objs:
+            keys = sorted({k for e in objs.values() for k in e})
+            tables.append(html_table([[c, *(e.get(k, "") for k in keys)] for c, e in objs.items()],
+                                     ["objective", *keys], caption="objectives over the scenarios"))
+        return html_summary("zerog StudyResults", lines, tables)
+
+
+def _objective_of(column: str):
+    """(objective, joint, cable, servo) of a results column; objective None for a column that is no objective."""
+    from .objectives import OBJECTIVES
+
+    if column in OBJECTIVES:
+        return column, None, None, None
+    if column.endswith("_rotation") and column[:-len("_rotation")] in OBJECTIVES:
+        return column[:-len("_rotation")], None, None, "rotation"
+    m = _PER.match(column)
+    if m is None or m["name"] not in OBJECTIVES:
+        return None, None, None, None
+    kind = OBJECTIVES[m["name"]][0]
+    k = int(m["k"])
+    if kind == "joint":
+        return m["name"], k, None, None
+    if kind == "cable":
+        return m["name"], None, k, None
+    return m["name"], None, None, f"link{k}"
+
+
+def read_results(out) -> StudyResults:
+    """A finished study's folder as a :class:`StudyResults` (its table, summary.json and study.json)."""
+    return StudyResults.read(out)
