@@ -17,15 +17,7 @@ from helpers import HANG_S
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
-@pytest.fixture(scope="module")
-def paper_run(tmp_path_factory):
-    """One `zerog run` of the default scenario, in a subprocess, from a folder outside the repo."""
-    cwd = tmp_path_factory.mktemp("run")
-    out = cwd / "out"
-    proc = subprocess.run([sys.executable, "-m", "zerog.cli", "run", "--out", str(out)], cwd=cwd,
-                          capture_output=True, text=True, timeout=HANG_S)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    return out, proc.stdout
+# paper_run: the session fixture of conftest.py (one `zerog run` of the default scenario, shared with test_tables)
 
 
 def test_files_exist_and_parse(paper_run):
