@@ -101,6 +101,8 @@ class Check:
 def verdicts(summary: dict, tolerances: dict | None = None) -> list[Check]:
     """The checks present in a run's ``summary`` dict (see :func:`zerog.job.summary`), judged.
 
+    Examples
+    --------
     >>> s = {"crosscheck": {"max_rel_error": [1e-12, 3e-5]}}
     >>> [(c.name, c.joint, c.passed) for c in verdicts(s)]
     [('inverse_vs_mujoco', 2, False)]

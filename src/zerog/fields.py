@@ -208,6 +208,8 @@ Field = Orbit | Ground | Offload
 def describe(field: Field) -> dict:
     """A field as plain data with 1-based link numbers, for reports (``summary.json``); SI units.
 
+    Examples
+    --------
     >>> describe(Offload(added_mass=(0.0, 3.0, 2.0), unloading_error=-0.005, suspended=(1, 2)))["suspended_links"]
     [2, 3]
     """

@@ -146,6 +146,8 @@ def from_data(data: dict, *, file: str = "<data>", base: str | Path | None = Non
     modified. Besides TOML's own types, tuples (as lists) and NumPy scalars
     (as Python numbers) are accepted.
 
+    Examples
+    --------
     >>> import tomllib
     >>> d = tomllib.loads(builtin_path("paper").read_text())
     >>> d["field"]["unloading_error"] = -0.01
