@@ -35,6 +35,11 @@ def _pos(x, what: str, *, allow_inf: bool = False, allow_zero: bool = False) -> 
     return number(x, what, error=RigError, lo=0, lo_open=not allow_zero, allow_inf=allow_inf)
 
 
+#: |δ| at most this is the rounding of T_s/((m + hook)·g) − 1 of an unloader made for δ = 0 (a few ulps): Rig.field
+#: takes it as exactly 0, so that a rig built for δ = 0 is reported (zerog check, summary.json) with δ = 0
+DELTA_ROUNDING = 1e-13
+
+
 @dataclass(frozen=True)
 class Servo:
     """A servo axis as a second-order tracking loop with saturation.
@@ -156,14 +161,17 @@ class Suspension:
 
     Parameters
     ----------
-    link : 0-based index of the suspended link
+    link : 0-based index of the suspended link into ``arm.links`` (``link=1`` hangs link 2);
+        scenario files (``[[rig.suspension]] link = 2``), messages, reports and column names
+        number links from 1
     unloader : BalanceBeam or ConstantForce
     hook_mass : kg of hook, pulley block and cable end at the point; it moves
         with the link in every direction (the paper's comoving added mass).
     point : (3,) suspension point in the link's frame, m; None: the link's centre of mass.
-    lateral_offset : m, the carriage track's offset from the boom's centre line
-        (perpendicular to it); None: set from the point's position at the start
-        (for the paper's arm 2 that is its offset d3).
+    lateral_offset : m, the carriage track's offset across the boom from the boom's centre line
+        (perpendicular to the boom, horizontal); None: the suspension point's offset at the start
+        (for the paper arm's link 3 its offset d3). The same words as the scenario key's
+        (:data:`zerog.scenario.schema.LATERAL_OFFSET`); see the rig's geometry in :mod:`zerog.rig.geometry`.
     """
 
     link: int
@@ -302,6 +310,8 @@ class Rig:
                                "expected a link or hook with mass under each cable")
             ts = sp.unloader.static_force(g)
             d = ts / (load * g) - 1.0
+            if abs(d) <= DELTA_ROUNDING:  # an unloader made for δ = 0 (its rounding of T_s/(load·g) − 1): exactly 0
+                d = 0.0
             if not -1.0 < d < 1.0:
                 raise RigError(f"the unloader of link {k + 1} carries {ts:.6g} N, (1 + δ)·(m + hook)·g with δ = {d:.6g} "
                                f"for m + hook = {load:.6g} kg at g = {g:g} m/s²; expected δ in (−1, 1)")

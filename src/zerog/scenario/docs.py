@@ -108,7 +108,81 @@ def reference() -> str:
                 s = specs[(f"{path}.{name}" if path else name, variant)]
                 doc = s.doc.replace("|", "\\|")
                 out.append(f"| `{name}` | {s.type} | {s.unit or ''} | {_bounds(s)} | {_default(s)} | {doc} |")
+    out.append(study_reference())
     return "\n".join(out) + "\n"
+
+
+def study_reference() -> str:
+    """The study file's keys (:mod:`zerog.study.spec`; a study file is not a scenario: its ``[engine]`` and
+    ``[analysis]`` say how its scenarios are run and analysed)."""
+    from ..study.batched import TOLERANCE
+    from ..study.objectives import OBJECTIVES
+    from ..study.spec import DISTRIBUTIONS, ENGINES, PLANS
+
+    plans = " \\| ".join(f'`"{p}"`' for p in PLANS)
+    engines = " \\| ".join(f'`"{e}"`' for e in ENGINES)
+    dists = "; ".join(f"`{k}`: {', '.join(v)}" for k, v in DISTRIBUTIONS.items())
+    objs = ", ".join(f"`{o}` ({OBJECTIVES[o][1]}, per {OBJECTIVES[o][0]}{', rig only' if OBJECTIVES[o][2] else ''})"
+                     for o in OBJECTIVES)
+    rows = [
+        ("## Study files", None),
+        ("A study file (TOML) runs many variants of one scenario (`zerog study FILE`, `zerog.study.run`). Its keys are "
+         "read by `zerog.study.spec` (whose docstring shows a whole file); `zerog study check FILE` validates it and "
+         "every scenario it makes. Indices in scenario keys are 1-based positions: `arm.links[3]` is link 3, "
+         "`rig.suspension[1]` the first `[[rig.suspension]]` table (whatever link it holds), "
+         "`trajectory.qdd_deg_s2[2]` joint 2's value.", None),
+        ("### Top level", ["| key | type | default | description |", "|---|---|---|---|",
+                            "| `name` | text | **required** | the study's name (its output folder) |",
+                            "| `description` | text | `\"\"` | one line |",
+                            "| `base` | text | **required** | the base scenario: a built-in name or a path relative to "
+                            "the study file |",
+                            "| `objectives` | list | every objective the base allows | what each scenario reports, "
+                            f"from: {objs} |",
+                            "| `requirements` | list | `[]` | texts `\"OBJECTIVE <= LIMIT\"` (or `>=`, `<`, `>`), "
+                            "parsed, never evaluated; a requirement on one joint: `\"peak_error_fraction_j2 <= "
+                            "0.01\"` |",
+                            "| `set` | table | — | fixed changes to the base, dotted scenario key = value, for every "
+                            "scenario |"]),
+        ("### `[plan]`", ["| key | type | default | description |", "|---|---|---|---|",
+                           f"| `type` | text | `\"grid\"` | {plans} |",
+                           "| `samples` | integer | — | random, latin-hypercube, sobol: scenarios; saltelli: base "
+                           "samples N |",
+                           "| `seed` | integer | `0` | seed of the sampling plan |",
+                           "| `chunk` | integer | about 4 tasks per worker | scenarios per task (one Parquet file "
+                           "each) |"]),
+        ("### `[[parameter]]`", ["One table per varied parameter.", "",
+                                  "| key | type | default | description |", "|---|---|---|---|",
+                                  "| `key` | text | — | the scenario key it sets (or `keys`) |",
+                                  "| `keys` | list | — | several keys set together to each value (with `name`) |",
+                                  "| `name` | text | `key` | the parameter's column name in the results |",
+                                  "| `values` | list | — | the values (or `range`, or `distribution`) |",
+                                  "| `range` | table | — | `{ from, to, n, spacing = \"linear\" \\| \"log\" }` |",
+                                  f"| `distribution` | table | — | `{{ type, ... }}`: {dists}; not in a grid |",
+                                  "| `scale` | boolean | `false` | the values multiply the base's value |"]),
+        ("### `[engine]`", ["How a study's scenarios are computed (a study-file table: a scenario file has no "
+                            "`[engine]`).", "",
+                            "| key | type | unit | default | description |", "|---|---|---|---|---|",
+                            f"| `type` | text | | `\"auto\"` | {engines}: `batched` (the default for a base "
+                            "with a `[rig]`, `auto`) is zerog's fixed-step RK4 arm + rig integrator "
+                            "(`zerog.study.batched`); `reference` runs `zerog.rig.simulate_rig` itself, row by row; "
+                            "a base without a rig runs batched inverse dynamics whatever the type |",
+                            "| `dt` | number | s | `0.001` | the batched integrator's step (at most 0.1 s); each row "
+                            "also runs at dt/2 for its error estimate |",
+                            f"| `tolerance` | number | 1 | `{TOLERANCE:g}` | a row's estimated integration error, as a "
+                            "fraction of each joint's peak torque; a row over it is re-run at half the step, up to "
+                            "dt/16 |"]),
+        ("### `[analysis]`", ["| key | type | default | description |", "|---|---|---|---|",
+                              "| `tolerance` | number | — | bisection tolerance on the one varied parameter, in its "
+                              "unit |",
+                              "| `bisect` | boolean | `true` | with one varied parameter and a requirement, refine the "
+                              "grid's threshold by bisection (extra runs) |"]),
+    ]
+    out = []
+    for head, body in rows:
+        out.append(f"\n{head}\n")
+        if body:
+            out.append("\n".join(body))
+    return "\n".join(out)
 
 
 def schema_text() -> str:

@@ -123,14 +123,16 @@ class LinkTable(_Table):
 
 
 class ArmTable(_Table):
-    """The arm: a catalogue arm (with [arm.parameters] for 'paper') or [[arm.links]] of your own."""
+    """The arm: either a catalogue arm (`catalogue`, with [arm.parameters] for 'paper' and per-joint lists such as
+    `viscous`) or [[arm.links]] of your own, one table per link from the base; never both (a file with both is
+    refused: to change a catalogue arm's link, write all its links out, as `zerog show ARM` prints them)."""
 
-    catalogue: Literal[tuple(sorted(CATALOGUE))] = Field(None, description="a catalogue arm (or [[arm.links]])")
+    catalogue: Literal[tuple(sorted(CATALOGUE))] = Field(None, description="a catalogue arm; not with [[arm.links]]")
     parameters: PaperParameters = Field(None, description="overrides of the paper arm's dimensions and masses")
     convention: Literal["standard", "modified"] = Field("standard", description="the D-H convention of "
                                                         "[[arm.links]]: standard, or modified (Craig)")
-    links: list[LinkTable] = Field(None, description="one [[arm.links]] table per link from the base "
-                                   "(or catalogue)", min_length=1)
+    links: list[LinkTable] = Field(None, description="one [[arm.links]] table per link from the base, "
+                                   "the whole arm; not with catalogue", min_length=1)
     name: str = Field("custom", description="the arm's name in messages and outputs (default: the catalogue "
                       "name, or custom)")
     viscous: list[Annotated[float, Field(ge=0, le=FRICTION)]] = Field(
@@ -368,6 +370,12 @@ class MeasurementTable(_Table):
     seed: int = Field(0, description="seed of the noise sequence", ge=0, le=2**63 - 1)
 
 
+#: the one description of a suspension's lateral_offset (the same words in zerog.rig.Suspension)
+LATERAL_OFFSET = ("the carriage track's offset across the boom from the boom's centre line (perpendicular to the boom, "
+                  "horizontal); default: the suspension point's offset at the start (for the paper arm's link 3 its "
+                  "offset d3)")
+
+
 class SuspensionTable(_Table):
     """One [[rig.suspension]] table per suspended link: its cable and unloader."""
 
@@ -377,7 +385,7 @@ class SuspensionTable(_Table):
     hook_mass: float = _num("mass at the suspension point that moves with the link", "kg", 0.0, ge=0, le=KG)
     point: list[_item(M)] = _vec("suspension point (x, y, z) in link frame i; default the link's centre of mass",
                                  "m", M, default=None, length=3)
-    lateral_offset: float = _num("radial offset of the point from the link's centre of mass; default 0", "m",
+    lateral_offset: float = _num(LATERAL_OFFSET, "m",
                                  None, ge=-M, le=M)
     reflected_mass: float = _num("balance beam: mass its counterweight reflects along the cable; default the "
                                  "link's mass", "kg", None, gt=0, le=KG)
