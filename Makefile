@@ -5,7 +5,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 
-.PHONY: run test clean
+.PHONY: run test docs clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -20,6 +20,10 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $@ $(VENV)/.installed-run
 
+$(VENV)/.installed-docs: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e '.[docs]'
+	touch $@
+
 run: $(VENV)/.installed-run
 	$(BIN)/zerog run
 
@@ -27,5 +31,9 @@ test: $(VENV)/.installed-test
 	$(BIN)/zerog run
 	$(BIN)/python -m pytest
 
+# The documentation site (mkdocs.yml): strict, so a broken reference or link, or a tutorial that raises, fails it.
+docs: $(VENV)/.installed-docs
+	$(BIN)/python -m mkdocs build --strict --site-dir site
+
 clean:
-	rm -rf $(VENV) zerog-out .pytest_cache
+	rm -rf $(VENV) zerog-out .pytest_cache site
