@@ -33,7 +33,7 @@ test: $(VENV)/.installed-test
 
 # The documentation site (mkdocs.yml): strict, so a broken reference or link, or a tutorial that raises, fails it.
 docs: $(VENV)/.installed-docs
-	$(BIN)/python -m mkdocs build --strict --site-dir site
+	NO_MKDOCS_2_WARNING=1 $(BIN)/python -m mkdocs build --strict --site-dir site
 
 clean:
 	rm -rf $(VENV) zerog-out .pytest_cache site
