@@ -24,7 +24,6 @@ def hooks():
 
 
 def test_cli_page_lists_every_command_and_option(hooks):
-    import click
     import typer
 
     from zerog.cli import app
@@ -35,13 +34,13 @@ def test_cli_page_lists_every_command_and_option(hooks):
 
     def walk(cmd, path, parent):
         nonlocal seen
-        ctx = click.Context(cmd, info_name=path[-1], parent=parent)
+        ctx = cmd.context_class(cmd, info_name=path[-1], parent=parent)  # typer's own click
         assert f"`{' '.join(path)}`" in page, path
         for p in cmd.get_params(ctx):
-            if isinstance(p, click.Option) and not p.hidden:
+            if p.param_type_name == "option" and not p.hidden:
                 assert f"`{p.opts[0]}`" in page, (path, p.opts)
         seen += 1
-        if isinstance(cmd, click.Group):
+        if hasattr(cmd, "list_commands"):
             for name in cmd.list_commands(ctx):
                 walk(cmd.get_command(ctx, name), [*path, name], ctx)
 

@@ -93,24 +93,32 @@ def _module_page(module: str) -> str:
     return "zerog.md"
 
 
-def _param_row(p) -> str:
-    import click
+def _type_name(p) -> str:
+    td = getattr(p, "type_descriptor", None)
+    ann = getattr(td, "annotation", None)
+    if ann is not None:
+        return getattr(ann, "__name__", str(ann)).replace("typing.", "")
+    t = getattr(p, "type", None)
+    return getattr(t, "name", "").upper()
 
-    if isinstance(p, click.Argument):
-        name = f"`{p.human_readable_name}`"
+
+def _param_row(p) -> str:
+    if p.param_type_name == "argument":
+        name = f"`{(p.metavar or p.name).upper()}`"
     else:
         name = ", ".join(f"`{o}`" for o in (*p.opts, *p.secondary_opts))
-    kind = "flag" if getattr(p, "is_flag", False) else p.type.name.upper()
-    default = "" if p.default is None or p.default == () or getattr(p, "is_flag", False) and not p.default else \
+    kind = "flag" if getattr(p, "is_flag", False) else _type_name(p)
+    default = "" if p.default is None or p.default == () or (getattr(p, "is_flag", False) and not p.default) else \
         f"`{p.default}`"
     if p.required:
         default = "required"
-    helptext = (getattr(p, "help", None) or "").replace("|", "\\|").replace("\n", " ")
+    helptext = html.escape(getattr(p, "help", None) or "", quote=False).replace("|", "\\|").replace("\n", " ")
     return f"| {name} | {kind} | {default} | {helptext} |"
 
 
 def cli_page() -> str:
-    import click
+    """The command-line reference: typer's command tree (typer carries its own copy of click, so the tree is walked
+    by what its objects do: ``list_commands`` for a group, ``param_type_name`` for an argument)."""
     import typer
 
     from zerog.cli import app
@@ -121,7 +129,7 @@ def cli_page() -> str:
            "every command, its usage, its help and its options.", ""]
 
     def walk(cmd, path, parent_ctx):
-        ctx = click.Context(cmd, info_name=path[-1], parent=parent_ctx)
+        ctx = cmd.context_class(cmd, info_name=path[-1], parent=parent_ctx)
         full = " ".join(path)
         out.append(f"{'#' * min(len(path) + 1, 4)} `{full}`")
         out.append("")
@@ -134,7 +142,7 @@ def cli_page() -> str:
             out.extend(["| argument / option | type | default | what |", "| --- | --- | --- | --- |"])
             out.extend([_param_row(p) for p in params])
             out.append("")
-        if isinstance(cmd, click.Group):
+        if hasattr(cmd, "list_commands"):
             for name in cmd.list_commands(ctx):
                 sub = cmd.get_command(ctx, name)
                 if sub is not None and not sub.hidden:
@@ -145,7 +153,7 @@ def cli_page() -> str:
 
 
 def _clean_help(text: str) -> str:
-    text = text.replace("\b\n", "").replace("\b", "")
+    text = html.escape(text.replace("\b\n", "").replace("\b", ""), quote=False)
     return re.sub(r"\n(?=\S)", "\n\n", text.strip()) if "\n\n" not in text else text.strip()
 
 
