@@ -35,6 +35,8 @@ Conventions:
   converted once on reading. A key and its `_deg` twin are alternatives: give one of them.
 - Link and joint numbers are 1-based, as in the paper (`suspended_links = [2, 3]`,
   `[[rig.suspension]] link = 2`); keys in messages too (`arm.links[2].mass`).
+  In Python the objects these make hold 0-based indices instead: `Suspension(link=1)` and
+  `Offload(suspended=(1, 2))` are links 2 and 3; reports and `to_dataframe()` columns are 1-based again.
 - Per-joint lists hold one value per joint of the arm; a value for a prismatic joint is in m
   (m/s, m/s²) even in a `_deg` key.
 - Bounds are plausibility bounds: a value beyond them is taken for a slip. Bounds that depend
