@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import sys
 import numpy as np
 
 from .identification import COND_LIMIT, FAR_DELTA, FAR_FACTOR, REL_HALF_WIDTH
@@ -148,7 +149,8 @@ def summary(a: Analysis, files: list[str] | None = None) -> dict:
 def _figures(a: Analysis):
     import matplotlib
 
-    matplotlib.use("Agg", force=True)
+    if "matplotlib_inline" not in sys.modules:  # in Jupyter keep the notebook's inline backend (figures are closed)
+        matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
 
     n = a.arm.n

@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import sys
 import io
 
 import numpy as np
@@ -20,7 +21,8 @@ __all__ = ["crosscheck_figure", "ground_vs_orbit_figure", "fields_figure", "exci
 def _plt():
     import matplotlib
 
-    matplotlib.use("Agg", force=True)
+    if "matplotlib_inline" not in sys.modules:  # in Jupyter keep the notebook's inline backend (figures are closed)
+        matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
 
     return plt

@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import sys
 import io
 from pathlib import Path
 
@@ -34,7 +35,8 @@ def _save(fig, path: Path) -> Path:
 def write_figures(st, table, cols, summary, out) -> list[Path]:
     import matplotlib
 
-    matplotlib.use("Agg")
+    if "matplotlib_inline" not in sys.modules:  # in Jupyter keep the notebook's inline backend (figures are closed)
+        matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
 
     from .analysis import _col, _ok, worst_margin
