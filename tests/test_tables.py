@@ -57,7 +57,8 @@ def computed(written_runs):
     from zerog import job
     from zerog.scenario import load
 
-    return {name: job.compute(load(arg)) for name, (arg, _, _) in written_runs.items()}
+    # the forward checks write nothing to timeseries.csv: left out here
+    return {name: job.compute(load(arg), forward_check=False) for name, (arg, _, _) in written_runs.items()}
 
 
 def _close(a, b, what):
