@@ -159,3 +159,37 @@ def test_html_summaries_show_peaks_and_verdicts(computed):
     assert "cable_angle" in jr.rig._repr_html_()
     assert "peak |τ|" in jr.test._repr_html_()
     assert set(jr.checks_dataframe()["passed"]) == {True}
+
+
+def test_study_results_wide_long_and_dataset(tmp_path):
+    """A study folder's table (written here by hand, as zerog.study.results.write_results writes it) read back:
+    the wide frame is results.csv's table indexed by id; the long form has one row per scenario and objective
+    column, with the joint or cable its name's suffix gives (``_j2`` → joint 2, ``_link3`` → cable 3); the Dataset
+    puts each objective over (scenario, joint | cable) with its unit."""
+    import json
+
+    import pyarrow as pa
+
+    from zerog.study.results import read_results, write_results
+
+    table = pa.table({"id": [0, 1, 2], "delta": [-0.01, -0.005, 0.0],
+                      "peak_error_fraction_j1": [0.1, 0.05, 0.0], "peak_error_fraction_j2": [0.2, 0.1, 1e-12],
+                      "max_cable_angle_deg_link2": [1.0, 2.0, 3.0], "max_cable_angle_deg_link3": [4.0, 5.0, 6.0],
+                      "budget_closure_Nm": [1e-12, 2e-12, 3e-12], "status": ["ok", "ok", "ok"]})
+    write_results(tmp_path, table)
+    (tmp_path / "summary.json").write_text(json.dumps({"study": "hand", "plan": "grid", "parameters": ["delta"]}))
+    res = read_results(tmp_path)
+    wide = res.to_dataframe()
+    assert wide.index.name == "id" and list(wide.columns) == table.column_names[1:]
+    long = res.to_dataframe(form="long")
+    assert len(long) == 3 * 5  # 5 objective columns, 3 scenarios
+    row = long[(long["column"] == "max_cable_angle_deg_link3") & (long["id"] == 1)].iloc[0]
+    assert (row["objective"], row["cable"], row["unit"], row["value"], row["delta"]) == \
+        ("max_cable_angle_deg", 3, "deg", 5.0, -0.005)
+    assert long[long["column"] == "peak_error_fraction_j2"]["joint"].tolist() == [2, 2, 2]
+    ds = res.to_xarray()
+    assert ds["peak_error_fraction"].dims == ("scenario", "joint") and list(ds["joint"].values) == [1, 2]
+    assert float(ds["peak_error_fraction"].sel(scenario=1, joint=2)) == 0.1
+    assert float(ds["max_cable_angle_deg"].sel(scenario=2, cable=2)) == 3.0
+    assert ds["max_cable_angle_deg"].attrs["units"] == "deg" and ds["budget_closure_Nm"].dims == ("scenario",)
+    assert "hand" in res._repr_html_()
