@@ -16,7 +16,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import sys
 import numpy as np
 
 from .identification import COND_LIMIT, FAR_DELTA, FAR_FACTOR, REL_HALF_WIDTH
@@ -149,8 +148,9 @@ def summary(a: Analysis, files: list[str] | None = None) -> dict:
 def _figures(a: Analysis):
     import matplotlib
 
-    if "matplotlib_inline" not in sys.modules:  # in Jupyter keep the notebook's inline backend (figures are closed)
-        matplotlib.use("Agg", force=True)
+    from ..report.figures import use_headless_backend
+
+    use_headless_backend()  # in Jupyter the notebook's inline backend stays
     import matplotlib.pyplot as plt
 
     n = a.arm.n

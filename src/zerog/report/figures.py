@@ -18,11 +18,20 @@ import numpy as np
 __all__ = ["crosscheck_figure", "ground_vs_orbit_figure", "fields_figure", "excitation_figure", "png_bytes"]
 
 
+def use_headless_backend() -> None:
+    """Draw with Agg (no display needed), except in a Jupyter kernel, whose inline backend is kept (zerog closes
+    every figure it makes, so none shows up in the notebook): the backend is read without resolving it."""
+    import matplotlib
+
+    backend = str(dict.get(matplotlib.rcParams, "backend", ""))
+    if "inline" not in backend and "matplotlib_inline" not in sys.modules:
+        matplotlib.use("Agg", force=True)
+
+
 def _plt():
     import matplotlib
 
-    if "matplotlib_inline" not in sys.modules:  # in Jupyter keep the notebook's inline backend (figures are closed)
-        matplotlib.use("Agg", force=True)
+    use_headless_backend()
     import matplotlib.pyplot as plt
 
     return plt

@@ -10,7 +10,6 @@
 
 from __future__ import annotations
 
-import sys
 import io
 from pathlib import Path
 
@@ -35,8 +34,9 @@ def _save(fig, path: Path) -> Path:
 def write_figures(st, table, cols, summary, out) -> list[Path]:
     import matplotlib
 
-    if "matplotlib_inline" not in sys.modules:  # in Jupyter keep the notebook's inline backend (figures are closed)
-        matplotlib.use("Agg", force=True)
+    from ..report.figures import use_headless_backend
+
+    use_headless_backend()  # in Jupyter the notebook's inline backend stays
     import matplotlib.pyplot as plt
 
     from .analysis import _col, _ok, worst_margin
