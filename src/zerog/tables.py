@@ -284,8 +284,14 @@ def _check_rows(items: list[dict]) -> list[list]:
 def html_run_summary(s: dict) -> str:
     """The summary of a run (a :func:`zerog.job.summary` dict): its checks' verdicts, peaks, and a rig's budget."""
     sc = s["scenario"]
-    lines = [f"{sc['name']}: {sc['arm']} ({sc['joints']} joints), {sc['field_description']}; {sc['samples']} samples "
-             f"over {sc['t_start_s']:g} … {sc['t_end_s']:g} s"]
+    fd = sc.get("field_description") or {}
+    field = sc["field"] + " field"
+    if fd.get("type") == "offload":
+        d = fd.get("unloading_error")
+        ds = ", ".join(_fmt(x) for x in d) if isinstance(d, list) else _fmt(d)
+        field += f" (δ = {ds}, links {', '.join(str(k) for k in fd.get('suspended_links', []))} suspended)"
+    lines = [f"{sc['name']}: {sc['arm']} ({sc['joints']} joints), {field}; {sc['samples']} samples over "
+             f"{sc['t_start_s']:g} … {sc['t_end_s']:g} s"]
     checks = s.get("checks", {})
     if checks:
         lines.append("every check within its tolerance" if checks["passed"] else
