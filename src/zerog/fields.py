@@ -361,6 +361,8 @@ def describe(field: Field, arm: Arm | None = None) -> dict:
     With ``arm``, an offload to a target (``target_g`` > 0) also gives each link's δ against its target
     load (``unloading_error_vs_target``, one per link, 0 on unsuspended links).
 
+    Examples
+    --------
     >>> describe(Offload(added_mass=(0.0, 3.0, 2.0), unloading_error=-0.005, suspended=(1, 2)))["suspended_links"]
     [2, 3]
     """

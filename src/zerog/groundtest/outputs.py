@@ -148,7 +148,9 @@ def summary(a: Analysis, files: list[str] | None = None) -> dict:
 def _figures(a: Analysis):
     import matplotlib
 
-    matplotlib.use("Agg", force=True)
+    from ..report.figures import use_headless_backend
+
+    use_headless_backend()  # in Jupyter the notebook's inline backend stays
     import matplotlib.pyplot as plt
 
     n = a.arm.n

@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import sys
 import io
 
 import numpy as np
@@ -17,14 +18,22 @@ import numpy as np
 __all__ = ["crosscheck_figure", "ground_vs_orbit_figure", "fields_figure", "excitation_figure", "png_bytes"]
 
 
-_PLT: list = []  # pyplot, once its backend is set up (Agg, once a process)
+_PLT: list = []  # pyplot, once its backend is set up (Agg, once a process; a notebook's inline backend kept)
+
+
+def use_headless_backend() -> None:
+    """Draw with Agg (no display needed), except in a Jupyter kernel, whose inline backend is kept (zerog closes
+    every figure it makes, so none shows up in the notebook): the backend is read without resolving it."""
+    import matplotlib
+
+    backend = str(dict.get(matplotlib.rcParams, "backend", ""))
+    if "inline" not in backend and "matplotlib_inline" not in sys.modules:
+        matplotlib.use("Agg", force=True)
 
 
 def _plt():
     if not _PLT:
-        import matplotlib
-
-        matplotlib.use("Agg", force=True)
+        use_headless_backend()
         import matplotlib.pyplot as plt
 
         _PLT.append(plt)

@@ -34,7 +34,9 @@ def _save(fig, path: Path) -> Path:
 def write_figures(st, table, cols, summary, out) -> list[Path]:
     import matplotlib
 
-    matplotlib.use("Agg")
+    from ..report.figures import use_headless_backend
+
+    use_headless_backend()  # in Jupyter the notebook's inline backend stays
     import matplotlib.pyplot as plt
 
     from .analysis import _col, _ok, worst_margin
