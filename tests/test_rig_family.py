@@ -14,7 +14,8 @@ import pytest
 
 import zerog
 from zerog.crosscheck import mujoco_rig as zmr
-from zerog.rig import BalanceBeam, ConstantForce, Measurement, Rig, Servo, Suspension, report, simulate_rig
+from zerog.report import rig as report
+from zerog.rig import BalanceBeam, ConstantForce, Measurement, Rig, Servo, Suspension, simulate_rig
 
 G = 9.81
 ARM = zerog.paper_arm()
@@ -110,7 +111,7 @@ def _user_arm(n: int) -> zerog.Arm:
 def test_user_arm_on_a_rig_passes_its_check(n, profile):
     """A user's 4–7 joint arm hung at links 2..n on the paper-rig's servos (speed and acceleration limits, 50 Hz,
     5 ms latency, noise): the check `zerog run` makes (simulate_rig at its default tolerance against run_rig,
-    judged by report.crosscheck) passes. The trapezoid's q̈ jumps at 7 instants, none on a sample instant;
+    judged by zerog.report.rig.crosscheck) passes. The trapezoid's q̈ jumps at 7 instants, none on a sample instant;
     both engines end a step there (zerog.rig.sim.motion_breakpoints). Before that, the same run failed at
     1e-4 of peak; the soft MuJoCo cable at 6e-4."""
     arm = _user_arm(n)
