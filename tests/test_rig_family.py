@@ -106,8 +106,9 @@ def _user_arm(n: int) -> zerog.Arm:
     return zerog.Arm(links, convention="standard", name=f"user-{n}")
 
 
-@pytest.mark.parametrize("n, profile", [(4, "trapezoidal"), (5, "quintic"), (4, "minimum-jerk"), (6, "trapezoidal"),
-                                        (7, "minimum-jerk")])
+# Each profile once, each size once (4–7 joints): a (4, minimum-jerk) case ran the same code path as (7, minimum-jerk)
+# (a smooth profile, no breakpoint) on an arm (4, trapezoidal) already covers.
+@pytest.mark.parametrize("n, profile", [(4, "trapezoidal"), (5, "quintic"), (6, "trapezoidal"), (7, "minimum-jerk")])
 def test_user_arm_on_a_rig_passes_its_check(n, profile):
     """A user's 4–7 joint arm hung at links 2..n on the paper-rig's servos (speed and acceleration limits, 50 Hz,
     5 ms latency, noise): the check `zerog run` makes (simulate_rig at its default tolerance against run_rig,
