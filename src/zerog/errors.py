@@ -53,6 +53,7 @@ __all__ = [
     "SlowPathWarning",
     "LogError",
     "IdentificationError",
+    "SpacecraftError",
 ]
 
 
@@ -277,6 +278,10 @@ class StructureMismatchError(FieldError):
 
 class RigError(ZerogError, ValueError):
     """A rig description is invalid or does not fit the arm."""
+
+
+class SpacecraftError(ZerogError, ValueError):
+    """A spacecraft (free-floating base) description or a floating-base argument is invalid."""
 
 
 class CrosscheckError(ZerogError, ValueError):

@@ -97,15 +97,17 @@ def _inertia_for_mujoco(I: np.ndarray, what: str, hint: str = "") -> list[float]
     return [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
 
 
-def add_arm(spec, arm: Arm, *, joint_damping: bool = False) -> list:
+def add_arm(spec, arm: Arm, *, joint_damping: bool = False, parent=None) -> list:
     """Add the arm's bodies and joints to ``spec`` under a fixed ``base`` body; return the link bodies.
 
-    ``joint_damping`` turns each link's viscous friction into MuJoCo joint damping.
+    ``joint_damping`` turns each link's viscous friction into MuJoCo joint damping. ``parent``: the body the
+    arm's ``base`` body (at ``arm.base`` in it) hangs from; the world body if None.
     """
     import mujoco
 
     base = np.array(arm.base)
-    parent = spec.worldbody.add_body(name="base", pos=base[:3, 3], quat=_quat(base[:3, :3]))
+    parent = (spec.worldbody if parent is None else parent).add_body(name="base", pos=base[:3, 3],
+                                                                     quat=_quat(base[:3, :3]))
     bodies = []
     for k, lk in enumerate(arm.links):
         A0 = _dh_matrix(arm.convention, lk.a, lk.alpha, lk.d, lk.theta)

@@ -1,0 +1,454 @@
+"""Numba kernels of the free-floating spacecraft + arm (see :mod:`zerog.spacecraft` for the conventions).
+
+Every quantity inside a kernel is expressed in the spacecraft's body axes at the sample's instant (inertial
+velocities and accelerations, resolved in body axes); only the base's linear velocity, its linear acceleration
+and the base force are converted to and from world axes at the edges, so the generalized coordinates are
+
+    ν = (v_o world, ω body, q̇),   ν̇ = (a_o world, ω̇ body, q̈),   u = (F world, N_o body, τ)
+
+with v_o, a_o the velocity and acceleration of the body frame's origin o and N_o the moment about o.
+Kept apart so that importing zerog does not import numba.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ._rnea_kernels import _cross, _world, frame_kinematics
+
+
+@njit(cache=True, inline="always")
+def quat_matrix(qw, qx, qy, qz, Rb):
+    """Rb (3, 3) ← rotation of the unit quaternion (w, x, y, z), scalar first, body → world."""
+    Rb[0, 0] = 1.0 - 2.0 * (qy * qy + qz * qz)
+    Rb[0, 1] = 2.0 * (qx * qy - qw * qz)
+    Rb[0, 2] = 2.0 * (qx * qz + qw * qy)
+    Rb[1, 0] = 2.0 * (qx * qy + qw * qz)
+    Rb[1, 1] = 1.0 - 2.0 * (qx * qx + qz * qz)
+    Rb[1, 2] = 2.0 * (qy * qz - qw * qx)
+    Rb[2, 0] = 2.0 * (qx * qz - qw * qy)
+    Rb[2, 1] = 2.0 * (qy * qz + qw * qx)
+    Rb[2, 2] = 1.0 - 2.0 * (qx * qx + qy * qy)
+
+
+@njit(cache=True, inline="always")
+def _pass(QD, bd, QDD, ba, wb0, wb1, wb2, al0, al1, al2, ao0, ao1, ao2, rev, R, P, Z, O, mass, com, inertia,
+          W, AL, AO, TAU, tb, WR, bm, bc, bI):
+    """One Newton–Euler pass of base + arm, body axes.
+
+    Base: angular velocity (wb), angular acceleration (al) and the acceleration of its origin (ao), body axes.
+    Writes the joint forces TAU[tb] and the wrench WR (6,) the base needs from outside: force (body axes) and
+    moment about the base origin (body axes). bm, bc, bI: base mass, centre of mass (body frame), inertia about it.
+    """
+    n = QD.shape[1]
+    w0, w1, w2 = wb0, wb1, wb2
+    l0, l1, l2 = al0, al1, al2
+    a0, a1, a2 = ao0, ao1, ao2
+    p0, p1, p2 = 0.0, 0.0, 0.0
+    for k in range(n):
+        z0, z1, z2 = Z[k, 0], Z[k, 1], Z[k, 2]
+        r0, r1, r2 = O[k, 0] - p0, O[k, 1] - p1, O[k, 2] - p2
+        c0, c1, c2 = _cross(l0, l1, l2, r0, r1, r2)
+        u0, u1, u2 = _cross(w0, w1, w2, r0, r1, r2)
+        e0, e1, e2 = _cross(w0, w1, w2, u0, u1, u2)
+        a0, a1, a2 = a0 + c0 + e0, a1 + c1 + e1, a2 + c2 + e2
+        qv, qa = QD[bd, k], QDD[ba, k]
+        x0, x1, x2 = _cross(w0, w1, w2, z0 * qv, z1 * qv, z2 * qv)
+        if rev[k]:
+            w0, w1, w2 = w0 + z0 * qv, w1 + z1 * qv, w2 + z2 * qv
+            l0, l1, l2 = l0 + z0 * qa + x0, l1 + z1 * qa + x1, l2 + z2 * qa + x2
+        else:
+            a0, a1, a2 = a0 + z0 * qa + 2.0 * x0, a1 + z1 * qa + 2.0 * x1, a2 + z2 * qa + 2.0 * x2
+        W[k, 0], W[k, 1], W[k, 2] = w0, w1, w2
+        AL[k, 0], AL[k, 1], AL[k, 2] = l0, l1, l2
+        AO[k, 0], AO[k, 1], AO[k, 2] = a0, a1, a2
+        p0, p1, p2 = O[k, 0], O[k, 1], O[k, 2]
+    f0 = f1 = f2 = 0.0
+    N0 = N1 = N2 = 0.0
+    for k in range(n - 1, -1, -1):
+        o0, o1, o2 = O[k, 0], O[k, 1], O[k, 2]
+        w0, w1, w2 = W[k, 0], W[k, 1], W[k, 2]
+        l0, l1, l2 = AL[k, 0], AL[k, 1], AL[k, 2]
+        if k < n - 1:
+            s0, s1, s2 = _cross(O[k + 1, 0] - o0, O[k + 1, 1] - o1, O[k + 1, 2] - o2, f0, f1, f2)
+            N0, N1, N2 = N0 + s0, N1 + s1, N2 + s2
+        cx, cy, cz = _world(R, P, k, com[k, 0], com[k, 1], com[k, 2])
+        r0, r1, r2 = cx - o0, cy - o1, cz - o2
+        c0, c1, c2 = _cross(l0, l1, l2, r0, r1, r2)
+        u0, u1, u2 = _cross(w0, w1, w2, r0, r1, r2)
+        e0, e1, e2 = _cross(w0, w1, w2, u0, u1, u2)
+        m = mass[k]
+        F0, F1, F2 = m * (AO[k, 0] + c0 + e0), m * (AO[k, 1] + c1 + e1), m * (AO[k, 2] + c2 + e2)
+        t0, t1, t2 = _cross(r0, r1, r2, F0, F1, F2)
+        wb0_ = R[k + 1, 0, 0] * w0 + R[k + 1, 1, 0] * w1 + R[k + 1, 2, 0] * w2
+        wb1_ = R[k + 1, 0, 1] * w0 + R[k + 1, 1, 1] * w1 + R[k + 1, 2, 1] * w2
+        wb2_ = R[k + 1, 0, 2] * w0 + R[k + 1, 1, 2] * w1 + R[k + 1, 2, 2] * w2
+        lb0 = R[k + 1, 0, 0] * l0 + R[k + 1, 1, 0] * l1 + R[k + 1, 2, 0] * l2
+        lb1 = R[k + 1, 0, 1] * l0 + R[k + 1, 1, 1] * l1 + R[k + 1, 2, 1] * l2
+        lb2 = R[k + 1, 0, 2] * l0 + R[k + 1, 1, 2] * l1 + R[k + 1, 2, 2] * l2
+        h0 = inertia[k, 0, 0] * wb0_ + inertia[k, 0, 1] * wb1_ + inertia[k, 0, 2] * wb2_
+        h1 = inertia[k, 1, 0] * wb0_ + inertia[k, 1, 1] * wb1_ + inertia[k, 1, 2] * wb2_
+        h2 = inertia[k, 2, 0] * wb0_ + inertia[k, 2, 1] * wb1_ + inertia[k, 2, 2] * wb2_
+        g0, g1, g2 = _cross(wb0_, wb1_, wb2_, h0, h1, h2)
+        b0 = inertia[k, 0, 0] * lb0 + inertia[k, 0, 1] * lb1 + inertia[k, 0, 2] * lb2 + g0
+        b1 = inertia[k, 1, 0] * lb0 + inertia[k, 1, 1] * lb1 + inertia[k, 1, 2] * lb2 + g1
+        b2 = inertia[k, 2, 0] * lb0 + inertia[k, 2, 1] * lb1 + inertia[k, 2, 2] * lb2 + g2
+        t0 += R[k + 1, 0, 0] * b0 + R[k + 1, 0, 1] * b1 + R[k + 1, 0, 2] * b2
+        t1 += R[k + 1, 1, 0] * b0 + R[k + 1, 1, 1] * b1 + R[k + 1, 1, 2] * b2
+        t2 += R[k + 1, 2, 0] * b0 + R[k + 1, 2, 1] * b1 + R[k + 1, 2, 2] * b2
+        f0, f1, f2 = f0 + F0, f1 + F1, f2 + F2
+        N0, N1, N2 = N0 + t0, N1 + t1, N2 + t2
+        if rev[k]:
+            TAU[tb, k] = Z[k, 0] * N0 + Z[k, 1] * N1 + Z[k, 2] * N2
+        else:
+            TAU[tb, k] = Z[k, 0] * f0 + Z[k, 1] * f1 + Z[k, 2] * f2
+    # the arm's wrench on the base, moved from joint 1's point to the base origin
+    s0, s1, s2 = _cross(O[0, 0], O[0, 1], O[0, 2], f0, f1, f2)
+    N0, N1, N2 = N0 + s0, N1 + s1, N2 + s2
+    # the base body itself
+    r0, r1, r2 = bc[0], bc[1], bc[2]
+    c0, c1, c2 = _cross(al0, al1, al2, r0, r1, r2)
+    u0, u1, u2 = _cross(wb0, wb1, wb2, r0, r1, r2)
+    e0, e1, e2 = _cross(wb0, wb1, wb2, u0, u1, u2)
+    F0, F1, F2 = bm * (ao0 + c0 + e0), bm * (ao1 + c1 + e1), bm * (ao2 + c2 + e2)
+    t0, t1, t2 = _cross(r0, r1, r2, F0, F1, F2)
+    h0 = bI[0, 0] * wb0 + bI[0, 1] * wb1 + bI[0, 2] * wb2
+    h1 = bI[1, 0] * wb0 + bI[1, 1] * wb1 + bI[1, 2] * wb2
+    h2 = bI[2, 0] * wb0 + bI[2, 1] * wb1 + bI[2, 2] * wb2
+    g0, g1, g2 = _cross(wb0, wb1, wb2, h0, h1, h2)
+    t0 += bI[0, 0] * al0 + bI[0, 1] * al1 + bI[0, 2] * al2 + g0
+    t1 += bI[1, 0] * al0 + bI[1, 1] * al1 + bI[1, 2] * al2 + g1
+    t2 += bI[2, 0] * al0 + bI[2, 1] * al1 + bI[2, 2] * al2 + g2
+    WR[0], WR[1], WR[2] = f0 + F0, f1 + F1, f2 + F2
+    WR[3], WR[4], WR[5] = N0 + t0, N1 + t1, N2 + t2
+
+
+@njit(cache=True)
+def workspace(n):
+    """Scratch: R, P (frames in body axes), Z, O, W, AL, AO, Rb (3, 3), WR (6,)."""
+    return (np.empty((n + 1, 3, 3)), np.empty((n + 1, 3)), np.empty((n, 3)), np.empty((n, 3)),
+            np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((3, 3)), np.empty(6))
+
+
+@njit(cache=True, inline="always")
+def _id_at(Rb, wb, QD, bd, QDD, ba, acc, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, TAU, tb, WR, bm, bc, bI,
+           u):
+    """u (6+n,) ← generalized force for base acceleration ``acc`` (6,: a_o world, ω̇ body) and q̈ = QDD[ba],
+    at the kinematics already in R, P, Z, O and base rotation Rb, base angular velocity wb (body), q̇ = QD[bd]."""
+    n = QD.shape[1]
+    ao0 = Rb[0, 0] * acc[0] + Rb[1, 0] * acc[1] + Rb[2, 0] * acc[2]
+    ao1 = Rb[0, 1] * acc[0] + Rb[1, 1] * acc[1] + Rb[2, 1] * acc[2]
+    ao2 = Rb[0, 2] * acc[0] + Rb[1, 2] * acc[1] + Rb[2, 2] * acc[2]
+    _pass(QD, bd, QDD, ba, wb[0], wb[1], wb[2], acc[3], acc[4], acc[5], ao0, ao1, ao2, rev, R, P, Z, O, mass, com,
+          inertia, W, AL, AO, TAU, tb, WR, bm, bc, bI)
+    for i in range(3):
+        u[i] = Rb[i, 0] * WR[0] + Rb[i, 1] * WR[1] + Rb[i, 2] * WR[2]
+        u[3 + i] = WR[3 + i]
+    for k in range(n):
+        u[6 + k] = TAU[tb, k]
+
+
+@njit(cache=True)
+def inverse_batch(POSE, TW, Q, QD, ACC, QDD, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc, bI, out):
+    """out (B, 6+n) ← (F world, N_o body, τ) for every sample; see :func:`zerog.spacecraft.inverse_dynamics`."""
+    B, n = Q.shape
+    R, P, Z, O, W, AL, AO, Rb, WR = workspace(n)
+    TAU = np.empty((1, n))
+    u = np.empty(6 + n)
+    for b in range(B):
+        quat_matrix(POSE[b, 3], POSE[b, 4], POSE[b, 5], POSE[b, 6], Rb)
+        frame_kinematics(Q, b, dh, trig, rev, modified, mount, R, P, Z, O)
+        _id_at(Rb, TW[b, 3:6], QD, b, QDD, b, ACC[b], rev, R, P, Z, O, mass, com, inertia, W, AL, AO, TAU, 0, WR,
+               bm, bc, bI, u)
+        for i in range(6 + n):
+            out[b, i] = u[i]
+
+
+@njit(cache=True, inline="always")
+def _mass_at(Rb, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, WR, bm, bc, bI, H, zq, E, acc0, wz, TAU, u):
+    """H (6+n, 6+n) ← generalized inertia at the kinematics in R, P, Z, O (columns of unit accelerations)."""
+    n = zq.shape[1]
+    for j in range(6 + n):
+        for i in range(6):
+            acc0[i] = 0.0
+        if j < 6:
+            acc0[j] = 1.0
+            _id_at(Rb, wz, zq, 0, zq, 0, acc0, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, TAU, 0, WR, bm, bc,
+                   bI, u)
+        else:
+            _id_at(Rb, wz, zq, 0, E, j - 6, acc0, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, TAU, 0, WR, bm,
+                   bc, bI, u)
+        for i in range(6 + n):
+            H[i, j] = u[i]
+    for i in range(6 + n):
+        for j in range(i + 1, 6 + n):
+            s = 0.5 * (H[i, j] + H[j, i])
+            H[i, j] = s
+            H[j, i] = s
+
+
+@njit(cache=True)
+def mass_batch(POSE, Q, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc, bI, out):
+    """out (B, 6+n, 6+n) ← the generalized inertia of every sample."""
+    B, n = Q.shape
+    R, P, Z, O, W, AL, AO, Rb, WR = workspace(n)
+    zq = np.zeros((1, n))
+    E = np.eye(n)
+    acc0 = np.zeros(6)
+    wz = np.zeros(3)
+    TAU = np.empty((1, n))
+    u = np.empty(6 + n)
+    for b in range(B):
+        quat_matrix(POSE[b, 3], POSE[b, 4], POSE[b, 5], POSE[b, 6], Rb)
+        frame_kinematics(Q, b, dh, trig, rev, modified, mount, R, P, Z, O)
+        _mass_at(Rb, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, WR, bm, bc, bI, out[b], zq, E, acc0, wz, TAU, u)
+
+
+@njit(cache=True, inline="always")
+def _cholesky_solve(H, rhs, m0, L, y, x):
+    """x ← H[m0:, m0:]⁻¹ rhs[m0:] (Cholesky); returns the min/max pivot ratio, 0 when H is not positive definite."""
+    m = H.shape[0]
+    dmin, dmax = np.inf, 0.0
+    for j in range(m0, m):
+        s = H[j, j]
+        for k in range(m0, j):
+            s -= L[j, k] * L[j, k]
+        if not s > 0.0:
+            for i in range(m):
+                x[i] = np.nan
+            return 0.0
+        L[j, j] = math.sqrt(s)
+        dmin = min(dmin, L[j, j])
+        dmax = max(dmax, L[j, j])
+        for i in range(j + 1, m):
+            s = H[i, j]
+            for k in range(m0, j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / L[j, j]
+    for i in range(m0, m):
+        s = rhs[i]
+        for k in range(m0, i):
+            s -= L[i, k] * y[k]
+        y[i] = s / L[i, i]
+    for i in range(m - 1, m0 - 1, -1):
+        s = y[i]
+        for k in range(i + 1, m):
+            s -= L[k, i] * x[k]
+        x[i] = s / L[i, i]
+    for i in range(m0):
+        x[i] = 0.0
+    return dmin / dmax
+
+
+@njit(cache=True, inline="always")
+def _forward_at(pose, tw, Q, bq, QD, bd, U, bu, fixed, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc,
+                bI, ws, out):
+    """out (6+n,) ← ν̇ under the generalized force U[bu] (F world, N_o body, τ); returns the pivot ratio."""
+    R, P, Z, O, W, AL, AO, Rb, WR, H, L, y, rhs, zq, E, acc0, wz, TAU, u = ws
+    n = Q.shape[1]
+    quat_matrix(pose[3], pose[4], pose[5], pose[6], Rb)
+    frame_kinematics(Q, bq, dh, trig, rev, modified, mount, R, P, Z, O)
+    _mass_at(Rb, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, WR, bm, bc, bI, H, zq, E, acc0, wz, TAU, u)
+    for i in range(6):
+        acc0[i] = 0.0
+    _id_at(Rb, tw[3:6], QD, bd, zq, 0, acc0, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, TAU, 0, WR, bm, bc, bI,
+           u)
+    for i in range(6 + n):
+        rhs[i] = U[bu, i] - u[i]
+    return _cholesky_solve(H, rhs, 6 if fixed else 0, L, y, out)
+
+
+@njit(cache=True)
+def forward_workspace(n):
+    R, P, Z, O, W, AL, AO, Rb, WR = workspace(n)
+    m = 6 + n
+    return (R, P, Z, O, W, AL, AO, Rb, WR, np.empty((m, m)), np.zeros((m, m)), np.empty(m), np.empty(m),
+            np.zeros((1, n)), np.eye(n), np.zeros(6), np.zeros(3), np.empty((1, n)), np.empty(m))
+
+
+@njit(cache=True)
+def forward_batch(POSE, TW, Q, QD, U, fixed, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc, bI, out,
+                  pivot):
+    """out (B, 6+n) ← ν̇ of every sample; pivot (B,) the Cholesky pivot ratio (0: singular)."""
+    B, n = Q.shape
+    ws = forward_workspace(n)
+    row = np.empty(6 + n)
+    for b in range(B):
+        pivot[b] = _forward_at(POSE[b], TW[b], Q, b, QD, b, U, b, fixed, dh, trig, rev, modified, mount, mass, com,
+                               inertia, bm, bc, bI, ws, row)
+        for i in range(6 + n):
+            out[b, i] = row[i]
+
+
+@njit(cache=True, inline="always")
+def _deriv(x, U, bu, fixed, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc, bI, ws, qrow, qdrow, acc,
+           dx):
+    """dx ← d/dt of the state x = (p (3), quaternion w,x,y,z (4), q (n), v_o world (3), ω body (3), q̇ (n))."""
+    n = qrow.shape[1]
+    for k in range(n):
+        qrow[0, k] = x[7 + k]
+        qdrow[0, k] = x[13 + n + k]
+    pose = x[0:7]
+    tw = x[7 + n:13 + n]
+    piv = _forward_at(pose, tw, qrow, 0, qdrow, 0, U, bu, fixed, dh, trig, rev, modified, mount, mass, com, inertia,
+                      bm, bc, bI, ws, acc)
+    qw, qx, qy, qz = x[3], x[4], x[5], x[6]
+    w0, w1, w2 = tw[3], tw[4], tw[5]
+    for i in range(3):
+        dx[i] = tw[i]
+    dx[3] = 0.5 * (-qx * w0 - qy * w1 - qz * w2)
+    dx[4] = 0.5 * (qw * w0 + qy * w2 - qz * w1)
+    dx[5] = 0.5 * (qw * w1 + qz * w0 - qx * w2)
+    dx[6] = 0.5 * (qw * w2 + qx * w1 - qy * w0)
+    for k in range(n):
+        dx[7 + k] = x[13 + n + k]
+    for i in range(6 + n):
+        dx[7 + n + i] = acc[i]
+    return piv
+
+
+@njit(cache=True)
+def rk4_run(x0, U, dt, fixed, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc, bI, X, minpivot):
+    """Classical RK4 of the state (see :func:`_deriv`) under the generalized force U[i] held over step i
+    (zero-order hold); the quaternion is renormalised after every step. X (steps+1, 13+2n) ← the states.
+    minpivot[0] ← the smallest Cholesky pivot ratio met (0: a singular mass matrix)."""
+    steps = U.shape[0]
+    m = x0.shape[0]
+    n = (m - 13) // 2
+    ws = forward_workspace(n)
+    qrow = np.empty((1, n))
+    qdrow = np.empty((1, n))
+    acc = np.empty(6 + n)
+    k1, k2, k3, k4, xs = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    for i in range(m):
+        X[0, i] = x0[i]
+    mp = np.inf
+    for s in range(steps):
+        x = X[s]
+        mp = min(mp, _deriv(x, U, s, fixed, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc, bI, ws,
+                            qrow, qdrow, acc, k1))
+        for i in range(m):
+            xs[i] = x[i] + 0.5 * dt * k1[i]
+        mp = min(mp, _deriv(xs, U, s, fixed, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc, bI, ws,
+                            qrow, qdrow, acc, k2))
+        for i in range(m):
+            xs[i] = x[i] + 0.5 * dt * k2[i]
+        mp = min(mp, _deriv(xs, U, s, fixed, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc, bI, ws,
+                            qrow, qdrow, acc, k3))
+        for i in range(m):
+            xs[i] = x[i] + dt * k3[i]
+        mp = min(mp, _deriv(xs, U, s, fixed, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc, bI, ws,
+                            qrow, qdrow, acc, k4))
+        for i in range(m):
+            X[s + 1, i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        nq = math.sqrt(X[s + 1, 3] ** 2 + X[s + 1, 4] ** 2 + X[s + 1, 5] ** 2 + X[s + 1, 6] ** 2)
+        for i in range(3, 7):
+            X[s + 1, i] /= nq
+    minpivot[0] = mp
+
+
+@njit(cache=True, inline="always")
+def _base_rate(x, t, QS, QDS, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc, bI, ws, dx):
+    """dx (7,) ← (v_o, q̇uat) of the base under zero momentum while the joints follow QS[t], QDS[t]."""
+    R, P, Z, O, W, AL, AO, Rb, WR, H, L, y, rhs, zq, E, acc0, wz, TAU, u = ws
+    n = QS.shape[1]
+    quat_matrix(x[3], x[4], x[5], x[6], Rb)
+    frame_kinematics(QS, t, dh, trig, rev, modified, mount, R, P, Z, O)
+    _mass_at(Rb, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, WR, bm, bc, bI, H, zq, E, acc0, wz, TAU, u)
+    # H_bb ν_b = −H_bm q̇ ; solve the 6×6 base block with the same Cholesky on a bordered copy
+    for i in range(6):
+        s = 0.0
+        for k in range(n):
+            s -= H[i, 6 + k] * QDS[t, k]
+        rhs[i] = s
+    for i in range(6):
+        for j in range(6):
+            L[i, j] = 0.0
+    piv = _chol6(H, rhs, L, y, u)
+    for i in range(3):
+        dx[i] = u[i]
+    w0, w1, w2 = u[3], u[4], u[5]
+    qw, qx, qy, qz = x[3], x[4], x[5], x[6]
+    dx[3] = 0.5 * (-qx * w0 - qy * w1 - qz * w2)
+    dx[4] = 0.5 * (qw * w0 + qy * w2 - qz * w1)
+    dx[5] = 0.5 * (qw * w1 + qz * w0 - qx * w2)
+    dx[6] = 0.5 * (qw * w2 + qx * w1 - qy * w0)
+    return piv
+
+
+@njit(cache=True, inline="always")
+def _chol6(H, rhs, L, y, x):
+    """x[:6] ← H[:6, :6]⁻¹ rhs[:6]; returns the pivot ratio (0: not positive definite)."""
+    dmin, dmax = np.inf, 0.0
+    for j in range(6):
+        s = H[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not s > 0.0:
+            for i in range(6):
+                x[i] = np.nan
+            return 0.0
+        L[j, j] = math.sqrt(s)
+        dmin = min(dmin, L[j, j])
+        dmax = max(dmax, L[j, j])
+        for i in range(j + 1, 6):
+            s = H[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / L[j, j]
+    for i in range(6):
+        s = rhs[i]
+        for k in range(i):
+            s -= L[i, k] * y[k]
+        y[i] = s / L[i, i]
+    for i in range(5, -1, -1):
+        s = y[i]
+        for k in range(i + 1, 6):
+            s -= L[k, i] * x[k]
+        x[i] = s / L[i, i]
+    return dmin / dmax
+
+
+@njit(cache=True)
+def prescribed_run(x0, QS, QDS, dt, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc, bI, X, V,
+                   minpivot):
+    """RK4 of the base pose (p, quaternion) under zero momentum while the joints follow a prescribed motion.
+
+    QS, QDS (2·steps+1, n): q and q̇ at every half step (RK4's stage times). X (steps+1, 7) ← base poses,
+    V (steps+1, 6) ← base twists (v_o world, ω body) at the steps."""
+    steps = (QS.shape[0] - 1) // 2
+    n = QS.shape[1]
+    ws = forward_workspace(n)
+    k1, k2, k3, k4, xs = np.empty(7), np.empty(7), np.empty(7), np.empty(7), np.empty(7)
+    u = ws[18]
+    for i in range(7):
+        X[0, i] = x0[i]
+    mp = np.inf
+    for s in range(steps):
+        x = X[s]
+        mp = min(mp, _base_rate(x, 2 * s, QS, QDS, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc, bI,
+                                ws, k1))
+        for i in range(6):
+            V[s, i] = u[i]
+        for i in range(7):
+            xs[i] = x[i] + 0.5 * dt * k1[i]
+        mp = min(mp, _base_rate(xs, 2 * s + 1, QS, QDS, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc,
+                                bI, ws, k2))
+        for i in range(7):
+            xs[i] = x[i] + 0.5 * dt * k2[i]
+        mp = min(mp, _base_rate(xs, 2 * s + 1, QS, QDS, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc,
+                                bI, ws, k3))
+        for i in range(7):
+            xs[i] = x[i] + dt * k3[i]
+        mp = min(mp, _base_rate(xs, 2 * s + 2, QS, QDS, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc,
+                                bI, ws, k4))
+        for i in range(7):
+            X[s + 1, i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        nq = math.sqrt(X[s + 1, 3] ** 2 + X[s + 1, 4] ** 2 + X[s + 1, 5] ** 2 + X[s + 1, 6] ** 2)
+        for i in range(3, 7):
+            X[s + 1, i] /= nq
+    _base_rate(X[steps], 2 * steps, QS, QDS, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc, bI, ws, k1)
+    for i in range(6):
+        V[steps, i] = u[i]
+    minpivot[0] = mp
