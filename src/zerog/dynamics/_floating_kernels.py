@@ -32,7 +32,7 @@ def quat_matrix(qw, qx, qy, qz, Rb):
     Rb[2, 2] = 1.0 - 2.0 * (qx * qx + qy * qy)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _pass(QD, bd, QDD, ba, wb0, wb1, wb2, al0, al1, al2, ao0, ao1, ao2, rev, R, P, Z, O, mass, com, inertia,
           W, AL, AO, TAU, tb, WR, bm, bc, bI):
     """One Newton–Euler pass of base + arm, body axes.
@@ -131,7 +131,7 @@ def workspace(n):
             np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((3, 3)), np.empty(6))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _id_at(Rb, wb, QD, bd, QDD, ba, acc, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, TAU, tb, WR, bm, bc, bI,
            u):
     """u (6+n,) ← generalized force for base acceleration ``acc`` (6,: a_o world, ω̇ body) and q̈ = QDD[ba],
@@ -165,7 +165,7 @@ def inverse_batch(POSE, TW, Q, QD, ACC, QDD, dh, trig, rev, modified, mount, mas
             out[b, i] = u[i]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _mass_at(Rb, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, WR, bm, bc, bI, H, zq, E, acc0, wz, TAU, u):
     """H (6+n, 6+n) ← generalized inertia at the kinematics in R, P, Z, O (columns of unit accelerations)."""
     n = zq.shape[1]
@@ -205,7 +205,7 @@ def mass_batch(POSE, Q, dh, trig, rev, modified, mount, mass, com, inertia, bm, 
         _mass_at(Rb, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, WR, bm, bc, bI, out[b], zq, E, acc0, wz, TAU, u)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _cholesky_solve(H, rhs, m0, L, y, x):
     """x ← H[m0:, m0:]⁻¹ rhs[m0:] (Cholesky); returns the min/max pivot ratio, 0 when H is not positive definite."""
     m = H.shape[0]
@@ -241,7 +241,7 @@ def _cholesky_solve(H, rhs, m0, L, y, x):
     return dmin / dmax
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _forward_at(pose, tw, Q, bq, QD, bd, U, bu, fixed, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc,
                 bI, ws, out):
     """out (6+n,) ← ν̇ under the generalized force U[bu] (F world, N_o body, τ); returns the pivot ratio."""
@@ -281,7 +281,7 @@ def forward_batch(POSE, TW, Q, QD, U, fixed, dh, trig, rev, modified, mount, mas
             out[b, i] = row[i]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _deriv(x, U, bu, fixed, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc, bI, ws, qrow, qdrow, acc,
            dx):
     """dx ← d/dt of the state x = (p (3), quaternion w,x,y,z (4), q (n), v_o world (3), ω body (3), q̇ (n))."""
@@ -348,7 +348,7 @@ def rk4_run(x0, U, dt, fixed, dh, trig, rev, modified, mount, mass, com, inertia
     minpivot[0] = mp
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _base_rate(x, t, QS, QDS, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc, bI, ws, dx):
     """dx (7,) ← (v_o, q̇uat) of the base under zero momentum while the joints follow QS[t], QDS[t]."""
     R, P, Z, O, W, AL, AO, Rb, WR, H, L, y, rhs, zq, E, acc0, wz, TAU, u = ws
@@ -377,7 +377,7 @@ def _base_rate(x, t, QS, QDS, dh, trig, rev, modified, mount, mass, com, inertia
     return piv
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _chol6(H, rhs, L, y, x):
     """x[:6] ← H[:6, :6]⁻¹ rhs[:6]; returns the pivot ratio (0: not positive definite)."""
     dmin, dmax = np.inf, 0.0
