@@ -11,7 +11,8 @@ HERE = Path(__file__).parent
 PYPROJECT = HERE.parent / "pyproject.toml"
 
 #: distribution name -> import name, where they differ
-IMPORT_NAMES = {"pyyaml": "yaml", "pydantic-settings": "pydantic_settings", "nptdms": "nptdms", "salib": "SALib"}
+IMPORT_NAMES = {"pyyaml": "yaml", "pydantic-settings": "pydantic_settings", "nptdms": "nptdms", "salib": "SALib",
+                "pin": "pinocchio"}
 
 
 def _requirements(extra: str | None = None) -> list[str]:

@@ -9,20 +9,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
+import floating_refs as FR
 import zerog
-from zerog import spacecraft as S
-from zerog.errors import SpacecraftError
-
 from helpers import random_arm, random_rotation
-
-pin = pytest.importorskip("pinocchio")
-mujoco = pytest.importorskip("mujoco")
-
-import floating_refs as FR  # noqa: E402
-from zerog.crosscheck.mujoco_floating import (build_floating, floating_forward, floating_inverse,  # noqa: E402
-                                              floating_mass_matrix)
+from zerog import spacecraft as S
+from zerog.crosscheck.mujoco_floating import build_floating, floating_forward, floating_inverse, floating_mass_matrix
+from zerog.errors import SpacecraftError
 
 #: The paper's motion (its Results section): uniformly accelerated joints from (-50, 40, -100) deg.
 PAPER_MOTION = zerog.UniformAcceleration(np.radians([-50.0, 40.0, -100.0]), np.radians([0.5, -0.5, 1.0]),
