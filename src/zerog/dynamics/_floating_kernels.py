@@ -32,7 +32,7 @@ def quat_matrix(qw, qx, qy, qz, Rb):
     Rb[2, 2] = 1.0 - 2.0 * (qx * qx + qy * qy)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _pass(QD, bd, QDD, ba, wb0, wb1, wb2, al0, al1, al2, ao0, ao1, ao2, rev, R, P, Z, O, mass, com, inertia,
           W, AL, AO, TAU, tb, WR, bm, bc, bI):
     """One Newton–Euler pass of base + arm, body axes.
@@ -131,7 +131,7 @@ def workspace(n):
             np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((3, 3)), np.empty(6))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _id_at(Rb, wb, QD, bd, QDD, ba, acc, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, TAU, tb, WR, bm, bc, bI,
            u):
     """u (6+n,) ← generalized force for base acceleration ``acc`` (6,: a_o world, ω̇ body) and q̈ = QDD[ba],
