@@ -19,6 +19,7 @@ from ..errors import ScenarioError, ZerogError
 from ..fields import Field, Ground, Offload, Orbit
 from .motion import _check_mass_matrix, _log_section, _run_section, _trajectory
 from .reader import MAX_FILE_BYTES, _Reader
+from .orbit import orbit_section
 from .rigfield import rig_field
 from .sections import _arm, _field
 from .text import _toml_error, check_structure, key_lines, show_value
@@ -44,6 +45,8 @@ class Scenario:
     kind : the trajectory type as written in the file ("uniform-acceleration", ...)
     lines : dotted key -> 1-based line in the file (for messages after loading)
     rig : the suspension rig of a ``[rig]`` section (:mod:`zerog.rig.config`), or None
+    spacecraft : the ``[orbit]`` table's free-floating :class:`~zerog.spacecraft.Spacecraft`, or None (the base
+        held fixed on orbit, the default); ``orbit_step`` the RK4 step (s) of its run
     columns : the ``[log] columns`` map (:class:`zerog.groundtest.readers.ColumnMap`) ``zerog analyse`` reads a
         log of this rig with when ``--columns`` is not given, or None (its default columns)
 
@@ -67,6 +70,8 @@ class Scenario:
     lines: dict = dc_field(default_factory=dict, repr=False)
     rig: Any = None
     columns: Any = None
+    spacecraft: Any = None
+    orbit_step: float = 1e-3
 
     def design_joint_params(self) -> dict:
         """The joints' friction and torque offsets as designed: {("j", j, name): value}, j 0-based, name one of
@@ -184,13 +189,14 @@ def from_data(data: dict, *, file: str = "<data>", base: str | Path | None = Non
     traj, t, kind = _trajectory(r, data, arm, Path(base) if base is not None else None)
     method, compare, crosscheck, out = _run_section(r, data, Path(base) if base is not None else None)
     columns = _log_section(r, data, arm)
+    spacecraft, orbit_step = orbit_section(r, data)
     if rig is not None:
         from ..rig.config import check_rig_along
 
         check_rig_along(r, rig, arm, traj(t)[0], t, field.g)
     _check_mass_matrix(r, arm, field, traj, t, data)
     return Scenario(name, description, arm, field, traj, t, method, compare, crosscheck, file, out,
-                    tuple(r.notes), kind, r.lines, rig, columns)
+                    tuple(r.notes), kind, r.lines, rig, columns, spacecraft, orbit_step)
 
 
 def builtin_path(name: str):

@@ -325,6 +325,31 @@ class RunTable(_Table):
 
 
 # ---------------------------------------------------------------------------
+# [orbit]
+# ---------------------------------------------------------------------------
+
+
+class OrbitTable(_Table):
+    """The arm's base on orbit: held fixed (today's orbit), or a free-floating spacecraft (zerog.spacecraft)."""
+
+    base: Literal["fixed", "free-floating"] = Field("fixed", description="fixed (the arm on a held base) or "
+                                                    "free-floating (the spacecraft below moves as the arm reacts)")
+    mass: float = _num("free-floating: the spacecraft's mass", "kg", None, gt=0, le=KG)
+    inertia: list[_item(INERTIA)] = _vec("free-floating: the spacecraft's inertia about its centre of mass, body axes: "
+                                         "(Ixx, Iyy, Izz) or (Ixx, Iyy, Izz, Ixy, Iyz, Ixz)", "kg·m²", INERTIA,
+                                         default=None)
+    com: list[_item(M)] = _vec("free-floating: the spacecraft's centre of mass in its body frame; default the "
+                               "origin", "m", M, default=None, length=3)
+    mount: list[_item(M)] = _vec("free-floating: the position of the arm's frame 0 in the body frame; default the "
+                                 "origin", "m", M, default=None, length=3)
+    mount_rpy_deg: list[_item(360)] = _vec("free-floating: the orientation of frame 0 in the body frame, roll, pitch, "
+                                           "yaw about fixed x, y, z (R = Rz·Ry·Rx); default none", "degrees", 360,
+                                           default=None, length=3)
+    step: float = _num("free-floating: the RK4 step of the base's run (the samples' spacing is split into whole "
+                       "steps of at most this)", "s", 1e-3, gt=0, le=10)
+
+
+# ---------------------------------------------------------------------------
 # [rig]
 # ---------------------------------------------------------------------------
 
@@ -435,6 +460,7 @@ class ScenarioFile(_Table):
     field: FieldTable = Field(description="the field of the test")
     trajectory: TrajectoryTable = Field(description="the motion")
     run: RunTable = Field(None, description="how to run it")
+    orbit: OrbitTable = Field(None, description="the base on orbit: fixed (default) or a free-floating spacecraft")
     rig: RigTable = Field(None, description="the suspension test rig; with it, the compound field is derived from "
                           "the rig")
     log: LogTable = Field(None, description="how zerog analyse reads a log of this rig")
@@ -473,6 +499,7 @@ _TABLES: dict[str, dict[str, type[BaseModel]]] = {
     "trajectory": {m.model_fields["type"].annotation.__args__[0]: m
                    for m in (UniformAcceleration, Trapezoidal, MinimumJerk, Cubic, Quintic, TableMotion)},
     "run": {"": RunTable},
+    "orbit": {"": OrbitTable},
     "rig": {"": RigTable},
     "rig.rotation": {"": RotationServo},
     "rig.linear": {"": LinearServo},
