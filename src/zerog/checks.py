@@ -25,6 +25,11 @@ A run computes its torques with zerog's model and checks them three ways
     distance plus the run's estimated integration error, so a run that cannot
     be integrated accurately enough fails it (scipy's ``solve_ivp`` where the
     compiled path does not apply).
+``free_floating_momentum_linear``, ``free_floating_momentum_angular``, ``free_floating_energy_balance``
+    a scenario on a free-floating spacecraft (``[orbit] base = "free-floating"``): the torque-driven
+    forward run of the arm on the spacecraft (:mod:`zerog.floating_orbit`) keeps its linear and angular
+    momentum (relative to the spacecraft's own) and its energy balance (kinetic energy against the joint
+    torques' work, relative to the peak kinetic energy).
 ``rig_torque_vs_mujoco``, ``rig_cable_angle_vs_mujoco``
     a rig run: zerog's arm-and-rig run against the same rig in MuJoCo, the
     joint torques (relative to each joint's peak) and the cable angles (rad),
@@ -50,6 +55,9 @@ TOLERANCES = {
     "inverse_vs_mujoco": 1e-6,
     "forward_mujoco_vs_motion": 1e-3,
     "forward_model_vs_motion": 1e-3,
+    "free_floating_momentum_linear": 1e-10,
+    "free_floating_momentum_angular": 1e-10,
+    "free_floating_energy_balance": 1e-8,
 }
 
 UNITS = {
@@ -58,6 +66,9 @@ UNITS = {
     "rig_cable_angle_vs_mujoco": "rad",
     "forward_mujoco_vs_motion": "rad (m for prismatic joints)",
     "forward_model_vs_motion": "rad (m for prismatic joints)",
+    "free_floating_momentum_linear": "of the spacecraft's peak linear momentum",
+    "free_floating_momentum_angular": "of the spacecraft's peak angular momentum about the system's centre of mass",
+    "free_floating_energy_balance": "of the peak kinetic energy",
 }
 
 #: Where each check's per-joint figures are in summary.json: (section, key).
@@ -67,6 +78,9 @@ _SOURCES = {
     "forward_model_vs_motion": ("model_forward", "max_angle_error_rad"),
     "rig_torque_vs_mujoco": ("crosscheck", "max_torque_rel_diff"),
     "rig_cable_angle_vs_mujoco": ("crosscheck", "max_cable_angle_diff_rad"),
+    "free_floating_momentum_linear": ("free_floating", "momentum_linear_rel_error"),
+    "free_floating_momentum_angular": ("free_floating", "momentum_angular_rel_error"),
+    "free_floating_energy_balance": ("free_floating", "energy_balance_rel_error"),
 }
 
 #: A rig run's checks take their tolerance from its crosscheck section: (check, key in crosscheck.tolerance).
@@ -109,11 +123,12 @@ def verdicts(summary: dict, tolerances: dict | None = None) -> list[Check]:
     tol = {**TOLERANCES, **{name: stated[k] for name, k in _STATED.items() if k in stated}, **(tolerances or {})}
     out = []
     for name, (section, key) in _SOURCES.items():
-        values = summary.get(section, {}).get(key)
+        sec = summary.get(section, {})
+        values = sec.get(key, sec.get("evidence", {}).get(key))
         if not values or name not in tol:
             continue
         worst = max(range(len(values)), key=lambda j: math.inf if math.isnan(values[j]) else values[j])
-        what = "cable" if name == "rig_cable_angle_vs_mujoco" else "joint"
+        what = "cable" if name == "rig_cable_angle_vs_mujoco" else "run" if section == "free_floating" else "joint"
         out.append(Check(name, float(values[worst]), worst + 1, float(tol[name]), UNITS[name], what))
     return out
 

@@ -36,6 +36,7 @@ class JobResult:
     rig: object = None  # zerog.rig.RigResult when the scenario has a [rig]
     rig_mujoco: dict | None = None  # the same rig run in MuJoCo (zerog.crosscheck.mujoco_rig.run_rig)
     tolerances: dict = dc_field(default_factory=dict)  # check name -> tolerance, over zerog.checks.TOLERANCES
+    floating: object = None  # zerog.floating_orbit.FloatingOrbit when [orbit] base = "free-floating"
 
 
 def _joint_extra(sc: Scenario, res: Result) -> np.ndarray | None:
@@ -127,9 +128,17 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
             t1 = time.perf_counter()
             rig_mj = zmr.run_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=sc.field.g)
             timings["mujoco_rig"] = time.perf_counter() - t1
+    floating = None
+    if getattr(sc, "spacecraft", None) is not None:  # [orbit] base = "free-floating"
+        from . import floating_orbit
+
+        say("the arm on the free-floating spacecraft (momentum, RK4)")
+        t1 = time.perf_counter()
+        floating = floating_orbit.run(sc.arm, sc.spacecraft, sc.trajectory, sc.t, sc.orbit_step)
+        timings["free_floating"] = time.perf_counter() - t1
     timings["total"] = time.perf_counter() - t0
     return JobResult(sc, test, mj_tau, comps, fw_mj, fw_model, timings, version, rig_result, rig_mj,
-                     dict(tolerances or {}))
+                     dict(tolerances or {}), floating)
 
 
 def crosscheck_scale(jr: JobResult) -> np.ndarray:
@@ -236,6 +245,13 @@ def summary(jr: JobResult) -> dict:
         from .report import rig as rig_report
 
         out.update(rig_report.summary(jr.rig, mujoco=jr.rig_mujoco, engine=f"mujoco {jr.mujoco_version}"))
+    if jr.floating is not None:  # the free-floating orbit beside the fixed-base one and the ground test
+        from . import floating_orbit
+
+        fixed = fields["orbit"].tau if "orbit" in fields else None
+        if fixed is None:
+            fixed = inverse(sc.arm, Orbit(), sc.trajectory, sc.t, method=sc.method).tau
+        out["free_floating"] = floating_orbit.summary(jr.floating, fixed, test.tau, sc.spacecraft)
     judged = checks.verdicts(out, jr.tolerances)
     out["checks"] = {"passed": not checks.failed(judged), "failed": [c.name for c in checks.failed(judged)],
                      "items": [c.as_dict() for c in judged]}
@@ -271,6 +287,13 @@ def _csv(jr: JobResult):
     for k, res in jr.compare.items():
         header += [f"tau{j + 1}_{k}_model_{tu[j]}" for j in range(n)]
         cols.append(res.tau)
+    if jr.floating is not None:  # the free-floating run: base pose, end effector, torques
+        fo = jr.floating
+        header += ["base_attitude_deg", "base_translation_m"] + [f"base_pose_{c}" for c in
+                                                                  ("x_m", "y_m", "z_m", "qw", "qx", "qy", "qz")]
+        header += [f"ee_{c}_free_floating_m" for c in "xyz"] + [f"ee_{c}_fixed_base_m" for c in "xyz"]
+        header += [f"tau{j + 1}_free_floating_model_{tu[j]}" for j in range(n)]
+        cols += [fo.attitude_deg[:, None], fo.translation_m[:, None], fo.pose, fo.ee_free, fo.ee_fixed, fo.tau]
     if jr.rig is not None:  # every rig series (zerog.report.rig.csv_columns)
         from .report import rig as rig_report
 
@@ -329,8 +352,14 @@ def write(jr: JobResult, out_dir: str | Path, *, extra=()) -> list[Path]:
         taus = {f"ground test ({FIELD_LABELS[key]})" if key == "offload" else key: test.tau}
         taus.update({("orbit (0 g)" if k == "orbit" else "plain 1 g"): r.tau for k, r in jr.compare.items()
                      if r is not test})
+        if jr.floating is not None:
+            taus["free-floating orbit"] = jr.floating.tau
         figs.append(("fields.png", F.fields_figure(test.t, taus, names=names, revolute=rev)))
 
+    if jr.floating is not None:  # the base's attitude, the end-effector paths (zerog.report.floating)
+        from .report import floating as floating_report
+
+        figs += floating_report.figures(jr.floating)
     header, table = _csv(jr)
     outputs = [("timeseries.csv", csv_bytes(header, table))]
     outputs += [(fname, (lambda fig=fig: F.png_bytes(fig))) for fname, fig in figs]
