@@ -1,0 +1,102 @@
+"""The [orbit] table and the main job's free-floating run (zerog.floating_orbit) on the paper-orbit scenario."""
+
+from __future__ import annotations
+
+import tomllib
+
+import numpy as np
+import pytest
+
+from zerog import job
+from zerog.crosscheck.mujoco_floating import build_floating
+from zerog.errors import ScenarioError
+from zerog.scenario import builtin_path, from_data, load
+
+
+def _data(**orbit):
+    d = tomllib.loads(builtin_path("paper-orbit").read_text(encoding="utf-8"))
+    d["trajectory"]["duration"] = 4.0
+    d["trajectory"]["samples"] = 41
+    d["orbit"].update(orbit)
+    return d
+
+
+@pytest.fixture(scope="module")
+def short_job():
+    sc = from_data(_data(), file="<paper-orbit, 4 s>")
+    return job.compute(sc, crosscheck=False, forward_check=False)
+
+
+def test_paper_orbit_loads_its_spacecraft_and_paper_keeps_the_fixed_base():
+    """The shipped paper-orbit scenario carries the documented 100 kg, 1 m cube (m·a²/6 about each axis); the
+    paper scenario has no [orbit] table, so its base stays fixed."""
+    sc = load("paper-orbit")
+    assert sc.spacecraft.mass == 100.0
+    assert np.allclose(np.diag(sc.spacecraft.inertia), 100.0 * 1.0**2 / 6, rtol=1e-5)
+    assert np.array(sc.spacecraft.mount)[2, 3] == 0.5
+    assert load("paper").spacecraft is None
+
+
+@pytest.mark.parametrize("change, key", [
+    ({"base": "fixed"}, "orbit.mass"),  # spacecraft keys on a fixed base
+    ({"mass": -1.0}, "orbit.mass"),
+    ({"inertia": [1.0, 2.0]}, "orbit.inertia"),
+    ({"inertia": [1.0, 1.0, 5.0]}, "orbit.inertia"),
+    ({"base": "tumbling"}, "orbit.base"),
+])
+def test_bad_orbit_tables_name_the_key(change, key):
+    with pytest.raises(ScenarioError, match=key.replace(".", r"\.")):
+        from_data(_data(**change))
+
+
+def test_free_floating_summary_reports_the_base_and_its_evidence(short_job):
+    """summary.json's free_floating section: drift, translation, end-effector deviation, reaction wrench, the
+    three torque sets, and the momentum and energy checks judged like every other check (all passed)."""
+    s = job.summary(short_job)
+    ff = s["free_floating"]
+    for k in ("attitude_drift_deg", "base_translation_mm", "ee_deviation_from_fixed_base_mm",
+              "peak_reaction_force_N", "peak_reaction_torque_Nm"):
+        assert ff[k] > 0.0
+    assert set(ff["peak_torque_Nm"]) == {"fixed_base_orbit", "free_floating_orbit", "ground_test"}
+    names = {c["name"]: c for c in s["checks"]["items"]}
+    for name in ("free_floating_momentum_linear", "free_floating_momentum_angular", "free_floating_energy_balance"):
+        assert names[name]["passed"], names[name]
+    # the system's centre of mass does not move (zero momentum): 1e-9 mm is rounding of metre-scale positions
+    assert ff["system_com_drift_mm"] < 1e-9
+
+
+def test_free_floating_base_motion_has_zero_momentum_in_mujoco(short_job):
+    """At every sample, MuJoCo's free-joint model in the job's state (base pose and twist, planned joints) has zero
+    linear and angular momentum (mj_subtreeVel of the spacecraft's subtree, the whole system), to 1e-12 of the
+    momentum the spacecraft itself carries, while that momentum is not small: the job's base motion is the one
+    momentum conservation gives, by another engine's numbers."""
+    import mujoco
+
+    sc, fo = short_job.scenario, short_job.floating
+    q, qd, _ = sc.trajectory(sc.t)
+    model = build_floating(sc.arm, sc.spacecraft)
+    d = mujoco.MjData(model)
+    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "spacecraft")
+    worst = scale = 0.0
+    for k in range(sc.t.size):
+        d.qpos[:] = np.concatenate([fo.pose[k], q[k]])
+        d.qvel[:] = np.concatenate([fo.twist[k], qd[k]])
+        mujoco.mj_forward(model, d)
+        mujoco.mj_subtreeVel(model, d)
+        P = model.body_subtreemass[body] * d.subtree_linvel[body]
+        worst = max(worst, np.abs(P).max(), np.abs(d.subtree_angmom[body]).max())
+        scale = max(scale, sc.spacecraft.mass * np.abs(fo.twist[k, :3]).max(),
+                    np.abs(np.array(sc.spacecraft.inertia) @ fo.twist[k, 3:]).max())
+    assert scale > 1e-4
+    assert worst <= 1e-12 * scale
+
+
+def test_a_heavy_spacecraft_turns_in_proportion_to_one_over_its_inertia():
+    """The base's attitude drift is O(1/M): with 10⁵ and 10⁶ kg (inertia scaled alike, the cube's shape kept) it
+    falls tenfold, to within the next-order term's share, m_arm/M ≤ 1e-4 (kept to 1e-3 here)."""
+    drift = []
+    for mass in (1e5, 1e6):
+        sc = from_data(_data(mass=mass, inertia=[mass / 6.0] * 3))
+        drift.append(job.compute(sc, crosscheck=False, forward_check=False).floating.attitude_deg[-1])
+    assert drift[1] > 0.0
+    assert abs(drift[0] / drift[1] / 10.0 - 1.0) < 1e-3
