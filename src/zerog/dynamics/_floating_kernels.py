@@ -167,25 +167,85 @@ def inverse_batch(POSE, TW, Q, QD, ACC, QDD, dh, trig, rev, modified, mount, mas
 
 @njit(cache=True)
 def _mass_at(Rb, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, WR, bm, bc, bI, H, zq, E, acc0, wz, TAU, u):
-    """H (6+n, 6+n) ← generalized inertia at the kinematics in R, P, Z, O (columns of unit accelerations)."""
+    """H (6+n, 6+n) ← generalized inertia at the kinematics in R, P, Z, O.
+
+    The arm's columns by Newton–Euler passes (unit q̈, zero velocity); the base–arm rows by symmetry; the base
+    block H_bb in closed form, the whole system's inertia as one rigid body seen from the body origin o:
+    with M the total mass, s = Σ m·c (first moment about o) and I_o = Σ (I_c + m·(|c|²·𝟙 − c·cᵀ)) in body axes,
+    T = ½·M·|v_o|² − v_oᵀ·Rb·[s]×·ω + ½·ωᵀ·I_o·ω, so H_vv = M·𝟙, H_vω = −Rb·[s]×, H_ωω = I_o.
+    """
     n = zq.shape[1]
-    for j in range(6 + n):
-        for i in range(6):
-            acc0[i] = 0.0
-        if j < 6:
-            acc0[j] = 1.0
-            _id_at(Rb, wz, zq, 0, zq, 0, acc0, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, TAU, 0, WR, bm, bc,
-                   bI, u)
-        else:
-            _id_at(Rb, wz, zq, 0, E, j - 6, acc0, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, TAU, 0, WR, bm,
-                   bc, bI, u)
+    for i in range(6):
+        acc0[i] = 0.0
+    for j in range(6, 6 + n):
+        _id_at(Rb, wz, zq, 0, E, j - 6, acc0, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, TAU, 0, WR, bm,
+               bc, bI, u)
         for i in range(6 + n):
             H[i, j] = u[i]
-    for i in range(6 + n):
+    for i in range(6, 6 + n):  # symmetrise the arm block against round-off
         for j in range(i + 1, 6 + n):
-            s = 0.5 * (H[i, j] + H[j, i])
-            H[i, j] = s
-            H[j, i] = s
+            s_ = 0.5 * (H[i, j] + H[j, i])
+            H[i, j] = s_
+            H[j, i] = s_
+    for i in range(6):
+        for j in range(6, 6 + n):
+            H[j, i] = H[i, j]
+    # composite rigid body of base + arm about the body origin, body axes
+    M = bm
+    s0, s1, s2 = bm * bc[0], bm * bc[1], bm * bc[2]
+    I00, I01, I02, I11, I12, I22 = bI[0, 0], bI[0, 1], bI[0, 2], bI[1, 1], bI[1, 2], bI[2, 2]
+    c0, c1, c2 = bc[0], bc[1], bc[2]
+    cc = c0 * c0 + c1 * c1 + c2 * c2
+    I00 += bm * (cc - c0 * c0)
+    I11 += bm * (cc - c1 * c1)
+    I22 += bm * (cc - c2 * c2)
+    I01 -= bm * c0 * c1
+    I02 -= bm * c0 * c2
+    I12 -= bm * c1 * c2
+    for k in range(n):
+        m = mass[k]
+        c0, c1, c2 = _world(R, P, k, com[k, 0], com[k, 1], com[k, 2])
+        M += m
+        s0, s1, s2 = s0 + m * c0, s1 + m * c1, s2 + m * c2
+        cc = c0 * c0 + c1 * c1 + c2 * c2
+        I00 += m * (cc - c0 * c0)
+        I11 += m * (cc - c1 * c1)
+        I22 += m * (cc - c2 * c2)
+        I01 -= m * c0 * c1
+        I02 -= m * c0 * c2
+        I12 -= m * c1 * c2
+        # R I Rᵀ of link k (frame k+1)
+        for a in range(3):
+            for b in range(a, 3):
+                v = 0.0
+                for p in range(3):
+                    for q in range(3):
+                        v += R[k + 1, a, p] * inertia[k, p, q] * R[k + 1, b, q]
+                if a == 0 and b == 0:
+                    I00 += v
+                elif a == 0 and b == 1:
+                    I01 += v
+                elif a == 0 and b == 2:
+                    I02 += v
+                elif a == 1 and b == 1:
+                    I11 += v
+                elif a == 1 and b == 2:
+                    I12 += v
+                else:
+                    I22 += v
+    for i in range(3):
+        for j in range(3):
+            H[i, j] = M if i == j else 0.0
+    # −Rb·[s]×, [s]× = [[0, −s2, s1], [s2, 0, −s0], [−s1, s0, 0]]
+    for i in range(3):
+        h0 = -(Rb[i, 1] * s2 - Rb[i, 2] * s1)
+        h1 = -(-Rb[i, 0] * s2 + Rb[i, 2] * s0)
+        h2 = -(Rb[i, 0] * s1 - Rb[i, 1] * s0)
+        H[i, 3], H[i, 4], H[i, 5] = h0, h1, h2
+        H[3, i], H[4, i], H[5, i] = h0, h1, h2
+    H[3, 3], H[3, 4], H[3, 5] = I00, I01, I02
+    H[4, 3], H[4, 4], H[4, 5] = I01, I11, I12
+    H[5, 3], H[5, 4], H[5, 5] = I02, I12, I22
 
 
 @njit(cache=True)
