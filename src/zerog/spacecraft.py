@@ -469,6 +469,11 @@ def free_floating_response(arm: Arm, sc: Spacecraft, pose, twist, q, qd, qdd) ->
 
     base_acc solves H_bb·base_acc = −H_bm·q̈ − C_b (C the :func:`bias`); τ = H_mb·base_acc + H_mm·q̈ + C_m:
     the joint torques of the free-floating arm for a prescribed joint motion.
+
+    As the spacecraft's mass and inertia grow by a factor s, H_bb ≈ s·H₀ while H_bm, H_mm stay, and from rest
+    with zero momentum the base twist is −H_bb⁻¹·H_bm·q̇ = O(1/s); so base_acc = O(1/s) and
+    τ − τ_fixed = H_mb·base_acc + (velocity terms) = O(1/s): the free-floating torques tend to the fixed-base
+    ones as 1/s (tests/test_spacecraft.py measures the rate).
     """
     pose, twist = _pose(pose), _arr(twist, 6, "twist")
     q, qd, qdd = (_arr(x, arm.n, w) for x, w in ((q, "q"), (qd, "qd"), (qdd, "qdd")))
