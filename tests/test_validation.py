@@ -1013,6 +1013,7 @@ NEGATIVE_IS_LEGAL = frozenset({
     "trajectory.qd0[]", "trajectory.qd0_deg_s[]", "trajectory.qdd[]", "trajectory.qdd_deg_s2[]",
     "trajectory.times[]", "trajectory.waypoints[][]", "trajectory.waypoints_deg[][]",
     "arm.links[].torque_offset", "arm.torque_offset[]",
+    "orbit.com[]", "orbit.mount[]", "orbit.mount_rpy_deg[]",
 })
 #: Reviewed: the keys where NaN or ±inf is a legal value. None: an unbounded joint leaves its limits out.
 NONFINITE_IS_LEGAL = frozenset()
