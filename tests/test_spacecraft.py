@@ -150,13 +150,17 @@ def test_momentum_matches_pinocchio_centroidal_momentum(system):
 
 def test_fixed_mode_equals_the_fixed_base_arm(system):
     """base="fixed": the joint torques are the fixed-base arm's on orbit (zerog's fixed-base RNEA with frame 0 at
-    the mount) and the wrench is what Pinocchio's rnea needs at zero base velocity and acceleration."""
+    the mount), forward dynamics inverts them (to 1e-10: the arm block's condition number, ≲ 1e2 here, times
+    round-off), and the wrench is what Pinocchio's rnea needs at zero base velocity and acceleration."""
     _, arm, sc = system
     rng = np.random.default_rng(11)
     pose, tw, q, qd, acc, qdd = _random_states(rng, arm.n, B=10)
     wrench, tau = S.inverse_dynamics(arm, sc, pose, tw, q, qd, acc, qdd, base="fixed")
     ref = zerog.inverse_dynamics(S.mounted_arm(arm, sc), zerog.Orbit(), q, qd, qdd)
     assert np.abs(tau - ref).max() <= 1e-12 * np.abs(ref).max()
+    acc_b, qdd_f = S.forward_dynamics(arm, sc, pose, tw, q, qd, ref, base="fixed")
+    assert np.all(acc_b == 0.0)
+    assert np.abs(qdd_f - qdd).max() <= 1e-10 * np.abs(qdd).max()
     model, _ = FR.build(arm, sc)
     data = model.createData()
     for i in range(10):
