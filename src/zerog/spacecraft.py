@@ -83,7 +83,7 @@ class Spacecraft:
     name : str
 
     >>> sc = Spacecraft(mass=100.0, inertia=(10.0, 12.0, 8.0))
-    >>> sc.com, np.array(sc.inertia)[1, 1]
+    >>> sc.com, sc.inertia[1][1]
     ((0.0, 0.0, 0.0), 12.0)
     """
 
