@@ -65,6 +65,7 @@ class JobResult:
         from .tables import html_run_summary
 
         return html_run_summary(summary(self))
+    floating: object = None  # zerog.floating_orbit.FloatingOrbit when [orbit] base = "free-floating"
 
 
 def _joint_extra(sc: Scenario, res: Result) -> np.ndarray | None:
@@ -167,10 +168,19 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
             rig_mj = zmr.run_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=sc.field.g)
             timings["mujoco_rig"] = time.perf_counter() - t1
             cpu["mujoco_rig"] = time.process_time() - c1
+    floating = None
+    if sc.spacecraft is not None:  # [orbit] base = "free-floating"
+        from . import floating_orbit
+
+        say("the arm on the free-floating spacecraft (momentum, RK4)")
+        t1, c1 = time.perf_counter(), time.process_time()
+        floating = floating_orbit.run(sc.arm, sc.spacecraft, sc.trajectory, sc.t, sc.orbit_step)
+        timings["free_floating"] = time.perf_counter() - t1
+        cpu["free_floating"] = time.process_time() - c1
     timings["total"] = time.perf_counter() - t0
     cpu["total"] = time.process_time() - c0
     return JobResult(sc, test, mj_tau, comps, fw_mj, fw_model, timings, version, rig_result, rig_mj,
-                     dict(tolerances or {}), rig_engine, cpu)
+                     dict(tolerances or {}), rig_engine, cpu, floating)
 
 
 def rig_run(sc: Scenario):
@@ -334,6 +344,13 @@ def summary(jr: JobResult) -> dict:
                                       rig_engine=jr.rig_engine))
         if jr.rig_engine is not None:
             out["rig_engine"] = dict(jr.rig_engine)
+    if jr.floating is not None:  # the free-floating orbit beside the fixed-base one and the ground test
+        from . import floating_orbit
+
+        fixed = fields["orbit"].tau if "orbit" in fields else None
+        if fixed is None:
+            fixed = inverse(sc.arm, Orbit(), sc.trajectory, sc.t, method=sc.method).tau
+        out["free_floating"] = floating_orbit.summary(jr.floating, fixed, test.tau, sc.spacecraft)
     judged = checks.verdicts(out, jr.tolerances)
     out["checks"] = {"passed": not checks.failed(judged), "failed": [c.name for c in checks.failed(judged)],
                      "items": [c.as_dict() for c in judged]}
@@ -373,6 +390,13 @@ def _csv(jr: JobResult):
     for k, res in jr.compare.items():
         header += [f"tau{j + 1}_{k}_model_{tu[j]}" for j in range(n)]
         cols.append(res.tau)
+    if jr.floating is not None:  # the free-floating run: base pose, end effector, torques
+        fo = jr.floating
+        header += ["base_attitude_deg", "base_translation_m"] + [f"base_pose_{c}" for c in
+                                                                  ("x_m", "y_m", "z_m", "qw", "qx", "qy", "qz")]
+        header += [f"ee_{c}_free_floating_m" for c in "xyz"] + [f"ee_{c}_fixed_base_m" for c in "xyz"]
+        header += [f"tau{j + 1}_free_floating_model_{tu[j]}" for j in range(n)]
+        cols += [fo.attitude_deg[:, None], fo.translation_m[:, None], fo.pose, fo.ee_free, fo.ee_fixed, fo.tau]
     if jr.rig is not None:  # every rig series (zerog.report.rig.csv_columns)
         from .report import rig as rig_report
 
@@ -441,8 +465,14 @@ def write(jr: JobResult, out_dir: str | Path, *, extra=(), report: bool = False)
                   f"({sc.target_g:g} m/s²)"}
         taus = {f"ground test ({FIELD_LABELS[key]})" if key == "offload" else key: test.tau}
         taus.update({labels[k]: r.tau for k, r in jr.compare.items() if r is not test})
+        if jr.floating is not None:
+            taus["free-floating orbit"] = jr.floating.tau
         figs.append(("fields.png", F.fields_figure(test.t, taus, names=names, revolute=rev)))
 
+    if jr.floating is not None:  # the base's attitude, the end-effector paths (zerog.report.floating)
+        from .report import floating as floating_report
+
+        figs += floating_report.figures(jr.floating)
     header, table = _csv(jr)
     outputs = [("timeseries.csv", csv_bytes(header, table))]
     outputs += [(fname, (lambda fig=fig: F.png_bytes(fig))) for fname, fig in figs]

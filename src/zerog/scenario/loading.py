@@ -19,6 +19,7 @@ from ..errors import ScenarioError, ZerogError
 from ..fields import Field, Ground, Offload, Orbit, target_field, target_name
 from .motion import _check_mass_matrix, _engine_section, _log_section, _pedigree_section, _run_section, _trajectory
 from .reader import MAX_FILE_BYTES, _Reader
+from .orbit import orbit_section
 from .rigfield import rig_field
 from .sections import _arm, _field, target_section
 from .text import _toml_error, check_structure, key_lines, show_value
@@ -49,6 +50,8 @@ class Scenario:
         and its tolerance on the estimated integration error (fraction of each joint's peak torque)
     target_g : m/s², the ``[target] gravity`` the test stands for (0: orbit); an offload's δ is against its
         load, (m + M)·g − m·g_t (:func:`zerog.fields.weight_error`)
+    spacecraft : the ``[orbit]`` table's free-floating :class:`~zerog.spacecraft.Spacecraft`, or None (the base
+        held fixed on orbit, the default); ``orbit_step`` the RK4 step (s) of its run
     columns : the ``[log] columns`` map (:class:`zerog.groundtest.readers.ColumnMap`) ``zerog analyse`` reads a
         log of this rig with when ``--columns`` is not given, or None (its default columns)
     text : the TOML text it was read from ("" when built from data): the run's provenance records it
@@ -77,6 +80,8 @@ class Scenario:
     engine_dt: float = 1e-3
     engine_tolerance: float = 1e-6
     target_g: float = 0.0
+    spacecraft: Any = None
+    orbit_step: float = 1e-3
     text: str = dc_field(default="", repr=False, compare=False)
 
     @property
@@ -206,13 +211,14 @@ def from_data(data: dict, *, file: str = "<data>", base: str | Path | None = Non
     columns = _log_section(r, data, arm)
     _pedigree_section(r, data)  # checked here; the report reads it from the scenario text the run records
     engine = _engine_section(r, data, rig is not None)
+    spacecraft, orbit_step = orbit_section(r, data)
     if rig is not None:
         from ..rig.config import check_rig_along
 
         check_rig_along(r, rig, arm, traj(t)[0], t, field.g)
     _check_mass_matrix(r, arm, field, traj, t, data)
     return Scenario(name, description, arm, field, traj, t, method, compare, crosscheck, file, out,
-                    tuple(r.notes), kind, r.lines, rig, columns, *engine, r.target_g)
+                    tuple(r.notes), kind, r.lines, rig, columns, *engine, r.target_g, spacecraft, orbit_step)
 
 
 def builtin_path(name: str):
