@@ -86,7 +86,8 @@ JOINT_PARAMS = ("viscous", "coulomb", "offset")
 LINK_PARAMS = ("XX", "XY", "XZ", "YY", "YZ", "ZZ", "MX", "MY", "MZ", "M")
 UNITS = {"net_lift": "N", "hook_mass": "kg", "reflected_mass": "kg", "viscous": "N·m·s/rad", "coulomb": "N·m",
          "offset": "N·m", "XX": "kg·m²", "XY": "kg·m²", "XZ": "kg·m²", "YY": "kg·m²", "YZ": "kg·m²", "ZZ": "kg·m²",
-         "MX": "kg·m", "MY": "kg·m", "MZ": "kg·m", "M": "kg", "rotation_lag": "s", "linear_lag": "s"}
+         "MX": "kg·m", "MY": "kg·m", "MZ": "kg·m", "M": "kg", "rotation_lag": "s", "linear_lag": "s",
+         "rotation_bandwidth_hz": "Hz", "rotation_damping": "1", "linear_bandwidth_hz": "Hz", "linear_damping": "1"}
 RIG_PARAMS = ("rotation_lag", "linear_lag")
 _TENSOR = {"XX": (0, 0), "XY": (0, 1), "XZ": (0, 2), "YY": (1, 1), "YZ": (1, 2), "ZZ": (2, 2)}
 
@@ -115,6 +116,9 @@ class RigDesign:
     g: float
     #: the boom, when the design comes from a rig: (pivot xy (2,), ψ0 rad, pulley height m, design lags (2,) s)
     boom: tuple | None = None
+    #: the :class:`zerog.rig.Rig` the design comes from (None for a field), for the rig-in-the-loop model
+    #: (:mod:`zerog.groundtest.rigmodel`)
+    rig: object = None
 
     @classmethod
     def from_rig(cls, arm: Arm, rig, g: float) -> "RigDesign":
@@ -132,7 +136,7 @@ class RigDesign:
         lags = (0.0, 0.0) if rig.ideal else tuple(servo_lag(s, rig.measurement) for s in (rig.rotation, rig.linear))
         boom = (o[0, :2].copy(), math.atan2(x1[1], x1[0]), float(np.array(arm.base)[2, 3]) + rig.boom_height,
                 np.array(lags))
-        return replace(base, boom=boom)
+        return replace(base, boom=boom, rig=rig)
 
     @classmethod
     def from_field(cls, arm: Arm, field: Offload) -> "RigDesign":
@@ -198,6 +202,11 @@ class RigDesign:
             out[("l", j, "M")] = m
         if self.boom is not None:
             out[("r", 0, "rotation_lag")], out[("r", 0, "linear_lag")] = (float(x) for x in self.boom[3])
+        if self.rig is not None:
+            r = self.rig
+            for name, v in zip(("rotation_bandwidth_hz", "rotation_damping", "linear_bandwidth_hz", "linear_damping"),
+                               (r.rotation.bandwidth_hz, r.rotation.damping, r.linear.bandwidth_hz, r.linear.damping)):
+                out[("r", 0, name)] = float(v)
         return out
 
 
@@ -493,6 +502,12 @@ class Identification:
     theta_ls: np.ndarray | None = None
     diagnostics: Diagnostics | None = None
     compensated: bool = False
+    #: the rig-in-the-loop model (:func:`zerog.groundtest.rigmodel.refine`): a callable giving its linearised
+    #: (Y, keys, τ_arm) at every sample of the analysis's differentiator; None for the least-squares regressor
+    model_at: object = None
+    #: its :class:`zerog.groundtest.rigmodel.Refinement` record, and the least-squares Identification it started from
+    refinement: object = None
+    least_squares: object = None
 
     def __getitem__(self, key) -> Parameter:
         for p in self.parameters:
@@ -564,7 +579,9 @@ def _est(v, s, t95, ok, reason: str = "", ci=None) -> dict:
 
 #: physical bounds (lower, upper) of a parameter, by name, SI; a name not listed is unbounded
 BOUNDS = {"hook_mass": (0.0, math.inf), "reflected_mass": (0.0, math.inf), "rotation_lag": (0.0, math.inf),
-          "linear_lag": (0.0, math.inf), "viscous": (0.0, math.inf), "coulomb": (0.0, math.inf)}
+          "linear_lag": (0.0, math.inf), "viscous": (0.0, math.inf), "coulomb": (0.0, math.inf),
+          "rotation_bandwidth_hz": (0.0, math.inf), "rotation_damping": (0.0, math.inf),
+          "linear_bandwidth_hz": (0.0, math.inf), "linear_damping": (0.0, math.inf)}
 #: identified only if the 95 % half-width ≤ REL_HALF_WIDTH × the parameter's scale (see :func:`parameter_scale`)
 REL_HALF_WIDTH = 0.5
 #: far from design: a mass or lag with a design ≠ 0 identified at more than FAR_FACTOR× or less than 1/FAR_FACTOR of
@@ -648,7 +665,7 @@ def _bandwidth(r: np.ndarray, floor: int) -> int:
 def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = True, offset: bool = True,
              rank_tol: float = 1e-6, weighted: bool = True, model=None, inertial: bool = False,
              regressor_noise=None, gate: bool = True, bounded: bool = True, hac: bool = True,
-             window: int = 1, torque_noise=None) -> Identification:
+             window: int = 1, torque_noise=None, noise_gram=None) -> Identification:
     """Identify the rig's and the joints' parameters from K samples of (q, q̇, q̈, τ), each (K, n), SI.
 
     ``model``: the (Y, keys, τ_arm) of :func:`regressor` for these samples, when already computed.
@@ -662,6 +679,8 @@ def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = T
     ``hac``: the covariance is the Newey–West (HAC) sandwich over the residual's scores, bandwidth
     :func:`_bandwidth` with ``window`` (the differentiator's window, samples) as its floor; otherwise s²(YᵀWY)⁻¹.
     ``torque_noise``: (n,) the torque noise std the log implies, N·m, for the residual diagnostics (None: skipped).
+    ``noise_gram``: (n, p+1, p+1) the noise Gram matrix itself, for a ``model`` that :func:`regressor_noise_gram`
+    cannot rebuild (the rig-in-the-loop model of :mod:`zerog.groundtest.rigmodel`); instead of ``regressor_noise``.
     Raises IdentificationError when there are fewer samples than parameters or no parameter is identifiable.
     """
     from scipy.linalg import qr
@@ -762,6 +781,9 @@ def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = T
     if regressor_noise is not None:
         # the noise's Gram matrix (its quadratic form at [θ, −1] / K is the residual variance it adds)
         Cn, _ = regressor_noise_gram(arm, design, q, keys, *regressor_noise, inertial=inertial)
+        Gc, compensated = Gm - Cn, True
+    elif noise_gram is not None:
+        Cn = np.asarray(noise_gram, float)
         Gc, compensated = Gm - Cn, True
     # the weak combinations: eigenvectors of the unit-column normal matrix whose singular value is below
     # the largest / COND_LIMIT
