@@ -13,7 +13,14 @@ the seeds where a parameter is called identified.
 
 from __future__ import annotations
 
-import argparse
+import os
+
+# one core throughout (the fit-time target is on one core; BLAS threads fighting over a shared machine's cores cost
+# a (120000 × 17)ᵀ product 15 s instead of 0.05 s)
+for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+    os.environ.setdefault(_v, "1")
+
+import argparse  # noqa: E402
 import dataclasses
 import time
 

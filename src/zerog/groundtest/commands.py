@@ -90,10 +90,16 @@ def analyse_command(log_path: str, scenario: str, out: str | None, columns: str 
                   f"{est(s['hook_mass_kg'])} ({s['hook_mass_design_kg']:.3g})",
                   f"{est(s['reflected_mass_kg'])} ({s['reflected_mass_design_kg']:.3g})")
     console.print(t)
+    if idf.refinement is not None:
+        console.print(f"rig model: {escape(idf.refinement.method)}; held at design: "
+                      f"{escape(', '.join(idf.refinement.held))} (least-squares result in summary.json)")
     for p in idf.parameters:
-        if p.key[0] == "r":
+        if p.key[0] == "r" and p.key[2].endswith("_lag"):
             val = f"{1e3 * p.value:.4g} ms ± {1e3 * p.std:.2g}" if p.identified else "not identifiable"
             console.print(f"{escape(p.name)} (servo lag 2ζ/ω): {val} (design {1e3 * p.design:.3g} ms)")
+        elif p.key[0] == "r":
+            val = f"{p.value:.5g} ± {p.std:.2g} {p.unit}" if p.identified else "not identifiable"
+            console.print(f"{escape(p.name)}: {val} (design {p.design:.4g} {p.unit})")
     st = a.ground.stats()
     inside = a.orbit.inside()
     t2 = Table(title="Joints: friction, ground residuals, orbit prediction")
@@ -141,6 +147,11 @@ def analyse_command(log_path: str, scenario: str, out: str | None, columns: str 
     if a.inertial is not None:
         console.print(f"links' inertial parameters with the rig: rank {a.inertial.rank} of {len(a.inertial.parameters)}, "
                       f"condition {a.inertial.condition:.3g} (base parameters in summary.json)")
+    if a.physical is not None:
+        console.print(f"physically consistent inertial fit (every link's pseudo-inertia ⪰ 0, SDP): solver "
+                      f"{escape(a.physical.status)}, residual +{100 * a.physical.rss_increase:.3g} % over unconstrained")
+        for text in a.physical.active:
+            console.print(f"  active constraint: {escape(text)}")
     if a.orbit.refused:
         console.print(f"[red]orbit prediction refused:[/red] {escape(a.orbit.refused)}")
     elif not all(inside >= 0.90):

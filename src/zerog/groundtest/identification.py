@@ -343,6 +343,12 @@ def regressor(arm: Arm, design: RigDesign, q, qd, qdd, *, friction: bool = True,
     return Y, keys, tau_arm
 
 
+def _gram(Z: np.ndarray) -> np.ndarray:
+    """Per joint i the Gram matrix Z[:, i]ᵀZ[:, i]: (K, n, a) → (n, a, a), a BLAS product per joint (an einsum over
+    the three axes does not reach BLAS and is ~20× slower on a long log)."""
+    return np.stack([Z[:, i, :].T @ Z[:, i, :] for i in range(Z.shape[1])])
+
+
 def regressor_noise_gram(arm: Arm, design: RigDesign, q, keys, sigma_qd, sigma_qdd, *, inertial: bool = False,
                          theta=None):
     """(C, v): C (n, p+1, p+1) = E[ΔZᵢᵀΔZᵢ] per joint i of the noise a differentiated angle puts into [Y | y],
@@ -361,12 +367,27 @@ def regressor_noise_gram(arm: Arm, design: RigDesign, q, keys, sigma_qd, sigma_q
     q = np.asarray(q, float)
     K, n = q.shape
     zeros = np.zeros_like(q)
-    Y0, keys0, t0 = regressor(arm, design, q, zeros, zeros, inertial=inertial, lag=any(k[0] == "r" for k in keys),
-                              friction=any(k[2] == "viscous" for k in keys),
-                              offset=any(k[2] == "offset" for k in keys))
+    # the lag columns are linear in q̇ and free of q̈: their noise part is left out here (zero rows and columns),
+    # so they are not built
+    lag_keys = [k for k in keys if k[0] == "r"]
+    opts = dict(inertial=inertial, lag=False, friction=any(k[2] == "viscous" for k in keys),
+                offset=any(k[2] == "offset" for k in keys))
+    Y0, keys0, t0 = regressor(arm, design, q, zeros, zeros, **opts)
+    keys0 = list(keys0)
+    if lag_keys and design.boom is not None:
+        at = max(i for i, k in enumerate(keys0) if k[0] == "s") + 1 if any(k[0] == "s" for k in keys0) else 0
+        keys0[at:at] = lag_keys
     if tuple(keys0) != tuple(keys):
         raise IdentificationError("regressor_noise_gram: keys differ from the regressor's; expected the same options")
+    live = np.array([i for i, k in enumerate(keys) if k[0] != "r"], int)
     p = len(keys)
+
+    def full(Y):
+        out = np.zeros(Y.shape[:-1] + (p,))
+        out[..., live] = Y
+        return out
+
+    Y0 = full(Y0)
     C = np.zeros((n, p + 1, p + 1))
     v = None if theta is None else np.zeros(n)
     sqdd = np.asarray(sigma_qdd, float)
@@ -375,11 +396,10 @@ def regressor_noise_gram(arm: Arm, design: RigDesign, q, keys, sigma_qd, sigma_q
             continue
         e = zeros.copy()
         e[:, j] = 1.0
-        Yj, _, tj = regressor(arm, design, q, zeros, e, inertial=inertial, lag=any(k[0] == "r" for k in keys),
-                              friction=any(k[2] == "viscous" for k in keys),
-                              offset=any(k[2] == "offset" for k in keys))
+        Yj, _, tj = regressor(arm, design, q, zeros, e, **opts)
+        Yj = full(Yj)
         Dt = np.concatenate([Yj - Y0, -(tj - t0)[..., None]], axis=-1)  # (K, n, p+1)
-        C += sqdd[j] ** 2 * np.einsum("kia,kib->iab", Dt, Dt)
+        C += sqdd[j] ** 2 * _gram(Dt)
         if theta is not None:
             sens = (tj - t0) + (Yj - Y0) @ np.asarray(theta, float)
             v += sqdd[j] ** 2 * np.mean(sens**2, axis=0)
@@ -736,7 +756,7 @@ def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = T
     # per-joint Gram matrices of Z = [A | y]: every fit below works on them (p + 1 square), with the noise's part
     # removed when the regressor's noise is stated
     Zj = np.concatenate([Y, yk[..., None]], axis=-1)  # (K, n, p+1)
-    Gm = np.einsum("kia,kib->iab", Zj, Zj)
+    Gm = _gram(Zj)
     if regressor_noise is not None and q is None:
         raise IdentificationError("identify: regressor_noise needs the samples' angles q; expected q with it")
     tau_rms = np.sqrt(np.mean(tau**2, axis=0))

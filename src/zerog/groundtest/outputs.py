@@ -103,8 +103,16 @@ def summary(a: Analysis, files: list[str] | None = None) -> dict:
         "differentiator": a.derivatives.describe(),
         "identification": {
             "method": IDENTIFICATION_METHOD,
-            "rig_model": "carriage above each suspension point lagging by the servos' lag times (first order in the "
-                         "lag), T = T_s − M_r·z̈; other rig dynamics stay in the residual (see residual_diagnostics)",
+            "rig_model": (a.identification.refinement.method if a.identification.refinement is not None else
+                          "carriage above each suspension point lagging by the servos' lag times (first order in the "
+                          "lag), T = T_s − M_r·z̈; other rig dynamics stay in the residual (see residual_diagnostics)"),
+            "rig_model_held_at_design": (list(a.identification.refinement.held)
+                                         if a.identification.refinement is not None else None),
+            "least_squares": None if a.least_squares is None else {
+                "note": "the least-squares fit with the first-order lag model, for comparison (value_plain_least_"
+                        "squares of each parameter is its plain, uncompensated estimate)",
+                "suspensions": a.least_squares.suspensions(arm),
+                "parameters_all": [_param(p) for p in a.least_squares.parameters]},
             "samples_used": a.used_samples, "parameters": len(idf.parameters), "rank": idf.rank,
             "condition_number": idf.condition, "well_conditioned": bool(idf.condition <= COND_LIMIT),
             "condition_number_all_free": idf.condition_all,
@@ -129,6 +137,7 @@ def summary(a: Analysis, files: list[str] | None = None) -> dict:
             "parameters_all": [_param(p) for p in idf.parameters],
         },
         "inertial_identification": None if a.inertial is None else _inertial(a.inertial),
+        "physically_consistent_inertial": None if a.physical is None else a.physical.describe(),
         "ground_torques": {"residual": "measured − model; nrms = RMS / (max − min of the measured torque); over the "
                                        "samples away from velocity reversals",
                            "valid_samples": int(a.ground.valid.sum()),

@@ -105,13 +105,18 @@ def predict_orbit(arm: Arm, idf: Identification, d: Derivatives, tau) -> OrbitPr
     from ..fields import Ground, Orbit, loads
 
     tau = np.asarray(tau, float)
-    Y, keys, _ = regressor(arm, idf.design, d.q, d.qd, d.qdd)
+    if idf.model_at is not None:  # the rig-in-the-loop model (zerog.groundtest.rigmodel), linearised at its estimate
+        Y, keys, tau_arm = idf.model_at(d)
+    else:
+        Y, keys, tau_arm = regressor(arm, idf.design, d.q, d.qd, d.qdd)
     if tuple(keys) != tuple(idf.keys):
         raise IdentificationError("predict_orbit: the identification was made with other parameters (friction/offset "
                                   "options); expected the same regressor")
     z = np.zeros_like(d.q)
     grav = rnea(arm, loads(arm, Ground(g=idf.design.g)), d.q, z, z)
-    tau_orbit = tau - grav - Y @ idf.theta
+    # τ_arm − ID_1g(q, q̇, q̈): zero for the least-squares regressor, −D·φ̂ for the linearised rig-in-the-loop model
+    shift = tau_arm - rnea(arm, loads(arm, Ground(g=idf.design.g)), d.q, d.qd, d.qdd)
+    tau_orbit = tau - grav - Y @ idf.theta - shift
     var = idf.sigma_tau**2 + np.einsum("knp,pr,knr->kn", Y, idf.cov, Y)
     std = np.sqrt(var)
     fric = np.zeros_like(tau)
@@ -131,7 +136,10 @@ def predict_orbit(arm: Arm, idf: Identification, d: Derivatives, tau) -> OrbitPr
 
 def compare_ground(arm: Arm, idf: Identification, d: Derivatives, tau) -> GroundComparison:
     """The ground torques the models predict for the motion measured, beside the measurement."""
-    Y, keys, tau_arm = regressor(arm, idf.design, d.q, d.qd, d.qdd)
+    if idf.model_at is not None:
+        Y, keys, tau_arm = idf.model_at(d)
+    else:
+        Y, keys, tau_arm = regressor(arm, idf.design, d.q, d.qd, d.qdd)
     prior = idf.design.theta(arm)
     th_d = np.array([prior[k] for k in keys])
     return GroundComparison(d.t, np.asarray(tau, float), tau_arm + Y @ th_d, tau_arm + Y @ idf.theta, d.valid.copy())
@@ -152,6 +160,10 @@ class Analysis:
     used_samples: int
     notes: tuple[str, ...]
     inertial: Identification | None = None
+    #: the least-squares identification when ``identification`` is the rig-in-the-loop refinement, else None
+    least_squares: Identification | None = None
+    #: with ``inertial``: the physically consistent fit (:func:`zerog.groundtest.consistency.physical_fit`)
+    physical: object = None
 
 
 #: a ground test's sample rate must lie within these, Hz, for its time column to be taken as seconds
@@ -172,7 +184,8 @@ def check_time_base(log: Log) -> None:
 
 
 def analyse(log: Log, scenario, *, cutoff_hz: float | None = None, friction: bool = True, offset: bool = True,
-            rank_tol: float = 1e-6, inertial: bool = False, compensate: bool = True) -> Analysis:
+            rank_tol: float = 1e-6, inertial: bool = False, compensate: bool = True,
+            rig_model: bool = True) -> Analysis:
     """Analyse a ground-test log against a scenario (a :class:`zerog.scenario.Scenario`, or a name/path to load).
 
     The scenario gives the arm and the rig as designed (its ``[rig]``, else its offload field).
@@ -180,6 +193,11 @@ def analyse(log: Log, scenario, *, cutoff_hz: float | None = None, friction: boo
     set by the QR rank test; reported as ``Analysis.inertial``). The orbit prediction keeps the designed links.
     ``compensate``: remove the bias the differentiated angles' noise puts into least squares (the noise estimated
     by the differentiator; :func:`zerog.groundtest.identification.regressor_noise_gram`).
+    ``rig_model``: where the scenario's rig has servos (not ideal), refine the least-squares estimate with the model
+    of the rig the log came from (:func:`zerog.groundtest.rigmodel.refine`: the servos replayed from the log's
+    angles, their bandwidths and dampings fitted); the least-squares result is kept (``Analysis.least_squares``).
+    With ``inertial``, the links' parameters are also fitted physically consistent (every pseudo-inertia PSD, an
+    SDP: ``Analysis.physical``), each active constraint named.
     Raises LogError when the log's time base is implausible for a time in seconds (:func:`check_time_base`).
     """
     if isinstance(scenario, (str,)) or hasattr(scenario, "__fspath__"):
@@ -204,9 +222,25 @@ def analyse(log: Log, scenario, *, cutoff_hz: float | None = None, friction: boo
     kw = dict(friction=friction, offset=offset, rank_tol=rank_tol, regressor_noise=noise if compensate else None,
               window=d.window, torque_noise=sig_tau)
     idf = identify(arm, design, d.q[keep], d.qd[keep], d.qdd[keep], tau[keep], **kw)
-    full = None
+    ls = None
+    if rig_model and design.rig is not None and not design.rig.ideal:
+        from .rigmodel import refine
+
+        ls = idf
+        idf = refine(arm, design, log.t, log.q, d, tau, ls=ls, friction=friction, offset=offset, rank_tol=rank_tol,
+                     regressor_noise=noise if compensate else None, torque_noise=sig_tau)
+    full = physical = None
     if inertial:
+        from .consistency import physical_fit
+        from .identification import regressor_noise_gram
+
         full = identify(arm, design, d.q[keep], d.qd[keep], d.qdd[keep], tau[keep], inertial=True, **kw)
+        model = regressor(arm, design, d.q[keep], d.qd[keep], d.qdd[keep], friction=friction, offset=offset,
+                          inertial=True)
+        Cn = regressor_noise_gram(arm, design, d.q[keep], model[1], *noise, inertial=True)[0] if compensate else None
+        physical = physical_fit(arm, design, model, tau[keep], weights=1.0 / np.maximum(full.sigma_tau, 1e-300),
+                                noise_gram=Cn, theta_unconstrained=full.theta)
     return Analysis(log=log, scenario_name=scenario.name, arm=arm, design=design, derivatives=d, identification=idf,
                     ground=compare_ground(arm, idf, d, tau), orbit=predict_orbit(arm, idf, d, tau),
-                    used_samples=int(keep.sum()), notes=tuple(notes), inertial=full)
+                    used_samples=int(keep.sum()), notes=tuple(notes), inertial=full, least_squares=ls,
+                    physical=physical)

@@ -59,8 +59,9 @@ __all__ = ["SERVO_PARAMS", "RigReplay", "replay_servos", "rig_columns", "refine"
 
 #: the servo parameters φ, keys ("r", 0, name)
 SERVO_PARAMS = ("rotation_bandwidth_hz", "rotation_damping", "linear_bandwidth_hz", "linear_damping")
-#: s, the largest RK4 sub-step of the servo replay (the speed limit's 1 ms relaxation is resolved at 4 steps)
-H_MAX = 2.5e-4
+#: s, the largest RK4 sub-step of the servo replay (h·ω ≤ 0.06 for loops up to 20 Hz; the speed limit's 1 ms
+#: relaxation at 2 steps)
+H_MAX = 5e-4
 #: relative step of the central differences in φ
 FD_STEP = 1e-5
 _TAU_V = 1e-3  # zerog.rig.sim.SPEED_LIMIT_TAU
@@ -181,9 +182,16 @@ def prepare_replay(arm: Arm, rig, t_log, q_log, t_out, q, qd) -> RigReplay:
     qm = np.where((tq <= t_log[0])[:, None], q_log[0], spline(np.clip(tq, t_log[0], t_log[-1])))
     m = len(rig.suspensions)
     cmds = np.empty((instants.size, 1 + m))
-    for i, qq in enumerate(qm):
-        psi, r = geo.commands(qq)
-        cmds[i, 0], cmds[i, 1:] = psi, r
+    # geo.commands for every instant at once: ψ_cmd = q1 + ψ0, r_cmd,k = (p_k,xy − o)·e(ψ_cmd)
+    from ..kinematics import frames
+
+    F = frames(arm, qm)
+    psi = qm[:, 0] + geo.psi_offset
+    e = np.stack([np.cos(psi), np.sin(psi)], axis=-1)
+    cmds[:, 0] = psi
+    for k, (lk, pt) in enumerate(zip(geo.links, geo.points)):
+        Pk = np.einsum("sij,j->si", F[:, lk + 1, :3, :3], pt) + F[:, lk + 1, :3, 3]
+        cmds[:, 1 + k] = np.einsum("si,si->s", Pk[:, :2] - geo.pivot, e)
     psi0, r0 = geo.commands(q_log[0])
     x0 = np.concatenate([[psi0], r0])
     K, n = np.asarray(q).shape
@@ -289,6 +297,8 @@ def _noise_gram(arm, design, rp, q, phi, p_all, sigma_qd, sigma_qdd, friction, o
     """E[ΔZᵀΔZ] per joint of the angle noise through q̈ (and q̇ in the viscous column), as
     :func:`zerog.groundtest.identification.regressor_noise_gram`, for the linear columns of this model (the φ
     columns' own q̈-dependence left out)."""
+    from .identification import _gram
+
     K, n = q.shape
     zeros = np.zeros_like(q)
     c0 = _Columns(arm, design, rp, q, zeros, zeros, friction, offset)
@@ -303,7 +313,7 @@ def _noise_gram(arm, design, rp, q, phi, p_all, sigma_qd, sigma_qdd, friction, o
         e[:, j] = 1.0
         cj = _Columns(arm, design, rp, q, zeros, e, friction, offset)
         Dt = np.concatenate([cj.Y(phi) - Y0, -(cj.tau_arm - t0)[..., None]], axis=-1)
-        C[np.ix_(range(n), idx, idx)] += sigma_qdd[j] ** 2 * np.einsum("kia,kib->iab", Dt, Dt)
+        C[np.ix_(range(n), idx, idx)] += sigma_qdd[j] ** 2 * _gram(Dt)
     for i in range(n):
         if ("j", i, "viscous") in keys_lin:
             a = keys_lin.index(("j", i, "viscous"))
@@ -447,6 +457,6 @@ def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool 
                      "(trf), started from the least-squares lags")
     params = idf.parameters
     if ls is not None:
-        lsv = {p.key: p.value for p in ls.parameters}
+        lsv = {p.key: p.value_ls for p in ls.parameters}
         params = tuple(replace(p, value_ls=lsv.get(p.key)) for p in params)
     return replace(idf, parameters=params, model_at=model_at, refinement=ref, least_squares=ls)

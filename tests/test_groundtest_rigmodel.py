@@ -1,0 +1,144 @@
+"""The model of the rig the log came from (zerog.groundtest.rigmodel) against zerog.rig.simulate_rig, the rig in
+the loop: paper-rig's own rig (2 Hz rotation and 3 Hz linear servos with their speed and acceleration limits,
+50 Hz sampled measurement, 5 ms latency) with joint friction and δ = −1.2 % on link 2, noise-free, along the
+`zerog excite --scenario paper-rig` excitation (its default design, seed 0: the coefficients below; 10 s ramps
+and one 10 s period), logged at 100 Hz.
+
+The simulation runs once per module (about a minute on one core): it is the only independent source of a log of
+the rig in the loop with a sampled controller.
+"""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import zerog
+from zerog.groundtest.differentiation import differentiate, smoothing_noise_std
+from zerog.groundtest.excitation import FourierTrajectory, RampedExcitation
+from zerog.groundtest.identification import RigDesign, identify, parameter_scale
+from zerog.groundtest.rigmodel import SERVO_PARAMS, _Columns, prepare_replay, refine, replay_servos
+
+FRICTION = [(0.3, 0.2), (0.2, 0.1), (0.1, 0.05)]
+#: `zerog excite --scenario paper-rig` (3 harmonics of 0.1 Hz, seed 0), its Fourier coefficients (rad)
+EXCITE_A = [[0.09623337421354763, -0.02877978968550161, 0.07575995869934506],
+            [-0.01640181148051176, -0.04944484667316875, 0.01268001963690465],
+            [0.16031246001037605, 0.15726928251527264, -0.01656105143795169]]
+EXCITE_B = [[-0.08349064195120857, -0.04704605128920859, -0.06608106287157728],
+            [-0.23804307330519534, 0.003166030742177, -0.13301253296336357],
+            [-0.08751128834312777, 0.04652888367750049, -0.02073125955334972]]
+
+
+def make_log(rtol=1e-10):
+    from zerog.rig import BalanceBeam, simulate_rig
+    from zerog.scenario import load
+
+    sc = load("paper-rig")
+    arm = zerog.Arm([dataclasses.replace(lk, viscous=b, coulomb=c) for lk, (b, c) in zip(sc.arm.links, FRICTION)],
+                    name=sc.arm.name)
+    sus = list(sc.rig.suspensions)
+    s = sus[0]
+    sus[0] = dataclasses.replace(s, unloader=BalanceBeam.matching(arm.links[s.link].mass + s.hook_mass,
+                                                                  s.unloader.reflected_mass, unloading_error=-0.012))
+    rig = dataclasses.replace(sc.rig, suspensions=tuple(sus),
+                              measurement=dataclasses.replace(sc.rig.measurement, noise_rad=0.0))
+    q0 = np.asarray(sc.trajectory(sc.t[0])[0], float)
+    traj = RampedExcitation(FourierTrajectory(q0, np.array(EXCITE_A), np.array(EXCITE_B), f0=0.1), ramp=10.0)
+    t = np.arange(0.0, traj.t_end + 1e-9, 0.01)
+    res = simulate_rig(arm, rig, traj, t, g=sc.field.g, rtol=rtol, atol=rtol)
+    return dict(arm=arm, rig=rig, res=res, g=sc.field.g, design=RigDesign.from_rig(arm, rig, sc.field.g))
+
+
+@pytest.fixture(scope="module")
+def rig_log():
+    L = make_log()
+    res = L["res"]
+    d = differentiate(res.t, res.q)
+    L["d"] = d
+    k = d.valid
+    tau = res.tau[d.index]
+    L["ls"] = identify(L["arm"], L["design"], d.q[k], d.qd[k], d.qdd[k], tau[k], window=d.window)
+    L["refined"] = refine(L["arm"], L["design"], res.t, res.q, d, tau, ls=L["ls"],
+                          torque_noise=smoothing_noise_std(res.tau, d.window, d.polyorder))
+    return L
+
+
+def _phi(rig):
+    return [rig.rotation.bandwidth_hz, rig.rotation.damping, rig.linear.bandwidth_hz, rig.linear.damping]
+
+
+def test_replay_gives_the_simulated_carriages(rig_log):
+    """The servos replayed from the log's angles alone (the controller's 50 Hz samples, 5 ms late, held; RK4) put the
+    carriages where simulate_rig's coupled DOP853 integration had them (its boom angle and carriage radii through
+    RigGeometry.carriages), within 1e-6 m: the replay needs nothing the log does not hold."""
+    res, rig = rig_log["res"], rig_log["rig"]
+    rp = prepare_replay(rig_log["arm"], rig, res.t, res.q, res.t, res.q, res.qd)
+    c, _, _ = replay_servos(dataclasses.replace(rp, window=0.0), _phi(rig))
+    want = np.array([rp.geo.carriages(res.boom[k], res.boom_rate[k], res.boom_acc[k], res.carriage[k],
+                                      res.carriage_rate[k], res.carriage_acc[k])[0] for k in range(res.t.size)])
+    assert np.abs(want - c).max() < 1e-6
+    assert np.ptp(c[:, :, :2], axis=0).max() > 0.05  # the carriages do travel
+
+
+def test_model_equals_the_simulated_torques(rig_log):
+    """With the simulation's own states and the true rig, the model's torques τ_arm + Y·θ (the cable along its real
+    lean, T = T_s + M_r·L̈, friction) equal the torques simulate_rig applied to 1e-6 N·m (its integration error; the
+    lean's effect is ~0.1 N·m, the first-order lag model misses it by ~1e-2 N·m)."""
+    res, rig, arm, design = rig_log["res"], rig_log["rig"], rig_log["arm"], rig_log["design"]
+    rp = dataclasses.replace(prepare_replay(arm, rig, res.t, res.q, res.t, res.q, res.qd), window=0.0)
+    cols = _Columns(arm, design, rp, res.q, res.qd, res.qdd, True, True)
+    truth = design.theta(arm)
+    th = np.array([truth[k] for k in cols.keys])
+    np.testing.assert_allclose(cols.tau_arm + cols.Y(_phi(rig)) @ th, res.tau, atol=1e-6)
+
+
+def _errors(idf, truth, design, arm, tau):
+    tau_rms = np.sqrt(np.mean(tau**2, axis=0))
+    out = {}
+    for p in idf.parameters:
+        scale = parameter_scale(p.key, truth[p.key], truth[p.key], design, arm, tau_rms, np.ones(arm.n))
+        out[p.name] = abs(p.value - truth[p.key]) / scale if p.value is not None else float("nan")
+    return out
+
+
+def test_noise_free_rig_in_the_loop_recovery(rig_log):
+    """Noise-free log of the rig in the loop: every parameter of the refined fit (δ's net lift, hook and reflected
+    masses, friction, the servos' bandwidths and dampings) within 3 % of its scale (identification.parameter_scale:
+    the design's own value for masses, friction and the servos; 1 % of the carried weight for a net lift) of the truth
+    the simulation ran, the torque offsets (truth 0, which soak up the model error) within 25 % of theirs (2 % of the
+    joint's RMS torque), and δ within 0.02 points; the reflected masses closer to the truth than least squares with
+    the first-order lag model had them, whose rotation lag is ≥ 10 % off, and the refined servo lags 2ζ/ω within 2 %.
+
+    Issue 20 asks 1e-3 relative: not met (see test_noise_free_recovery_to_1e_3): the log's 100 Hz samples alias the
+    ripple the 50 Hz held commands put into the arm's q̈, which no differentiator recovers; it stays in the
+    residual as a model error of ~2e-4 N·m at low frequency."""
+    arm, design, refined, ls = rig_log["arm"], rig_log["design"], rig_log["refined"], rig_log["ls"]
+    truth = design.theta(arm)
+    err = _errors(refined, truth, design, arm, rig_log["res"].tau)
+    assert max(v for k, v in err.items() if "offset" not in k) < 0.03, err
+    assert max(v for k, v in err.items() if "offset" in k) < 0.25, err
+    err_ls = _errors(ls, truth, design, arm, rig_log["res"].tau)
+    for name in ("suspension 1 reflected_mass", "suspension 2 reflected_mass"):
+        assert err[name] < err_ls[name], (name, err[name], err_ls[name])
+    for s, d_true in zip(refined.suspensions(arm), (-0.012, -0.005)):
+        assert abs(s["unloading_error"]["value"] - d_true) < 2e-4, s["unloading_error"]
+    lag_ls = ls[("r", 0, "rotation_lag")].value
+    assert abs(lag_ls - truth[("r", 0, "rotation_lag")]) > 0.1 * truth[("r", 0, "rotation_lag")]
+    v = {p.key[2]: p.value for p in refined.parameters if p.key[0] == "r"}
+    for ax in ("rotation", "linear"):
+        lag = v[f"{ax}_damping"] / (np.pi * v[f"{ax}_bandwidth_hz"])
+        lag_true = truth[("r", 0, f"{ax}_damping")] / (np.pi * truth[("r", 0, f"{ax}_bandwidth_hz")])
+        assert abs(lag / lag_true - 1) < 0.02, (ax, lag, lag_true)
+    assert {p.key[2] for p in refined.parameters if p.key[0] == "r"} == set(SERVO_PARAMS)
+    assert refined.least_squares is ls and refined.refinement.nfev > 0
+
+
+@pytest.mark.xfail(strict=True, reason="issue 20 item 5: 1e-3 relative with covering intervals is not reached on a "
+                                       "100 Hz log of a 50 Hz sampled rig (aliased command ripple), see the report")
+def test_noise_free_recovery_to_1e_3(rig_log):
+    """The issue's figure: every parameter within 1e-3 of its scale and inside its 95 % interval."""
+    arm, design, refined = rig_log["arm"], rig_log["design"], rig_log["refined"]
+    truth = design.theta(arm)
+    err = _errors(refined, truth, design, arm, rig_log["res"].tau)
+    assert max(err.values()) < 1e-3, err
+    assert all(p.ci95[0] <= truth[p.key] <= p.ci95[1] for p in refined.parameters)
