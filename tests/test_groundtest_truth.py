@@ -625,3 +625,35 @@ def test_noise_free_rig_in_the_loop_states_its_model_error(mujoco_log):
     o_ = predict_orbit(arm, idf, d, o["tau"][d.index])
     assert not o_.refused and np.all(np.isfinite(o_.band))
     np.testing.assert_allclose(idf.sigma_tau, dg.rms, rtol=0.05)  # the band's noise term is the residual, model error in
+
+
+def test_pseudo_inertia_constrained_fit_is_physically_consistent(truth):
+    """With the links' 30 standard parameters free, plain least squares on a noisy log (0.02 N·m) gives links 2 and 3
+    (the paper's point masses: a rank-1 pseudo-inertia, on the PSD cone's boundary) a pseudo-inertia with a negative
+    eigenvalue, an impossible mass distribution (Wensing, Kim & Slotine 2017); the SDP fit (cvxpy) gives every link a
+    pseudo-inertia whose smallest eigenvalue is ≥ −1e-7 of its largest (the solver's tolerance), names each link whose
+    constraint is active with the unconstrained eigenvalue, and costs little fit: the weighted residual sum of squares
+    grows by less than 1 % (the true parameters satisfy the constraint, so the constrained optimum cannot be far)."""
+    from zerog.groundtest.consistency import physical_fit, pseudo_inertia
+
+    arm, design, d, keep = truth["arm"], truth["design"], truth["d"], truth["keep"]
+    model = regressor(arm, design, d.q[keep], d.qd[keep], d.qdd[keep], inertial=True)
+    tau = measured(truth, 3)
+    idf = identify(arm, design, None, None, None, tau, model=model)
+    pf = physical_fit(arm, design, model, tau, weights=1.0 / idf.sigma_tau, theta_unconstrained=idf.theta)
+    # the unconstrained estimate's pseudo-inertias, assembled here from its values (not from the fit's report)
+    keys = list(idf.keys)
+    names = ("XX", "XY", "XZ", "YY", "YZ", "ZZ", "MX", "MY", "MZ", "M")
+    eig_u = [np.linalg.eigvalsh(pseudo_inertia({nm: idf.theta[keys.index(("l", j, nm))] for nm in names}))
+             for j in range(3)]
+    assert min(e[0] for e in eig_u[1:]) < 0, eig_u  # not physically consistent
+    np.testing.assert_allclose(pf.min_eig_unconstrained, [e[0] for e in eig_u], rtol=1e-12, atol=1e-15)
+    for j in range(3):
+        e = np.linalg.eigvalsh(pseudo_inertia(pf.values(j)))
+        assert e[0] >= -1e-7 * e[-1], (j, e)
+    for j in (1, 2):
+        if eig_u[j][0] < 0:
+            assert any(a.startswith(f"link {j + 1} pseudo-inertia") and "not physically consistent" in a
+                       for a in pf.active), pf.active
+    assert 0 <= pf.rss_increase < 0.01
+    assert pf.describe()["active_constraints"] == list(pf.active)
