@@ -891,15 +891,23 @@ def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = T
             fx = np.setdiff1d(np.arange(p), free)
             Af = Gw[np.ix_(free, free)]
             bf = Gw[free, p] - Gw[np.ix_(free, fx)] @ theta0[fx]
-            sc = np.sqrt(np.diag(Af))
-            Ls = np.linalg.cholesky(Af / np.outer(sc, sc)).T
-            cs = np.linalg.solve(Ls.T, bf / sc)
+            sc = np.sqrt(np.abs(np.diag(Af)))
+            sc = np.where(sc > 0, sc, 1.0)
+            # a square root of the (noise-compensated, so possibly not quite positive) normal matrix: LᵀL = A_f
+            lam_b, V_b = np.linalg.eigh(0.5 * (Af + Af.T) / np.outer(sc, sc))
+            lam_b = np.maximum(lam_b, 1e-14 * max(float(lam_b[-1]), 1e-300))
+            Ls = np.sqrt(lam_b)[:, None] * V_b.T
+            cs = (V_b.T @ (bf / sc)) / np.sqrt(lam_b)
             sol = lsq_linear(Ls, cs, bounds=(lo * sc, hi * sc), method="bvls", tol=1e-12)
             xb = sol.x / sc
             for a_, i in enumerate(free):
                 if sol.active_mask[a_] < 0:
                     active[int(i)] = (float(lo[a_]), "lower")
                 elif sol.active_mask[a_] > 0:
+                    active[int(i)] = (float(hi[a_]), "upper")
+                elif x[a_] < lo[a_] and xb[a_] <= lo[a_] + 1e-9 * max(abs(lo[a_]), abs(x[a_]), 1e-300):
+                    active[int(i)] = (float(lo[a_]), "lower")  # on its bound, the solver's mask notwithstanding
+                elif x[a_] > hi[a_] and xb[a_] >= hi[a_] - 1e-9 * max(abs(hi[a_]), abs(x[a_]), 1e-300):
                     active[int(i)] = (float(hi[a_]), "upper")
             if active:
                 s_unc = stds(inv, th, free)

@@ -223,12 +223,21 @@ def analyse(log: Log, scenario, *, cutoff_hz: float | None = None, friction: boo
               window=d.window, torque_noise=sig_tau)
     idf = identify(arm, design, d.q[keep], d.qd[keep], d.qdd[keep], tau[keep], **kw)
     ls = None
-    if rig_model and design.rig is not None and not design.rig.ideal:
+    lags_seen = all(p.identified for p in idf.parameters if p.key[0] == "r")
+    if rig_model and design.rig is not None and not design.rig.ideal and not lags_seen:
+        notes.append("the rig-in-the-loop refinement was not run: least squares does not identify the servos' lags "
+                     "from this motion, so it cannot determine their bandwidths and dampings (a motion that does: "
+                     "`zerog excite`); the least-squares result with the first-order lag model is reported")
+    elif rig_model and design.rig is not None and not design.rig.ideal:
         from .rigmodel import refine
 
-        ls = idf
-        idf = refine(arm, design, log.t, log.q, d, tau, ls=ls, friction=friction, offset=offset, rank_tol=rank_tol,
-                     regressor_noise=noise if compensate else None, torque_noise=sig_tau)
+        try:
+            idf = refine(arm, design, log.t, log.q, d, tau, ls=idf, friction=friction, offset=offset,
+                         rank_tol=rank_tol, regressor_noise=noise if compensate else None, torque_noise=sig_tau)
+            ls = idf.least_squares
+        except (IdentificationError, np.linalg.LinAlgError) as e:
+            notes.append(f"the rig-in-the-loop refinement failed ({e}); the least-squares result with the first-order "
+                         f"lag model is reported")
     full = physical = None
     if inertial:
         from .consistency import physical_fit

@@ -53,9 +53,10 @@ import numpy as np
 from numba import njit
 
 from ..arm import COULOMB_SMOOTHING, Arm
-from ..errors import IdentificationError
+from ..errors import IdentificationError, NameLookupError
 
-__all__ = ["SERVO_PARAMS", "RigReplay", "replay_servos", "rig_columns", "refine", "H_MAX", "FD_STEP"]
+__all__ = ["SERVO_PARAMS", "RigReplay", "Refinement", "prepare_replay", "replay_servos", "rig_columns", "refine", "H_MAX",
+           "FD_STEP"]
 
 #: the servo parameters φ, keys ("r", 0, name)
 SERVO_PARAMS = ("rotation_bandwidth_hz", "rotation_damping", "linear_bandwidth_hz", "linear_damping")
@@ -388,7 +389,7 @@ def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool 
         for a, name in ((0, "rotation_lag"), (2, "linear_lag")):
             try:
                 p = ls[("r", 0, name)]
-            except Exception:
+            except NameLookupError:
                 continue
             if p.value is not None and p.value - extra > 1e-3:
                 phi0[a] = phi_d[a + 1] / (math.pi * (p.value - extra))
@@ -443,6 +444,15 @@ def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool 
     idf = identify(arm, design, d.q[keep], d.qd[keep], d.qdd[keep], _smooth3(tau_d)[keep],
                    model=(_smooth3(Ya)[keep], keys, _smooth3(ta)[keep]), friction=friction, offset=offset,
                    noise_gram=Cn, window=d.window, torque_noise=torque_noise, **identify_kw)
+
+    # the motion must determine the servos: a servo parameter not identified, on its bound, or whose optimiser ended
+    # on its floor means the refinement has nothing to add to least squares (the caller keeps that)
+    bad = [p for p in idf.parameters if p.key[0] == "r" and (not p.identified or p.bound)]
+    if bad or np.any(phi <= 1.01e-3):
+        raise IdentificationError("the rig-in-the-loop refinement: this motion does not determine the servos' "
+                                  + ", ".join(p.name for p in bad) + " (" + "; ".join(p.reason or p.bound
+                                                                                       for p in bad)
+                                  + "); a motion that does: `zerog excite`")
 
     def model_at(_d=None):
         return Ya, keys, ta
