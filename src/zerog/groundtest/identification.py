@@ -86,7 +86,8 @@ JOINT_PARAMS = ("viscous", "coulomb", "offset")
 LINK_PARAMS = ("XX", "XY", "XZ", "YY", "YZ", "ZZ", "MX", "MY", "MZ", "M")
 UNITS = {"net_lift": "N", "hook_mass": "kg", "reflected_mass": "kg", "viscous": "N·m·s/rad", "coulomb": "N·m",
          "offset": "N·m", "XX": "kg·m²", "XY": "kg·m²", "XZ": "kg·m²", "YY": "kg·m²", "YZ": "kg·m²", "ZZ": "kg·m²",
-         "MX": "kg·m", "MY": "kg·m", "MZ": "kg·m", "M": "kg", "rotation_lag": "s", "linear_lag": "s"}
+         "MX": "kg·m", "MY": "kg·m", "MZ": "kg·m", "M": "kg", "rotation_lag": "s", "linear_lag": "s",
+         "rotation_bandwidth_hz": "Hz", "rotation_damping": "1", "linear_bandwidth_hz": "Hz", "linear_damping": "1"}
 RIG_PARAMS = ("rotation_lag", "linear_lag")
 _TENSOR = {"XX": (0, 0), "XY": (0, 1), "XZ": (0, 2), "YY": (1, 1), "YZ": (1, 2), "ZZ": (2, 2)}
 
@@ -115,6 +116,9 @@ class RigDesign:
     g: float
     #: the boom, when the design comes from a rig: (pivot xy (2,), ψ0 rad, pulley height m, design lags (2,) s)
     boom: tuple | None = None
+    #: the :class:`zerog.rig.Rig` the design comes from (None for a field), for the rig-in-the-loop model
+    #: (:mod:`zerog.groundtest.rigmodel`)
+    rig: object = None
 
     @classmethod
     def from_rig(cls, arm: Arm, rig, g: float) -> "RigDesign":
@@ -132,7 +136,7 @@ class RigDesign:
         lags = (0.0, 0.0) if rig.ideal else tuple(servo_lag(s, rig.measurement) for s in (rig.rotation, rig.linear))
         boom = (o[0, :2].copy(), math.atan2(x1[1], x1[0]), float(np.array(arm.base)[2, 3]) + rig.boom_height,
                 np.array(lags))
-        return replace(base, boom=boom)
+        return replace(base, boom=boom, rig=rig)
 
     @classmethod
     def from_field(cls, arm: Arm, field: Offload) -> "RigDesign":
@@ -198,6 +202,11 @@ class RigDesign:
             out[("l", j, "M")] = m
         if self.boom is not None:
             out[("r", 0, "rotation_lag")], out[("r", 0, "linear_lag")] = (float(x) for x in self.boom[3])
+        if self.rig is not None:
+            r = self.rig
+            for name, v in zip(("rotation_bandwidth_hz", "rotation_damping", "linear_bandwidth_hz", "linear_damping"),
+                               (r.rotation.bandwidth_hz, r.rotation.damping, r.linear.bandwidth_hz, r.linear.damping)):
+                out[("r", 0, name)] = float(v)
         return out
 
 
@@ -334,6 +343,12 @@ def regressor(arm: Arm, design: RigDesign, q, qd, qdd, *, friction: bool = True,
     return Y, keys, tau_arm
 
 
+def _gram(Z: np.ndarray) -> np.ndarray:
+    """Per joint i the Gram matrix Z[:, i]ᵀZ[:, i]: (K, n, a) → (n, a, a), a BLAS product per joint (an einsum over
+    the three axes does not reach BLAS and is ~20× slower on a long log)."""
+    return np.stack([Z[:, i, :].T @ Z[:, i, :] for i in range(Z.shape[1])])
+
+
 def regressor_noise_gram(arm: Arm, design: RigDesign, q, keys, sigma_qd, sigma_qdd, *, inertial: bool = False,
                          theta=None):
     """(C, v): C (n, p+1, p+1) = E[ΔZᵢᵀΔZᵢ] per joint i of the noise a differentiated angle puts into [Y | y],
@@ -352,12 +367,27 @@ def regressor_noise_gram(arm: Arm, design: RigDesign, q, keys, sigma_qd, sigma_q
     q = np.asarray(q, float)
     K, n = q.shape
     zeros = np.zeros_like(q)
-    Y0, keys0, t0 = regressor(arm, design, q, zeros, zeros, inertial=inertial, lag=any(k[0] == "r" for k in keys),
-                              friction=any(k[2] == "viscous" for k in keys),
-                              offset=any(k[2] == "offset" for k in keys))
+    # the lag columns are linear in q̇ and free of q̈: their noise part is left out here (zero rows and columns),
+    # so they are not built
+    lag_keys = [k for k in keys if k[0] == "r"]
+    opts = dict(inertial=inertial, lag=False, friction=any(k[2] == "viscous" for k in keys),
+                offset=any(k[2] == "offset" for k in keys))
+    Y0, keys0, t0 = regressor(arm, design, q, zeros, zeros, **opts)
+    keys0 = list(keys0)
+    if lag_keys and design.boom is not None:
+        at = max(i for i, k in enumerate(keys0) if k[0] == "s") + 1 if any(k[0] == "s" for k in keys0) else 0
+        keys0[at:at] = lag_keys
     if tuple(keys0) != tuple(keys):
         raise IdentificationError("regressor_noise_gram: keys differ from the regressor's; expected the same options")
+    live = np.array([i for i, k in enumerate(keys) if k[0] != "r"], int)
     p = len(keys)
+
+    def full(Y):
+        out = np.zeros(Y.shape[:-1] + (p,))
+        out[..., live] = Y
+        return out
+
+    Y0 = full(Y0)
     C = np.zeros((n, p + 1, p + 1))
     v = None if theta is None else np.zeros(n)
     sqdd = np.asarray(sigma_qdd, float)
@@ -366,11 +396,10 @@ def regressor_noise_gram(arm: Arm, design: RigDesign, q, keys, sigma_qd, sigma_q
             continue
         e = zeros.copy()
         e[:, j] = 1.0
-        Yj, _, tj = regressor(arm, design, q, zeros, e, inertial=inertial, lag=any(k[0] == "r" for k in keys),
-                              friction=any(k[2] == "viscous" for k in keys),
-                              offset=any(k[2] == "offset" for k in keys))
+        Yj, _, tj = regressor(arm, design, q, zeros, e, **opts)
+        Yj = full(Yj)
         Dt = np.concatenate([Yj - Y0, -(tj - t0)[..., None]], axis=-1)  # (K, n, p+1)
-        C += sqdd[j] ** 2 * np.einsum("kia,kib->iab", Dt, Dt)
+        C += sqdd[j] ** 2 * _gram(Dt)
         if theta is not None:
             sens = (tj - t0) + (Yj - Y0) @ np.asarray(theta, float)
             v += sqdd[j] ** 2 * np.mean(sens**2, axis=0)
@@ -493,6 +522,12 @@ class Identification:
     theta_ls: np.ndarray | None = None
     diagnostics: Diagnostics | None = None
     compensated: bool = False
+    #: the rig-in-the-loop model (:func:`zerog.groundtest.rigmodel.refine`): a callable giving its linearised
+    #: (Y, keys, τ_arm) at every sample of the analysis's differentiator; None for the least-squares regressor
+    model_at: object = None
+    #: its :class:`zerog.groundtest.rigmodel.Refinement` record, and the least-squares Identification it started from
+    refinement: object = None
+    least_squares: object = None
 
     def __getitem__(self, key) -> Parameter:
         for p in self.parameters:
@@ -564,7 +599,9 @@ def _est(v, s, t95, ok, reason: str = "", ci=None) -> dict:
 
 #: physical bounds (lower, upper) of a parameter, by name, SI; a name not listed is unbounded
 BOUNDS = {"hook_mass": (0.0, math.inf), "reflected_mass": (0.0, math.inf), "rotation_lag": (0.0, math.inf),
-          "linear_lag": (0.0, math.inf), "viscous": (0.0, math.inf), "coulomb": (0.0, math.inf)}
+          "linear_lag": (0.0, math.inf), "viscous": (0.0, math.inf), "coulomb": (0.0, math.inf),
+          "rotation_bandwidth_hz": (0.0, math.inf), "rotation_damping": (0.0, math.inf),
+          "linear_bandwidth_hz": (0.0, math.inf), "linear_damping": (0.0, math.inf)}
 #: identified only if the 95 % half-width ≤ REL_HALF_WIDTH × the parameter's scale (see :func:`parameter_scale`)
 REL_HALF_WIDTH = 0.5
 #: far from design: a mass or lag with a design ≠ 0 identified at more than FAR_FACTOR× or less than 1/FAR_FACTOR of
@@ -648,7 +685,7 @@ def _bandwidth(r: np.ndarray, floor: int) -> int:
 def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = True, offset: bool = True,
              rank_tol: float = 1e-6, weighted: bool = True, model=None, inertial: bool = False,
              regressor_noise=None, gate: bool = True, bounded: bool = True, hac: bool = True,
-             window: int = 1, torque_noise=None) -> Identification:
+             window: int = 1, torque_noise=None, noise_gram=None) -> Identification:
     """Identify the rig's and the joints' parameters from K samples of (q, q̇, q̈, τ), each (K, n), SI.
 
     ``model``: the (Y, keys, τ_arm) of :func:`regressor` for these samples, when already computed.
@@ -662,6 +699,8 @@ def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = T
     ``hac``: the covariance is the Newey–West (HAC) sandwich over the residual's scores, bandwidth
     :func:`_bandwidth` with ``window`` (the differentiator's window, samples) as its floor; otherwise s²(YᵀWY)⁻¹.
     ``torque_noise``: (n,) the torque noise std the log implies, N·m, for the residual diagnostics (None: skipped).
+    ``noise_gram``: (n, p+1, p+1) the noise Gram matrix itself, for a ``model`` that :func:`regressor_noise_gram`
+    cannot rebuild (the rig-in-the-loop model of :mod:`zerog.groundtest.rigmodel`); instead of ``regressor_noise``.
     Raises IdentificationError when there are fewer samples than parameters or no parameter is identifiable.
     """
     from scipy.linalg import qr
@@ -717,7 +756,7 @@ def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = T
     # per-joint Gram matrices of Z = [A | y]: every fit below works on them (p + 1 square), with the noise's part
     # removed when the regressor's noise is stated
     Zj = np.concatenate([Y, yk[..., None]], axis=-1)  # (K, n, p+1)
-    Gm = np.einsum("kia,kib->iab", Zj, Zj)
+    Gm = _gram(Zj)
     if regressor_noise is not None and q is None:
         raise IdentificationError("identify: regressor_noise needs the samples' angles q; expected q with it")
     tau_rms = np.sqrt(np.mean(tau**2, axis=0))
@@ -762,6 +801,9 @@ def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = T
     if regressor_noise is not None:
         # the noise's Gram matrix (its quadratic form at [θ, −1] / K is the residual variance it adds)
         Cn, _ = regressor_noise_gram(arm, design, q, keys, *regressor_noise, inertial=inertial)
+        Gc, compensated = Gm - Cn, True
+    elif noise_gram is not None:
+        Cn = np.asarray(noise_gram, float)
         Gc, compensated = Gm - Cn, True
     # the weak combinations: eigenvectors of the unit-column normal matrix whose singular value is below
     # the largest / COND_LIMIT
@@ -849,15 +891,23 @@ def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = T
             fx = np.setdiff1d(np.arange(p), free)
             Af = Gw[np.ix_(free, free)]
             bf = Gw[free, p] - Gw[np.ix_(free, fx)] @ theta0[fx]
-            sc = np.sqrt(np.diag(Af))
-            Ls = np.linalg.cholesky(Af / np.outer(sc, sc)).T
-            cs = np.linalg.solve(Ls.T, bf / sc)
+            sc = np.sqrt(np.abs(np.diag(Af)))
+            sc = np.where(sc > 0, sc, 1.0)
+            # a square root of the (noise-compensated, so possibly not quite positive) normal matrix: LᵀL = A_f
+            lam_b, V_b = np.linalg.eigh(0.5 * (Af + Af.T) / np.outer(sc, sc))
+            lam_b = np.maximum(lam_b, 1e-14 * max(float(lam_b[-1]), 1e-300))
+            Ls = np.sqrt(lam_b)[:, None] * V_b.T
+            cs = (V_b.T @ (bf / sc)) / np.sqrt(lam_b)
             sol = lsq_linear(Ls, cs, bounds=(lo * sc, hi * sc), method="bvls", tol=1e-12)
             xb = sol.x / sc
             for a_, i in enumerate(free):
                 if sol.active_mask[a_] < 0:
                     active[int(i)] = (float(lo[a_]), "lower")
                 elif sol.active_mask[a_] > 0:
+                    active[int(i)] = (float(hi[a_]), "upper")
+                elif x[a_] < lo[a_] and xb[a_] <= lo[a_] + 1e-9 * max(abs(lo[a_]), abs(x[a_]), 1e-300):
+                    active[int(i)] = (float(lo[a_]), "lower")  # on its bound, the solver's mask notwithstanding
+                elif x[a_] > hi[a_] and xb[a_] >= hi[a_] - 1e-9 * max(abs(hi[a_]), abs(x[a_]), 1e-300):
                     active[int(i)] = (float(hi[a_]), "upper")
             if active:
                 s_unc = stds(inv, th, free)
