@@ -250,6 +250,32 @@ class RigResult:
         environment when the run is :func:`against_target`."""
         return self.tau_orbit if self.tau_target is None else self.tau_target
 
+    def _columns(self):
+        from ..report.rig import csv_columns
+
+        h, c = csv_columns(self)
+        return ["t_s", *h], np.hstack([np.asarray(self.t, float)[:, None], c])
+
+    def to_dataframe(self, form: str = "wide"):
+        """Every series of the run, budget included, as a pandas DataFrame indexed by ``t_s``: the rig's columns of
+        timeseries.csv (:func:`zerog.report.rig.csv_columns`: ``tau1_rig_Nm``, ``budget1_cable_angle_Nm``,
+        ``cable2_angle_deg``, ``carriage2_pos_m``…, numbers 1-based); ``form="long"``: one row per sample and series."""
+        from ..tables import frame
+
+        return frame(*self._columns(), form=form)
+
+    def to_xarray(self):
+        """The run as an xarray Dataset over ``time``, ``joint``, ``cable`` (the link number it holds) and ``part``
+        (the budget's parts: ``budget_parts``, with ``budget_total`` beside it); units as attributes."""
+        from ..tables import dataset
+
+        return dataset(*self._columns(), attrs={"arm": self.arm.name, "g_m_s2": float(self.g)})
+
+    def _repr_html_(self) -> str:
+        from ..report.rig import summary
+        from ..tables import html_rig_summary
+
+        return html_rig_summary(summary(self))
 
 def against_target(rr: "RigResult", target_g: float) -> "RigResult":
     """The same run with its budget taken against a target environment of gravity ``target_g`` m/s²
@@ -295,33 +321,6 @@ def against_target(rr: "RigResult", target_g: float) -> "RigResult":
     budget = Budget(total=total, parts=parts, closure_error=float(np.max(np.abs(sum(parts.values()) - total))),
                     model_total=model_total, model_parts=model_parts, model_closure_error=mclosure)
     return replace(rr, budget=budget, target_g=g_t, tau_target=rr.tau_orbit + G_ref)
-
-    def _columns(self):
-        from ..report.rig import csv_columns
-
-        h, c = csv_columns(self)
-        return ["t_s", *h], np.hstack([np.asarray(self.t, float)[:, None], c])
-
-    def to_dataframe(self, form: str = "wide"):
-        """Every series of the run, budget included, as a pandas DataFrame indexed by ``t_s``: the rig's columns of
-        timeseries.csv (:func:`zerog.report.rig.csv_columns`: ``tau1_rig_Nm``, ``budget1_cable_angle_Nm``,
-        ``cable2_angle_deg``, ``carriage2_pos_m``…, numbers 1-based); ``form="long"``: one row per sample and series."""
-        from ..tables import frame
-
-        return frame(*self._columns(), form=form)
-
-    def to_xarray(self):
-        """The run as an xarray Dataset over ``time``, ``joint``, ``cable`` (the link number it holds) and ``part``
-        (the budget's parts: ``budget_parts``, with ``budget_total`` beside it); units as attributes."""
-        from ..tables import dataset
-
-        return dataset(*self._columns(), attrs={"arm": self.arm.name, "g_m_s2": float(self.g)})
-
-    def _repr_html_(self) -> str:
-        from ..report.rig import summary
-        from ..tables import html_rig_summary
-
-        return html_rig_summary(summary(self))
 
 
 class _Model:
