@@ -138,6 +138,19 @@ def test_second_run_in_the_same_process_is_refused(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+def test_a_study_folder_is_under_zerogs_manifest(done_study):
+    """Issue #21 Deliver 1: a study folder is one case of the output module's: every file the study put there is
+    in .zerog-manifest.json, and chunks/ is a folder of it (its files vouched for by the ledger)."""
+    from zerog.report.outdir import MANIFEST, inspect
+
+    _, out, _ = done_study
+    files = json.loads((out / MANIFEST).read_text())["files"]
+    assert files["chunks"] == {"folder": True}
+    assert {"study.json", "results.csv", "results.parquet"} <= set(files)
+    state = inspect(out)
+    assert not state.foreign and state.ours == frozenset(p.name for p in out.iterdir()) - {MANIFEST}
+
+
 # ---------------------------------------------------------------------------
 # --resume trusts only the ledger
 # ---------------------------------------------------------------------------

@@ -609,39 +609,37 @@ def export(
             err_console.print(f"[red]error:[/red] --field {escape(repr(field))}; expected orbit, ground or offload")
             raise typer.Exit(2)
         options["field"] = fields[field.lower()]()
-    if out is not None:
-        import stat
-
-        from .errors import OutputError
-        from .report.files import check_target_file, existing
-
-        if not out.strip():
-            err_console.print(f"[red]error:[/red] --out {escape(repr(out))} is empty; expected a file name, "
-                              f"e.g. --out {escape(arm + '.' + format)}")
-            raise typer.Exit(2)
-        try:
-            st = existing(out, what="--out")
-            if st is not None and stat.S_ISDIR(st.st_mode):
-                err_console.print(f"[red]error:[/red] --out {escape(out)} is a folder; expected a file name, "
-                                  f"e.g. --out {escape(str(Path(out) / (arm + '.' + format)))}")
-                raise typer.Exit(2)
-            check_target_file(out, what="--out")
-        except OutputError as err:
-            _fail(err, debug, 2)
-        _check_out(Path(out).parent, True, debug)
-    try:
-        text = do_export(model, format, **options)
-    except ZerogError as err:
-        _fail(err, debug, 2)
     if out is None:
+        try:
+            text = do_export(model, format, **options)
+        except ZerogError as err:
+            _fail(err, debug, 2)
         typer.echo(text)
         return
-    from .report.files import write_text
+    if not out.strip():
+        err_console.print(f"[red]error:[/red] --out {escape(repr(out))} is empty; expected a file name, "
+                          f"e.g. --out {escape(arm + '.' + format)}")
+        raise typer.Exit(2)
+    import stat
+
+    from .errors import OutputError
+    from .export import export_file
+    from .report.files import existing
 
     try:
-        write_text(out, text)
+        st = existing(out, what="--out")
+    except OutputError as err:
+        _fail(err, debug, 2)
+    if st is not None and stat.S_ISDIR(st.st_mode):
+        err_console.print(f"[red]error:[/red] --out {escape(out)} is a folder; expected a file name, "
+                          f"e.g. --out {escape(str(Path(out) / (arm + '.' + format)))}")
+        raise typer.Exit(2)
+    try:
+        export_file(model, format, out, **options)
+    except OutputError as err:  # refused before anything was computed (or could not be written)
+        _fail(err, debug, 1 if getattr(err, "while_writing", False) else 2)
     except ZerogError as err:
-        _fail(err, debug, 1)
+        _fail(err, debug, 2)
     console.print(f"wrote {escape(out)} ({format}, {model.n} joints)")
 
 

@@ -96,12 +96,13 @@ from typing import Sequence
 import numpy as np
 
 from .arm import Arm
-from .errors import ExportError, ShapeError
+from .errors import ExportError, OutputError, ShapeError
 
 __all__ = [
     "FORMATS",
     "ExportError",
     "export",
+    "export_file",
     "to_urdf",
     "to_mjcf",
     "matrix_to_rpy",
@@ -710,3 +711,34 @@ def export(arm: Arm, fmt: str, **kwargs) -> str:
     if key == "mjcf":
         return to_mjcf(arm, **kwargs)
     raise ExportError(f"unknown export format {fmt!r}; expected one of {', '.join(repr(f) for f in FORMATS)}")
+
+
+def export_file(arm: Arm, fmt: str, path, **kwargs):
+    """Write :func:`export`'s text to file ``path``; return the path written (``zerog export --out``).
+
+    The file's folder goes through zerog's output module (:mod:`zerog.report.outdir`, "added files"): before
+    anything is computed, a target that exists and is not a regular file is refused, and so is a file there that
+    zerog did not write (not in the folder's ``.zerog-manifest.json``, or edited since); the file is then written
+    atomically and listed in that manifest, zerog's other files there kept.
+
+    Raises
+    ------
+    OutputError
+        The target is refused or cannot be written (nothing is changed then).
+    ExportError
+        ``fmt`` or an option is not one this exporter knows.
+    """
+    from pathlib import Path
+
+    from .report.files import check_target_file
+    from .report.outdir import claim, write_run
+
+    p = Path(path)
+    check_target_file(p, what="--out")  # a folder, FIFO, device or link: refused, whatever the manifest says
+    with claim(p.parent, [p.name]):
+        text = export(arm, fmt, **kwargs)
+        try:
+            return write_run(p.parent, [(p.name, text.encode("utf-8"))], whole=False)[0]
+        except OutputError as err:
+            err.while_writing = True  # the command's exit status 1 (a refusal before computing is 2)
+            raise

@@ -9,6 +9,7 @@ refuse the orbit prediction (the model does not explain the log).
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 #: ``zerog analyse``'s exit status when a quantity asked for cannot be given from the log
@@ -42,31 +43,34 @@ def analyse_command(log_path: str, scenario: str, out: str | None, columns: str 
     from rich.table import Table
 
     from ..errors import OutputError, ZerogError
-    from ..report.files import check_writable_dir
+    from ..report.outdir import claim
     from ..scenario import load
-    from .outputs import write_analysis
+    from .outputs import OUTPUT_PATTERNS, write_analysis
     from .prediction import analyse
     from .readers import read_log
 
-    try:
-        sc = load(scenario)
-        folder = Path(out) if out else Path("zerog-out") / f"analyse-{Path(log_path).stem}"
-        check_writable_dir(folder)
-        cmap = read_column_map(columns, sc.arm.n) if columns else sc.columns  # --columns, else the scenario's [log]
-        log = read_log(log_path, arm=sc.arm, columns=cmap, rate_hz=rate_hz)
-    except ZerogError as e:
-        err_console.print(f"[red]error:[/red] {escape(str(e))}")
-        return 2
-    try:
-        a = analyse(log, sc, cutoff_hz=cutoff_hz, inertial=inertial)
-    except ZerogError as e:
-        err_console.print(f"[red]error:[/red] {escape(str(e))}")
-        return 2
-    try:
-        written = write_analysis(a, folder)
-    except OutputError as e:
-        err_console.print(f"[red]error:[/red] {escape(str(e))}")
-        return 1
+    with contextlib.ExitStack() as held:
+        try:
+            sc = load(scenario)
+            folder = Path(out) if out else Path("zerog-out") / f"analyse-{Path(log_path).stem}"
+            # before the log is read: a measured log (or any file zerog did not write) an output would replace is
+            # refused, and a second writer into the folder is kept out until this one is done
+            held.enter_context(claim(folder, OUTPUT_PATTERNS))
+            cmap = read_column_map(columns, sc.arm.n) if columns else sc.columns  # --columns, else the scenario's [log]
+            log = read_log(log_path, arm=sc.arm, columns=cmap, rate_hz=rate_hz)
+        except ZerogError as e:
+            err_console.print(f"[red]error:[/red] {escape(str(e))}")
+            return 2
+        try:
+            a = analyse(log, sc, cutoff_hz=cutoff_hz, inertial=inertial)
+        except ZerogError as e:
+            err_console.print(f"[red]error:[/red] {escape(str(e))}")
+            return 2
+        try:
+            written = write_analysis(a, folder)
+        except OutputError as e:
+            err_console.print(f"[red]error:[/red] {escape(str(e))}")
+            return 1
     idf = a.identification
     d = a.derivatives
     console.print(f"{escape(log.file)}: {log.t.size} samples at {log.rate_hz:.6g} Hz ({log.format}); "
@@ -169,26 +173,27 @@ def excite_command(scenario: str, out: str | None, harmonics: int, period: float
     from rich.markup import escape
 
     from ..errors import OutputError, ZerogError
-    from ..report.files import check_writable_dir
+    from ..report.outdir import claim
     from ..scenario import load
-    from .excitation import design_excitation, write_excitation
+    from .excitation import OUTPUT_PATTERNS, design_excitation, write_excitation
 
-    try:
-        sc = load(scenario)
-        folder = Path(out) if out else Path("zerog-out") / f"excite-{sc.name}"
-        check_writable_dir(folder)
-        ex = design_excitation(sc, harmonics=harmonics, period=period, rate_hz=rate_hz,
-                               max_cable_angle_deg=max_cable_angle_deg, seed=seed, starts=starts,
-                               max_joint_speed=max_joint_speed, max_joint_acc=max_joint_acc,
-                               span_deg=max_excursion_deg, ramp=ramp, cycles=cycles)
-    except ZerogError as e:
-        err_console.print(f"[red]error:[/red] {escape(str(e))}")
-        return 2
-    try:
-        written = write_excitation(ex, folder)
-    except OutputError as e:
-        err_console.print(f"[red]error:[/red] {escape(str(e))}")
-        return 1
+    with contextlib.ExitStack() as held:
+        try:
+            sc = load(scenario)
+            folder = Path(out) if out else Path("zerog-out") / f"excite-{sc.name}"
+            held.enter_context(claim(folder, OUTPUT_PATTERNS))  # before designing: see analyse_command
+            ex = design_excitation(sc, harmonics=harmonics, period=period, rate_hz=rate_hz,
+                                   max_cable_angle_deg=max_cable_angle_deg, seed=seed, starts=starts,
+                                   max_joint_speed=max_joint_speed, max_joint_acc=max_joint_acc,
+                                   span_deg=max_excursion_deg, ramp=ramp, cycles=cycles)
+        except ZerogError as e:
+            err_console.print(f"[red]error:[/red] {escape(str(e))}")
+            return 2
+        try:
+            written = write_excitation(ex, folder)
+        except OutputError as e:
+            err_console.print(f"[red]error:[/red] {escape(str(e))}")
+            return 1
     tr = ex.trajectory
     console.print(f"excitation for {escape(sc.name)}: {harmonics} harmonics of {1 / period:.4g} Hz, period {period:g} s; "
                   f"regressor condition number {ex.condition:.4g} (the scenario's own motion: {ex.reference_condition:.4g})")

@@ -52,6 +52,7 @@ its name, unit and where it came from (:class:`Limit`).
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import KW_ONLY, dataclass
 
@@ -630,6 +631,11 @@ def excitation_figure(ex: Excitation):
                       f"{'s' if tr.cycles != 1 else ''} of {tr.period:g} s, ramp out {tr.ramp:g} s (shaded: the ramps)")
 
 
+#: Name patterns of the files ``zerog excite`` writes (a file zerog did not write matching one is refused before
+#: anything is computed: :func:`zerog.report.outdir.claim`).
+OUTPUT_PATTERNS = ("trajectory.csv", "*.png", "summary.json")
+
+
 def write_excitation(ex: Excitation, out) -> list:
     """trajectory.csv (t_s, q<k>_rad, qd<k>_rad_s, qdd<k>_rad_s2; _m, _m_s, _m_s2 for a prismatic joint: what a
     ``[trajectory] type = "table"`` reads), motion.png (the motion and its limits), summary.json (coefficients,
@@ -638,7 +644,8 @@ def write_excitation(ex: Excitation, out) -> list:
 
     from .. import __version__
     from ..report.figures import png_bytes
-    from ..report.files import write_bytes, write_csv, write_json
+    from ..report.files import csv_bytes
+    from ..report.outdir import write_run
 
     out = Path(out)
     n = ex.q.shape[1]
@@ -646,8 +653,8 @@ def write_excitation(ex: Excitation, out) -> list:
     pu = ["rad" if r else "m" for r in rev]
     hdr = (["t_s"] + [f"q{k + 1}_{pu[k]}" for k in range(n)] + [f"qd{k + 1}_{pu[k]}_s" for k in range(n)]
            + [f"qdd{k + 1}_{pu[k]}_s2" for k in range(n)])
-    files = [write_csv(out / "trajectory.csv", hdr, np.column_stack([ex.t, ex.q, ex.qd, ex.qdd]))]
-    files.append(write_bytes(out / "motion.png", png_bytes(excitation_figure(ex))))
+    files = [("trajectory.csv", csv_bytes(hdr, np.column_stack([ex.t, ex.q, ex.qd, ex.qdd])))]
+    files.append(("motion.png", png_bytes(excitation_figure(ex))))
     rt = ex.trajectory
     tr = ex.periodic if ex.periodic is not None else rt.periodic
     summ = {
@@ -665,5 +672,5 @@ def write_excitation(ex: Excitation, out) -> list:
         "within_limits": ex.within_limits,
         "files": ["trajectory.csv", "motion.png", "summary.json"],
     }
-    files.append(write_json(out / "summary.json", summ))
-    return files
+    files.append(("summary.json", (json.dumps(summ, indent=2) + "\n").encode("utf-8")))
+    return write_run(out, files)  # one whole run (zerog.report.outdir)

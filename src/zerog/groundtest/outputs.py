@@ -14,6 +14,7 @@ Files (every one written atomically by :mod:`zerog.report.files`; summary.json l
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +22,7 @@ import numpy as np
 from .identification import COND_LIMIT, FAR_DELTA, FAR_FACTOR, REL_HALF_WIDTH
 from .prediction import Analysis
 
-__all__ = ["summary", "write_analysis", "IDENTIFICATION_METHOD"]
+__all__ = ["summary", "write_analysis", "analysis_outputs", "OUTPUT_PATTERNS", "IDENTIFICATION_METHOD"]
 
 IDENTIFICATION_METHOD = ("inverse dynamic identification model, weighted least squares (Gautier & Khalil 1988; "
                          "Gautier 1997): torques linear in the rig's and joints' parameters, rows weighted by each "
@@ -185,16 +186,23 @@ def _figures(a: Analysis):
     return fig1, fig2
 
 
-def write_analysis(a: Analysis, out) -> list[Path]:
-    """Write every output file of the analysis in folder ``out``; summary.json last. Returns the paths."""
-    from ..report.figures import png_bytes
-    from ..report.files import write_bytes, write_csv, write_json
+#: Name patterns of the files ``zerog analyse`` writes (a file zerog did not write matching one is refused
+#: before anything is read or computed: :func:`zerog.report.outdir.claim`).
+OUTPUT_PATTERNS = ("parameters.csv", "ground_torques.csv", "orbit_torques.csv", "*.png", "summary.json")
+
+
+def analysis_outputs(a: Analysis) -> list[tuple[str, bytes]]:
+    """Every output file of the analysis as (name, bytes), summary.json last."""
+    import csv
+    import io
 
     import matplotlib.pyplot as plt
 
-    out = Path(out)
+    from ..report.files import csv_bytes
+    from ..report.figures import png_bytes
+
     n = a.arm.n
-    written = []
+    outputs = []
     idf = a.identification
     rows = []
     header_p = ["name", "unit", "design", "value", "std", "ci95_low", "ci95_high", "identified"]
@@ -202,27 +210,32 @@ def write_analysis(a: Analysis, out) -> list[Path]:
         rows.append([p.name, p.unit, repr(p.design), "" if p.value is None else repr(p.value),
                      "" if p.std is None else repr(p.std), "" if p.ci95 is None else repr(p.ci95[0]),
                      "" if p.ci95 is None else repr(p.ci95[1]), "yes" if p.identified else f"no: {p.reason}"])
-    import csv
-    import io
-
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(header_p)
     w.writerows(rows)
-    written.append(write_bytes(out / "parameters.csv", buf.getvalue().encode("utf-8")))
+    outputs.append(("parameters.csv", buf.getvalue().encode("utf-8")))
     g = a.ground
     hdr = ["t_s"] + [f"tau{j}_{kind}_Nm" for kind in ("measured", "designed", "identified") for j in range(1, n + 1)]
-    written.append(write_csv(out / "ground_torques.csv", hdr, np.column_stack([g.t, g.measured, g.designed, g.identified])))
+    outputs.append(("ground_torques.csv", csv_bytes(hdr, np.column_stack([g.t, g.measured, g.designed, g.identified]))))
     o = a.orbit
     hdr = (["t_s"] + [f"tau{j}_orbit_Nm" for j in range(1, n + 1)] + [f"tau{j}_orbit_lo95_Nm" for j in range(1, n + 1)]
            + [f"tau{j}_orbit_hi95_Nm" for j in range(1, n + 1)] + [f"tau{j}_model_Nm" for j in range(1, n + 1)]
            + [f"tau{j}_friction_Nm" for j in range(1, n + 1)] + ["valid"])
-    written.append(write_csv(out / "orbit_torques.csv", hdr,
-                             np.column_stack([o.t, o.tau_orbit, o.tau_orbit - o.band, o.tau_orbit + o.band, o.tau_model,
-                                              o.tau_friction, o.valid.astype(float)])))
+    outputs.append(("orbit_torques.csv", csv_bytes(hdr, np.column_stack([o.t, o.tau_orbit, o.tau_orbit - o.band,
+                                                                         o.tau_orbit + o.band, o.tau_model,
+                                                                         o.tau_friction, o.valid.astype(float)]))))
     for fig, name in zip(_figures(a), ("ground_torques.png", "orbit_torques.png")):
-        written.append(write_bytes(out / name, png_bytes(fig)))
+        outputs.append((name, png_bytes(fig)))
         plt.close(fig)
-    names = [p.name for p in written] + ["summary.json"]
-    written.append(write_json(out / "summary.json", summary(a, names)))
-    return written
+    names = [name for name, _ in outputs] + ["summary.json"]
+    outputs.append(("summary.json", (json.dumps(summary(a, names), indent=2) + "\n").encode("utf-8")))
+    return outputs
+
+
+def write_analysis(a: Analysis, out) -> list[Path]:
+    """Write every output file of the analysis in folder ``out`` as one whole run
+    (:func:`zerog.report.outdir.write_run`); summary.json last. Returns the paths."""
+    from ..report.outdir import write_run
+
+    return write_run(Path(out), analysis_outputs(a))

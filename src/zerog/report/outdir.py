@@ -33,6 +33,26 @@ The rules (README "Output folders"):
 - Interrupted (SIGINT/SIGTERM) or failed while staging: the staging folder
   is removed and the target is as it was. Killed outright (SIGKILL, power):
   a leftover staging folder is removed by the next run into that folder.
+
+Every command that writes files leaves through here, in one of two ways:
+
+- **A whole run** (``zerog run``, ``zerog analyse``, ``zerog excite``):
+  :func:`write_run` as above, staged and swapped where the folder is zerog's
+  own, else in place.
+- **Added files** (``write_run(..., whole=False)``: ``zerog export --out FILE``
+  into the file's folder, a study folder): always in place under the manifest;
+  the named files are added or replaced (each atomically, listed in the
+  manifest before it is written), zerog's other files there are kept. A
+  study folder is of this kind: its ``study.json``, results, summary and
+  figures are files of the manifest, its ``chunks/`` a folder of the manifest
+  whose files the study's own ledger (``chunks/ledger.jsonl``: ids, rows,
+  schema, SHA-256 of each chunk) vouches for.
+
+and every command first *claims* its folder (:func:`claim`): before anything
+is computed it takes the lock and refuses the folder if a file zerog did not
+write there matches one of the command's output names, so a measured log, a
+user's ``results.csv`` or an edited figure is never replaced, and the command
+ends with exit status 2 having computed nothing.
 """
 
 from __future__ import annotations
@@ -56,7 +76,8 @@ from .files import JOURNAL as _JOURNAL
 from .files import check_target_file, check_writable_dir, existing, new_folder_mode, signals_held, write_bytes
 from .files import fsync_dir as _fsync_dir
 
-__all__ = ["MANIFEST", "FolderState", "inspect", "check_run_folder", "write_run", "output_lock", "manifest_files"]
+__all__ = ["MANIFEST", "FolderState", "inspect", "check_run_folder", "write_run", "output_lock", "manifest_files",
+           "claim"]
 
 #: The manifest's name inside an output folder.
 MANIFEST = ".zerog-manifest.json"
@@ -284,7 +305,13 @@ def _manifest_bytes(files: dict, complete: bool = True) -> bytes:
 
 
 def _matches(path: Path, st: os.stat_result, entry: dict) -> bool:
-    """Whether the file at ``path`` is the one (or one of those) the manifest entry describes."""
+    """Whether the file at ``path`` is the one (or one of those) the manifest entry describes.
+
+    A folder entry (``{"folder": true}``, a study's ``chunks/``) matches a real folder (not a link); its files are
+    vouched for by their own ledger.
+    """
+    if entry.get("folder") is True:
+        return stat.S_ISDIR(st.st_mode)
     if not stat.S_ISREG(st.st_mode):
         return False
     if "bytes" in entry and st.st_size != entry["bytes"]:
@@ -298,10 +325,15 @@ def _entry(data: bytes) -> dict:
     return {"bytes": len(data), "sha256": hashlib.sha256(data).hexdigest()}
 
 
-def write_run(folder: str | os.PathLike, outputs: Iterable[Output]) -> list[Path]:
+def write_run(folder: str | os.PathLike, outputs: Iterable[Output], *, whole: bool = True,
+              folders: Iterable[str] = ()) -> list[Path]:
     """Write a run's ``outputs`` (name, bytes or a callable giving them) into ``folder`` as one whole.
 
     Returns the paths of the files written (as under ``folder``), in order.
+
+    ``whole=False``: add (or replace) these files in place, keeping zerog's other files there (the module's
+    "added files"); ``folders``: names of sub-folders zerog owns there (created if missing, listed in the
+    manifest as folders; only with ``whole=False``).
 
     Raises
     ------
@@ -310,14 +342,18 @@ def write_run(folder: str | os.PathLike, outputs: Iterable[Output]) -> list[Path
         foreign file that an output would replace; nothing is changed then.
     """
     outputs = list(outputs)
+    folders = list(folders)
     names = [n for n, _ in outputs]
-    if len(set(names)) != len(names) or MANIFEST in names:
-        raise OutputError(f"output names {names} repeat or use {MANIFEST}; expected distinct names", path=str(folder))
+    if len(set(names + folders)) != len(names + folders) or MANIFEST in names + folders or (folders and whole):
+        raise OutputError(f"output names {names + folders} repeat or use {MANIFEST} (or name folders of a whole "
+                          "run); expected distinct names", path=str(folder))
     with output_lock(folder) as real:
         _clean_leftovers(real)
         state = inspect(folder)
-        _refuse_collisions(folder, state, _collisions(state, names, False))
-        if (not state.exists or (state.managed and not state.foreign)) and _parent_writable(real):
+        _refuse_collisions(folder, state, _collisions(state, names + folders, False))
+        if not whole:
+            _added(folder, real, state, outputs, folders)
+        elif (not state.exists or (state.managed and not state.foreign)) and _parent_writable(real):
             _staged(folder, real, state, outputs)
         else:
             _in_place(folder, real, state, outputs)
@@ -396,3 +432,52 @@ def _in_place(folder, real: Path, state: FolderState, outputs: list[Output]) -> 
         if isinstance(e, OutputError):
             raise
         raise OutputError(f"cannot write the output folder {folder}: {e.strerror or e}", path=str(folder)) from e
+
+
+def _added(folder, real: Path, state: FolderState, outputs: list[Output], folders: list[str]) -> None:
+    """Add files (and owned sub-folders) in place; zerog's other files there stay listed and untouched."""
+    manifest = real / MANIFEST
+    try:
+        real.mkdir(parents=True, exist_ok=True)
+        check_target_file(manifest)
+        old = manifest_files(real) or {}
+        known = {n: old[n] for n in state.ours}
+        for name in folders:
+            (real / name).mkdir(exist_ok=True)
+            known[name] = {"folder": True}
+        if folders:
+            write_bytes(manifest, _manifest_bytes(known))
+        for name, value in outputs:
+            data = _bytes(value)
+            entry = _entry(data)
+            before = known.get(name)
+            known[name] = {"sha256": ([before["sha256"]] if before and isinstance(before.get("sha256"), str) else [])
+                           + [entry["sha256"]]}  # ours whatever moment a kill comes at
+            write_bytes(manifest, _manifest_bytes(known))
+            write_bytes(real / name, data)
+            known[name] = entry
+        write_bytes(manifest, _manifest_bytes(known))
+    except OSError as e:
+        if isinstance(e, OutputError):
+            raise
+        raise OutputError(f"cannot write the output folder {folder}: {e.strerror or e}", path=str(folder)) from e
+
+
+@contextlib.contextmanager
+def claim(folder: str | os.PathLike, patterns: Iterable[str]):
+    """Claim output folder ``folder`` for a command, before it computes anything: ``with claim(out, PATTERNS):``.
+
+    Checks that the folder can be written and that no file zerog did not write there matches one of the
+    command's output name ``patterns`` (``fnmatch``: ``"*.png"``), then holds the folder's lock for the block
+    (re-entrant: :func:`write_run` inside it takes the same lock). Yields the folder's state.
+
+    Raises
+    ------
+    OutputError
+        The folder is unusable, busy (another zerog process holds its lock, named), or holds a foreign file an
+        output would replace; nothing is created then but the folder's parent.
+    """
+    patterns = list(patterns)
+    check_run_folder(folder, patterns)  # the common refusals first, before a lock file is made
+    with output_lock(folder):
+        yield check_run_folder(folder, patterns)  # again under the lock: what a writer then finds

@@ -36,28 +36,10 @@ import math
 
 import numpy as np
 
-__all__ = ["worst_margin", "crossings", "bisection_runs", "analyse"]
+from .figures import figure_outputs
+from .margins import _col, _ok, worst_margin
 
-
-def _col(table, name):
-    return np.asarray(table.column(name).to_numpy(zero_copy_only=False), dtype=float)
-
-
-def _ok(table):
-    return np.asarray(table.column("status").to_pylist()) == "ok"
-
-
-def worst_margin(st, table) -> np.ndarray:
-    """Per row, the smallest relative margin of the requirements (NaN for failed rows)."""
-    names = table.column_names
-    m = np.full(table.num_rows, np.inf)
-    for req in st.requirements:
-        scale = abs(req.limit) if req.limit != 0 else 1.0
-        for c in req.cols(names):
-            with np.errstate(invalid="ignore"):
-                m = np.minimum(m, req.margin(_col(table, c)) / scale)
-    m[~_ok(table)] = np.nan
-    return m
+__all__ = ["worst_margin", "crossings", "bisection_runs", "analyse", "summarise"]
 
 
 def crossings(x: np.ndarray, m: np.ndarray) -> list[tuple[float, float, float, float]]:
@@ -206,7 +188,17 @@ def _integration(st, table) -> dict | None:
 
 
 def analyse(st, table, bisection, out, cols) -> dict:
-    """summary.json's content (and the figures in ``out``)."""
+    """summary.json's content, the figures written in ``out`` (added to zerog's manifest there)."""
+    from ..report.outdir import write_run
+
+    summ, figs = summarise(st, table, bisection, cols)
+    if figs:
+        write_run(out, figs, whole=False)
+    return summ
+
+
+def summarise(st, table, bisection, cols) -> tuple[dict, list[tuple[str, bytes]]]:
+    """summary.json's content and the figures as (name, PNG bytes)."""
     ok = _ok(table)
     status = table.column("status").to_pylist()
     fails = [f"id {i}: {s}" for i, s in zip(table.column("id").to_pylist(), status) if s != "ok"]
@@ -243,13 +235,13 @@ def analyse(st, table, bisection, out, cols) -> dict:
     sob = _sobol(st, table, cols)
     if sob is not None:
         summ["sobol"] = sob
+    figs: list[tuple[str, bytes]] = []
     try:
-        from .figures import write_figures
-
-        summ["figures"] = [p.name for p in write_figures(st, table, cols, summ, out)]
+        figs = figure_outputs(st, table, cols, summ)
+        summ["figures"] = [name for name, _ in figs]
     except Exception as e:  # noqa: BLE001 - a figure that cannot be drawn must not lose the table
         summ["figures_error"] = f"{type(e).__name__}: {e}"
-    return summ
+    return summ, figs
 
 
 def fmt(x) -> str:

@@ -40,8 +40,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import StudyError, StudyWarning
-from .results import (chunk_path, check_chunk, done_chunks, has_chunk_files, read_chunks, read_ledger, read_record,
-                      write_chunk, write_results)
+from ..report.outdir import check_run_folder, output_lock, write_run
+from .results import (OUTPUT_PATTERNS, chunk_path, check_chunk, done_chunks, has_chunk_files, read_chunks,
+                      read_ledger, read_record, results_outputs, write_chunk)
 from .spec import Study, load_study
 
 __all__ = ["run", "StudyStopped", "default_out", "plan_table"]
@@ -283,10 +284,7 @@ def run(study: Study | str | Path, out: str | Path | None = None, *, workers: in
     from .engine import objective_columns
 
     cols = objective_columns(st, n, cables)
-    from ..report.files import check_writable_dir
-    from ..report.outdir import output_lock
-
-    check_writable_dir(out)
+    check_run_folder(out, OUTPUT_PATTERNS)  # before a lock file is made: unusable, or a user's file in the way
     with _one_run_per_folder_here(out), output_lock(out):
         rec_old = read_record(out)
         if rec_old is None and has_chunk_files(out):
@@ -299,6 +297,7 @@ def run(study: Study | str | Path, out: str | Path | None = None, *, workers: in
         if rec_old is not None and not resume and done_chunks(out):
             raise StudyError(f"{out}: holds {len(done_chunks(out))} completed chunk(s) of this study; expected "
                              "--resume to finish it (nothing is recomputed), or another --out DIR")
+        check_run_folder(out, OUTPUT_PATTERNS)  # again under the lock (zerog.report.outdir.claim's rule)
         state = {"done": 0}
         try:
             return _run_in(st, out, workers, scheduler, rec_old, ids, vals, N, n, cables, cols, progress, analyse,
@@ -363,8 +362,6 @@ def _usable_chunks(out: Path, st: Study, ids: np.ndarray, chunk: int, nchunks: i
 def _run_in(st, out, workers, scheduler, rec_old, ids, vals, N, n, cables, cols, progress, analyse, say, state,
             security=None, dashboard=False):
     """The body of :func:`run` once the folder is checked; ``state["done"]`` counts the completed scenarios."""
-    from ..report.files import write_json
-
     cl = _Cluster(workers, scheduler, security, dashboard)
     if cl.dashboard_link and say is not None:
         say(f"dashboard: {cl.dashboard_link}")
@@ -372,9 +369,8 @@ def _run_in(st, out, workers, scheduler, rec_old, ids, vals, N, n, cables, cols,
     try:
         chunk = int(rec_old["chunk"]) if rec_old is not None and "chunk" in rec_old else (
             st.chunk or max(1, min(64, math.ceil(N / (4 * cl.nworkers())))))
-        out.mkdir(parents=True, exist_ok=True)
-        if rec_old is None:
-            write_json(out / "study.json", _record(st, N, chunk, n, cables, cols))
+        record = [] if rec_old is not None else [("study.json", _json_bytes(_record(st, N, chunk, n, cables, cols)))]
+        write_run(out, record, whole=False, folders=("chunks",))  # the folder under zerog's manifest, chunks/ its own
         nchunks = math.ceil(N / chunk)
         have = _usable_chunks(out, st, ids, chunk, nchunks, say)
         todo = {k: (ids[k * chunk:(k + 1) * chunk], vals[k * chunk:(k + 1) * chunk])
@@ -410,13 +406,18 @@ def _run_in(st, out, workers, scheduler, rec_old, ids, vals, N, n, cables, cols,
     full = read_chunks(out, files=plan_files + extras)
     origin = np.where(np.asarray(full.column("id")) < N, "plan", "bisection")
     full = full.append_column("origin", pa.array(origin.tolist()))
-    write_results(out, full)
+    outputs = results_outputs(full)
     if analyse:
-        from .analysis import analyse as do_analysis
+        from .analysis import summarise
 
-        summary = do_analysis(st, table, extra, out, cols)
-        write_json(out / "summary.json", summary)
+        summary, figs = summarise(st, table, extra, cols)
+        outputs += figs + [("summary.json", _json_bytes(summary))]
+    write_run(out, outputs, whole=False)
     return full
+
+
+def _json_bytes(obj) -> bytes:
+    return (json.dumps(obj, indent=2, sort_keys=False) + "\n").encode("utf-8")
 
 
 def _run_extra(cl: _Cluster, st: Study, out: Path, points: np.ndarray, rnd: int, n, cables, N: int, say=None,

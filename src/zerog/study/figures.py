@@ -1,4 +1,4 @@
-"""A study's figures (PNG, matplotlib's Agg backend), written atomically into the study folder.
+"""A study's figures (PNG, matplotlib's Agg backend), as bytes the study writes into its folder.
 
 - ``objective_NAME.png``: each objective against each varied parameter (one panel per
   parameter, one series per joint/cable/servo);
@@ -11,35 +11,32 @@
 from __future__ import annotations
 
 import io
-from pathlib import Path
 
 import numpy as np
 
 from .engine import objective_of
+from .margins import _col, _ok, worst_margin
 
-__all__ = ["write_figures"]
+__all__ = ["figure_outputs"]
 
 
-def _save(fig, path: Path) -> Path:
-    from ..report.files import write_bytes
+def _png(fig) -> bytes:
+    import matplotlib.pyplot as plt
 
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    import matplotlib.pyplot as plt
-
     plt.close(fig)
-    return write_bytes(path, buf.getvalue())
+    return buf.getvalue()
 
 
-def write_figures(st, table, cols, summary, out) -> list[Path]:
+def figure_outputs(st, table, cols, summary) -> list[tuple[str, bytes]]:
+    """Every figure of the study as (file name, PNG bytes)."""
+    # matplotlib is heavy (~0.5 s): loaded only when a study draws its figures
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .analysis import _col, _ok, worst_margin
-
-    out = Path(out)
     ok = _ok(table)
     written = []
     by_obj: dict[str, list[str]] = {}
@@ -60,7 +57,7 @@ def write_figures(st, table, cols, summary, out) -> list[Path]:
             ax.grid(alpha=0.3)
         axes[0][-1].legend(fontsize=7, loc="best")
         fig.suptitle(f"{st.name}: {obj}")
-        written.append(_save(fig, out / f"objective_{obj}.png"))
+        written.append((f"objective_{obj}.png", _png(fig)))
     if st.requirements and d == 2 and all(p.values is not None for p in st.parameters) and st.plan == "grid":
         pa, pb = st.parameters
         m = worst_margin(st, table).reshape(len(pa.values), len(pb.values))
@@ -78,7 +75,7 @@ def write_figures(st, table, cols, summary, out) -> list[Path]:
         if pa.spacing == "log":
             ax.set_yscale("log")
         ax.set_title("admissible region: " + "; ".join(r.text for r in st.requirements), fontsize=8)
-        written.append(_save(fig, out / "admissible_map.png"))
+        written.append(("admissible_map.png", _png(fig)))
     sob = summary.get("sobol", {}).get("indices", {})
     for c, per in sob.items():
         names = list(per)
@@ -93,5 +90,5 @@ def write_figures(st, table, cols, summary, out) -> list[Path]:
         ax.set_title(f"what drives {c} (95 % CI)", fontsize=9)
         ax.legend(fontsize=7)
         ax.grid(axis="y", alpha=0.3)
-        written.append(_save(fig, out / f"sobol_{c}.png"))
+        written.append((f"sobol_{c}.png", _png(fig)))
     return written

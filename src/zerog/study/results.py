@@ -28,8 +28,13 @@ import io
 import json
 from pathlib import Path
 
-__all__ = ["chunk_path", "write_chunk", "read_chunks", "write_results", "done_chunks", "read_record", "LEDGER",
+__all__ = ["chunk_path", "write_chunk", "read_chunks", "write_results", "results_outputs", "OUTPUT_PATTERNS", "done_chunks", "read_record", "LEDGER",
            "read_ledger", "check_chunk", "has_chunk_files"]
+
+#: Name patterns of what a study puts in its folder (a file zerog did not write matching one is refused before the
+#: study runs: :func:`zerog.report.outdir.claim`); ``chunks`` is a folder of zerog's manifest, its files are
+#: vouched for by the ledger.
+OUTPUT_PATTERNS = ("study.json", "results.parquet", "results.csv", "summary.json", "*.png", "chunks")
 
 #: the chunk ledger's path inside a study folder
 LEDGER = "chunks/ledger.jsonl"
@@ -160,20 +165,24 @@ def read_chunks(out: Path, prefixes=("chunk",), files=None):
     return t.sort_by("id")
 
 
-def write_results(out: Path, table) -> list[Path]:
-    """results.parquet and results.csv, atomically."""
+def results_outputs(table) -> list[tuple[str, bytes]]:
+    """results.parquet and results.csv as (name, bytes)."""
     import pyarrow.csv as pcsv
     import pyarrow.parquet as pq
 
-    from ..report.files import write_bytes
-
     buf = io.BytesIO()
     pq.write_table(table, buf)
-    p1 = write_bytes(Path(out) / "results.parquet", buf.getvalue())
     cbuf = io.BytesIO()
     pcsv.write_csv(table, cbuf)
-    p2 = write_bytes(Path(out) / "results.csv", cbuf.getvalue())
-    return [p1, p2]
+    return [("results.parquet", buf.getvalue()), ("results.csv", cbuf.getvalue())]
+
+
+def write_results(out: Path, table) -> list[Path]:
+    """results.parquet and results.csv, each atomically, added to zerog's manifest in ``out``
+    (:func:`zerog.report.outdir.write_run`; a file there zerog did not write is refused, not replaced)."""
+    from ..report.outdir import write_run
+
+    return write_run(out, results_outputs(table), whole=False)
 
 
 def read_record(out: Path) -> dict | None:
