@@ -7,14 +7,16 @@ The public API, re-exported from the modules that hold each concept::
     T = zerog.fk(arm, [0.1, 0.2, 0.3])    # (4, 4) end-effector pose, frame 0
 
 All quantities are SI (m, rad, kg, s, N·m); joint arrays have shape (..., n).
-Importing zerog loads only numpy. ``zerog.simulate`` holds ``inverse`` and
+Importing zerog loads nothing but its error classes: every other name is
+imported from its module the first time it is used (PEP 562 ``__getattr__``),
+so a command that needs none of them (``zerog --help``) pays for none. ``zerog.simulate`` holds ``inverse`` and
 ``forward`` (one :class:`Result`); the paper's equations as printed are in
 ``zerog.arms.paper`` (``paper_eq1_3``, ``paper_eq5``, ``paper_torques``) and a
 field resolved against an arm in ``zerog.fields.loads``.
 """
 
-from .arm import WAIVABLE_CHECKS, Arm, Link, arm_from_rows
-from .arms import CATALOGUE, get_arm, paper_angles, dh_angles, paper_arm, paper_ik, puma560, ur5
+import importlib as _importlib
+
 from .errors import (
     ArgumentError,
     ArmError,
@@ -43,25 +45,42 @@ from .errors import (
     ZerogError,
     LogError,
     IdentificationError,
+    FieldError,
 )
-from .dynamics import (
-    ExternalWrench,
-    TorqueParts,
-    bias_torque,
-    decompose,
-    forward_dynamics,
-    gravity_torque,
-    inverse_dynamics,
-    mass_matrix,
-)
-from .fields import FieldError, Ground, Offload, Orbit
-from .trajectory import Cubic, MinimumJerk, Quintic, Trajectory, Trapezoidal, UniformAcceleration
-from .kinematics import (IKResult, com_jacobians, com_positions, fk, frames, ik, jacobian, joint_axes, link_transforms,
-                         point_motion)
-from . import simulate
-from .simulate import Result
 
 __version__ = "0.1.0"
+
+#: Where each public name lives (module, attribute; attribute None: the module itself). Loaded on first use.
+_LAZY = {
+    **{n: (".arm", n) for n in ("WAIVABLE_CHECKS", "Arm", "Link", "arm_from_rows")},
+    **{n: (".arms", n) for n in ("CATALOGUE", "get_arm", "paper_angles", "dh_angles", "paper_arm", "paper_ik",
+                                 "puma560", "ur5")},
+    **{n: (".dynamics", n) for n in ("ExternalWrench", "TorqueParts", "bias_torque", "decompose", "forward_dynamics",
+                                     "gravity_torque", "inverse_dynamics", "mass_matrix")},
+    **{n: (".fields", n) for n in ("Ground", "Offload", "Orbit")},
+    **{n: (".trajectory", n) for n in ("Cubic", "MinimumJerk", "Quintic", "Trajectory", "Trapezoidal",
+                                       "UniformAcceleration")},
+    **{n: (".kinematics", n) for n in ("IKResult", "com_jacobians", "com_positions", "fk", "frames", "ik",
+                                       "jacobian", "joint_axes", "link_transforms", "point_motion")},
+    "simulate": (".simulate", None),
+    "Result": (".simulate", "Result"),
+}
+
+
+def __getattr__(name: str):
+    try:
+        module, attr = _LAZY[name]
+    except KeyError:
+        raise AttributeError(f"module 'zerog' has no attribute {name!r}") from None
+    mod = _importlib.import_module(module, __name__)
+    value = mod if attr is None else getattr(mod, attr)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "Arm",

@@ -37,10 +37,10 @@ from typing import Iterable, Literal, Sequence
 
 import numpy as np
 
-from .errors import ArmError
+from .errors import ArgumentError, ArmError
 from .validate import number
 
-__all__ = ["Link", "Arm", "WAIVABLE_CHECKS", "friction_torque", "joint_torque", "torque_offsets", "COULOMB_SMOOTHING"]
+__all__ = ["Link", "Arm", "require_arm", "WAIVABLE_CHECKS", "friction_torque", "joint_torque", "torque_offsets", "COULOMB_SMOOTHING"]
 
 #: Velocity scale ε (rad/s or m/s) of the smooth Coulomb law τc·tanh(q̇/ε).
 COULOMB_SMOOTHING = 1e-3
@@ -487,3 +487,12 @@ def joint_torque(arm: Arm, tau_rigid, qd) -> np.ndarray:
     """
     tau = np.array(tau_rigid, dtype=float)
     return tau + friction_torque(arm, qd) + torque_offsets(arm)
+
+
+def require_arm(arm, what: str = "arm") -> None:
+    """Raise :class:`~zerog.errors.ArgumentError` unless ``arm`` is a :class:`zerog.Arm`."""
+    if not isinstance(arm, Arm):
+        hint = f" (for a catalogue arm by name: zerog.get_arm({arm!r}))" if isinstance(arm, str) else ""
+        text = repr(arm)
+        text = text if len(text) <= 80 else text[:77] + "..."
+        raise ArgumentError(f"{what} = {text}; expected a zerog.Arm{hint}")

@@ -509,19 +509,13 @@ def schema(reference: bool = typer.Option(False, "--reference",
 @app.command()
 def scenarios() -> None:
     """List the scenarios shipped with zerog."""
-    from .scenario import builtin_scenarios, load
+    from .scenario.builtin import builtin_descriptions
 
     t = Table(title="built-in scenarios (zerog run NAME)")
     t.add_column("name")
     t.add_column("description")
-    from .errors import ZerogError
-
-    for name in builtin_scenarios():
-        try:
-            text = load(name).description
-        except ZerogError as err:  # a broken packaged file: say so, list the others
-            text = f"(does not load: {err})"
-        t.add_row(name, escape(_sanitize(text)))
+    for name, text, ok in builtin_descriptions():
+        t.add_row(escape(_sanitize(name)), escape(_sanitize(text if ok else f"(does not load: {text})")))
     console.print(t)
 
 

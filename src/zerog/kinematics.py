@@ -14,10 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .arm import Arm
+from .arm import Arm, require_arm
 from . import ik_closed_form as _cf
 from .errors import IKNotFoundError, NonFiniteError, ShapeError, SingularityWarning, UnreachableError
-from .validate import require_arm
 
 __all__ = [
     "link_transforms",

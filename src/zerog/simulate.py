@@ -20,12 +20,12 @@ from typing import Callable, Protocol
 
 import numpy as np
 
-from .arm import Arm
+from .arm import Arm, require_arm
 from .dynamics import TorqueParts, decompose, forward_dynamics, inverse_dynamics, mass_matrix, bias_torque, gravity_torque
 from .errors import IntegrationError, NonFiniteError, OptionError, ShapeError, SimulationError, ZerogError
 from .fields import Field
 from .kinematics import as_joint_array
-from .validate import numbers, require_arm
+from .validate import numbers
 
 __all__ = [
     "Result",

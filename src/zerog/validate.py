@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from .errors import ArgumentError, ZerogError
+from .errors import ZerogError
 
 __all__ = [
     "is_number",
@@ -30,7 +30,6 @@ __all__ = [
     "bounded",
     "expectation",
     "range_text",
-    "require_arm",
 ]
 
 
@@ -157,14 +156,3 @@ def bounded(arr: np.ndarray, what: str, *, error: type[ZerogError] = ZerogError,
         want = expectation(unit=unit, lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open, plural=arr.ndim > 0)
         raise error(f"{what} = {_with_unit(show(arr), unit)}; expected {want}", **attrs)
     return arr
-
-
-def require_arm(arm, what: str = "arm") -> None:
-    """Raise :class:`~zerog.errors.ArgumentError` unless ``arm`` is a :class:`zerog.Arm`."""
-    from .arm import Arm
-
-    if not isinstance(arm, Arm):
-        hint = f" (for a catalogue arm by name: zerog.get_arm({arm!r}))" if isinstance(arm, str) else ""
-        text = repr(arm)
-        text = text if len(text) <= 80 else text[:77] + "..."
-        raise ArgumentError(f"{what} = {text}; expected a zerog.Arm{hint}")

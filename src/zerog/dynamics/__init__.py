@@ -29,7 +29,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..arm import Arm
+from ..arm import Arm, require_arm
 from ..errors import (
     FieldError,
     NonFiniteError,
@@ -40,7 +40,6 @@ from ..errors import (
     ZerogError,
 )
 from ..fields import Field, Ground, Loads, Offload, Orbit, loads
-from ..validate import require_arm
 from ..kinematics import all_finite, as_joint_array, require_finite
 from .lagrange import CompiledDynamics, compile_dynamics, generated_module
 from .rnea import ExternalWrench, Packed, _rnea_counted, pack, rnea, rnea_forward, rnea_mass_matrix

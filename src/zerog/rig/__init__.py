@@ -4,8 +4,27 @@
 - :mod:`zerog.rig.sim`: the coupled arm + rig simulation and the ground-vs-orbit error budget.
 """
 
+import importlib as _importlib
+
 from .parts import BalanceBeam, ConstantForce, Measurement, Rig, RigError, Servo, Suspension
-from .sim import BUDGET_PARTS, Budget, RigResult, servo_acceleration, simulate_rig
+
+#: The simulation's names load on first use (PEP 562): its kernels need numba, which reading or checking a
+#: scenario's [rig] does not.
+_LAZY = {n: ".sim" for n in ("BUDGET_PARTS", "Budget", "RigResult", "servo_acceleration", "simulate_rig")}
+
+
+def __getattr__(name: str):
+    try:
+        module = _LAZY[name]
+    except KeyError:
+        raise AttributeError(f"module 'zerog.rig' has no attribute {name!r}") from None
+    value = getattr(_importlib.import_module(module, __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
 
 __all__ = ["BalanceBeam", "ConstantForce", "Measurement", "Rig", "RigError", "Servo", "Suspension",
            "BUDGET_PARTS", "Budget", "RigResult", "servo_acceleration", "simulate_rig"]

@@ -45,6 +45,7 @@ import numpy as np
 
 from ..arm import Arm
 from ..errors import ScenarioError, ZerogError
+from ..kinematics import frames
 from .parts import BalanceBeam, ConstantForce, Measurement, Rig, Servo, Suspension
 
 __all__ = ["parse_rig", "check_rig_along"]
@@ -177,12 +178,14 @@ def check_rig_along(r, rig: Rig, arm: Arm, q: np.ndarray, t: np.ndarray, g: floa
     vertical acceleration, from the sampled motion); T ≤ 0 means a slack or
     pushing cable, a rig that cannot follow the motion.
     """
-    from .geometry import point_heights
-
     top = float(np.array(arm.base)[2, 3]) + rig.boom_height
     links = [sp.link for sp in rig.suspensions]
-    Zs = point_heights(arm, q, links, [arm.links[k].com if sp.point is None else sp.point
-                                       for k, sp in zip(links, rig.suspensions)])
+    points = [np.asarray(arm.links[k].com if sp.point is None else sp.point, dtype=float)
+              for k, sp in zip(links, rig.suspensions)]
+    # the points' heights by the numpy kinematics (zerog.rig.geometry.point_heights is the same in numba, whose
+    # import alone costs more than `zerog check` may take)
+    F = frames(arm, np.atleast_2d(np.asarray(q, dtype=float)))  # (K, n + 1, 4, 4)
+    Zs = np.stack([F[:, k + 1, 2, :3] @ p + F[:, k + 1, 2, 3] for k, p in zip(links, points)], axis=1)
     for i, sp in enumerate(rig.suspensions, start=1):
         k = sp.link
         z = Zs[:, i - 1]

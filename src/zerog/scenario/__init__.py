@@ -34,11 +34,30 @@ and the wording of every message), :mod:`.sections` ([arm], [field]),
 
 from __future__ import annotations
 
+import importlib as _importlib
+
 from ..errors import ScenarioError
-from .loading import (MAX_DEPTH, Scenario, builtin_path, builtin_scenarios, describe, from_data, load, loads_text,
-                   preflight)
-from .reader import MAX_FILE_BYTES, MAX_SAMPLES
-from .text import key_lines, show_value
+from .builtin import builtin_descriptions, builtin_path, builtin_scenarios
+
+#: Where each name lives; loaded on first use (PEP 562): the schema (pydantic) and the checks along the motion
+#: load only when a scenario is read, not for ``zerog scenarios``.
+_LAZY = {**{n: ".loading" for n in ("MAX_DEPTH", "Scenario", "describe", "from_data", "load", "loads_text",
+                                    "preflight")},
+         "MAX_FILE_BYTES": ".reader", "MAX_SAMPLES": ".schema", "key_lines": ".text", "show_value": ".text"}
+
+
+def __getattr__(name: str):
+    try:
+        module = _LAZY[name]
+    except KeyError:
+        raise AttributeError(f"module 'zerog.scenario' has no attribute {name!r}") from None
+    value = getattr(_importlib.import_module(module, __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
 
 __all__ = [
     "Scenario",
@@ -48,6 +67,7 @@ __all__ = [
     "from_data",
     "builtin_scenarios",
     "builtin_path",
+    "builtin_descriptions",
     "describe",
     "preflight",
     "key_lines",

@@ -17,6 +17,8 @@ import numpy as np
 from ..arm import Arm
 from ..errors import ScenarioError, ZerogError
 from ..fields import Field, Ground, Offload, Orbit
+from . import checked
+from .builtin import builtin_path, builtin_scenarios
 from .motion import _check_mass_matrix, _log_section, _run_section, _trajectory
 from .reader import MAX_FILE_BYTES, _Reader
 from .rigfield import rig_field
@@ -193,16 +195,6 @@ def from_data(data: dict, *, file: str = "<data>", base: str | Path | None = Non
                     tuple(r.notes), kind, r.lines, rig, columns)
 
 
-def builtin_path(name: str):
-    """The packaged scenario file ``name`` (a Traversable)."""
-    return resources.files("zerog").joinpath("scenarios", f"{name}.toml")
-
-
-def builtin_scenarios() -> list[str]:
-    """Names of the scenarios shipped inside the package."""
-    return sorted(p.name[:-5] for p in resources.files("zerog").joinpath("scenarios").iterdir() if p.name.endswith(".toml"))
-
-
 _KINDS = ((stat.S_ISFIFO, "a named pipe (FIFO)"), (stat.S_ISCHR, "a character device"),
           (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
 
@@ -336,6 +328,11 @@ def describe(sc: Scenario) -> str:
 MUJOCO_MIN_MASS = 1e-15
 
 
+#: The modules whose code decides whether MuJoCo accepts a scenario (zerog.scenario.checked).
+_MUJOCO_CHECK_SOURCES = ("crosscheck/__init__.py", "crosscheck/mujoco.py", "crosscheck/mujoco_rig.py", "arm.py",
+                         "fields.py", "rig/parts.py", "rig/geometry.py", "rig/sim.py")
+
+
 def preflight(sc: Scenario, *, crosscheck: bool | None = None) -> None:
     """Checks that need an engine, done before anything is computed: MuJoCo must accept the arm.
 
@@ -348,8 +345,6 @@ def preflight(sc: Scenario, *, crosscheck: bool | None = None) -> None:
     crosscheck = sc.crosscheck if crosscheck is None else crosscheck
     if not crosscheck:
         return
-    from ..crosscheck import mujoco as zm
-
     r = _Reader(sc.source, sc.lines)
     for j, lk in enumerate(sc.arm.links):  # MuJoCo refuses moving bodies lighter than mjMINVAL
         if 0 < lk.mass < MUJOCO_MIN_MASS:
@@ -357,13 +352,21 @@ def preflight(sc: Scenario, *, crosscheck: bool | None = None) -> None:
             raise r.make(f"{r.where(key)}{key} = {show_value(lk.mass)}: MuJoCo cannot model a body this light "
                          f"(link {j + 1}); expected a mass of 0 or ≥ {MUJOCO_MIN_MASS:g} kg (MuJoCo's mjMINVAL), or "
                          "run.crosscheck = false (or --no-crosscheck) to run without it", key)
+    rig = getattr(sc, "rig", None)
+    mark = checked.mark("mujoco", (sc.arm, rig if rig is not None else sc.field), _MUJOCO_CHECK_SOURCES,
+                        engines=("mujoco",))
+    if checked.passed(mark):  # MuJoCo accepted this arm (rig) in an earlier process: it need not load again
+        return
     try:
-        if getattr(sc, "rig", None) is not None:  # MuJoCo checks the rig run: can it model this rig?
+        if rig is not None:  # MuJoCo checks the rig run: can it model this rig?
             from ..crosscheck import mujoco_rig as zmr
 
-            zmr.check_rig(sc.arm, sc.rig)
+            zmr.check_rig(sc.arm, rig)
         else:
+            from ..crosscheck import mujoco as zm
+
             zm.build(sc.arm, sc.field)
+        checked.record(mark)
     except (ZerogError, ValueError) as e:
         given = "run" in sc.lines and "run.crosscheck" in sc.lines
         head = "run.crosscheck = true" if given else "run.crosscheck (on by default)"

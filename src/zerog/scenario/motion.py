@@ -11,6 +11,7 @@ import numpy as np
 from ..arm import Arm
 from ..errors import JointLimitError, ScenarioError, SingularMassMatrixError, ZerogError
 from ..fields import Field
+from . import checked
 from .reader import DEG, _and, _choices_text, _Reader
 from .schema import allowed as schema_allowed, variants
 from .sections import _joint_key, _joint_unit, _joint_vector
@@ -325,6 +326,11 @@ _MASS_OK_SIZE = 64
 _MASS_OK_LOCK = threading.Lock()
 
 
+#: The source files whose arithmetic decides the mass-matrix check (zerog.scenario.checked).
+_MASS_CHECK_SOURCES = ("dynamics/__init__.py", "dynamics/rnea.py", "dynamics/_rnea_kernels.py", "dynamics/lagrange.py",
+                       "arm.py", "fields.py")
+
+
 def _check_mass_matrix(r: _Reader, arm: Arm, field: Field, traj, t: np.ndarray, data: dict) -> None:
     """The forward runs need M(q) positive definite along the motion: check it at (up to 2001 of) the samples."""
     import hashlib
@@ -341,6 +347,9 @@ def _check_mass_matrix(r: _Reader, arm: Arm, field: Field, traj, t: np.ndarray, 
     with _MASS_OK_LOCK:
         if key is not None and key in _MASS_OK:
             return
+    mark = checked.mark("mass", (arm, field, q), _MASS_CHECK_SOURCES, engines=("numba", "numpy"))
+    if checked.passed(mark):  # passed in an earlier process: the kernels (numba) need not load
+        return
     z = np.zeros_like(q)
     try:
         forward_dynamics(arm, field, q, z, z)
@@ -349,6 +358,7 @@ def _check_mass_matrix(r: _Reader, arm: Arm, field: Field, traj, t: np.ndarray, 
                 _MASS_OK[key] = True
                 while len(_MASS_OK) > _MASS_OK_SIZE:
                     _MASS_OK.pop(next(iter(_MASS_OK)))
+        checked.record(mark)
         return
     except SingularMassMatrixError:
         pass

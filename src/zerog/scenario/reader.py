@@ -11,14 +11,14 @@ from typing import Iterable
 import numpy as np
 
 from ..errors import ScenarioError
+from .schema import MAX_SAMPLES, allowed as _schema_allowed, spec as _schema_spec
 from .text import _fmt, show_value
 
 DEG = math.pi / 180.0
 
 #: A scenario file larger than this is refused unread (bytes).
 MAX_FILE_BYTES = 4 * 1024 * 1024
-#: Most sample times a scenario may ask for (declared in :mod:`.schema`).
-MAX_SAMPLES = 1_000_001
+#: Most sample times a scenario may ask for: ``MAX_SAMPLES``, declared in :mod:`.schema` (re-exported here).
 
 #: The largest |δ| (unloading error, a fraction) a scenario may state without saying it means it
 #: (``large_unloading_error = true``): a real unloader is set within a few per cent, while −0.5 typed for
@@ -219,16 +219,12 @@ class _Reader:
     # -- the declaration (zerog.scenario.schema) --------------------------------------
     def declared(self, key: str):
         """The declared :class:`~zerog.scenario.schema.KeySpec` of ``key``, in the variant its table has."""
-        from .schema import spec
-
         g = _generic(key)
-        return spec(g, self.variants.get(g.split(".", 1)[0], ""))
+        return _schema_spec(g, self.variants.get(g.split(".", 1)[0], ""))
 
     def allowed(self, table: str) -> set[str]:
         """The keys declared for ``table`` (``field``, ``arm.links[]``) in the variant it has."""
-        from .schema import allowed
-
-        return allowed(table, self.variants.get(table.split(".", 1)[0], ""))
+        return _schema_allowed(table, self.variants.get(table.split(".", 1)[0], ""))
 
     @staticmethod
     def _range(lo, hi, lo_open, hi_open) -> dict:

@@ -37,7 +37,8 @@ from ..arms import CATALOGUE, PAPER_DEFAULTS
 
 __all__ = ["ScenarioFile", "KeySpec", "spec", "allowed", "variants", "tables", "json_schema", "MAX_SAMPLES"]
 
-from .reader import MAX_SAMPLES  # noqa: E402 - most sample times a scenario may ask for
+#: Most sample times a scenario may ask for.
+MAX_SAMPLES = 1_000_001
 
 # plausibility bounds, |value| ≤ bound in the key's own unit
 M, KG, INERTIA, S, ACC_G = 1e3, 1e6, 1e6, 1e6, 1e3

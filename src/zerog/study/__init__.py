@@ -16,15 +16,33 @@
 ('grid', 2)
 """
 
-from .execute import StudyStopped, run
-from .objectives import OBJECTIVES, Requirement
-from .spec import Distribution, Parameter, Study, builtin_studies, load_study, loads_study
+import importlib as _importlib
+
+#: Where each name lives; imported on first use (PEP 562), so ``zerog study --help`` and ``zerog studies`` load
+#: neither Dask nor the engines.
+_LAZY = {"run": ".execute", "StudyStopped": ".execute", "OBJECTIVES": ".objectives", "Requirement": ".objectives",
+         **{n: ".spec" for n in ("Distribution", "Parameter", "Study", "builtin_studies", "load_study",
+                                 "loads_study")}}
+
+
+def __getattr__(name: str):
+    try:
+        module = _LAZY[name]
+    except KeyError:
+        raise AttributeError(f"module 'zerog.study' has no attribute {name!r}") from None
+    value = getattr(_importlib.import_module(module, __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
 
 __all__ = ["run", "StudyStopped", "Study", "Parameter", "Distribution", "load_study", "loads_study",
            "builtin_studies", "OBJECTIVES", "Requirement", "check"]
 
 
-def check(study, *, first_only: bool = False) -> tuple[Study, int]:
+def check(study, *, first_only: bool = False) -> "tuple[Study, int]":
     """Load and validate a study and every one of its scenarios; (study, number of scenarios).
 
     ``first_only``: validate the first scenario only (what ``zerog study`` does before it runs: the
@@ -35,6 +53,7 @@ def check(study, *, first_only: bool = False) -> tuple[Study, int]:
     from ..errors import StudyError, ZerogError
     from .engine import scenario_of
     from .sampling import sample_values
+    from .spec import Study, load_study
 
     st = study if isinstance(study, Study) else load_study(study)
     vals = sample_values(st)

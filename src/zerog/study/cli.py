@@ -162,10 +162,10 @@ def studies() -> None:
     t.add_column("description")
     for name in builtin_studies():
         try:
-            from .sampling import sample_values
+            from .sampling import plan_size
 
-            st = load_study(name)
-            t.add_row(name, str(len(sample_values(st))), escape(st.description))
+            st = load_study(name, check_base=False)  # shipped studies: their bases are checked by the test suite
+            t.add_row(name, str(plan_size(st)), escape(st.description))
         except ZerogError as err:
             t.add_row(name, "", escape(f"(does not load: {err})"))
     out_console.print(t)

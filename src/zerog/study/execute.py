@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import StudyError, StudyWarning
+from ..report.files import check_writable_dir
 from ..report.outdir import check_run_folder, output_lock, write_run
 from .results import (OUTPUT_PATTERNS, chunk_path, check_chunk, done_chunks, has_chunk_files, read_chunks,
                       read_ledger, read_record, results_outputs, write_chunk)
@@ -284,7 +285,7 @@ def run(study: Study | str | Path, out: str | Path | None = None, *, workers: in
     from .engine import objective_columns
 
     cols = objective_columns(st, n, cables)
-    check_run_folder(out, OUTPUT_PATTERNS)  # before a lock file is made: unusable, or a user's file in the way
+    check_writable_dir(out)  # before a lock file is made
     with _one_run_per_folder_here(out), output_lock(out):
         rec_old = read_record(out)
         if rec_old is None and has_chunk_files(out):
@@ -297,7 +298,9 @@ def run(study: Study | str | Path, out: str | Path | None = None, *, workers: in
         if rec_old is not None and not resume and done_chunks(out):
             raise StudyError(f"{out}: holds {len(done_chunks(out))} completed chunk(s) of this study; expected "
                              "--resume to finish it (nothing is recomputed), or another --out DIR")
-        check_run_folder(out, OUTPUT_PATTERNS)  # again under the lock (zerog.report.outdir.claim's rule)
+        # zerog.report.outdir.claim's rule, after the study's own checks (whose messages say more): a file zerog did
+        # not write that an output would replace (a user's results.csv) is refused before anything runs
+        check_run_folder(out, OUTPUT_PATTERNS)
         state = {"done": 0}
         try:
             return _run_in(st, out, workers, scheduler, rec_old, ids, vals, N, n, cables, cols, progress, analyse,

@@ -24,7 +24,7 @@ from ..errors import StudyError
 
 from .spec import Parameter, Study
 
-__all__ = ["unit_points", "to_values", "sample_values"]
+__all__ = ["unit_points", "to_values", "sample_values", "plan_size"]
 
 
 def unit_points(plan: str, d: int, samples: int, seed: int) -> np.ndarray:
@@ -77,3 +77,14 @@ def sample_values(st: Study) -> np.ndarray:
         return np.array(list(itertools.product(*[p.values for p in st.parameters])), dtype=float)
     u = unit_points(st.plan, len(st.parameters), st.samples, st.seed)
     return np.column_stack([to_values(p, u[:, i]) for i, p in enumerate(st.parameters)])
+
+
+def plan_size(st: Study) -> int:
+    """How many scenarios the study's plan makes (the rows of :func:`sample_values`), without sampling it:
+    a grid the product of its parameters' numbers of values, ``saltelli`` N·(D + 2) (first and total order),
+    every other plan ``plan.samples``."""
+    if st.plan == "grid":
+        return math.prod(len(p.values) for p in st.parameters)
+    if st.plan == "saltelli":
+        return st.samples * (len(st.parameters) + 2)
+    return st.samples

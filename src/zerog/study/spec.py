@@ -355,8 +355,12 @@ def _parameter(r: _R, pd, i: int, base: dict, base_file: str, used: set) -> Para
                      base_values=tuple(base_values))
 
 
-def loads_study(text: str, *, file: str = "<text>", base_dir: str | Path | None = None) -> Study:
-    """Parse and validate study TOML ``text`` (``file`` names it in messages; ``base_dir`` resolves ``base``)."""
+def loads_study(text: str, *, file: str = "<text>", base_dir: str | Path | None = None,
+                check_base: bool = True) -> Study:
+    """Parse and validate study TOML ``text`` (``file`` names it in messages; ``base_dir`` resolves ``base``).
+
+    ``check_base=False`` leaves out the one check that loads the base scenario in full (the schema, the checks
+    along its motion) and the requirements' columns, which depend on it: for listing the shipped studies."""
     from ..scenario import key_lines
 
     try:
@@ -483,6 +487,8 @@ def loads_study(text: str, *, file: str = "<text>", base_dir: str | Path | None 
     sha = hashlib.sha256(text.encode("utf-8")).hexdigest()
     st = Study(name, description, file, text, sha, data["base"], base_file, base_folder, base, params, plan, samples,
                seed, chunk, objectives, tuple(reqs), engine, dt, tol, bisect, r.lines, engine_tolerance=etol)
+    if not check_base:
+        return st
     # the base scenario itself (with [set]) must be valid
     from ..errors import ZerogError
     from ..scenario import from_data
@@ -535,11 +541,13 @@ def builtin_studies() -> list[str]:
     return sorted(p.name[:-5] for p in d.iterdir() if p.name.endswith(".toml"))
 
 
-def load_study(path_or_name: str | Path) -> Study:
-    """Load a study file, or a built-in study by name (``"paper-rig-requirements"``)."""
+def load_study(path_or_name: str | Path, *, check_base: bool = True) -> Study:
+    """Load a study file, or a built-in study by name (``"paper-rig-requirements"``); ``check_base`` as
+    :func:`loads_study`'s."""
     p = Path(path_or_name)
     if not p.suffix and not p.exists() and str(path_or_name) in builtin_studies():
-        return loads_study(builtin_path(str(path_or_name)).read_text(encoding="utf-8"), file=f"builtin:{path_or_name}")
+        return loads_study(builtin_path(str(path_or_name)).read_text(encoding="utf-8"), file=f"builtin:{path_or_name}",
+                           check_base=check_base)
     if not p.is_file():
         close = difflib.get_close_matches(p.stem, builtin_studies(), n=1)
         hint = f" (did you mean the built-in {close[0]!r}?)" if close else ""
@@ -549,7 +557,7 @@ def load_study(path_or_name: str | Path) -> Study:
         text = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as e:
         raise StudyError(f"{p}: cannot read it as UTF-8 text: {e}", file=str(p)) from None
-    return loads_study(text.removeprefix("\ufeff"), file=str(p), base_dir=p.parent)
+    return loads_study(text.removeprefix("\ufeff"), file=str(p), base_dir=p.parent, check_base=check_base)
 
 
 def dumps_record(st: Study) -> str:
