@@ -15,19 +15,19 @@ from pathlib import Path
 from typing import NoReturn, Optional
 
 import typer
-from rich.console import Console
 from rich.markup import escape
-from rich.table import Table
+
+from .report.terminal import Table, console as _console, safe
 
 app = typer.Typer(
     help="zerog: space manipulators on orbit, on a gravity-offload suspension rig, and in 1 g.",
     no_args_is_help=True,
     add_completion=False,
 )
-console = Console()
+console = _console()  # tables at full width when piped; every string through safe() (zerog.report.terminal)
 #: one-line results (zerog check) go to stdout; errors, notes and interrupt messages to stderr, never wrapped
-out_console = Console(soft_wrap=True, highlight=False)
-err_console = Console(stderr=True, soft_wrap=True, highlight=False)
+out_console = _console(soft_wrap=True, highlight=False)
+err_console = _console(stderr=True, soft_wrap=True, highlight=False)
 
 #: The posture `zerog run` shows when none is given (D-H angles, degrees).
 DEFAULT_POSTURE_DEG = {"paper": (0.0, 30.0, -60.0)}
@@ -154,9 +154,8 @@ def _inside_scenario_folder(sc, debug: bool, allowed: bool) -> None:
     raise typer.Exit(2)
 
 
-def _sanitize(text: str) -> str:
-    """Text from a scenario file as the terminal may print it: control characters (escape sequences) shown as \\xNN."""
-    return "".join(c if c in "\t" or (ord(c) >= 32 and not 0x7F <= ord(c) < 0xA0) else f"\\x{ord(c):02x}" for c in text)
+#: Text from a scenario file as the terminal may print it (zerog.report.terminal.safe: the one rule).
+_sanitize = safe
 
 
 _ALLOW_OUTSIDE_HELP = "let the scenario's run.out write outside the scenario's folder (absolute, ~ or ..)"

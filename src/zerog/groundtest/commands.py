@@ -40,7 +40,8 @@ def analyse_command(log_path: str, scenario: str, out: str | None, columns: str 
                     cutoff_hz: float | None, console, err_console, inertial: bool = False) -> int:
     """Run the analysis, write the files, print the tables; return the exit status."""
     from rich.markup import escape
-    from rich.table import Table
+
+    from ..report.terminal import Table
 
     from ..errors import OutputError, ZerogError
     from ..report.outdir import claim

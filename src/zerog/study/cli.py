@@ -13,12 +13,12 @@ import traceback
 from typing import Optional
 
 import typer
-from rich.console import Console
 from rich.markup import escape
-from rich.table import Table
 
-out_console = Console(soft_wrap=True, highlight=False)
-err_console = Console(stderr=True, soft_wrap=True, highlight=False)
+from ..report.terminal import Table, console
+
+out_console = console(soft_wrap=True, highlight=False)
+err_console = console(stderr=True, soft_wrap=True, highlight=False)
 
 
 def _fail(err: BaseException, debug: bool, code: int = 2):
@@ -78,7 +78,7 @@ def study(
                           "zerog study STUDY [options] or zerog study check STUDY")
         raise typer.Exit(2)
     from . import check as check_study
-    from .execute import StudyStopped, check_scheduler, run, security_from_files
+    from .execute import StudyStopped, check_scheduler, default_out, run, security_from_files
 
     try:
         security = security_from_files(tls_ca_file, tls_cert, tls_key)
@@ -87,17 +87,29 @@ def study(
     except ZerogError as err:
         _fail(err, debug, 2)
 
+    came: list[str] = []  # every interrupt, even one a library swallowed: the study then does not end with 0
+
     def on_term(signum, frame):
+        came.append("SIGTERM")
         raise _Term()
 
+    def on_int(signum, frame):
+        came.append("Ctrl-C")
+        raise KeyboardInterrupt
+
     old = signal.signal(signal.SIGTERM, on_term)
+    old_int = signal.signal(signal.SIGINT, on_int)
     try:
         table = run(st, out, workers=workers, scheduler=scheduler, resume=resume, progress=True,
                     say=lambda m: err_console.print(escape(m)), security=security, dashboard=dashboard)
+        if came:  # it came while the study was finishing and was swallowed on the way: not a clean end
+            raise StudyStopped(0, 0, out if out is not None else default_out(st), came[0])
     except StudyStopped as e:
-        err_console.print(f"[red]interrupted[/red] by {e.signame}: {e.done} of {e.total} scenarios done; every "
-                          f"completed chunk is kept in {escape(str(e.out))}{'/chunks' if e.done else ''}. "
-                          "Run again with --resume to finish.")
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the message short
+        done = f"{e.done} of {e.total} scenarios done" if e.total else "while finishing"
+        err_console.print(f"[red]interrupted[/red] by {e.signame}: {done}; every completed chunk is kept in "
+                          f"{escape(str(e.out))}"
+                          f"{'/chunks' if e.done or not e.total else ''}. Run again with --resume to finish.")
         raise typer.Exit(143 if e.signame == "SIGTERM" else 130) from None
     except KeyboardInterrupt as e:
         name = getattr(e, "signame", "Ctrl-C")
@@ -107,6 +119,7 @@ def study(
         _fail(err, debug, 2)
     finally:
         signal.signal(signal.SIGTERM, old)
+        signal.signal(signal.SIGINT, old_int)
     _print(st, table, out)
 
 

@@ -143,6 +143,24 @@ def security_from_files(ca_file, cert, key):
                     require_encryption=True)
 
 
+@contextlib.contextmanager
+def _sigint_ignored():
+    """SIGINT ignored while the local cluster's processes start: they inherit it, so a Ctrl-C at the terminal (sent
+    to the whole process group) stops only this process, which says so in one line and closes the cluster,
+    instead of every worker printing its own KeyboardInterrupt traceback. Main thread only (elsewhere nothing
+    is changed)."""
+    import signal
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
 class _Cluster:
     """A Dask client on a scheduler address, or on a LocalCluster of processes we own.
 
@@ -173,7 +191,7 @@ class _Cluster:
             sec = Security.temporary()
             routes = {} if dashboard else {"distributed.scheduler.http.routes": [],
                                            "distributed.worker.http.routes": []}
-            with dask.config.set(routes):
+            with dask.config.set(routes), _sigint_ignored():  # the workers inherit it (see _sigint_ignored)
                 self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                                             protocol="tls://", security=sec,
                                             dashboard_address="127.0.0.1:8787" if dashboard else None,
