@@ -214,19 +214,6 @@ def _say_interrupted(state: _RunState, signame: str) -> None:
     )
 
 
-def _partial_forward_csv(partial) -> bytes:
-    from .report.files import csv_bytes
-
-    import numpy as np
-
-    n = partial.arm.n
-    rev = partial.arm.revolute
-    header = (["t_s"] + [f"q{j + 1}_{'rad' if rev[j] else 'm'}" for j in range(n)]
-              + [f"qd{j + 1}_{'rad_s' if rev[j] else 'm_s'}" for j in range(n)]
-              + [f"tau{j + 1}_{'Nm' if rev[j] else 'N'}" for j in range(n)])
-    return csv_bytes(header, np.hstack([partial.t[:, None], partial.q, partial.qd, partial.tau]))
-
-
 def _state_text(partial) -> str:
     rev = partial.arm.revolute
     q, qd = partial.q[-1], partial.qd[-1]
@@ -291,7 +278,7 @@ def _run(scenario: str, out: Optional[str], crosscheck: Optional[bool], debug: b
     import time
 
     from . import job
-    from .errors import DynamicsError, OutputError, ZerogError
+    from .errors import OutputError, ZerogError
     from .report.files import journal
     from .report.outdir import output_lock
 
@@ -320,20 +307,15 @@ def _run(scenario: str, out: Optional[str], crosscheck: Optional[bool], debug: b
                 state.stage = msg
                 status.update(msg)
 
-            try:
-                jr = job.compute(sc, crosscheck=crosscheck, progress=progress)
-            except DynamicsError as err:  # a forward run failed: keep the torques, say what broke
-                failure = err
-                if debug:
-                    traceback.print_exc(file=sys.stderr)
-                jr = job.compute(sc, crosscheck=crosscheck, forward_check=False, progress=progress)
+            # a forward run that fails keeps the torques and says what broke (zerog.job.compute_keeping)
+            jr, failure = job.compute_keeping(sc, crosscheck=crosscheck, progress=progress,
+                                              on_failure=(lambda err: traceback.print_exc(file=sys.stderr))
+                                              if debug else None)
             state.stage = "writing files"
             status.update("writing files")
             with journal() as done:
                 state.done = done
-                partial = getattr(failure, "partial", None)
-                extra = [("forward_partial.csv", _partial_forward_csv(partial))] if partial is not None else []
-                written = job.write(jr, folder, extra=extra)
+                written = job.write(jr, folder, extra=job.failure_outputs(failure))
     except ZerogError as err:
         if state.done is not None:  # the outputs could not be written: say what became of the folder
             from .report.outdir import MANIFEST
@@ -654,7 +636,7 @@ def size(
     Works from the scenario's trajectory; with no \\[rig] in the scenario, the
     paper's rig (links 2..n on balance beams) on its arm is assumed.
     """
-    from .errors import OptionError, ScenarioError, ZerogError
+    from .errors import OptionError, ZerogError
     from .validate import number
 
     try:
@@ -665,19 +647,11 @@ def size(
     except ZerogError as err:
         _fail(err, debug)
     try:
-        from .rig import Rig
-        from .rig.sizing import size_rig
+        from .rig.sizing import size_scenario
         from .scenario import load
 
         sc = load(scenario)
-        rig = getattr(sc, "rig", None) or Rig.paper(sc.arm)
-        g = sc.field.g  # the scenario's own gravity, never a default
-        if not g > 0:
-            raise ScenarioError(f"{sc.source}: the scenario's field has g = {g:g} m/s² ({type(sc.field).__name__}); a "
-                                "gravity-offload rig is sized against gravity: expected a scenario with a ground or "
-                                "offload field and g > 0", file=str(sc.source))
-        s = size_rig(sc.arm, rig, sc.trajectory, sc.t, max_cable_angle_deg=max_cable_angle_deg, g=g,
-                     torque_fraction=torque_fraction)
+        s = size_scenario(sc, max_cable_angle_deg=max_cable_angle_deg, torque_fraction=torque_fraction)
     except ZerogError as err:
         _fail(err, debug)
     t = Table(title=escape(f"{_sanitize(sc.name)}: servos to keep every cable within {max_cable_angle_deg:g}° "

@@ -17,7 +17,8 @@ from .fields import Ground, Offload, Orbit, describe, ground_g
 from .scenario import Scenario
 from .simulate import Feedforward, Result, compiled_forward_applies, forward, inverse
 
-__all__ = ["JobResult", "compute", "write", "summary", "crosscheck_scale", "FIELD_KEYS"]
+__all__ = ["JobResult", "compute", "write", "summary", "crosscheck_scale", "FIELD_KEYS", "compute_keeping",
+           "failure_outputs", "partial_forward_csv"]
 
 #: summary.json key of each field type
 FIELD_KEYS = {Offload: "offload", Ground: "ground", Orbit: "orbit"}
@@ -337,3 +338,41 @@ def write(jr: JobResult, out_dir: str | Path, *, extra=()) -> list[Path]:
     outputs += list(extra)
     outputs.append(("summary.json", (json.dumps(summary(jr), indent=2) + "\n").encode("utf-8")))
     return write_run(out, outputs)
+
+
+def compute_keeping(sc: Scenario, *, crosscheck: bool | None = None, progress=None, on_failure=None):
+    """:func:`compute`, keeping what can be kept when a forward run fails: ``(result, failure)``.
+
+    The policy of ``zerog run``: if a forward check raises a :class:`~zerog.errors.DynamicsError` (the motion
+    cannot be integrated under the model torques), the torques are computed again without the forward checks,
+    and the error comes back as ``failure`` (None when everything ran) for the caller to report; its
+    ``partial`` run, if any, goes to ``forward_partial.csv`` (:func:`failure_outputs`). ``on_failure(err)`` is
+    called inside the ``except`` block (the CLI shows the traceback there with ``--debug``).
+    """
+    from .errors import DynamicsError
+
+    try:
+        return compute(sc, crosscheck=crosscheck, progress=progress), None
+    except DynamicsError as err:
+        if on_failure is not None:
+            on_failure(err)
+        return compute(sc, crosscheck=crosscheck, forward_check=False, progress=progress), err
+
+
+def partial_forward_csv(partial) -> bytes:
+    """The forward run a failure kept (``err.partial``: t, q, q̇, τ up to where it stopped) as CSV bytes."""
+    from .report.files import csv_bytes
+
+    n = partial.arm.n
+    rev = partial.arm.revolute
+    header = (["t_s"] + [f"q{j + 1}_{'rad' if rev[j] else 'm'}" for j in range(n)]
+              + [f"qd{j + 1}_{'rad_s' if rev[j] else 'm_s'}" for j in range(n)]
+              + [f"tau{j + 1}_{'Nm' if rev[j] else 'N'}" for j in range(n)])
+    return csv_bytes(header, np.hstack([partial.t[:, None], partial.q, partial.qd, partial.tau]))
+
+
+def failure_outputs(failure) -> list[tuple[str, bytes]]:
+    """The extra outputs of a run whose forward check failed (``forward_partial.csv``), for :func:`write`."""
+    partial = getattr(failure, "partial", None)
+    return [("forward_partial.csv", partial_forward_csv(partial))] if partial is not None else []
+

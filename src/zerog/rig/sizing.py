@@ -48,7 +48,7 @@ from ..kinematics import com_jacobians
 from .geometry import RigGeometry
 from .parts import Rig, RigError
 
-__all__ = ["ServoNeed", "Sizing", "Unloaded", "size_rig"]
+__all__ = ["ServoNeed", "Sizing", "Unloaded", "size_rig", "size_scenario"]
 
 
 @dataclass(frozen=True)
@@ -213,3 +213,25 @@ def size_rig(arm: Arm, rig: Rig, trajectory, t, *, max_cable_angle_deg: float, g
             best, joint = d, j
     return Sizing(max_cable_angle_deg, zeta, hi / (2 * math.pi), tuple(needs), best, torque_fraction, joint,
                   tuple(unloaded), tuple(sorted(unfixable)))
+
+
+def size_scenario(sc, *, max_cable_angle_deg: float, torque_fraction: float) -> "Sizing":
+    """:func:`size_rig` for a scenario (``zerog rig size``): its ``[rig]``, or, without one, the paper's rig on its
+    arm (:meth:`zerog.rig.Rig.paper`: links 2..n on balance beams), against the scenario's own gravity.
+
+    Raises
+    ------
+    ScenarioError
+        The scenario's field has no gravity (an orbit): a gravity-offload rig is sized against gravity.
+    """
+    from ..errors import ScenarioError
+
+    rig = getattr(sc, "rig", None) or Rig.paper(sc.arm)
+    g = sc.field.g  # the scenario's own gravity, never a default
+    if not g > 0:
+        raise ScenarioError(f"{sc.source}: the scenario's field has g = {g:g} m/s² ({type(sc.field).__name__}); a "
+                            "gravity-offload rig is sized against gravity: expected a scenario with a ground or "
+                            "offload field and g > 0", file=str(sc.source))
+    return size_rig(sc.arm, rig, sc.trajectory, sc.t, max_cable_angle_deg=max_cable_angle_deg, g=g,
+                    torque_fraction=torque_fraction)
+
