@@ -124,3 +124,14 @@ def test_check_loads_no_engine_once_its_checks_passed(env):
     _modules_after(["check", "paper-rig"], env)
     assert _modules_after(["check", "paper-rig"], env) == []
     assert any(p.name.startswith("mass-") for p in Path(env["ZEROG_CACHE_DIR"], "checks").iterdir())
+
+
+def test_the_listings_count_is_the_plans_rows():
+    """`zerog studies` counts a plan without sampling it (zerog.study.sampling.plan_size): the same number of
+    scenarios as the plan's sampled rows, for every shipped study."""
+    from zerog.study.sampling import plan_size, sample_values
+    from zerog.study.spec import builtin_studies, load_study
+
+    for name in builtin_studies():
+        st = load_study(name, check_base=False)
+        assert plan_size(st) == len(sample_values(st)), name
