@@ -15,19 +15,19 @@ from pathlib import Path
 from typing import NoReturn, Optional
 
 import typer
-from rich.console import Console
 from rich.markup import escape
-from rich.table import Table
+
+from .report.terminal import Table, console as _console, safe
 
 app = typer.Typer(
     help="zerog: space manipulators on orbit, on a gravity-offload suspension rig, and in 1 g.",
     no_args_is_help=True,
     add_completion=False,
 )
-console = Console()
+console = _console()  # tables at full width when piped; every string through safe() (zerog.report.terminal)
 #: one-line results (zerog check) go to stdout; errors, notes and interrupt messages to stderr, never wrapped
-out_console = Console(soft_wrap=True, highlight=False)
-err_console = Console(stderr=True, soft_wrap=True, highlight=False)
+out_console = _console(soft_wrap=True, highlight=False)
+err_console = _console(stderr=True, soft_wrap=True, highlight=False)
 
 #: The posture `zerog run` shows when none is given (D-H angles, degrees).
 DEFAULT_POSTURE_DEG = {"paper": (0.0, 30.0, -60.0)}
@@ -154,9 +154,8 @@ def _inside_scenario_folder(sc, debug: bool, allowed: bool) -> None:
     raise typer.Exit(2)
 
 
-def _sanitize(text: str) -> str:
-    """Text from a scenario file as the terminal may print it: control characters (escape sequences) shown as \\xNN."""
-    return "".join(c if c in "\t" or (ord(c) >= 32 and not 0x7F <= ord(c) < 0xA0) else f"\\x{ord(c):02x}" for c in text)
+#: Text from a scenario file as the terminal may print it (zerog.report.terminal.safe: the one rule).
+_sanitize = safe
 
 
 _ALLOW_OUTSIDE_HELP = "let the scenario's run.out write outside the scenario's folder (absolute, ~ or ..)"
@@ -213,19 +212,6 @@ def _say_interrupted(state: _RunState, signame: str) -> None:
         f"[red]interrupted[/red] by {signame} while writing to {escape(folder)}: wrote {escape(', '.join(written))} "
         f"(whole files); the folder marks no complete run ({MANIFEST} says incomplete); run again to finish."
     )
-
-
-def _partial_forward_csv(partial) -> bytes:
-    from .report.files import csv_bytes
-
-    import numpy as np
-
-    n = partial.arm.n
-    rev = partial.arm.revolute
-    header = (["t_s"] + [f"q{j + 1}_{'rad' if rev[j] else 'm'}" for j in range(n)]
-              + [f"qd{j + 1}_{'rad_s' if rev[j] else 'm_s'}" for j in range(n)]
-              + [f"tau{j + 1}_{'Nm' if rev[j] else 'N'}" for j in range(n)])
-    return csv_bytes(header, np.hstack([partial.t[:, None], partial.q, partial.qd, partial.tau]))
 
 
 def _state_text(partial) -> str:
@@ -294,7 +280,7 @@ def _run(scenario: str, out: Optional[str], crosscheck: Optional[bool], debug: b
     import time
 
     from . import job
-    from .errors import DynamicsError, OutputError, ZerogError
+    from .errors import OutputError, ZerogError
     from .report.files import journal
     from .report.outdir import output_lock
 
@@ -323,20 +309,15 @@ def _run(scenario: str, out: Optional[str], crosscheck: Optional[bool], debug: b
                 state.stage = msg
                 status.update(msg)
 
-            try:
-                jr = job.compute(sc, crosscheck=crosscheck, progress=progress)
-            except DynamicsError as err:  # a forward run failed: keep the torques, say what broke
-                failure = err
-                if debug:
-                    traceback.print_exc(file=sys.stderr)
-                jr = job.compute(sc, crosscheck=crosscheck, forward_check=False, progress=progress)
+            # a forward run that fails keeps the torques and says what broke (zerog.job.compute_keeping)
+            jr, failure = job.compute_keeping(sc, crosscheck=crosscheck, progress=progress,
+                                              on_failure=(lambda err: traceback.print_exc(file=sys.stderr))
+                                              if debug else None)
             state.stage = "writing files"
             status.update("writing files")
             with journal() as done:
                 state.done = done
-                partial = getattr(failure, "partial", None)
-                extra = [("forward_partial.csv", _partial_forward_csv(partial))] if partial is not None else []
-                written = job.write(jr, folder, extra=extra, report=report)
+                written = job.write(jr, folder, extra=job.failure_outputs(failure), report=report)
     except ZerogError as err:
         if state.done is not None:  # the outputs could not be written: say what became of the folder
             from .report.outdir import MANIFEST
@@ -518,19 +499,13 @@ def schema(reference: bool = typer.Option(False, "--reference",
 @app.command()
 def scenarios() -> None:
     """List the scenarios shipped with zerog."""
-    from .scenario import builtin_scenarios, load
+    from .scenario.builtin import builtin_descriptions
 
     t = Table(title="built-in scenarios (zerog run NAME)")
     t.add_column("name")
     t.add_column("description")
-    from .errors import ZerogError
-
-    for name in builtin_scenarios():
-        try:
-            text = load(name).description
-        except ZerogError as err:  # a broken packaged file: say so, list the others
-            text = f"(does not load: {err})"
-        t.add_row(name, escape(_sanitize(text)))
+    for name, text, ok in builtin_descriptions():
+        t.add_row(escape(_sanitize(name)), escape(_sanitize(text if ok else f"(does not load: {text})")))
     console.print(t)
 
 
@@ -618,39 +593,37 @@ def export(
             err_console.print(f"[red]error:[/red] --field {escape(repr(field))}; expected orbit, ground or offload")
             raise typer.Exit(2)
         options["field"] = fields[field.lower()]()
-    if out is not None:
-        import stat
-
-        from .errors import OutputError
-        from .report.files import check_target_file, existing
-
-        if not out.strip():
-            err_console.print(f"[red]error:[/red] --out {escape(repr(out))} is empty; expected a file name, "
-                              f"e.g. --out {escape(arm + '.' + format)}")
-            raise typer.Exit(2)
-        try:
-            st = existing(out, what="--out")
-            if st is not None and stat.S_ISDIR(st.st_mode):
-                err_console.print(f"[red]error:[/red] --out {escape(out)} is a folder; expected a file name, "
-                                  f"e.g. --out {escape(str(Path(out) / (arm + '.' + format)))}")
-                raise typer.Exit(2)
-            check_target_file(out, what="--out")
-        except OutputError as err:
-            _fail(err, debug, 2)
-        _check_out(Path(out).parent, True, debug)
-    try:
-        text = do_export(model, format, **options)
-    except ZerogError as err:
-        _fail(err, debug, 2)
     if out is None:
+        try:
+            text = do_export(model, format, **options)
+        except ZerogError as err:
+            _fail(err, debug, 2)
         typer.echo(text)
         return
-    from .report.files import write_text
+    if not out.strip():
+        err_console.print(f"[red]error:[/red] --out {escape(repr(out))} is empty; expected a file name, "
+                          f"e.g. --out {escape(arm + '.' + format)}")
+        raise typer.Exit(2)
+    import stat
+
+    from .errors import OutputError
+    from .export import export_file
+    from .report.files import existing
 
     try:
-        write_text(out, text)
+        st = existing(out, what="--out")
+    except OutputError as err:
+        _fail(err, debug, 2)
+    if st is not None and stat.S_ISDIR(st.st_mode):
+        err_console.print(f"[red]error:[/red] --out {escape(out)} is a folder; expected a file name, "
+                          f"e.g. --out {escape(str(Path(out) / (arm + '.' + format)))}")
+        raise typer.Exit(2)
+    try:
+        export_file(model, format, out, **options)
+    except OutputError as err:  # refused before anything was computed (or could not be written)
+        _fail(err, debug, 1 if getattr(err, "while_writing", False) else 2)
     except ZerogError as err:
-        _fail(err, debug, 1)
+        _fail(err, debug, 2)
     console.print(f"wrote {escape(out)} ({format}, {model.n} joints)")
 
 
@@ -672,7 +645,7 @@ def size(
     Works from the scenario's trajectory; with no \\[rig] in the scenario, the
     paper's rig (links 2..n on balance beams) on its arm is assumed.
     """
-    from .errors import OptionError, ScenarioError, ZerogError
+    from .errors import OptionError, ZerogError
     from .validate import number
 
     try:
@@ -683,19 +656,11 @@ def size(
     except ZerogError as err:
         _fail(err, debug)
     try:
-        from .rig import Rig
-        from .rig.sizing import size_rig
+        from .rig.sizing import size_scenario
         from .scenario import load
 
         sc = load(scenario)
-        rig = getattr(sc, "rig", None) or Rig.paper(sc.arm)
-        g = sc.field.g  # the scenario's own gravity, never a default
-        if not g > 0:
-            raise ScenarioError(f"{sc.source}: the scenario's field has g = {g:g} m/s² ({type(sc.field).__name__}); a "
-                                "gravity-offload rig is sized against gravity: expected a scenario with a ground or "
-                                "offload field and g > 0", file=str(sc.source))
-        s = size_rig(sc.arm, rig, sc.trajectory, sc.t, max_cable_angle_deg=max_cable_angle_deg, g=g,
-                     torque_fraction=torque_fraction, target_g=sc.target_g)
+        s = size_scenario(sc, max_cable_angle_deg=max_cable_angle_deg, torque_fraction=torque_fraction)
     except ZerogError as err:
         _fail(err, debug)
     t = Table(title=escape(f"{_sanitize(sc.name)}: servos to keep every cable within {max_cable_angle_deg:g}° "

@@ -54,7 +54,7 @@ def split_unit(name: str) -> tuple[str, str]:
 
 
 def _budget_parts() -> tuple[str, ...]:
-    from .rig.sim import BUDGET_PARTS
+    from .rig.columns import BUDGET_PARTS  # the layout alone: no simulation imported
 
     return BUDGET_PARTS
 

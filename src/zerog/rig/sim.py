@@ -88,7 +88,7 @@ from .parts import Rig, RigError, Servo
 __all__ = ["RigResult", "Budget", "simulate_rig", "against_target", "servo_acceleration", "BUDGET_PARTS", "SPEED_LIMIT_TAU",
            "measurement_schedule", "motion_breakpoints", "piece_reference", "PIECE_MARGIN"]
 
-BUDGET_PARTS = ("residual_gravity", "added_inertia", "cable_angle", "friction", "remainder")
+from .columns import BUDGET_PARTS, csv_columns  # noqa: E402 - the budget's parts and the run's columns, one layout
 #: s, how sharply a servo's speed limit engages: near ±v_max the acceleration relaxes ẋ to the limit with this time constant.
 SPEED_LIMIT_TAU = 1e-3
 _TAU_V = SPEED_LIMIT_TAU
@@ -251,14 +251,12 @@ class RigResult:
         return self.tau_orbit if self.tau_target is None else self.tau_target
 
     def _columns(self):
-        from ..report.rig import csv_columns
-
         h, c = csv_columns(self)
         return ["t_s", *h], np.hstack([np.asarray(self.t, float)[:, None], c])
 
     def to_dataframe(self, form: str = "wide"):
         """Every series of the run, budget included, as a pandas DataFrame indexed by ``t_s``: the rig's columns of
-        timeseries.csv (:func:`zerog.report.rig.csv_columns`: ``tau1_rig_Nm``, ``budget1_cable_angle_Nm``,
+        timeseries.csv (:func:`zerog.rig.columns.csv_columns`: ``tau1_rig_Nm``, ``budget1_cable_angle_Nm``,
         ``cable2_angle_deg``, ``carriage2_pos_m``…, numbers 1-based); ``form="long"``: one row per sample and series."""
         from ..tables import frame
 

@@ -388,9 +388,12 @@ def _parameter(r: _R, pd, i: int, base: dict, base_file: str, used: set) -> Para
 
 
 def loads_study(text: str, *, file: str = "<text>", base_dir: str | Path | None = None,
-                allow_outside: bool = False) -> Study:
+                allow_outside: bool = False, check_base: bool = True) -> Study:
     """Parse and validate study TOML ``text`` (``file`` names it in messages; ``base_dir`` resolves ``base``, which
-    must lie inside that folder, or the current one, unless ``allow_outside``)."""
+    must lie inside that folder, or the current one, unless ``allow_outside``).
+
+    ``check_base=False`` leaves out the one check that loads the base scenario in full (the schema, the checks
+    along its motion) and the requirements' columns, which depend on it: for listing the shipped studies."""
     from ..scenario import key_lines
 
     try:
@@ -519,6 +522,8 @@ def loads_study(text: str, *, file: str = "<text>", base_dir: str | Path | None 
     sha = hashlib.sha256(text.encode("utf-8")).hexdigest()
     st = Study(name, description, file, text, sha, data["base"], base_file, base_folder, base, params, plan, samples,
                seed, chunk, objectives, tuple(reqs), engine, dt, tol, bisect, r.lines, engine_tolerance=etol)
+    if not check_base:
+        return st
     # the base scenario itself (with [set]) must be valid
     from ..errors import ZerogError
     from ..scenario import from_data
@@ -571,8 +576,9 @@ def builtin_studies() -> list[str]:
     return sorted(p.name[:-5] for p in d.iterdir() if p.name.endswith(".toml"))
 
 
-def load_study(path_or_name: str | Path, *, allow_outside: bool = False) -> Study:
-    """Load a study file, or a built-in study by name (``"paper-rig-requirements"``).
+def load_study(path_or_name: str | Path, *, allow_outside: bool = False, check_base: bool = True) -> Study:
+    """Load a study file, or a built-in study by name (``"paper-rig-requirements"``); ``check_base`` as
+    :func:`loads_study`'s.
 
     Only a regular file of at most :data:`MAX_STUDY_BYTES` is read (a FIFO, a device or a larger file is refused
     before it is read); its ``base`` must lie inside its folder unless ``allow_outside``."""
@@ -582,7 +588,8 @@ def load_study(path_or_name: str | Path, *, allow_outside: bool = False) -> Stud
         raise ArgumentError(f"study {path_or_name!r} ({type(path_or_name).__name__}); expected a str or pathlib.Path")
     p = Path(path_or_name)
     if not p.suffix and not p.exists() and str(path_or_name) in builtin_studies():
-        return loads_study(builtin_path(str(path_or_name)).read_text(encoding="utf-8"), file=f"builtin:{path_or_name}")
+        return loads_study(builtin_path(str(path_or_name)).read_text(encoding="utf-8"), file=f"builtin:{path_or_name}",
+                           check_base=check_base)
     if not p.exists():
         close = difflib.get_close_matches(p.stem, builtin_studies(), n=1)
         hint = f" (did you mean the built-in {close[0]!r}?)" if close else ""
@@ -593,7 +600,8 @@ def load_study(path_or_name: str | Path, *, allow_outside: bool = False) -> Stud
         text = raw.decode("utf-8")
     except UnicodeDecodeError as e:
         raise StudyError(f"{p}: byte {e.start} is not UTF-8 text; expected a study .toml file", file=str(p)) from None
-    return loads_study(text.removeprefix("\ufeff"), file=str(p), base_dir=p.parent, allow_outside=allow_outside)
+    return loads_study(text.removeprefix("\ufeff"), file=str(p), base_dir=p.parent, allow_outside=allow_outside,
+                       check_base=check_base)
 
 
 def dumps_record(st: Study) -> str:
