@@ -385,3 +385,13 @@ def test_all_finite_fast_path_and_its_fallback():
         a = big.copy()
         a[17, 0] = bad
         assert not all_finite(a) and not all_finite(a[:, ::2])  # a strided view takes the element-wise test
+
+
+def test_every_error_and_warning_class_is_re_exported_from_zerog():
+    """The README's promise (## Errors): every class of zerog.errors is importable from zerog itself."""
+    import zerog
+
+    missing = [n for n in errors.__all__ if isinstance(getattr(errors, n), type) and getattr(zerog, n, None)
+               is not getattr(errors, n)]
+    assert missing == []
+    assert set(errors.__all__) - {"ZerogError"} <= set(zerog.__all__) | {"ZerogError"}

@@ -46,6 +46,14 @@ from .errors import (
     LogError,
     IdentificationError,
     FieldError,
+    StudyError,
+    CodegenError,
+    ReportError,
+    SpacecraftError,
+    CacheWarning,
+    MujocoWarning,
+    SlowPathWarning,
+    StudyWarning,
 )
 
 __version__ = "0.1.0"
@@ -152,4 +160,12 @@ __all__ = [
     "StructureMismatchError",
     "LogError",
     "IdentificationError",
+    "StudyError",
+    "CodegenError",
+    "ReportError",
+    "SpacecraftError",
+    "CacheWarning",
+    "MujocoWarning",
+    "SlowPathWarning",
+    "StudyWarning",
 ]
