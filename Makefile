@@ -38,7 +38,7 @@ chromium:
 
 test: $(VENV)/.installed-test chromium
 	$(BIN)/zerog run
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n auto --dist loadfile
 
 # The documentation site (mkdocs.yml): strict, so a broken reference or link, or a tutorial that raises, fails it.
 docs: $(VENV)/.installed-docs

@@ -998,6 +998,31 @@ qdd_deg_s2 = [0.5, -0.5, 1.0]
 duration = 2.0
 samples = 21
 """,
+    "engine": """
+[arm]
+catalogue = "paper"
+[field]
+type = "offload"
+[trajectory]
+type = "uniform-acceleration"
+q0_deg = [-50.0, 40.0, -100.0]
+qdd_deg_s2 = [0.5, -0.5, 1.0]
+duration = 1.0
+samples = 11
+[run]
+crosscheck = false
+[engine]
+type = "batched"
+dt = 0.001
+tolerance = 1e-6
+[rig]
+boom_height = 3.0
+[[rig.suspension]]
+link = 2
+unloader = "balance-beam"
+reflected_mass = 3.0
+unloading_error = -0.005
+""",
     "target-number": """
 [arm]
 catalogue = "paper"
