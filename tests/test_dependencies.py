@@ -12,7 +12,7 @@ PYPROJECT = HERE.parent / "pyproject.toml"
 
 #: distribution name -> import name, where they differ
 IMPORT_NAMES = {"pyyaml": "yaml", "pydantic-settings": "pydantic_settings", "nptdms": "nptdms", "salib": "SALib",
-                "pin": "pinocchio"}
+                "pin": "pinocchio", "pytest-xdist": "xdist"}
 
 
 def _requirements(extra: str | None = None) -> list[str]:

@@ -39,12 +39,13 @@ def test_piped_tables_keep_every_digit():
     from zerog import cli
 
     buf = io.StringIO()
-    old = cli.console.file
     cli.console.file = buf
     try:
         cli.console.print(_wide_table(cli.Table))
     finally:
-        cli.console.file = old
+        # back to no file of its own: rich then writes to whatever sys.stdout is at each print (a CliRunner's,
+        # pytest's capture); restoring the stream read above would pin it to this test's capture for good
+        cli.console.file = None
     text = buf.getvalue()
     assert "…" not in text
     for x in NUMBERS:

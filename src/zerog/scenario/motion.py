@@ -54,8 +54,11 @@ def _trajectory(r: _Reader, data: dict, arm: Arm, base: Path | None = None):
         deg = "waypoints_deg" in sec
         wkey = "waypoints_deg" if deg else "waypoints"
         expected = f"a list of at least 2 postures, each a list of {n} numbers, in {_joint_unit(arm, 'pos', deg)}"
-        if wkey not in sec:
-            raise r.missing(f"trajectory.{wkey}", expected)
+        if wkey not in sec:  # neither given: name both forms, as the other joint vectors do
+            raise r.missing("trajectory.waypoints_deg",
+                            f"a list of at least 2 postures, each a list of {n} numbers, in "
+                            f"{_joint_unit(arm, 'pos', True)} (or trajectory.waypoints in "
+                            f"{_joint_unit(arm, 'pos', False)})")
         wp = sec[wkey]
         if not isinstance(wp, list) or len(wp) < 2:
             raise r.bad(f"trajectory.{wkey}", wp, expected)
