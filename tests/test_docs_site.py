@@ -8,6 +8,7 @@ is `make docs`, run by CI after `make test`: .ci/run).
 """
 
 import importlib.util
+import re
 from pathlib import Path
 
 import pytest
@@ -48,19 +49,40 @@ def test_cli_page_lists_every_command_and_option(hooks):
     assert seen >= 10  # run, check, scenarios, rig size, arms, show, export, analyse, excite, study ...
 
 
-def test_api_pages_list_every_public_name(hooks):
-    import zerog
+def _resolve(path: str):
+    """The object a mkdocstrings identifier names: attributes from the top package down (a package's name
+    shadows a same-named submodule, as ``zerog.arms.puma560`` the function), importing where needed."""
+    import importlib
 
-    pages = {m: hooks.api_page(m, t) for m, _, t in hooks.API_MODULES}
-    for name in zerog.__all__:
-        obj = getattr(zerog, name)
-        assert f"::: zerog.{name}\n" in pages["zerog"] or (isinstance(obj, type(zerog)) and name in pages["zerog"]), name
+    parts = path.split(".")
+    obj = importlib.import_module(parts[0])
+    for k, a in enumerate(parts[1:], start=1):
+        try:
+            obj = getattr(obj, a)
+        except AttributeError:
+            obj = importlib.import_module(".".join(parts[:k + 1]))
+    return obj
+
+
+def test_api_pages_list_every_public_name(hooks):
+    """Every name of every public module's __all__ has an entry on its page that names that very object (a
+    package that loads its names on first use is documented where each name is defined)."""
     import importlib
 
     for module, _, _ in hooks.API_MODULES:
+        page = hooks.api_page(module, module)
+        entries = [line[4:] for line in page.splitlines() if line.startswith("::: ")]
+        entries += re.findall(r"See \[`([\w.]+)`\]\(\S+#\1\)", page)  # documented on their own module's page
+        found = {id(_resolve(e)) for e in entries}
         mod = importlib.import_module(module)
         for name in mod.__all__:
-            assert f"::: {module}.{name}\n" in pages[module] or f"`{module}.{name}`" in pages[module], (module, name)
+            obj = getattr(mod, name)
+            if isinstance(obj, type(mod)):  # a submodule: a link to its own page
+                assert f"`{module}.{name}`" in page, (module, name)
+            elif isinstance(obj, (type, type(len), type(_resolve))) or callable(obj):
+                assert id(obj) in found, (module, name)
+            else:  # a constant: its entry names where it is defined
+                assert any(e.endswith(f".{name}") for e in entries), (module, name)
 
 
 def test_tutorials_hold_only_python_blocks(hooks):

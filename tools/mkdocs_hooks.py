@@ -82,8 +82,38 @@ def api_page(module: str, title: str) -> str:
         if isinstance(obj, type(mod)):  # a submodule listed in __all__ (zerog.simulate)
             out += [f"## `{module}.{name}`", "", f"See [`{obj.__name__}`]({_module_page(obj.__name__)}).", ""]
             continue
-        out += [f"::: {module}.{name}", "    options:", "      heading_level: 2", ""]
+        ident = _home(mod, module, name)
+        owner = _owner(ident, module)
+        if owner is not None:  # documented on its own module's page: one heading (and anchor) per object
+            out += [f"## `{module}.{name}`", "", f"See [`{ident}`]({owner}#{ident}).", ""]
+            continue
+        out += [f"::: {ident}", "    options:", "      heading_level: 2", ""]
     return "\n".join(out) + "\n"
+
+
+def _owner(ident: str, module: str) -> str | None:
+    """The page (relative to api/) of another public module that lists ``ident`` as one of its own names."""
+    import importlib
+
+    home, _, leaf = ident.rpartition(".")
+    for m, page, _ in API_MODULES:
+        if m != module and m == home and leaf in getattr(importlib.import_module(m), "__all__", ()):
+            return page.split("/", 1)[1]
+    return None
+
+
+def _home(mod, module: str, name: str) -> str:
+    """Where mkdocstrings finds ``module.name``: a package that loads its names on first use (PEP 562, its
+    ``_LAZY`` map: name -> ".submodule" or (".submodule", attribute)) holds no static alias for the reader
+    to follow, so its names are documented where they are defined."""
+    import importlib.util
+
+    where = getattr(mod, "_LAZY", {}).get(name)
+    if where is None:
+        return f"{module}.{name}"
+    sub, attr = (where, name) if isinstance(where, str) else where
+    home = importlib.util.resolve_name(sub, module)
+    return home if attr is None else f"{home}.{attr}"
 
 
 def _module_page(module: str) -> str:
