@@ -4,8 +4,7 @@
 - :mod:`zerog.rig.sim`: the coupled arm + rig simulation and the ground-vs-orbit error budget.
 """
 
-import importlib as _importlib
-
+from .._lazy import lazy_names
 from .parts import BalanceBeam, ConstantForce, Measurement, Rig, RigError, Servo, Suspension
 
 #: The simulation's names load on first use (PEP 562): its kernels need numba, which reading or checking a
@@ -13,19 +12,7 @@ from .parts import BalanceBeam, ConstantForce, Measurement, Rig, RigError, Servo
 _LAZY = {n: ".sim" for n in ("BUDGET_PARTS", "Budget", "RigResult", "against_target", "servo_acceleration",
                             "simulate_rig")}
 
-
-def __getattr__(name: str):
-    try:
-        module = _LAZY[name]
-    except KeyError:
-        raise AttributeError(f"module 'zerog.rig' has no attribute {name!r}") from None
-    value = getattr(_importlib.import_module(module, __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_names(__name__, _LAZY, globals())
 
 __all__ = ["BalanceBeam", "ConstantForce", "Measurement", "Rig", "RigError", "Servo", "Suspension",
            "BUDGET_PARTS", "Budget", "RigResult", "against_target", "servo_acceleration", "simulate_rig"]

@@ -34,7 +34,7 @@ and the wording of every message), :mod:`.sections` ([arm], [field]),
 
 from __future__ import annotations
 
-import importlib as _importlib
+from .._lazy import lazy_names
 
 from ..errors import ScenarioError
 from .builtin import builtin_descriptions, builtin_path, builtin_scenarios
@@ -45,19 +45,7 @@ _LAZY = {**{n: ".loading" for n in ("MAX_DEPTH", "Scenario", "describe", "from_d
                                     "preflight")},
          "MAX_FILE_BYTES": ".reader", "MAX_SAMPLES": ".schema", "key_lines": ".text", "show_value": ".text"}
 
-
-def __getattr__(name: str):
-    try:
-        module = _LAZY[name]
-    except KeyError:
-        raise AttributeError(f"module 'zerog.scenario' has no attribute {name!r}") from None
-    value = getattr(_importlib.import_module(module, __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_names(__name__, _LAZY, globals())
 
 __all__ = [
     "Scenario",

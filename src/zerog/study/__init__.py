@@ -16,7 +16,7 @@
 ('grid', 2)
 """
 
-import importlib as _importlib
+from .._lazy import lazy_names
 
 #: Where each name lives; imported on first use (PEP 562), so ``zerog study --help`` and ``zerog studies`` load
 #: neither Dask nor the engines.
@@ -24,19 +24,7 @@ _LAZY = {"run": ".execute", "StudyStopped": ".execute", "OBJECTIVES": ".objectiv
          **{n: ".spec" for n in ("Distribution", "Parameter", "Study", "builtin_studies", "load_study",
                                  "loads_study")}}
 
-
-def __getattr__(name: str):
-    try:
-        module = _LAZY[name]
-    except KeyError:
-        raise AttributeError(f"module 'zerog.study' has no attribute {name!r}") from None
-    value = getattr(_importlib.import_module(module, __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_names(__name__, _LAZY, globals())
 
 __all__ = ["run", "StudyStopped", "Study", "Parameter", "Distribution", "load_study", "loads_study",
            "builtin_studies", "OBJECTIVES", "Requirement", "check"]
