@@ -57,20 +57,20 @@ def crosscheck_figure(t, tau_model, tau_ref, *, joint: int, name: str, revolute:
     """Joint ``joint`` (0-based): model and reference torque overlaid (top), their difference (bottom).
 
     The title gives the largest difference relative to max(``scale``, the torque floor), the run's stated
-    scale of this joint (:func:`zerog.job.crosscheck_scale`), or without one to the reference's peak.
+    scale of this joint (:func:`zerog.job.crosscheck_scale`), or without one to the reference's peak. The
+    legend sits below the plots, off the data; the difference's axis writes its power of ten once.
     """
     plt = _plt()
     u = _unit(revolute)
-    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(7.5, 5.0), sharex=True, height_ratios=(3, 1.4))
+    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(7.5, 5.4), sharex=True, height_ratios=(3, 1.4))
     ax.plot(t, tau_model, color="C0", lw=2.2, label="zerog model")
     ax.plot(t, tau_ref, color="C1", lw=1.2, ls="--", label=ref_label)
     ax.set_ylabel(f"joint {joint + 1} torque [{u}]")
     ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=9)
     diff = np.asarray(tau_model) - np.asarray(tau_ref)
-    ax2.plot(t, diff, color="C3", lw=0.6)
-    ax2.set_ylabel(f"zerog − {ref_label} [{u}]", fontsize=8)
-    ax2.ticklabel_format(axis="y", style="sci", scilimits=(-3, 3), useOffset=False)
+    ax2.plot(t, diff, color="C3", lw=0.6, label=f"zerog − {ref_label} (lower axis)")
+    ax2.set_ylabel(f"zerog − {ref_label}\n[{u}]", fontsize=8)
+    _sci_axis(ax2.yaxis)
     ax2.grid(alpha=0.3)
     ax2.set_xlabel("time [s]")
     from ..compare import TORQUE_FLOOR
@@ -82,13 +82,29 @@ def crosscheck_figure(t, tau_model, tau_ref, *, joint: int, name: str, revolute:
         of = f"of its scale {ref:.3g} {u}"
     ax.set_title(f"Joint {joint + 1} ({name}) in the {field_label}: max |difference| = "
                  f"{np.max(np.abs(diff)):.2g} {u} ({np.max(np.abs(diff)) / ref:.1e} {of})", fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
+    handles = ax.get_legend_handles_labels()[0] + ax2.get_legend_handles_labels()[0]
+    fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8, frameon=False)
     return fig
+
+
+def _sci_axis(axis) -> None:
+    """Tick labels of a tiny or huge quantity: plain mantissas, the power of ten written once beside the axis
+    (never an offset that shifts every label), at most 5 ticks so they never run into each other."""
+    from matplotlib.ticker import MaxNLocator, ScalarFormatter
+
+    fmt = ScalarFormatter(useMathText=True)
+    fmt.set_useOffset(False)
+    fmt.set_powerlimits((-3, 3))
+    axis.set_major_formatter(fmt)
+    axis.set_major_locator(MaxNLocator(nbins=5))
 
 
 def ground_vs_orbit_figure(t, tau_test, tau_orbit, *, names, revolute, test_label: str, model_tau=None,
                            model_label: str = "", reference: str = "orbit", reference_label: str = "orbit (0 g)"):
-    """One row per joint: the ground-test and orbit torques and their difference, on one axis.
+    """Two axes per joint: the ground-test and orbit torques (upper), their difference ground test − orbit on
+    its own axis below (so it is never hidden under either curve, however close they are); the legend below
+    the plots, off the data.
 
     ``model_tau`` (K, n): a model of the ground test drawn beside it (in a rig run, the paper's model of
     the rig), labelled ``model_label``, with its own difference from orbit. ``reference`` and
@@ -96,64 +112,82 @@ def ground_vs_orbit_figure(t, tau_test, tau_orbit, *, names, revolute, test_labe
     """
     plt = _plt()
     n = tau_test.shape[1]
-    fig, axes = plt.subplots(n, 1, figsize=(7.5, 2.5 * n), sharex=True, squeeze=False)
+    fig = plt.figure(figsize=(7.5, 3.3 * n + 0.7))
+    outer = fig.add_gridspec(n, 1, hspace=0.24)
+    handles: dict = {}
+    first = None
     for j in range(n):
-        ax = axes[j, 0]
+        inner = outer[j].subgridspec(2, 1, height_ratios=(2.0, 1.0), hspace=0.08)
+        ax = fig.add_subplot(inner[0], sharex=first)
+        first = first or ax
+        axd = fig.add_subplot(inner[1], sharex=first)
         u = _unit(revolute[j])
         d = tau_test[:, j] - tau_orbit[:, j]
-        ax.plot(t, tau_orbit[:, j], color="C2", lw=2.0, label=reference_label)
-        ax.plot(t, tau_test[:, j], color="C0", lw=1.4, ls="--", label=test_label)
-        ax.plot(t, d, color="C3", lw=1.0, ls=":", label=f"ground test − {reference}")
+        h = [ax.plot(t, tau_orbit[:, j], color="C2", lw=2.0, label=reference_label)[0],
+             ax.plot(t, tau_test[:, j], color="C0", lw=1.4, ls="--", label=test_label)[0],
+             axd.plot(t, d, color="C3", lw=1.4, label=f"ground test − {reference} (lower axis)")[0]]
         title = (f"joint {j + 1} ({names[j]}): ground test departs from {reference} by up to "
                  f"{np.max(np.abs(d)):.3g} {u}")
         if model_tau is not None:
             dm = model_tau[:, j] - tau_orbit[:, j]
-            ax.plot(t, model_tau[:, j], color="C1", lw=1.0, ls="-.", label=model_label)
-            ax.plot(t, dm, color="C4", lw=0.9, ls=(0, (1, 2)), label=f"{model_label} − {reference}")
+            h.append(ax.plot(t, model_tau[:, j], color="C1", lw=1.0, ls="-.", label=model_label)[0])
+            h.append(axd.plot(t, dm, color="C4", lw=1.0, ls="--", label=f"{model_label} − {reference} (lower axis)")[0])
             title += f"; the model by {np.max(np.abs(dm)):.3g} {u}"
-        ax.axhline(0.0, color="0.6", lw=0.6)
+        for hh in h:
+            handles.setdefault(hh.get_label(), hh)
+        for a in (ax, axd):
+            a.axhline(0.0, color="0.6", lw=0.6)
+            a.grid(alpha=0.3)
         ax.set_ylabel(f"joint {j + 1} [{u}]")
-        ax.grid(alpha=0.3)
+        axd.set_ylabel(f"test − {reference}\n[{u}]", fontsize=8)
+        _sci_axis(axd.yaxis)
+        ax.tick_params(labelbottom=False)
+        if j < n - 1:
+            axd.tick_params(labelbottom=False)
         ax.set_title(title, fontsize=8 if model_tau is not None else 9)
-        if j == 0:
-            ax.legend(loc="best", fontsize=7 if model_tau is not None else 8)
-    axes[-1, 0].set_xlabel("time [s]")
-    fig.tight_layout()
+    axd.set_xlabel("time [s]")
+    fig.subplots_adjust(left=0.13, right=0.97, top=1 - 0.35 / (3.3 * n + 0.7), bottom=1.0 / (3.3 * n + 0.7))
+    fig.legend(handles=list(handles.values()), loc="lower center", ncol=2, fontsize=8, frameon=False)
     return fig
 
 
 def fields_figure(t, taus: dict, *, names, revolute):
     """One row per joint: the torque under each field in ``taus`` (label -> (K, n)).
 
-    A series whose label starts with "plain 1 g" is drawn on its own (right) axis, so that the ground test
-    and orbit, which the offload brings close together, are not flattened into one line beside the full
-    weight; the legend sits below the plots, off the data.
+    A series whose label starts with "plain 1 g" is drawn in its own panel (right column, its own axis), so
+    that the ground test and orbit, which the offload brings close together, are neither flattened into one
+    line beside the full weight nor drawn over by it; the legend sits below the plots, off the data.
     """
+    from matplotlib.ticker import MaxNLocator
+
     plt = _plt()
     n = next(iter(taus.values())).shape[1]
-    fig, axes = plt.subplots(n, 1, figsize=(7.5, 2.4 * n + 0.6), sharex=True, squeeze=False)
+    one_g = {k: v for k, v in taus.items() if k.startswith("plain 1 g")}
+    rest = {k: v for k, v in taus.items() if k not in one_g}
+    cols = 2 if one_g else 1
+    fig, axes = plt.subplots(n, cols, figsize=(5.2 * cols + 1.0, 2.5 * n + 0.7), sharex=True, squeeze=False,
+                             width_ratios=(1.6, 1.0) if cols == 2 else None)
     styles = ["-", "--", ":", "-."]
-    handles = []
+    handles: dict = {}
     for j in range(n):
-        ax = axes[j, 0]
-        right = None
+        u = _unit(revolute[j])
         for k, (label, tau) in enumerate(taus.items()):
-            one_g = label.startswith("plain 1 g")
-            if one_g and right is None:
-                right = ax.twinx()
-            target = right if one_g else ax
-            (h,) = target.plot(t, tau[:, j], ls=styles[k % 4], lw=1.5, label=label + (" (right axis)" if one_g else ""),
-                               color=f"C{k}")
-            if j == 0:
-                handles.append(h)
-        ax.set_ylabel(f"joint {j + 1} [{_unit(revolute[j])}]")
-        if right is not None:
-            right.set_ylabel(f"1 g [{_unit(revolute[j])}]", fontsize=8)
-        ax.set_title(f"joint {j + 1} ({names[j]})", fontsize=9)
-        ax.grid(alpha=0.3)
-    axes[-1, 0].set_xlabel("time [s]")
-    fig.tight_layout(rect=(0, 0.6 / (2.4 * n + 0.6) + 0.02, 1, 1))
-    fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 2), fontsize=8, frameon=False)
+            ax = axes[j, 1] if label in one_g else axes[j, 0]
+            (h,) = ax.plot(t, tau[:, j], ls=styles[k % 4], lw=1.5, color=f"C{k}",
+                           label=label + (" (right panels)" if label in one_g else ""))
+            handles.setdefault(h.get_label(), h)
+        axes[j, 0].set_ylabel(f"joint {j + 1} [{u}]")
+        axes[j, 0].set_title(f"joint {j + 1} ({names[j]}): " + ", ".join(rest), fontsize=8)
+        if cols == 2:
+            axes[j, 1].set_title(f"joint {j + 1}: plain 1 g (no offload), own axis", fontsize=8)
+            axes[j, 1].set_ylabel(f"[{u}]", fontsize=8)
+        for ax in axes[j]:
+            ax.grid(alpha=0.3)
+            ax.yaxis.set_major_locator(MaxNLocator(nbins=5))
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.tight_layout(rect=(0, 0.55 / (2.5 * n + 0.7) + 0.02, 1, 1))
+    fig.legend(handles=list(handles.values()), loc="lower center", ncol=min(len(handles), 3), fontsize=8, frameon=False)
     return fig
 
 
