@@ -139,9 +139,9 @@ def read_files(folder: str | os.PathLike) -> dict[str, bytes]:
                           "expected the output folder of a finished `zerog run`", path=str(folder))
     out = {}
     for name in sorted(listed):
-        if name == REPORT_NAME:
-            continue
         entry = listed[name]
+        if name == REPORT_NAME or entry.get("folder"):  # a study's chunks/ folder: its rows are in results.*
+            continue
         try:
             data = (folder / name).read_bytes()
         except OSError as e:
@@ -871,6 +871,14 @@ def render_folder(files: dict[str, bytes], *, where: str = "folder") -> bytes:
         elif name.endswith(".png") and data.startswith(b"\x89PNG"):
             images.append({"name": name, "src": "data:image/png;base64," + base64.b64encode(data).decode("ascii"),
                            "id": f"image-{len(images) + 1}"})
+    from .sections import analysis_sections, study_sections
+
+    sections = (study_sections(files, summary) if kind == "study" else
+                analysis_sections(files, summary) if kind == "analysis" else [])
+    shown = {name for sec in sections for name in sec["images"]}
+    for sec in sections:
+        sec["images"] = [im for name in sec["images"] for im in images if im["name"] == name]
+    images = [im for im in images if im["name"] not in shown]
     manifest = manifest_of(files)
     app_js = _static("folder.js")
     csp = ("default-src 'none'; script-src " + _csp_hash(app_js) + "; style-src 'unsafe-inline'; img-src data:; "
@@ -878,8 +886,13 @@ def render_folder(files: dict[str, bytes], *, where: str = "folder") -> bytes:
     titles = {"study": "zerog study report", "analysis": "zerog ground-test analysis report",
               "run": "zerog run report", "folder": "zerog report"}
     study = summary.get("study") if isinstance(summary.get("study"), dict) else {}
-    name = summary.get("name") or study.get("name") or Path(where).name
+    name = summary.get("name") or study.get("name") or (summary["study"] if isinstance(summary.get("study"), str)
+                                                       else None)
+    if not name and kind == "analysis" and isinstance(summary.get("log"), dict):
+        name = f"{summary['log'].get('file', '')} against {summary.get('scenario', '')}"
+    name = name or Path(where).name
     ctx = {"kind": kind, "title": titles[kind], "name": str(name), "tree_rows": _tree(summary), "tables": tables,
+           "sections": sections,
            "images": images, "files": [{"name": k, "bytes": v["bytes"], "sha256": v["sha256"]}
                                        for k, v in manifest["files"].items()],
            "prov": summary.get("provenance", {}) if isinstance(summary.get("provenance"), dict) else {},
@@ -957,7 +970,8 @@ def verify(report: str | os.PathLike, folder: str | os.PathLike) -> Verification
     listed = manifest_files(folder)
     if listed is None:  # a study's or an analysis's folder: its regular files
         listed = {p.name: {} for p in folder.iterdir() if p.is_file() and not p.is_symlink() and not p.name.startswith(".")}
-    for name in sorted(set(listed) - set(stated) - {REPORT_NAME}):
+    listed = {k for k, v in listed.items() if not (isinstance(v, dict) and v.get("folder"))}
+    for name in sorted(listed - set(stated) - {REPORT_NAME}):
         problems.append(f"{name}: in the folder but not in the report (written later?)")
     return Verification(not problems, tuple(problems), len(stated))
 
