@@ -451,3 +451,150 @@ def test_study_folder_report_in_chromium(browser, study_like_folder, tmp_path):
     assert [e for e in browser.get_log("browser") if e["level"] in ("SEVERE", "ERROR")] == []
     assert browser.find_element("id", "title").text == HOSTILE_NAME
     browser.save_screenshot(str(tmp_path / "study-top.png"))
+
+
+# ---------------------------------------------------------------------------
+# a real study and a real analysis (zerog study --report, zerog analyse --report)
+# ---------------------------------------------------------------------------
+
+STUDY_TOML = '''
+name = "report-grid"
+description = "largest |delta| keeping every joint's peak error within 2.5 times its orbit peak"
+base = "paper-rig"
+objectives = ["peak_error_Nm", "peak_error_fraction"]
+requirements = ["peak_error_fraction <= 2.5"]
+[set]
+"trajectory.duration" = 0.6
+"trajectory.samples" = 31
+[plan]
+type = "grid"
+[[parameter]]
+name = "delta"
+keys = ["rig.suspension[1].unloading_error", "rig.suspension[2].unloading_error"]
+range = { from = -0.005, to = 0.0, n = 3 }
+[[parameter]]
+key = "rig.linear.bandwidth_hz"
+values = [3.0, -1.0]
+'''
+
+
+@pytest.fixture(scope="module")
+def study_folder(tmp_path_factory) -> Path:
+    """`zerog study S --report` on a 6-row grid of the built-in paper-rig (0.6 s): delta × bandwidth, a requirement
+    that holds near delta = 0 only, and a bandwidth of -1 Hz that makes 3 rows fail with their message."""
+    from typer.testing import CliRunner
+
+    from zerog.cli import app
+
+    root = tmp_path_factory.mktemp("report-study-real")
+    (root / "s.toml").write_text(STUDY_TOML, encoding="utf-8")
+    r = CliRunner().invoke(app, ["study", str(root / "s.toml"), "--out", str(root / "out"), "--workers", "1",
+                                 "--report"])
+    assert r.exit_code == 0, r.output
+    return root / "out"
+
+
+@pytest.fixture(scope="module")
+def analysis_folder(rig_run, tmp_path_factory) -> Path:
+    """`zerog analyse --report` on the rig run's own log (the built-in paper-rig, 2 s): its rig angles and torques."""
+    from typer.testing import CliRunner
+
+    from zerog.cli import app
+
+    root = tmp_path_factory.mktemp("report-analysis")
+    shutil.copy(rig_run / "timeseries.csv", root / "ground.csv")
+    cols = "t=t_s, " + ", ".join(f"q{j}=q{j}_rig_rad, tau{j}=tau{j}_rig_Nm" for j in (1, 2, 3))
+    r = CliRunner().invoke(app, ["analyse", str(root / "ground.csv"), "--scenario", "paper-rig", "--out",
+                                 str(root / "out"), "--columns", cols, "--report"])
+    assert r.exit_code in (0, 4), r.output
+    return root / "out"
+
+
+def _table_rows(page: str, table_id: str) -> list[list[str]]:
+    body = re.search(rf'<table id="{table_id}">.*?<tbody>(.*?)</tbody>', page, re.S).group(1)
+    return [[html_unescape(c) for c in re.findall(r"<td>(.*?)</td>", tr, re.S)]
+            for tr in re.findall(r"<tr>(.*?)</tr>", body, re.S)]
+
+
+def test_study_report_states_the_answer(study_folder):
+    """The study's page: the admissible count of summary.json, the interpolated threshold of summary.json (parsed from
+    the page as a number), every failed row of results.csv (read here with csv) with its message, percentiles of
+    every objective column; and the report is the folder's, verified byte for byte."""
+    import csv
+
+    summary = json.loads((study_folder / "summary.json").read_text())
+    page = (study_folder / "report.html").read_text(encoding="utf-8")
+    adm = summary["admissible"]
+    assert f"{adm['scenarios']} of {adm['of']} scenarios that ran" in page
+    rows = {r[0]: r for r in _table_rows(page, "requirement-table")}
+    want = summary["requirement"]["parameters"]["delta"]["threshold"]
+    assert float(rows["delta"][2]) == pytest.approx(want, rel=1e-5)
+    with open(study_folder / "results.csv", newline="") as fh:
+        failed = [r for r in csv.DictReader(fh) if r["status"] != "ok"]
+    assert len(failed) == 3
+    shown = _table_rows(page, "failed-table")
+    assert [r[0] for r in shown] == [r["id"] for r in failed]
+    assert [r[-1] for r in shown] == [r["status"] for r in failed]
+    pct = {r[0] for r in _table_rows(page, "percentile-table")}
+    assert pct == set(summary["objectives"])
+    assert report_html.verify(study_folder / "report.html", study_folder).matches
+
+
+def test_analysis_report_states_the_answer(analysis_folder):
+    """The analysis's page: each suspension's designed δ, every parameter summary.json calls not identifiable with
+    its reason, the orbit verdict of summary.json, the residual rows per joint."""
+    summary = json.loads((analysis_folder / "summary.json").read_text())
+    page = (analysis_folder / "report.html").read_text(encoding="utf-8")
+    idf = summary["identification"]
+    sus = _table_rows(page, "suspension-table")
+    assert len(sus) == len(idf["suspensions"])
+    for row, s in zip(sus, idf["suspensions"]):
+        assert float(row[2].rstrip(" %")) == pytest.approx(100 * s["unloading_error_design"], rel=1e-3)
+    ni = {r[0]: r[-1] for r in _table_rows(page, "not-identified-table")} if idf["not_identifiable"] else {}
+    assert ni == {p["name"]: p["reason"] for p in idf["not_identifiable"]}
+    agrees = summary["orbit"]["model_agrees"]
+    assert ("does NOT agree" in page) == (not agrees)
+    assert len(_table_rows(page, "residual-table")) == len(summary["ground_torques"]["joints"])
+    assert report_html.verify(analysis_folder / "report.html", analysis_folder).matches
+
+
+def _check_folder_page(driver, page: Path, shots: Path, tag: str) -> None:
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    n = page.read_text(encoding="utf-8").count('<img class="figure"')
+    driver.get_log("browser")
+    driver.get_log("performance")
+    driver.get(page.resolve().as_uri())
+    WebDriverWait(driver, 600).until(lambda d: d.execute_script(
+        "return window.zerogReport && window.zerogReport.figuresDrawn + window.zerogReport.figuresFailed.length") == n)
+    assert n > 0 and driver.execute_script("return window.zerogReport.figuresFailed") == []
+    sizes = driver.execute_script("return Array.from(document.querySelectorAll('img.figure')).map("
+                                  "function (i) { return [i.id, i.naturalWidth, i.getBoundingClientRect().width]; })")
+    assert all(w > 100 and shown > 100 for _, w, shown in sizes), sizes
+    assert [e for e in driver.get_log("browser") if e["level"] in ("SEVERE", "ERROR")] == []
+    assert driver.execute_script("return window.__zerogCsp") == []
+    assert driver.execute_script("return performance.getEntriesByType('resource').map(e => e.name)") == []
+    own = page.resolve().as_uri()
+    assert [u for u in _requests(driver)
+            if u != own and not u.startswith(("data:", "blob:", "about:", "chrome:", "chrome-untrusted:", "devtools:"))] == []
+    driver.save_screenshot(str(shots / f"{tag}-top.png"))
+
+
+def test_study_report_in_chromium(browser, study_folder, tmp_path):
+    """The real study's report: every figure drawn, no console error, no request; the admissible count shown is
+    summary.json's."""
+    _check_folder_page(browser, study_folder / "report.html", tmp_path, "study")
+    summary = json.loads((study_folder / "summary.json").read_text())
+    text = browser.find_element("id", "admissible").text
+    assert f"{summary['admissible']['scenarios']} of {summary['admissible']['of']}" in text
+    browser.find_element("id", "failed").screenshot(str(tmp_path / "study-failed.png"))
+
+
+def test_analysis_report_in_chromium(browser, analysis_folder, tmp_path):
+    """The real analysis's report: every figure drawn (orbit prediction with its band, residuals), no console error,
+    no request; the orbit verdict shown is summary.json's."""
+    _check_folder_page(browser, analysis_folder / "report.html", tmp_path, "analysis")
+    summary = json.loads((analysis_folder / "summary.json").read_text())
+    text = browser.find_element("id", "orbit").text
+    assert ("does NOT agree" in text) == (not summary["orbit"]["model_agrees"])
+    browser.find_element("id", "orbit").screenshot(str(tmp_path / "analysis-orbit.png"))
