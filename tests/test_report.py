@@ -265,7 +265,7 @@ def test_study_folder_report(study_like_folder, tmp_path):
     p = _Scripts()
     p.feed(page)
     assert [s.get("type") for s in p.scripts] == ["application/json", None] and p.handlers == []
-    assert page.count("<td class=\"num\">0.25</td>") == 1
+    assert page.count("<td>0.25</td>") == 1
     out = tmp_path / "study.html"
     out.write_bytes(first)
     assert report_html.verify(out, study_like_folder).matches
