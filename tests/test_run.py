@@ -95,10 +95,25 @@ def test_figures_have_the_expected_axes():
                               field_label="compound force field")
     assert len(fig.axes) == 2
     assert fig.axes[0].get_ylabel() == "joint 1 torque [N·m]" and fig.axes[1].get_xlabel() == "time [s]"
-    assert [t.get_text() for t in fig.axes[0].get_legend().get_texts()] == ["zerog model", "MuJoCo"]
+    # the legend sits below the plots (a figure legend), off the data
+    assert fig.axes[0].get_legend() is None
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["zerog model", "MuJoCo", "zerog − MuJoCo (lower axis)"]
     fig = F.ground_vs_orbit_figure(t, a, 0.5 * a, names=["a", "b", "c"], revolute=[True, True, False], test_label="test")
-    assert len(fig.axes) == 3 and fig.axes[2].get_ylabel() == "joint 3 [N]"
+    # two axes per joint: the torques, and below them ground test − orbit (0.5·a here) alone on its own axis
+    assert len(fig.axes) == 6 and fig.axes[4].get_ylabel() == "joint 3 [N]"
+    for j in range(3):
+        lines = [ln for ln in fig.axes[2 * j + 1].get_lines() if ln.get_label() == "ground test − orbit (lower axis)"]
+        assert len(lines) == 1 and np.allclose(lines[0].get_ydata(), 0.5 * a[:, j])
+    assert all(ax.get_legend() is None for ax in fig.axes) and len(fig.legends) == 1
     assert F.png_bytes(fig)[:8] == PNG_MAGIC
+    # fields: plain 1 g in its own panel (right column), never on the ground test's and orbit's axis
+    fig = F.fields_figure(t, {"test": a, "orbit (0 g)": 0.5 * a, "plain 1 g": 40 * a}, names=["a", "b", "c"],
+                          revolute=[True, True, True])
+    assert len(fig.axes) == 6
+    for j in range(3):
+        left = {ln.get_label() for ln in fig.axes[2 * j].get_lines()}
+        right = {ln.get_label() for ln in fig.axes[2 * j + 1].get_lines()}
+        assert left == {"test", "orbit (0 g)"} and right == {"plain 1 g (right panels)"}
 
 
 PUMA_SCENARIO = """

@@ -182,7 +182,9 @@ def study_sections(files: dict[str, bytes], summary: dict) -> list[dict]:
             if "threshold" in e:
                 at = ", ".join(f"{k} = {_g(v)}" for k, v in (e.get("at") or {}).items()) or "—"
                 bis = (f"{_g(e['threshold_bisection'], 6)} ± {_g(e.get('bisection_tolerance'), 2)}"
-                       if "threshold_bisection" in e else "not run")
+                       if "threshold_bisection" in e else
+                       "not run (bisection needs one varied parameter)" if len(req.get("parameters") or {}) > 1
+                       else "not run")
                 table.append([name, unit or "—", _g(e["threshold"], 6), e.get("admissible", ""), at, bis,
                               str(len(e.get("boundary", [])))])
                 sentence = (f"{name}: admissible {e.get('admissible', '')} {_g(e['threshold'], 4)}"
@@ -322,8 +324,8 @@ def _delta_words(name: str, e: dict, header: list, rows: list, col: dict, reqs: 
                    f"than {_g(100 * REALISTIC_DELTA, 3)} %, a fifth of the −0.5 % unloading error the seed paper "
                    f"takes for its rig. It is this small because {what} is relative to the orbit peak torques of this "
                    f"motion, which are tiny beside the weights an unloading error scales: the reference it was taken "
-                   f"against is the orbit peak |τ| per joint ({against}). A slower or lighter requirement, or one in "
-                   "N·m (peak_error_Nm), states what a rig can be asked for.")
+                   f"against is the orbit peak |τ| per joint ({against}). A requirement in N·m (peak_error_Nm), or one "
+                   "taken against a motion with larger orbit torques, states what a rig can be asked for.")
     else:
         out.append(f"|{name}| ≤ {_g(thr, 3)} ({_g(100 * thr, 3)} % of the load), taken against the orbit peak |τ| per "
                    f"joint ({against}).")

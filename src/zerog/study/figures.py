@@ -61,14 +61,14 @@ def _label(name: str, unit: str) -> str:
 
 def _ticks(ax, which: str, log: bool) -> None:
     """Tick labels that never run into each other: at most 4 on a linear axis, the power of ten written once beside
-    it (small δ); on a log axis the decades only, each written in full (100, 1000), no minor labels."""
+    it (small δ); on a log axis 1, 2 and 5 of each decade, each written in full (100, 200, 500), no minor labels."""
     from matplotlib.ticker import LogLocator, MaxNLocator, NullFormatter, StrMethodFormatter
 
     from ..report.figures import _sci_axis
 
     axis = ax.xaxis if which == "x" else ax.yaxis
     if log:
-        axis.set_major_locator(LogLocator(base=10.0, numticks=6))
+        axis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 5.0), numticks=12))
         axis.set_major_formatter(StrMethodFormatter("{x:g}"))
         axis.set_minor_formatter(NullFormatter())
     else:
