@@ -598,3 +598,24 @@ def test_analysis_report_in_chromium(browser, analysis_folder, tmp_path):
     text = browser.find_element("id", "orbit").text
     assert ("does NOT agree" in text) == (not summary["orbit"]["model_agrees"])
     browser.find_element("id", "orbit").screenshot(str(tmp_path / "analysis-orbit.png"))
+
+
+def test_a_bound_no_rig_meets_is_said_in_words(tmp_path):
+    """A derived |δ| bound of 6.8e-6 (what paper-rig-requirements derives) is called beyond any real rig, with the
+    orbit peak torque per joint it was taken against: peak_error_Nm / peak_error_fraction of results.csv
+    (0.0003/0.0125 = 0.024 N·m and 0.0002/0.01 = 0.02 N·m, by hand); a bound of 2e-3 is not."""
+    study = 'name = "s"\nbase = "paper-rig"\nrequirements = ["peak_error_fraction <= 0.01"]\n' \
+            '[[parameter]]\nname = "delta"\nkeys = ["rig.suspension[1].unloading_error"]\n' \
+            'range = { from = -1e-5, to = 0.0, n = 2 }\n'
+    for thr, beyond in ((-6.8e-6, True), (-2e-3, False)):
+        folder = tmp_path / f"s{thr}"
+        folder.mkdir()
+        (folder / "study.json").write_text(json.dumps({"text": study, "base": "paper-rig"}))
+        (folder / "results.csv").write_text("id,delta,peak_error_Nm_j1,peak_error_Nm_j2,peak_error_fraction_j1,"
+                                            "peak_error_fraction_j2,status\n0,-1e-5,0.0003,0.0002,0.0125,0.01,ok\n")
+        summary = {"study": "s", "plan": "grid", "requirement": {"method": "linear interpolation", "parameters": {
+            "delta": {"threshold": thr, "admissible": "at or above the threshold", "at": {}, "boundary": [{}]}}}}
+        (folder / "summary.json").write_text(json.dumps(summary))
+        page = html_unescape(report_html.build(folder).decode())
+        assert ("No real rig could meet this" in page) == beyond
+        assert "joint 1: 0.024 N·m; joint 2: 0.02 N·m" in page
