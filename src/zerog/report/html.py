@@ -248,11 +248,14 @@ def _layout(title: str, ytitle: str, *, y2title: str | None = None, xtitle: str 
     lay = {"title": {"text": title, "font": {"size": 15}}, "xaxis": {"title": {"text": xtitle}, "automargin": True},
            "yaxis": {"title": {"text": ytitle}, "automargin": True, "exponentformat": "power"},
            "legend": {"orientation": "h", "y": -0.28, "x": 0, "yanchor": "top"},
-           "margin": {"l": 70, "r": 70 if y2title else 20, "t": 50, "b": 40}, "height": 420,
+           "margin": {"l": 70, "r": 20, "t": 50, "b": 40}, "height": 420,
            "hovermode": "x unified", "template": None, "paper_bgcolor": "#ffffff", "plot_bgcolor": "#fbfbfb"}
-    if y2title:
-        lay["yaxis2"] = {"title": {"text": y2title}, "overlaying": "y", "side": "right", "automargin": True,
-                         "exponentformat": "power", "showgrid": False}
+    if y2title:  # its own panel below the first (never drawn over the other curves), sharing the time axis
+        lay["yaxis"]["domain"] = [0.40, 1.0]
+        lay["yaxis2"] = {"title": {"text": y2title, "font": {"size": 12}}, "domain": [0.0, 0.30], "anchor": "x",
+                         "automargin": True, "exponentformat": "power", "zeroline": True}
+        lay["xaxis"]["anchor"] = "y2"
+        lay["height"] = 500
     return lay
 
 
@@ -318,7 +321,7 @@ def _figures(run: RunData, names: list[str], limits: dict) -> _Figures:
         mj = col(f"tau{j + 1}_rig_mujoco" if rig else f"tau{j + 1}_{key}_mujoco")
         if mine is not None and mj is not None:
             F.add("crosscheck", f"{names[j]}: torque by zerog's model and by MuJoCo, and their difference "
-                                f"(right axis).",
+                                f"(lower panel).",
                   [_line(x, mine, "zerog model" + (" (rig run)" if rig else ""), _COLORS[0]),
                    _line(x, mj, "MuJoCo" + (" (rig twin)" if rig else " (mj_inverse)"), _COLORS[1], dash="dash"),
                    _line(x, mine - mj, "model − MuJoCo", _COLORS[7], axis="y2", width=1.2)],
@@ -335,8 +338,8 @@ def _figures(run: RunData, names: list[str], limits: dict) -> _Figures:
             if pm is not None:
                 data.append(_line(x, pm, "paper's model of this rig", _COLORS[4], dash="dot"))
         data.append(_line(x, g - o, "ground test − orbit", _COLORS[1], axis="y2", width=1.5))
-        F.add("orbit", f"{names[j]}: the ground test beside orbit; the difference ground test − orbit on the right "
-                       "axis, so it is never hidden under the curves.",
+        F.add("orbit", f"{names[j]}: the ground test beside orbit; the difference ground test − orbit in its own "
+                       "panel below, so it is never hidden under the curves.",
               data, _layout(f"{names[j]}: ground test vs orbit", f"torque ({u})", y2title=f"ground test − orbit ({u})"))
     for j in range(n):
         u = _units(h, j)
@@ -348,9 +351,9 @@ def _figures(run: RunData, names: list[str], limits: dict) -> _Figures:
         data = [_line(x, g, test_label, _COLORS[0])]
         if o is not None:
             data.append(_line(x, o, "orbit (0 g)", _COLORS[2], dash="dash"))
-        data.append(_line(x, g1, "plain 1 g (no offload; right axis)", _COLORS[3], axis="y2", dash="dot"))
-        F.add("fields", f"{names[j]}: the torque in each field; plain 1 g on its own (right) axis, so that the "
-                        "ground test and orbit do not flatten into one line beside it.",
+        data.append(_line(x, g1, "plain 1 g (no offload; lower panel)", _COLORS[3], axis="y2", dash="dot"))
+        F.add("fields", f"{names[j]}: the torque in each field; plain 1 g in its own panel below, so that the "
+                        "ground test and orbit do not flatten into one line beside it, nor lie under it.",
               data, _layout(f"{names[j]}: fields", f"torque, ground test and orbit ({u})", y2title=f"torque in 1 g ({u})"))
     if rig:
         parts = sorted({name.split("_", 1)[1].rsplit("_", 1)[0] for name in h
@@ -397,13 +400,13 @@ def _figures(run: RunData, names: list[str], limits: dict) -> _Figures:
             data = [_line(x, F.col(pos), "position", _COLORS[0]), _line(x, F.col(cmd), "command", _COLORS[1], dash="dash")]
             lim = limits.get("rotation" if sv == "boom" else "linear")
             if rate is not None:
-                data.append(_line(x, F.col(rate), f"speed ({unit}/s, right axis)", _COLORS[2], axis="y2", width=1.2))
+                data.append(_line(x, F.col(rate), f"speed ({unit}/s, lower panel)", _COLORS[2], axis="y2", width=1.2))
                 if lim is not None:
                     data.append(_line([x[0], x[-1]], [lim, lim], "speed limit", "#000000", dash="dot", axis="y2", width=1))
                     data.append(_line([x[0], x[-1]], [-lim, -lim], "−speed limit", "#000000", dash="dot", axis="y2",
                                       width=1))
             label = "boom (rotation servo)" if sv == "boom" else f"carriage of link {sv[8:]} (linear servo)"
-            F.add("rig", f"{label}: position against command; speed against its limit (right axis)."
+            F.add("rig", f"{label}: position against command; speed against its limit (lower panel)."
                   + ("" if i >= len(vmax) else f" Largest speed {vmax[i]:.3g} {unit}/s."),
                   data, _layout(label, f"position ({unit})", y2title=f"speed ({unit}/s)"))
     return F
