@@ -113,7 +113,7 @@ def ground_vs_orbit_figure(t, tau_test, tau_orbit, *, names, revolute, test_labe
     plt = _plt()
     n = tau_test.shape[1]
     fig = plt.figure(figsize=(7.5, 3.3 * n + 0.7))
-    outer = fig.add_gridspec(n, 1, hspace=0.24)
+    outer = fig.add_gridspec(n, 1, hspace=0.2)
     handles: dict = {}
     first = None
     for j in range(n):
@@ -288,7 +288,7 @@ def cable_figure(t, angle_deg, *, labels, limit_deg: float | None = None):
     ax.set_xlabel("time [s]")
     ax.set_ylabel("cable angle from vertical [°]")
     ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=3, fontsize=8, frameon=False)  # off the data
     ax.set_title("Cable angles (carriage lag behind the suspension points)", fontsize=10)
     fig.tight_layout()
     return fig
@@ -301,12 +301,12 @@ def servo_figure(t, rows):
     """
     plt = _plt()
     n = len(rows)
-    fig, axes = plt.subplots(n, 3, figsize=(13.0, 2.4 * n), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(n, 3, figsize=(13.0, 2.4 * n + 0.5), sharex=True, squeeze=False)
     for i, (label, unit, pos, cmd, speed, vmax) in enumerate(rows):
         ax, axl, axv = axes[i]
-        axl.plot(t, np.asarray(cmd) - np.asarray(pos), color="C3", lw=1.2)
+        axl.plot(t, np.asarray(cmd) - np.asarray(pos), color="C3", lw=1.2, label="lag, command − position")
         axl.set_ylabel(f"lag, command − position [{unit}]", fontsize=8)
-        axl.ticklabel_format(axis="y", style="sci", scilimits=(-3, 3), useOffset=False)
+        _sci_axis(axl.yaxis)
         axl.grid(alpha=0.3)
         ax.plot(t, cmd, color="C1", lw=1.0, ls="--", label="command")
         ax.plot(t, pos, color="C0", lw=1.6, label="position")
@@ -314,17 +314,20 @@ def servo_figure(t, rows):
         ax.grid(alpha=0.3)
         axv.plot(t, speed, color="C0", lw=1.4, label="speed")
         if np.isfinite(vmax):
-            axv.axhline(vmax, color="C3", ls="--", lw=1.0, label="limit")
+            axv.axhline(vmax, color="C3", ls="--", lw=1.0, label="speed limit")
             axv.axhline(-vmax, color="C3", ls="--", lw=1.0)
         axv.set_ylabel(f"speed [{unit}/s]", fontsize=8)
         axv.grid(alpha=0.3)
-        if i == 0:
-            ax.legend(loc="best", fontsize=8)
-            axv.legend(loc="best", fontsize=8)
     for c in range(3):
         axes[-1, c].set_xlabel("time [s]")
     fig.suptitle("Rig servos: position vs command, their lag, speed vs limit", fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.5 / (2.4 * n + 0.5), 1, 1))
+    handles = {}
+    for a in axes[0]:  # one legend below the plots, off the data
+        for h, lab in zip(*a.get_legend_handles_labels()):
+            handles.setdefault(lab, h)
+    fig.legend(list(handles.values()), list(handles.keys()), loc="lower center", ncol=len(handles), fontsize=8,
+               frameon=False)
     return fig
 
 
