@@ -523,6 +523,7 @@ def test_study_report_states_the_answer(study_folder):
     import csv
 
     summary = json.loads((study_folder / "summary.json").read_text())
+    assert "figures_error" not in summary and "admissible_map.png" in summary["figures"]
     page = (study_folder / "report.html").read_text(encoding="utf-8")
     adm = summary["admissible"]
     assert f"{adm['scenarios']} of {adm['of']} scenarios that ran" in page
