@@ -713,7 +713,11 @@ def render_run(run: RunData) -> bytes:
     figs = _figures(run, names, _servo_limits(run))
     scene = _scene(run, arm)
     manifest = manifest_of(run.files)
-    data = {"figures": [{"id": f["id"], "figure": f["figure"]} for f in figs.items], "scene": scene,
+    for f in figs.items:  # the time axis once in the page ("@t"), not once a curve
+        for tr in f["figure"]["data"]:
+            if tr.get("x") is figs.x:
+                tr["x"] = "@t"
+    data = {"figures": [{"id": f["id"], "figure": f["figure"]} for f in figs.items], "scene": scene, "t": figs.x,
             "verdicts": {c["name"]: c["passed"] for c in checks}}
     app_js = _static("report.js")
     plotly_js, plotly_version = _plotly_js()

@@ -7,6 +7,7 @@
   data.figures.forEach(function (f) {
     var el = document.getElementById(f.id);
     if (!el) { return; }
+    f.figure.data.forEach(function (tr) { if (tr.x === "@t") { tr.x = data.t; } });
     try {
       Plotly.newPlot(el, f.figure.data, f.figure.layout, config).then(function () {
         window.zerogReport.figuresDrawn += 1;
