@@ -620,3 +620,40 @@ def test_a_bound_no_rig_meets_is_said_in_words(tmp_path):
         page = html_unescape(report_html.build(folder).decode())
         assert ("No real rig could meet this" in page) == beyond
         assert "joint 1: 0.024 N·m; joint 2: 0.02 N·m" in page
+
+
+def test_study_tick_labels_never_overlap():
+    """The study figures' axes (zerog.study.figures._ticks) on a 4.2-inch panel as the objective figures draw them:
+    δ from -1.2e-5 to 0 (linear: one power of ten, at most 4 ticks), a bandwidth from 100 to 1000 Hz (log), and a
+    quantity from 1e-7 to 3e-7: no two visible tick labels of one axis overlap (their drawn boxes, from
+    matplotlib's renderer, are disjoint), and each axis shows at least two labels."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from zerog.study.figures import _ticks
+
+    cases = [("x", False, (-1.2e-5, 0.0)), ("x", True, (100.0, 1000.0)), ("y", False, (1e-7, 3e-7)),
+             ("x", True, (1.0, 1e4)), ("x", False, (0.0, 12345.0))]
+    for which, log, (lo, hi) in cases:
+        fig, ax = plt.subplots(figsize=(4.2, 3.3))
+        v = np.geomspace(lo, hi, 20) if log else np.linspace(lo, hi, 20)
+        ax.plot(v, v) if which == "x" else ax.plot(v, v)
+        if log:
+            ax.set_xscale("log")
+        _ticks(ax, which, log)
+        fig.canvas.draw()
+        r = fig.canvas.get_renderer()
+        labels = ax.get_xticklabels() if which == "x" else ax.get_yticklabels()
+        lim = ax.get_xlim() if which == "x" else ax.get_ylim()
+        ticks = ax.get_xticks() if which == "x" else ax.get_yticks()
+        boxes = [lab.get_window_extent(r) for lab, t in zip(labels, ticks)
+                 if lab.get_text() and min(lim) <= t <= max(lim)]
+        assert len(boxes) >= 2, (which, log, lo, hi)
+        boxes.sort(key=lambda b: b.x0 if which == "x" else b.y0)
+        for a, b in zip(boxes, boxes[1:]):
+            gap = (b.x0 - a.x1) if which == "x" else (b.y0 - a.y1)
+            assert gap > 0, (which, log, lo, hi, [lab.get_text() for lab in labels])
+        plt.close(fig)

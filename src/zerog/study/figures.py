@@ -61,14 +61,18 @@ def _label(name: str, unit: str) -> str:
 
 def _ticks(ax, which: str, log: bool) -> None:
     """Tick labels that never run into each other: at most 4 on a linear axis, the power of ten written once beside
-    it (small δ); on a log axis 1, 2 and 5 of each decade, each written in full (100, 200, 500), no minor labels."""
+    it (small δ); on a log axis 1, 2 and 5 of a decade (100, 200, 500) over at most 1.5 decades, else the decades
+    only, at most 6, each written in full; no minor labels. Call it after the data is drawn (it reads the limits)."""
     from matplotlib.ticker import LogLocator, MaxNLocator, NullFormatter, StrMethodFormatter
 
     from ..report.figures import _sci_axis
 
     axis = ax.xaxis if which == "x" else ax.yaxis
     if log:
-        axis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 5.0), numticks=12))
+        lo, hi = sorted(abs(v) for v in (ax.get_xlim() if which == "x" else ax.get_ylim()))
+        decades = np.log10(hi / lo) if lo > 0 else 99.0
+        subs = (1.0, 2.0, 5.0) if decades <= 1.5 else (1.0,)  # 1, 2, 5 of one decade; over more, decades only
+        axis.set_major_locator(LogLocator(base=10.0, subs=subs, numticks=6))
         axis.set_major_formatter(StrMethodFormatter("{x:g}"))
         axis.set_minor_formatter(NullFormatter())
     else:
