@@ -55,6 +55,16 @@ def _unit_of_objective(obj: str) -> str:
     return "1, fraction of the orbit peak" if obj.endswith("_fraction") else "N·m" if obj.endswith("_Nm") else ""
 
 
+def _series(suffix: str) -> str:
+    """A column's suffix in words: j2 -> joint 2, link3 -> link 3, rotation -> rotation servo."""
+    import re
+
+    m = re.fullmatch(r"(j|link)(\d+)", suffix)
+    if m:
+        return ("joint " if m.group(1) == "j" else "link ") + m.group(2)
+    return "rotation servo" if suffix == "rotation" else suffix
+
+
 def _label(name: str, unit: str) -> str:
     return f"{name} [{unit}]" if unit else name
 
@@ -104,7 +114,7 @@ def figure_outputs(st, table, cols, summary) -> list[tuple[str, bytes]]:
             x = _col(table, p.name)[ok]
             for c in cs:
                 y = _col(table, c)[ok]
-                ax.plot(x, y, ".", ms=4, label=c.removeprefix(obj).lstrip("_") or obj)
+                ax.plot(x, y, ".", ms=4, label=_series(c.removeprefix(obj).lstrip("_")) or obj)
             for r in reqs:
                 ax.axhline(r.limit, color="k", ls="--", lw=1.1,
                            label=f"requirement {r.text}" if r.column is None else f"requirement {r.text}")
