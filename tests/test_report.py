@@ -640,7 +640,7 @@ def test_study_tick_labels_never_overlap():
     for which, log, (lo, hi) in cases:
         fig, ax = plt.subplots(figsize=(4.2, 3.3))
         v = np.geomspace(lo, hi, 20) if log else np.linspace(lo, hi, 20)
-        ax.plot(v, v) if which == "x" else ax.plot(v, v)
+        ax.plot(v, v)
         if log:
             ax.set_xscale("log")
         _ticks(ax, which, log)

@@ -253,8 +253,8 @@ def study_sections(files: dict[str, bytes], summary: dict) -> list[dict]:
             for p, v in per.items():
                 table.append([c, p, _g(v.get("S1"), 3), f"± {_g(v.get('S1_conf'), 2)}", _g(v.get("ST"), 3),
                               f"± {_g(v.get('ST_conf'), 2)}",
-                              "interval wider than ±0.2: more samples needed" if max(v.get("S1_conf", 0) or 0, v.get("ST_conf", 0) or 0) > 0.2
-                              else ""])
+                              "interval wider than ±0.2: more samples needed"
+                              if max(v.get("S1_conf", 0) or 0, v.get("ST_conf", 0) or 0) > 0.2 else ""])
         paras = [f"{sob.get('method', 'Sobol indices')}; intervals at {_g(100 * float(sob.get('confidence', 0.95)), 3)} %. "
                  "S1: the share of the objective's variance each parameter causes alone; ST: with its interactions."]
         if sob.get("note"):
