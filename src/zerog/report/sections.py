@@ -239,7 +239,7 @@ def study_sections(files: dict[str, bytes], summary: dict) -> list[dict]:
                     "paras": ["Over the scenarios that ran (status ok). "
                               + ("The plan samples the parameters' distributions, so these are percentiles of the "
                                  "objective's distribution." if mc else
-                                 "The plan is not a random sample (a grid or a Saltelli design): the percentiles are "
+                                 f"The plan ({summary.get('plan', '?')}) is not a random sample: the percentiles are "
                                  "over its points, not a probability.")],
                     "tables": [{"id": "percentile-table", "caption": "min, 50/95/99 % percentiles, max",
                                 "header": ["objective column", "unit", "min", "p50", "p95", "p99", "max", "from"],
