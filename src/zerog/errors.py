@@ -306,6 +306,11 @@ class CrosscheckError(ZerogError, ValueError):
     """The arm or field cannot be represented in the independent engine."""
 
 
+class NativeCallbackRefused(CrosscheckError):
+    """The MuJoCo rig twin's compiled callback met a stage it does not handle (a stage time off its grid,
+    constraint rows out of their order); run_rig repeats the run with the Python callback."""
+
+
 class CrosscheckFailure(ZerogError, ArithmeticError):
     """A cross-check disagreed beyond its stated tolerance: the result is not to be trusted.
 

@@ -132,6 +132,7 @@ import numpy as np
 
 from ..arm import COULOMB_SMOOTHING, Arm
 from ..dynamics.rnea import pack
+from ..errors import NativeCallbackRefused
 from ..fields import loads
 from ..kinematics import as_joint_array
 from ..rig.geometry import RigGeometry
@@ -421,7 +422,8 @@ def _dense_rows(model, d, rows) -> np.ndarray:
 
 
 def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, timestep: float = 5e-4,
-            mj: MujocoRig | None = None, hard: bool = True, compiled: bool = True, **build_kw) -> dict:
+            mj: MujocoRig | None = None, hard: bool = True, compiled: bool = True, native: bool = True,
+            **build_kw) -> dict:
     """Run ``arm`` on ``rig`` along ``trajectory`` in MuJoCo (RK4), sampled at times ``t``.
 
     The joint controller (computed torque + PD with the ideal-rig model, gains
@@ -433,6 +435,9 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
     leave them to MuJoCo's soft solution (False). ``compiled``: the callback's arithmetic in numba
     (:mod:`zerog.crosscheck._mujoco_rig_kernels`: the same operations, one call each for the controller, the
     cables' J̇·q̇ and their hard hold), or all of it in NumPy (False, the reference the tests compare with).
+    ``native`` (with ``compiled``): the whole callback as one compiled function MuJoCo calls itself, no Python at
+    any stage (:mod:`zerog.crosscheck._mujoco_rig_native`: the same kernels on the same numbers, so the same
+    run), where it applies; else, or with False, the Python callback calling those kernels.
 
     Returns
     -------
@@ -705,6 +710,10 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
         mujoco.mj_forward(model, d)
         if failures:
             raise failures[0]
+        if nat is not None:
+            nat_check()
+            last.update(tau=nat.array("tau_out").copy(), psi_cmd=nat.get_f("psi_cmd"),
+                        r_cmd=nat.array("r_cmd").copy())
         out["q"][k] = d.qpos[mj.arm_qpos]
         out["qd"][k] = d.qvel[mj.arm_dof]
         out["tau"][k] = last["tau"]
@@ -763,17 +772,68 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
             elif kind == 1:
                 ti = instants[idx]
                 q_raw = measured.pop(idx) if ti - lat > t[0] + 1e-12 else q0
-                held["psi"], held["r"] = commands_of(q_raw + noise[idx])
+                set_held(*commands_of(q_raw + noise[idx]))
             elif kind == 2:
                 # the output sample: the reference as the profile gives it at this instant (as zerog records it)
-                grid.update(t0=t[idx], half=1.0, ref=trajectory(np.array([t[idx]])))
+                set_grid(t[idx], 1.0, trajectory(np.array([t[idx]])))
                 record(idx)
 
-    mujoco.set_mjcb_control(control_fast if compiled else control)
+    nat = None
+    if compiled and native:
+        from . import _mujoco_rig_native as native_cb
+
+        offsets = native_cb.struct_offsets(d) if native_cb.applies(model, d, nb) else None
+        if offsets is not None:
+            nat = native_cb.Context(
+                n=n, m=m_c, nb=nb, nv=model.nv, nq=model.nq, nu=model.nu, nsite=model.nsite, ntendon=model.ntendon,
+                nconst=int(np.count_nonzero(const)), off_time=offsets["time"],
+                **{f"off_{k}": offsets.get(k, 0) for k in ("efc_type", "efc_id", "efc_J", "efc_R", "efc_aref")},
+                qpos=d.qpos, qvel=d.qvel, ctrl=d.ctrl, qfrc_applied=d.qfrc_applied, site_xpos=d.site_xpos,
+                ten_length=d.ten_length, ten_velocity=d.ten_velocity, qacc_smooth=d.qacc_smooth,
+                arm_qpos=arm_qpos_i, arm_dof=arm_dof_i, kp=kp_c, kd=kd_c, Q=Q, QD=QD, V=V, TAU=TAU, dh=pk.dh,
+                trig=pk.trig, rev=pk.rev, base=pk.base, mass=pk.mass, com=pk.com, inertia=pk.inertia,
+                vmass=pk.vmass, vpoint=pk.vpoint, lift=pk.lift, lpoint=pk.lpoint, no_ext=no_ext, coulomb=coulomb,
+                held_r=np.zeros(m_c), point_sites=point_sites_i, pivot=pivot, servo_par=servo_par,
+                servo_qpos=sq_i, servo_dof=sd_i, limited=limited.astype(np.uint8), servo_act=sa_i,
+                servo_inertia=sinert, r_cmd=np.zeros(m_c), const_act=np.asarray(cable_act_const, dtype=np.int64),
+                const_tension=np.ascontiguousarray(tension_const, dtype=float), pt_sites=pt_i, car_sites=car_i,
+                pt_bodies=np.array(pt_bodies, dtype=np.int64), car_bodies=np.array(car_bodies, dtype=np.int64),
+                jac=jac, b_tendons=bt_i, b_len0=np.ascontiguousarray(b_len0, dtype=float),
+                ddpoly=np.ascontiguousarray(ddpoly_c, dtype=float), eq_ids=np.asarray(eq_ids, dtype=np.int64),
+                rows=np.arange(nb, dtype=np.int64), bias=np.zeros(nb), J=np.zeros((nb, model.nv)),
+                X=np.zeros((nb, model.nv)), tau_out=np.zeros(n), modified=int(pk.modified),
+                has_coulomb=int(has_coulomb), sampled=int(sampled), hold=int(hard and any_beam), curved=int(curved),
+                eq_type=eq_type)
+            for name, value in (("gacc", pk.g), ("eps_c", COULOMB_SMOOTHING), ("psi_offset", psi_offset),
+                                ("tau_v", SPEED_LIMIT_TAU)):
+                nat.set_f(name, value)
+
+    def set_grid(t0, half, ref):
+        grid.update(t0=t0, half=half, ref=ref)
+        if nat is not None:
+            nat.set_grid(t0, half, ref)
+
+    def set_held(psi, r):
+        held["psi"], held["r"] = psi, r
+        if nat is not None:
+            nat.set_f("held_psi", psi)
+            nat.array("held_r")[:] = r
+
+    def nat_check():
+        if nat.get_f("status") != 0.0:
+            raise NativeCallbackRefused(f"the compiled callback stopped with status {nat.get_f('status'):g}")
+
+    if nat is not None:
+        set_grid(grid["t0"], grid["half"], grid["ref"])
+        installed = native_cb.install(nat)
+    else:
+        mujoco.set_mjcb_control(control_fast if compiled else control)
     h0 = float(model.opt.timestep)
     try:
+        if nat is not None:
+            installed.__enter__()
         if sampled:  # the first command, before anything is evaluated
-            held["psi"], held["r"] = commands_of(q0 + noise[0])
+            set_held(*commands_of(q0 + noise[0]))
         if np.any(beams):
             # start each cable stretched by its load: MuJoCo's soft constraint gives a1 = a_ref − R·f (a1: the
             # constraint's acceleration), so a1 = 0 (an inextensible cable) needs the violation
@@ -788,17 +848,27 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
             # the reference at the stage times, from inside the segment at its ends (zerog.rig.sim.piece_reference:
             # a profile gives, at a breakpoint, the next segment's value)
             tg = d.time + 0.5 * h * np.arange(2 * steps + 1)
-            grid.update(t0=d.time, half=0.5 * h, ref=piece_reference(trajectory, tg, ta, tb))
-            for _ in range(steps):
-                mujoco.mj_step(model, d)
+            set_grid(d.time, 0.5 * h, piece_reference(trajectory, tg, ta, tb))
+            mujoco.mj_step(model, d, nstep=steps)
+            if nat is not None:
+                nat_check()
             d.time = tb  # land exactly on the instant (the steps sum to it up to rounding)
             if failures:
                 raise failures[0]
             if not np.all(np.isfinite(d.qpos)):
                 raise CrosscheckError(f"the MuJoCo rig run diverged before t = {tb:.6g} s")
             at_stop(todo)
+    except NativeCallbackRefused:
+        refused = True
+    else:
+        refused = False
     finally:
+        if nat is not None:
+            installed.__exit__()
         mujoco.set_mjcb_control(None)
         model.opt.timestep = h0
+    if refused:  # the same run with the Python callback
+        return run_rig(arm, rig, trajectory, t, g=g, kp=kp, kd=kd, timestep=timestep, mj=mj, hard=hard,
+                       compiled=compiled, native=False)
     out["t"] = t.copy()
     return out
