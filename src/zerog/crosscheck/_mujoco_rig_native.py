@@ -370,10 +370,20 @@ class Context:
     def get_f(self, name) -> float:
         return float(self.cf[_F[name]])
 
-    def set_grid(self, t0: float, half: float, ref):
-        q, qd, qdd = (np.ascontiguousarray(a, dtype=float) for a in ref)
-        self["ref_q"], self["ref_qd"], self["ref_qdd"] = q, qd, qdd
-        self["G"] = q.shape[0]
+    def set_grid(self, t0: float, half: float, start: int, size: int, ref):
+        """The reference grid of the next steps: rows start … start + size − 1 of ``ref`` (q, q̇, q̈, each
+        (N, n) float64; kept here while the context lives), at times t0 + k·half."""
+        refs = self.keep.setdefault("refs", {})
+        key = id(ref)
+        if key not in refs:
+            arrays = [np.ascontiguousarray(a, dtype=float) for a in ref]
+            refs[key] = (ref, arrays, [a.ctypes.data for a in arrays])
+        ci, row = self.ci, 8 * int(self.ci[C_N])
+        aq, aqd, aqdd = refs[key][2]
+        ci[C_REFQ] = aq + start * row
+        ci[C_REFQD] = aqd + start * row
+        ci[C_REFQDD] = aqdd + start * row
+        ci[C_G] = size
         self.cf[F_T0], self.cf[F_HALF] = t0, half
 
 

@@ -137,7 +137,7 @@ from ..fields import loads
 from ..kinematics import as_joint_array
 from ..rig.geometry import RigGeometry
 from ..rig.parts import BalanceBeam, ConstantForce, Rig
-from ..rig.sim import SPEED_LIMIT_TAU, measurement_schedule, motion_breakpoints, piece_reference
+from ..rig.sim import PIECE_MARGIN, SPEED_LIMIT_TAU, measurement_schedule, motion_breakpoints
 from .mujoco import POINT_INERTIA, CrosscheckError, add_arm
 from .rig_tolerance import TOLERANCE_BASIS, TOLERANCES, torque_scale  # the check's stated agreement (re-exported)
 
@@ -419,6 +419,25 @@ def _dense_rows(model, d, rows) -> np.ndarray:
         a, n = d.efc_J_rowadr[r], d.efc_J_rownnz[r]
         J[k, d.efc_J_colind[a:a + n]] = d.efc_J[a:a + n]
     return J
+
+
+def _piece_references(trajectory, segments):
+    """The reference (q, q̇, q̈) at the RK4 stage times ta + k·h/2 (k = 0 … 2·steps) of every segment
+    (ta, tb, steps, h), each point as :func:`zerog.rig.sim.piece_reference` gives it for its own segment (the
+    profile at the time clamped PIECE_MARGIN inside the segment, carried to it by its Taylor series), in one
+    evaluation of the profile; and each segment's first row. Elementwise the same arithmetic as
+    piece_reference, so the same numbers."""
+    tg = [ta + 0.5 * h * np.arange(2 * steps + 1) for ta, tb, steps, h in segments]
+    sizes = np.array([x.size for x in tg], dtype=np.int64)
+    start = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+    tt = np.concatenate(tg) if tg else np.zeros(0)
+    ta = np.repeat([s[0] for s in segments], sizes)
+    tb = np.repeat([s[1] for s in segments], sizes)
+    eps = np.minimum(PIECE_MARGIN, 0.25 * (tb - ta))
+    tc = np.clip(tt, ta + eps, tb - eps)
+    q, qd, qdd = trajectory(tc)
+    dt = (tt - tc)[..., None]
+    return (q + dt * (qd + 0.5 * dt * qdd), qd + dt * qdd, np.ascontiguousarray(qdd)), [int(x) for x in start]
 
 
 def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, timestep: float = 5e-4,
@@ -706,36 +725,61 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
                                                       "cable_length", "offset", "beam")})
     out["cable_stretch"] = np.zeros((K, m_c))
 
+    # what each output sample reads of MuJoCo's state, kept raw; the cable geometry and tensions are derived
+    # from it after the run (the same elementwise arithmetic, in one pass)
+    raw = {"car": np.empty((K, m_c, 3)), "pt": np.empty((K, m_c, 3)), "act": np.empty((K, int(np.sum(const)))),
+           "force": np.empty((K, nb)), "pos": np.empty((K, nb)), "beam": np.empty((K, m_c))}
+    car_sites, pt_sites_all = np.asarray(mj.carriage_sites), np.asarray(mj.point_sites)
+    const_act_ids = mj.cable_actuators[const]
+    beam_eqs = mj.beam_equalities[beams]
+    beam_ten = np.maximum(mj.beam_tendons, 0)
+    eq_arr = np.asarray(eq_list, dtype=np.int64)
+
     def record(k):
         mujoco.mj_forward(model, d)
         if failures:
             raise failures[0]
         if nat is not None:
             nat_check()
-            last.update(tau=nat.array("tau_out").copy(), psi_cmd=nat.get_f("psi_cmd"),
-                        r_cmd=nat.array("r_cmd").copy())
-        out["q"][k] = d.qpos[mj.arm_qpos]
+            out["tau"][k] = nat.array("tau_out")
+            out["boom_cmd"][k] = nat.get_f("psi_cmd")
+            out["carriage_cmd"][k] = nat.array("r_cmd")
+        else:
+            out["tau"][k] = last["tau"]
+            out["boom_cmd"][k] = last["psi_cmd"]
+            out["carriage_cmd"][k] = last["r_cmd"]
+        qpos = d.qpos
+        out["q"][k] = qpos[mj.arm_qpos]
         out["qd"][k] = d.qvel[mj.arm_dof]
-        out["tau"][k] = last["tau"]
-        out["boom"][k] = d.qpos[mj.boom_qpos]
-        out["boom_cmd"][k] = last["psi_cmd"]
-        out["carriage"][k] = d.qpos[mj.carriage_qpos]
-        out["carriage_cmd"][k] = last["r_cmd"]
-        vec = d.site_xpos[mj.carriage_sites] - d.site_xpos[mj.point_sites]
-        L = np.linalg.norm(vec, axis=1)
-        out["cable_length"][k] = L
-        out["cable_angle"][k] = np.arccos(np.clip(vec[:, 2] / L, -1.0, 1.0))
-        out["offset"][k] = np.linalg.norm(vec[:, :2], axis=1)
-        T = np.empty(m_c)
+        out["boom"][k] = qpos[mj.boom_qpos]
+        out["carriage"][k] = qpos[mj.carriage_qpos]
+        xpos = d.site_xpos
+        raw["car"][k] = xpos[car_sites]
+        raw["pt"][k] = xpos[pt_sites_all]
+        if const_act_ids.size:
+            raw["act"][k] = d.actuator_force[const_act_ids]
+        if nb:
+            ids, types_ = d.efc_id, d.efc_type
+            rows = (first if d.nefc >= nb and np.array_equal(ids[:nb], eq_arr) and np.all(types_[:nb] == eq_type)
+                    else _rows(d, beam_eqs))
+            raw["force"][k] = d.efc_force[rows]
+            raw["pos"][k] = d.efc_pos[rows]
+        raw["beam"][k] = d.ten_length[beam_ten]
+
+    def finish_records():
+        vec = raw["car"] - raw["pt"]
+        L = np.linalg.norm(vec, axis=2)
+        out["cable_length"][:] = L
+        out["cable_angle"][:] = np.arccos(np.clip(vec[..., 2] / L, -1.0, 1.0))
+        out["offset"][:] = np.linalg.norm(vec[..., :2], axis=2)
+        T = np.empty((K, m_c))
         if np.any(const):
-            T[const] = -d.actuator_force[mj.cable_actuators[const]]
+            T[:, const] = -raw["act"]
         if np.any(beams):
-            rows = _rows(d, mj.beam_equalities[beams])
-            T[beams] = -d.efc_force[rows]  # row dL − a·dφ: force −T on the cable
-            out["cable_stretch"][k, beams] = d.efc_pos[rows] - (model.eq_data[mj.beam_equalities[beams], 0]
-                                                                 - mj.cable_zero[beams])
-        out["tension"][k] = T
-        out["beam"][k] = np.where(beams, d.ten_length[np.maximum(mj.beam_tendons, 0)], math.nan)
+            T[:, beams] = -raw["force"]  # row dL − a·dφ: force −T on the cable
+            out["cable_stretch"][:, beams] = raw["pos"] - (model.eq_data[beam_eqs, 0] - mj.cable_zero[beams])
+        out["tension"][:] = T
+        out["beam"][:] = np.where(beams, raw["beam"], math.nan)
 
     # the instants MuJoCo must land on: output times, and with a sampled measurement each sample instant and
     # each measurement instant (sample − latency); events at one instant: measure, then command, then output
@@ -758,6 +802,16 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
 
     eqs = mj.beam_equalities[beams]
 
+    # every stepped segment between two stops: its steps and the reference at its RK4 stage times, all in one
+    # evaluation of the profile (each point as zerog.rig.sim.piece_reference gives it, from inside the segment)
+    segments = []
+    h0 = float(model.opt.timestep)
+    for (ta, _), (tb, _) in zip(stops[:-1], stops[1:]):
+        steps = max(1, math.ceil((tb - ta) / h0 - 1e-9))
+        segments.append((ta, tb, steps, (tb - ta) / steps))
+    ref_all, seg_start = _piece_references(trajectory, segments)
+    out_ref = trajectory(t)  # the output samples' reference, as zerog records it
+
     def recentre():
         mujoco.mj_forward(model, d)
         rows = _rows(d, eqs)
@@ -775,7 +829,7 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
                 set_held(*commands_of(q_raw + noise[idx]))
             elif kind == 2:
                 # the output sample: the reference as the profile gives it at this instant (as zerog records it)
-                set_grid(t[idx], 1.0, trajectory(np.array([t[idx]])))
+                set_grid(t[idx], 1.0, out_ref, idx, 1)
                 record(idx)
 
     nat = None
@@ -808,10 +862,11 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
                                 ("tau_v", SPEED_LIMIT_TAU)):
                 nat.set_f(name, value)
 
-    def set_grid(t0, half, ref):
-        grid.update(t0=t0, half=half, ref=ref)
+    def set_grid(t0, half, ref, start, size):
         if nat is not None:
-            nat.set_grid(t0, half, ref)
+            nat.set_grid(t0, half, start, size, ref)
+        else:
+            grid.update(t0=t0, half=half, ref=tuple(a[start:start + size] for a in ref))
 
     def set_held(psi, r):
         held["psi"], held["r"] = psi, r
@@ -824,11 +879,10 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
             raise NativeCallbackRefused(f"the compiled callback stopped with status {nat.get_f('status'):g}")
 
     if nat is not None:
-        set_grid(grid["t0"], grid["half"], grid["ref"])
+        set_grid(t[0], 1.0, out_ref, 0, 1)
         installed = native_cb.install(nat)
     else:
         mujoco.set_mjcb_control(control_fast if compiled else control)
-    h0 = float(model.opt.timestep)
     try:
         if nat is not None:
             installed.__enter__()
@@ -841,14 +895,11 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
             for _ in range(0 if hard else 3):
                 recentre()
         at_stop(stops[0][1])
-        for (ta, _), (tb, todo) in zip(stops[:-1], stops[1:]):
-            span = tb - ta
-            steps = max(1, math.ceil(span / h0 - 1e-9))
-            model.opt.timestep = h = span / steps
+        for (ta, tb, steps, h), (_, todo), start in zip(segments, stops[1:], seg_start):
+            model.opt.timestep = h
             # the reference at the stage times, from inside the segment at its ends (zerog.rig.sim.piece_reference:
             # a profile gives, at a breakpoint, the next segment's value)
-            tg = d.time + 0.5 * h * np.arange(2 * steps + 1)
-            set_grid(d.time, 0.5 * h, piece_reference(trajectory, tg, ta, tb))
+            set_grid(d.time, 0.5 * h, ref_all, start, 2 * steps + 1)
             mujoco.mj_step(model, d, nstep=steps)
             if nat is not None:
                 nat_check()
@@ -870,5 +921,6 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
     if refused:  # the same run with the Python callback
         return run_rig(arm, rig, trajectory, t, g=g, kp=kp, kd=kd, timestep=timestep, mj=mj, hard=hard,
                        compiled=compiled, native=False)
+    finish_records()
     out["t"] = t.copy()
     return out
