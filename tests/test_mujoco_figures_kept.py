@@ -1,0 +1,88 @@
+"""The MuJoCo checks give the figures they gave before issue 22's speed-ups, within 1e-12 (issue 22).
+
+Reference: the figures recorded from main before the changes (tests/mujoco_rig_before.json: commit 91103af,
+``zerog.crosscheck.mujoco_rig.run_rig`` with the Python control callback calling the numba kernels, on a
+0.5 s paper-rig, a 0.3 s static hold of it and, every 100th sample, the shipped 20 s paper-rig through
+``zerog.job.compute``, with its summary's cross-check figures; tests/mujoco_paper_before.json: the same commit,
+``zerog.job.compute(load("paper"))``: the MuJoCo torques every 100th sample and the cross-check figures).
+Each series is asked within 1e-12 of its own scale (its peak, at least 1 for the rates that stay near zero in
+a hold: rad/s, m/s); the figures that are themselves differences (relative errors, angle errors in rad) within
+1e-12 absolute. Both MuJoCo callbacks of the rig twin, the compiled one MuJoCo calls itself (the default) and
+the Python one (``native=False``), are asked on the short runs.
+"""
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from helpers import paper_rig_variant
+
+from zerog.crosscheck import mujoco_rig as zmr
+
+HERE = Path(__file__).parent
+RIG = json.loads((HERE / "mujoco_rig_before.json").read_text(encoding="utf-8"))
+PAPER = json.loads((HERE / "mujoco_paper_before.json").read_text(encoding="utf-8"))
+REL = 1e-12
+SERIES = ("q", "qd", "tau", "boom", "boom_cmd", "carriage", "carriage_cmd", "tension", "cable_angle",
+          "cable_length", "offset", "beam")
+
+
+def _assert_series_kept(run: dict, ref: dict, every: int = 1):
+    for k in SERIES:
+        a, b = np.asarray(run[k])[::every], np.asarray(ref[k], dtype=float)
+        assert a.shape == b.shape, k
+        floor = 1.0 if k == "qd" else 0.0
+        scale = max(float(np.nanmax(np.abs(b))), floor)
+        assert np.array_equal(np.isnan(a), np.isnan(b)), k
+        assert np.nanmax(np.abs(a - b)) <= REL * scale, (k, np.nanmax(np.abs(a - b)), scale)
+
+
+@pytest.mark.parametrize("native", [True, False], ids=["compiled-callback", "python-callback"])
+@pytest.mark.parametrize("name,changes,duration,samples", [
+    ("paper-rig-0.5s", {}, 0.5, 26),
+    ("hold-0.3s", {"trajectory__qdd_deg_s2": [0.0, 0.0, 0.0]}, 0.3, 16)], ids=["paper-rig", "hold"])
+def test_rig_twin_runs_as_before(name, changes, duration, samples, native):
+    sc = paper_rig_variant(changes, duration=duration, samples=samples, file="test", crosscheck=True)
+    run = zmr.run_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=sc.field.g, native=native)
+    _assert_series_kept(run, RIG[name])
+
+
+def test_paper_rig_crosscheck_figures_as_before():
+    """The shipped paper-rig through the main job: the MuJoCo run's series and the check's figures."""
+    from zerog import job
+    from zerog.report import rig as rig_report
+    from zerog.scenario import load
+
+    ref = RIG["paper-rig"]
+    jr = job.compute(load("paper-rig"), forward_check=False)
+    _assert_series_kept(jr.rig_mujoco, ref, every=ref["every"])
+    cc = rig_report.crosscheck(jr.rig, jr.rig_mujoco, engine=f"mujoco {jr.mujoco_version}", rig_engine=jr.rig_engine)
+    before = ref["summary_crosscheck"]
+    for k in ("max_torque_rel_diff", "max_torque_rel_diff_of_own_peak", "max_cable_angle_diff_rad",
+              "max_angle_diff_rad"):
+        assert np.max(np.abs(np.subtract(cc[k], before[k]))) <= REL, k
+    for k in ("max_abs_error_Nm", "max_tension_diff_N"):  # N·m, N: against the torque scale, the peak tension
+        scale = np.max(before["torque_scale_Nm"]) if k == "max_abs_error_Nm" else np.max(np.abs(ref["tension"]))
+        assert np.max(np.abs(np.subtract(cc[k], before[k]))) <= REL * scale, k
+    assert np.allclose(cc["torque_scale_Nm"], before["torque_scale_Nm"], rtol=REL, atol=0)
+
+
+def test_paper_crosscheck_figures_as_before(paper_run):
+    """The default scenario (paper) as `zerog run` writes it: MuJoCo's torques in timeseries.csv (repr precision)
+    and the cross-check's figures in summary.json."""
+    out, _ = paper_run
+    s = json.loads((out / "summary.json").read_text(encoding="utf-8"))["crosscheck"]
+    before = PAPER["crosscheck"]
+    for k in ("max_rel_error", "forward_max_angle_error_rad"):
+        assert np.max(np.abs(np.subtract(s[k], before[k]))) <= REL, k
+    scale = np.asarray(before["scale_Nm"])
+    assert np.max(np.abs(np.subtract(s["max_abs_error_Nm"], before["max_abs_error_Nm"])) / scale) <= REL
+    with (out / "timeseries.csv").open(encoding="utf-8") as f:
+        rows = list(csv.reader(f))
+    cols = [i for i, h in enumerate(rows[0]) if "_mujoco_" in h]
+    tau = np.array([[float(r[i]) for i in cols] for r in rows[1:]])[::PAPER["every"]]
+    ref = np.asarray(PAPER["mujoco_tau"])
+    assert tau.shape == ref.shape
+    assert np.all(np.max(np.abs(tau - ref), axis=0) <= REL * np.max(np.abs(ref), axis=0))
