@@ -4,14 +4,14 @@ Reference: the figures recorded from main before the changes (tests/mujoco_rig_b
 ``zerog.crosscheck.mujoco_rig.run_rig`` with the Python control callback calling the numba kernels, on a
 0.5 s paper-rig, a 0.3 s static hold of it and, every 100th sample, the shipped 20 s paper-rig through
 ``zerog.job.compute``, with its summary's cross-check figures; tests/mujoco_paper_before.json: the same commit,
-``zerog.job.compute(load("paper"))``: the MuJoCo torques every 100th sample and the cross-check figures).
+``zerog.job.compute(load("paper"))``: the MuJoCo torques every 100th sample and the cross-check figures, asked
+in tests/test_run.py on the `zerog run` that file shares).
 Each series is asked within 1e-12 of its own scale (its peak, at least 1 for the rates that stay near zero in
 a hold: rad/s, m/s); the figures that are themselves differences (relative errors, angle errors in rad) within
 1e-12 absolute. Both MuJoCo callbacks of the rig twin, the compiled one MuJoCo calls itself (the default) and
 the Python one (``native=False``), are asked on the short runs.
 """
 
-import csv
 import json
 from pathlib import Path
 
@@ -23,7 +23,6 @@ from zerog.crosscheck import mujoco_rig as zmr
 
 HERE = Path(__file__).parent
 RIG = json.loads((HERE / "mujoco_rig_before.json").read_text(encoding="utf-8"))
-PAPER = json.loads((HERE / "mujoco_paper_before.json").read_text(encoding="utf-8"))
 REL = 1e-12
 SERIES = ("q", "qd", "tau", "boom", "boom_cmd", "carriage", "carriage_cmd", "tension", "cable_angle",
           "cable_length", "offset", "beam")
@@ -67,22 +66,3 @@ def test_paper_rig_crosscheck_figures_as_before():
         scale = np.max(before["torque_scale_Nm"]) if k == "max_abs_error_Nm" else np.max(np.abs(ref["tension"]))
         assert np.max(np.abs(np.subtract(cc[k], before[k]))) <= REL * scale, k
     assert np.allclose(cc["torque_scale_Nm"], before["torque_scale_Nm"], rtol=REL, atol=0)
-
-
-def test_paper_crosscheck_figures_as_before(paper_run):
-    """The default scenario (paper) as `zerog run` writes it: MuJoCo's torques in timeseries.csv (repr precision)
-    and the cross-check's figures in summary.json."""
-    out, _ = paper_run
-    s = json.loads((out / "summary.json").read_text(encoding="utf-8"))["crosscheck"]
-    before = PAPER["crosscheck"]
-    for k in ("max_rel_error", "forward_max_angle_error_rad"):
-        assert np.max(np.abs(np.subtract(s[k], before[k]))) <= REL, k
-    scale = np.asarray(before["scale_Nm"])
-    assert np.max(np.abs(np.subtract(s["max_abs_error_Nm"], before["max_abs_error_Nm"])) / scale) <= REL
-    with (out / "timeseries.csv").open(encoding="utf-8") as f:
-        rows = list(csv.reader(f))
-    cols = [i for i, h in enumerate(rows[0]) if "_mujoco_" in h]
-    tau = np.array([[float(r[i]) for i in cols] for r in rows[1:]])[::PAPER["every"]]
-    ref = np.asarray(PAPER["mujoco_tau"])
-    assert tau.shape == ref.shape
-    assert np.all(np.max(np.abs(tau - ref), axis=0) <= REL * np.max(np.abs(ref), axis=0))

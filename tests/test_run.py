@@ -168,3 +168,29 @@ def test_help_imports_nothing_heavy():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_paper_crosscheck_figures_as_before(paper_run):
+    """The MuJoCo checks give the figures they gave before issue 22's speed-ups, within 1e-12: MuJoCo's torques
+    in timeseries.csv (repr precision) every 100th sample, within 1e-12 of each joint's peak, and the cross-check's
+    figures in summary.json (relative errors and angle errors within 1e-12 absolute, N·m errors within 1e-12 of
+    the torque scale). Reference: tests/mujoco_paper_before.json, recorded from main (commit 91103af) before the
+    changes by zerog.job.compute(load("paper")). The rig's are in tests/test_mujoco_figures_kept.py."""
+    from pathlib import Path
+
+    recorded = json.loads((Path(__file__).parent / "mujoco_paper_before.json").read_text(encoding="utf-8"))
+    rel = 1e-12
+    out, _ = paper_run
+    s = json.loads((out / "summary.json").read_text(encoding="utf-8"))["crosscheck"]
+    before = recorded["crosscheck"]
+    for k in ("max_rel_error", "forward_max_angle_error_rad"):
+        assert np.max(np.abs(np.subtract(s[k], before[k]))) <= rel, k
+    scale = np.asarray(before["scale_Nm"])
+    assert np.max(np.abs(np.subtract(s["max_abs_error_Nm"], before["max_abs_error_Nm"])) / scale) <= rel
+    with (out / "timeseries.csv").open(encoding="utf-8") as f:
+        rows = list(csv.reader(f))
+    cols = [i for i, h in enumerate(rows[0]) if "_mujoco_" in h]
+    tau = np.array([[float(r[i]) for i in cols] for r in rows[1:]])[::recorded["every"]]
+    ref = np.asarray(recorded["mujoco_tau"])
+    assert tau.shape == ref.shape
+    assert np.all(np.max(np.abs(tau - ref), axis=0) <= rel * np.max(np.abs(ref), axis=0))
