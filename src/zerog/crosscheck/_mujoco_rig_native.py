@@ -38,6 +38,7 @@ from llvmlite import ir
 from numba import carray, cfunc, types
 from numba.extending import intrinsic
 
+from ..errors import CrosscheckError
 from ._mujoco_rig_kernels import control_step, hold_solve, row_bias
 
 __all__ = ["AVAILABLE", "Context", "applies", "install", "struct_offsets"]
@@ -276,7 +277,8 @@ def _layout(t, memo: dict):
         if t.name in structs.STRUCTS:
             offsets, size, align = _struct_layout(t.name, memo)
             return size, align
-    raise LookupError(f"no layout for {t!r}")
+    raise CrosscheckError(f"no C layout known for MuJoCo's type {t!r}; expected a scalar, enum, struct, array or "
+                          "pointer of mujoco.introspect")
 
 
 def _struct_layout(name: str, memo: dict):
@@ -307,7 +309,7 @@ def struct_offsets(d) -> dict | None:
     checked (a run without beam cables does not read them)."""
     try:
         offsets, size, _ = _struct_layout("mjData", {})
-    except (LookupError, KeyError, ImportError):
+    except (CrosscheckError, KeyError, ImportError):
         return None
     pointers = ["qpos", "qvel", "qacc_smooth"] + (["efc_type", "efc_id", "efc_J", "efc_R", "efc_aref"]
                                                    if d.nefc > 0 else [])
