@@ -45,7 +45,27 @@ def _assert_series_kept(run: dict, ref: dict, every: int = 1):
 def test_rig_twin_runs_as_before(name, changes, duration, samples, native):
     sc = paper_rig_variant(changes, duration=duration, samples=samples, file="test", crosscheck=True)
     run = zmr.run_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=sc.field.g, native=native)
+    assert run["callback"] == ("compiled" if native else "python")
     _assert_series_kept(run, RIG[name])
+
+
+@pytest.mark.parametrize("beam", ["drum", "lever"])
+def test_compiled_callback_runs_the_python_callbacks_run_on_the_other_branches(beam):
+    """The branches the shipped paper-rig does not take: a constant-force unloader beside a beam, Coulomb
+    friction on every joint, continuous measurement (the command law on MuJoCo's own site positions), both beam
+    models. Reference: the Python callback (the same kernels called from Python at each stage), which the
+    compiled one must reproduce to rounding: 1e-12 of each series' scale."""
+    import dataclasses
+
+    from zerog.rig.parts import Measurement
+
+    sc = paper_rig_variant({"rig__suspension__1__unloader": "constant-force", "rig__suspension__1__reflected_mass": 0.0,
+                            "arm__coulomb": [0.05, 0.1, 0.02]}, duration=0.5, samples=26, file="test", crosscheck=True)
+    rig = dataclasses.replace(sc.rig, measurement=Measurement())
+    a, b = (zmr.run_rig(sc.arm, rig, sc.trajectory, sc.t, g=sc.field.g, native=nv, beam=beam) for nv in (True, False))
+    assert (a["callback"], b["callback"]) == ("compiled", "python")
+    _assert_series_kept(a, {k: b[k] for k in SERIES})
+    assert np.all(np.isnan(a["beam"][:, 1])) and np.all(np.isfinite(a["beam"][:, 0]))  # the constant-force cable
 
 
 def test_paper_rig_crosscheck_figures_as_before():

@@ -465,7 +465,8 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
     rad, ``carriage``, ``carriage_cmd`` (K, m) m, ``tension`` (K, m) N,
     ``cable_angle`` (K, m) rad from vertical (from the site positions),
     ``cable_length``, ``offset`` (K, m) m (horizontal carriage − point),
-    ``beam`` (K, m) rad (nan for a constant-force unloader).
+    ``beam`` (K, m) rad (nan for a constant-force unloader); ``callback`` (str): the control callback that
+    ran, ``"compiled"`` (native), ``"python"`` (Python calling the numba kernels) or ``"numpy"``.
     """
     import mujoco
 
@@ -923,4 +924,5 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
                        compiled=compiled, native=False)
     finish_records()
     out["t"] = t.copy()
+    out["callback"] = "compiled" if nat is not None else ("python" if compiled else "numpy")
     return out
