@@ -1,9 +1,11 @@
 """Compiled arithmetic of the MuJoCo rig twin's control callback (:func:`zerog.crosscheck.mujoco_rig.run_rig`).
 
-The callback still calls MuJoCo's own functions (site Jacobians and their rates, the actuation and
-smooth acceleration, M⁻¹) from Python; everything it computes between them runs here, in one
-numba call each, the same operations in the same order as the NumPy code they replace, so a run's
-figures stay those of the plain-Python callback (tests/test_mujoco_rig_fast.py).
+The Python callback calls MuJoCo's own functions (site Jacobians and their rates, the actuation and
+smooth acceleration, M⁻¹) from Python and everything it computes between them here, in one numba call
+each, the same operations in the same order as the NumPy code they replace, so a run's figures stay
+those of the plain-Python callback (tests/test_mujoco_rig_fast.py). The compiled callback MuJoCo calls
+itself (:mod:`zerog.crosscheck._mujoco_rig_native`, the default) runs these same kernels, MuJoCo's
+functions called directly between them.
 """
 
 from __future__ import annotations

@@ -8,8 +8,12 @@ q̈ solve, servo integration) is used. What the two runs share is the
 Newton–Euler pass with q̈ = v, since RNEA is linear in q̈), the servo command
 law (ψ_cmd = q1 + ψ0; r_cmd = p_xy·e(ψ_cmd), here from MuJoCo's own site
 positions of the points) and the start set-up (track offsets y_k from the start
-posture). Both are evaluated from MuJoCo's state at every RK4 stage (through
-``mujoco.set_mjcb_control``, as :func:`zerog.crosscheck.mujoco.forward` does).
+posture). Both are evaluated from MuJoCo's state at every RK4 stage, by a
+control callback: by default one compiled function MuJoCo calls itself
+(:mod:`zerog.crosscheck._mujoco_rig_native`, installed as ``mjcb_control``; no
+Python at any stage), else a Python callback (``mujoco.set_mjcb_control``)
+calling the same numba kernels, or plain NumPy; all three give the same run to
+rounding (tests/test_mujoco_rig_fast.py, tests/test_mujoco_figures_kept.py).
 
 The model
 ---------
