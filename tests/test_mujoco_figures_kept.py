@@ -86,3 +86,24 @@ def test_paper_rig_crosscheck_figures_as_before():
         scale = np.max(before["torque_scale_Nm"]) if k == "max_abs_error_Nm" else np.max(np.abs(ref["tension"]))
         assert np.max(np.abs(np.subtract(cc[k], before[k]))) <= REL * scale, k
     assert np.allclose(cc["torque_scale_Nm"], before["torque_scale_Nm"], rtol=REL, atol=0)
+
+
+def test_a_stage_the_compiled_callback_refuses_reruns_with_the_python_callback(monkeypatch):
+    """A fault put into the compiled callback's grid (its times shifted by a third of a half step, so no stage
+    lands on it): the callback stops the run at the first stage, and run_rig runs it again with the Python
+    callback, whose run is the recorded one."""
+    from zerog.crosscheck import _mujoco_rig_native as native
+
+    if not native.AVAILABLE:
+        pytest.skip("MuJoCo's shared library is not found: the compiled callback does not run here")
+    set_grid = native.Context.set_grid
+
+    def shifted(self, t0, half, start, size, ref):
+        set_grid(self, t0 + half / 3.0, half, start, size, ref)
+
+    monkeypatch.setattr(native.Context, "set_grid", shifted)
+    sc = paper_rig_variant({"trajectory__qdd_deg_s2": [0.0, 0.0, 0.0]}, duration=0.3, samples=16, file="test",
+                           crosscheck=True)
+    run = zmr.run_rig(sc.arm, sc.rig, sc.trajectory, sc.t, g=sc.field.g)
+    assert run["callback"] == "python"
+    _assert_series_kept(run, RIG["hold-0.3s"])
