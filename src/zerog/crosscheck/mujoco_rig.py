@@ -8,8 +8,12 @@ q̈ solve, servo integration) is used. What the two runs share is the
 Newton–Euler pass with q̈ = v, since RNEA is linear in q̈), the servo command
 law (ψ_cmd = q1 + ψ0; r_cmd = p_xy·e(ψ_cmd), here from MuJoCo's own site
 positions of the points) and the start set-up (track offsets y_k from the start
-posture). Both are evaluated from MuJoCo's state at every RK4 stage (through
-``mujoco.set_mjcb_control``, as :func:`zerog.crosscheck.mujoco.forward` does).
+posture). Both are evaluated from MuJoCo's state at every RK4 stage, by a
+control callback: by default one compiled function MuJoCo calls itself
+(:mod:`zerog.crosscheck._mujoco_rig_native`, installed as ``mjcb_control``; no
+Python at any stage), else a Python callback (``mujoco.set_mjcb_control``)
+calling the same numba kernels, or plain NumPy; all three give the same run to
+rounding (tests/test_mujoco_rig_fast.py, tests/test_mujoco_figures_kept.py).
 
 The model
 ---------
@@ -132,11 +136,12 @@ import numpy as np
 
 from ..arm import COULOMB_SMOOTHING, Arm
 from ..dynamics.rnea import pack
+from ..errors import NativeCallbackRefused
 from ..fields import loads
 from ..kinematics import as_joint_array
 from ..rig.geometry import RigGeometry
 from ..rig.parts import BalanceBeam, ConstantForce, Rig
-from ..rig.sim import SPEED_LIMIT_TAU, measurement_schedule, motion_breakpoints, piece_reference
+from ..rig.sim import PIECE_MARGIN, SPEED_LIMIT_TAU, measurement_schedule, motion_breakpoints
 from .mujoco import POINT_INERTIA, CrosscheckError, add_arm
 from .rig_tolerance import TOLERANCE_BASIS, TOLERANCES, torque_scale  # the check's stated agreement (re-exported)
 
@@ -420,8 +425,28 @@ def _dense_rows(model, d, rows) -> np.ndarray:
     return J
 
 
+def _piece_references(trajectory, segments):
+    """The reference (q, q̇, q̈) at the RK4 stage times ta + k·h/2 (k = 0 … 2·steps) of every segment
+    (ta, tb, steps, h), each point as :func:`zerog.rig.sim.piece_reference` gives it for its own segment (the
+    profile at the time clamped PIECE_MARGIN inside the segment, carried to it by its Taylor series), in one
+    evaluation of the profile; and each segment's first row. Elementwise the same arithmetic as
+    piece_reference, so the same numbers."""
+    tg = [ta + 0.5 * h * np.arange(2 * steps + 1) for ta, tb, steps, h in segments]
+    sizes = np.array([x.size for x in tg], dtype=np.int64)
+    start = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+    tt = np.concatenate(tg) if tg else np.zeros(0)
+    ta = np.repeat([s[0] for s in segments], sizes)
+    tb = np.repeat([s[1] for s in segments], sizes)
+    eps = np.minimum(PIECE_MARGIN, 0.25 * (tb - ta))
+    tc = np.clip(tt, ta + eps, tb - eps)
+    q, qd, qdd = trajectory(tc)
+    dt = (tt - tc)[..., None]
+    return (q + dt * (qd + 0.5 * dt * qdd), qd + dt * qdd, np.ascontiguousarray(qdd)), [int(x) for x in start]
+
+
 def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, timestep: float = 5e-4,
-            mj: MujocoRig | None = None, hard: bool = True, compiled: bool = True, **build_kw) -> dict:
+            mj: MujocoRig | None = None, hard: bool = True, compiled: bool = True, native: bool = True,
+            **build_kw) -> dict:
     """Run ``arm`` on ``rig`` along ``trajectory`` in MuJoCo (RK4), sampled at times ``t``.
 
     The joint controller (computed torque + PD with the ideal-rig model, gains
@@ -433,6 +458,9 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
     leave them to MuJoCo's soft solution (False). ``compiled``: the callback's arithmetic in numba
     (:mod:`zerog.crosscheck._mujoco_rig_kernels`: the same operations, one call each for the controller, the
     cables' J̇·q̇ and their hard hold), or all of it in NumPy (False, the reference the tests compare with).
+    ``native`` (with ``compiled``): the whole callback as one compiled function MuJoCo calls itself, no Python at
+    any stage (:mod:`zerog.crosscheck._mujoco_rig_native`: the same kernels on the same numbers, so the same
+    run), where it applies; else, or with False, the Python callback calling those kernels.
 
     Returns
     -------
@@ -441,7 +469,8 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
     rad, ``carriage``, ``carriage_cmd`` (K, m) m, ``tension`` (K, m) N,
     ``cable_angle`` (K, m) rad from vertical (from the site positions),
     ``cable_length``, ``offset`` (K, m) m (horizontal carriage − point),
-    ``beam`` (K, m) rad (nan for a constant-force unloader).
+    ``beam`` (K, m) rad (nan for a constant-force unloader); ``callback`` (str): the control callback that
+    ran, ``"compiled"`` (native), ``"python"`` (Python calling the numba kernels) or ``"numpy"``.
     """
     import mujoco
 
@@ -701,32 +730,61 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
                                                       "cable_length", "offset", "beam")})
     out["cable_stretch"] = np.zeros((K, m_c))
 
+    # what each output sample reads of MuJoCo's state, kept raw; the cable geometry and tensions are derived
+    # from it after the run (the same elementwise arithmetic, in one pass)
+    raw = {"car": np.empty((K, m_c, 3)), "pt": np.empty((K, m_c, 3)), "act": np.empty((K, int(np.sum(const)))),
+           "force": np.empty((K, nb)), "pos": np.empty((K, nb)), "beam": np.empty((K, m_c))}
+    car_sites, pt_sites_all = np.asarray(mj.carriage_sites), np.asarray(mj.point_sites)
+    const_act_ids = mj.cable_actuators[const]
+    beam_eqs = mj.beam_equalities[beams]
+    beam_ten = np.maximum(mj.beam_tendons, 0)
+    eq_arr = np.asarray(eq_list, dtype=np.int64)
+
     def record(k):
         mujoco.mj_forward(model, d)
         if failures:
             raise failures[0]
-        out["q"][k] = d.qpos[mj.arm_qpos]
+        if nat is not None:
+            nat_check()
+            out["tau"][k] = nat.array("tau_out")
+            out["boom_cmd"][k] = nat.get_f("psi_cmd")
+            out["carriage_cmd"][k] = nat.array("r_cmd")
+        else:
+            out["tau"][k] = last["tau"]
+            out["boom_cmd"][k] = last["psi_cmd"]
+            out["carriage_cmd"][k] = last["r_cmd"]
+        qpos = d.qpos
+        out["q"][k] = qpos[mj.arm_qpos]
         out["qd"][k] = d.qvel[mj.arm_dof]
-        out["tau"][k] = last["tau"]
-        out["boom"][k] = d.qpos[mj.boom_qpos]
-        out["boom_cmd"][k] = last["psi_cmd"]
-        out["carriage"][k] = d.qpos[mj.carriage_qpos]
-        out["carriage_cmd"][k] = last["r_cmd"]
-        vec = d.site_xpos[mj.carriage_sites] - d.site_xpos[mj.point_sites]
-        L = np.linalg.norm(vec, axis=1)
-        out["cable_length"][k] = L
-        out["cable_angle"][k] = np.arccos(np.clip(vec[:, 2] / L, -1.0, 1.0))
-        out["offset"][k] = np.linalg.norm(vec[:, :2], axis=1)
-        T = np.empty(m_c)
+        out["boom"][k] = qpos[mj.boom_qpos]
+        out["carriage"][k] = qpos[mj.carriage_qpos]
+        xpos = d.site_xpos
+        raw["car"][k] = xpos[car_sites]
+        raw["pt"][k] = xpos[pt_sites_all]
+        if const_act_ids.size:
+            raw["act"][k] = d.actuator_force[const_act_ids]
+        if nb:
+            ids, types_ = d.efc_id, d.efc_type
+            rows = (first if d.nefc >= nb and np.array_equal(ids[:nb], eq_arr) and np.all(types_[:nb] == eq_type)
+                    else _rows(d, beam_eqs))
+            raw["force"][k] = d.efc_force[rows]
+            raw["pos"][k] = d.efc_pos[rows]
+        raw["beam"][k] = d.ten_length[beam_ten]
+
+    def finish_records():
+        vec = raw["car"] - raw["pt"]
+        L = np.linalg.norm(vec, axis=2)
+        out["cable_length"][:] = L
+        out["cable_angle"][:] = np.arccos(np.clip(vec[..., 2] / L, -1.0, 1.0))
+        out["offset"][:] = np.linalg.norm(vec[..., :2], axis=2)
+        T = np.empty((K, m_c))
         if np.any(const):
-            T[const] = -d.actuator_force[mj.cable_actuators[const]]
+            T[:, const] = -raw["act"]
         if np.any(beams):
-            rows = _rows(d, mj.beam_equalities[beams])
-            T[beams] = -d.efc_force[rows]  # row dL − a·dφ: force −T on the cable
-            out["cable_stretch"][k, beams] = d.efc_pos[rows] - (model.eq_data[mj.beam_equalities[beams], 0]
-                                                                 - mj.cable_zero[beams])
-        out["tension"][k] = T
-        out["beam"][k] = np.where(beams, d.ten_length[np.maximum(mj.beam_tendons, 0)], math.nan)
+            T[:, beams] = -raw["force"]  # row dL − a·dφ: force −T on the cable
+            out["cable_stretch"][:, beams] = raw["pos"] - (model.eq_data[beam_eqs, 0] - mj.cable_zero[beams])
+        out["tension"][:] = T
+        out["beam"][:] = np.where(beams, raw["beam"], math.nan)
 
     # the instants MuJoCo must land on: output times, and with a sampled measurement each sample instant and
     # each measurement instant (sample − latency); events at one instant: measure, then command, then output
@@ -749,6 +807,16 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
 
     eqs = mj.beam_equalities[beams]
 
+    # every stepped segment between two stops: its steps and the reference at its RK4 stage times, all in one
+    # evaluation of the profile (each point as zerog.rig.sim.piece_reference gives it, from inside the segment)
+    segments = []
+    h0 = float(model.opt.timestep)
+    for (ta, _), (tb, _) in zip(stops[:-1], stops[1:]):
+        steps = max(1, math.ceil((tb - ta) / h0 - 1e-9))
+        segments.append((ta, tb, steps, (tb - ta) / steps))
+    ref_all, seg_start = _piece_references(trajectory, segments)
+    out_ref = trajectory(t)  # the output samples' reference, as zerog records it
+
     def recentre():
         mujoco.mj_forward(model, d)
         rows = _rows(d, eqs)
@@ -763,17 +831,68 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
             elif kind == 1:
                 ti = instants[idx]
                 q_raw = measured.pop(idx) if ti - lat > t[0] + 1e-12 else q0
-                held["psi"], held["r"] = commands_of(q_raw + noise[idx])
+                set_held(*commands_of(q_raw + noise[idx]))
             elif kind == 2:
                 # the output sample: the reference as the profile gives it at this instant (as zerog records it)
-                grid.update(t0=t[idx], half=1.0, ref=trajectory(np.array([t[idx]])))
+                set_grid(t[idx], 1.0, out_ref, idx, 1)
                 record(idx)
 
-    mujoco.set_mjcb_control(control_fast if compiled else control)
-    h0 = float(model.opt.timestep)
+    nat = None
+    if compiled and native:
+        from . import _mujoco_rig_native as native_cb
+
+        offsets = native_cb.struct_offsets(d) if native_cb.applies(model, d, nb) else None
+        if offsets is not None:
+            nat = native_cb.Context(
+                n=n, m=m_c, nb=nb, nv=model.nv, nq=model.nq, nu=model.nu, nsite=model.nsite, ntendon=model.ntendon,
+                nconst=int(np.count_nonzero(const)), off_time=offsets["time"],
+                **{f"off_{k}": offsets.get(k, 0) for k in ("efc_type", "efc_id", "efc_J", "efc_R", "efc_aref")},
+                qpos=d.qpos, qvel=d.qvel, ctrl=d.ctrl, qfrc_applied=d.qfrc_applied, site_xpos=d.site_xpos,
+                ten_length=d.ten_length, ten_velocity=d.ten_velocity, qacc_smooth=d.qacc_smooth,
+                arm_qpos=arm_qpos_i, arm_dof=arm_dof_i, kp=kp_c, kd=kd_c, Q=Q, QD=QD, V=V, TAU=TAU, dh=pk.dh,
+                trig=pk.trig, rev=pk.rev, base=pk.base, mass=pk.mass, com=pk.com, inertia=pk.inertia,
+                vmass=pk.vmass, vpoint=pk.vpoint, lift=pk.lift, lpoint=pk.lpoint, no_ext=no_ext, coulomb=coulomb,
+                held_r=np.zeros(m_c), point_sites=point_sites_i, pivot=pivot, servo_par=servo_par,
+                servo_qpos=sq_i, servo_dof=sd_i, limited=limited.astype(np.uint8), servo_act=sa_i,
+                servo_inertia=sinert, r_cmd=np.zeros(m_c), const_act=np.asarray(cable_act_const, dtype=np.int64),
+                const_tension=np.ascontiguousarray(tension_const, dtype=float), pt_sites=pt_i, car_sites=car_i,
+                pt_bodies=np.array(pt_bodies, dtype=np.int64), car_bodies=np.array(car_bodies, dtype=np.int64),
+                jac=jac, b_tendons=bt_i, b_len0=np.ascontiguousarray(b_len0, dtype=float),
+                ddpoly=np.ascontiguousarray(ddpoly_c, dtype=float), eq_ids=np.asarray(eq_ids, dtype=np.int64),
+                rows=np.arange(nb, dtype=np.int64), bias=np.zeros(nb), J=np.zeros((nb, model.nv)),
+                X=np.zeros((nb, model.nv)), tau_out=np.zeros(n), modified=int(pk.modified),
+                has_coulomb=int(has_coulomb), sampled=int(sampled), hold=int(hard and any_beam), curved=int(curved),
+                eq_type=eq_type)
+            for name, value in (("gacc", pk.g), ("eps_c", COULOMB_SMOOTHING), ("psi_offset", psi_offset),
+                                ("tau_v", SPEED_LIMIT_TAU)):
+                nat.set_f(name, value)
+
+    def set_grid(t0, half, ref, start, size):
+        if nat is not None:
+            nat.set_grid(t0, half, start, size, ref)
+        else:
+            grid.update(t0=t0, half=half, ref=tuple(a[start:start + size] for a in ref))
+
+    def set_held(psi, r):
+        held["psi"], held["r"] = psi, r
+        if nat is not None:
+            nat.set_f("held_psi", psi)
+            nat.array("held_r")[:] = r
+
+    def nat_check():
+        if nat.get_f("status") != 0.0:
+            raise NativeCallbackRefused(f"the compiled callback stopped with status {nat.get_f('status'):g}")
+
+    if nat is not None:
+        set_grid(t[0], 1.0, out_ref, 0, 1)
+        installed = native_cb.install(nat)
+    else:
+        mujoco.set_mjcb_control(control_fast if compiled else control)
     try:
+        if nat is not None:
+            installed.__enter__()
         if sampled:  # the first command, before anything is evaluated
-            held["psi"], held["r"] = commands_of(q0 + noise[0])
+            set_held(*commands_of(q0 + noise[0]))
         if np.any(beams):
             # start each cable stretched by its load: MuJoCo's soft constraint gives a1 = a_ref − R·f (a1: the
             # constraint's acceleration), so a1 = 0 (an inextensible cable) needs the violation
@@ -781,24 +900,33 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
             for _ in range(0 if hard else 3):
                 recentre()
         at_stop(stops[0][1])
-        for (ta, _), (tb, todo) in zip(stops[:-1], stops[1:]):
-            span = tb - ta
-            steps = max(1, math.ceil(span / h0 - 1e-9))
-            model.opt.timestep = h = span / steps
+        for (ta, tb, steps, h), (_, todo), start in zip(segments, stops[1:], seg_start):
+            model.opt.timestep = h
             # the reference at the stage times, from inside the segment at its ends (zerog.rig.sim.piece_reference:
             # a profile gives, at a breakpoint, the next segment's value)
-            tg = d.time + 0.5 * h * np.arange(2 * steps + 1)
-            grid.update(t0=d.time, half=0.5 * h, ref=piece_reference(trajectory, tg, ta, tb))
-            for _ in range(steps):
-                mujoco.mj_step(model, d)
+            set_grid(d.time, 0.5 * h, ref_all, start, 2 * steps + 1)
+            mujoco.mj_step(model, d, nstep=steps)
+            if nat is not None:
+                nat_check()
             d.time = tb  # land exactly on the instant (the steps sum to it up to rounding)
             if failures:
                 raise failures[0]
             if not np.all(np.isfinite(d.qpos)):
                 raise CrosscheckError(f"the MuJoCo rig run diverged before t = {tb:.6g} s")
             at_stop(todo)
+    except NativeCallbackRefused:
+        refused = True
+    else:
+        refused = False
     finally:
+        if nat is not None:
+            installed.__exit__()
         mujoco.set_mjcb_control(None)
         model.opt.timestep = h0
+    if refused:  # the same run with the Python callback
+        return run_rig(arm, rig, trajectory, t, g=g, kp=kp, kd=kd, timestep=timestep, mj=mj, hard=hard,
+                       compiled=compiled, native=False)
+    finish_records()
     out["t"] = t.copy()
+    out["callback"] = "compiled" if nat is not None else ("python" if compiled else "numpy")
     return out
