@@ -17,6 +17,8 @@ import dataclasses
 import hashlib
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
+from .. import __version__
+from ..dynamics._cache import cache_dir
 
 __all__ = ["mark", "passed", "record"]
 
@@ -26,9 +28,6 @@ _ROOT = Path(__file__).resolve().parent.parent  # the zerog package
 def mark(kind: str, inputs, sources, engines=()) -> Path | None:
     """The mark's path for check ``kind`` on ``inputs`` (dataclasses, arrays, numbers), computed by the zerog modules ``sources``
     (paths relative to the package) with the installed distributions ``engines``; None if there can be none."""
-    from .. import __version__
-    from ..dynamics._cache import cache_dir
-
     try:
         h = hashlib.sha256()
         if not _canonical(inputs, h.update):

@@ -16,6 +16,9 @@ from pathlib import Path
 
 from .reader import _fmt
 from .schema import KeySpec, _specs, json_schema, tables
+from ..study.batched import TOLERANCE
+from ..study.objectives import OBJECTIVES
+from ..study.spec import DISTRIBUTIONS, ENGINES, PLANS
 
 __all__ = ["reference", "schema_text", "main"]
 
@@ -117,10 +120,6 @@ def reference() -> str:
 def study_reference() -> str:
     """The study file's keys (:mod:`zerog.study.spec`; a study file is not a scenario: its ``[engine]`` and
     ``[analysis]`` say how its scenarios are run and analysed)."""
-    from ..study.batched import TOLERANCE
-    from ..study.objectives import OBJECTIVES
-    from ..study.spec import DISTRIBUTIONS, ENGINES, PLANS
-
     plans = " \\| ".join(f'`"{p}"`' for p in PLANS)
     engines = " \\| ".join(f'`"{e}"`' for e in ENGINES)
     dists = "; ".join(f"`{k}`: {', '.join(v)}" for k, v in DISTRIBUTIONS.items())

@@ -215,7 +215,7 @@ def from_data(data: dict, *, file: str = "<data>", base: str | Path | None = Non
     engine = _engine_section(r, data, rig is not None)
     spacecraft, orbit_step = orbit_section(r, data)
     if rig is not None:
-        from ..rig.config import check_rig_along
+        from ..rig.config import check_rig_along  # lazy: not loaded by zerog check, run paper
 
         check_rig_along(r, rig, arm, traj(t)[0], t, field.g)
     _check_mass_matrix(r, arm, field, traj, t, data)
@@ -402,11 +402,11 @@ def preflight(sc: Scenario, *, crosscheck: bool | None = None) -> None:
         return
     try:
         if rig is not None:  # MuJoCo checks the rig run: can it model this rig?
-            from ..crosscheck import mujoco_rig as zmr
+            from ..crosscheck import mujoco_rig as zmr  # lazy: loads numba
 
             zmr.check_rig(sc.arm, rig)
         else:
-            from ..crosscheck import mujoco as zm
+            from ..crosscheck import mujoco as zm  # lazy: not loaded by zerog check
 
             zm.build(sc.arm, sc.field)
         checked.record(mark)

@@ -5,12 +5,19 @@ from __future__ import annotations
 import math
 import threading
 from pathlib import Path
+import os
+import csv
+import io
+import stat
+import hashlib
 
 import numpy as np
 
 from ..arm import Arm
-from ..errors import JointLimitError, ScenarioError, SingularMassMatrixError, ZerogError
+from ..errors import JointLimitError, LogError, ScenarioError, SingularMassMatrixError, ZerogError
 from ..fields import Field
+from .. import trajectory as T
+from ..dynamics import forward_dynamics, mass_matrix, singular_joint
 from . import checked
 from .reader import DEG, _and, _choices_text, _Reader
 from .schema import allowed as schema_allowed, variants
@@ -19,8 +26,6 @@ from .text import show_value
 
 
 def _trajectory(r: _Reader, data: dict, arm: Arm, base: Path | None = None):
-    from .. import trajectory as T
-
     kinds = variants("trajectory")
     sec = r.table(data, "trajectory", what=f"a [trajectory] table with type = {_choices_text(kinds)}")
     kind = r.string(sec, "trajectory.type", choices=set(kinds))
@@ -160,8 +165,6 @@ def _inside(r: _Reader, key: str, raw: str, base: Path | None) -> Path:
     As for ``run.out``, a scenario reaches only into its own folder: a path that is absolute, starts with ~ or
     climbs out with .. (after symbolic links are followed) is refused.
     """
-    import os
-
     if not raw.strip() or any(ord(c) < 32 for c in raw):
         raise r.bad(key, raw, "a file name or a path relative to the scenario's folder")
     folder = scenario_folder(base)
@@ -181,13 +184,6 @@ _TABLE_UNITS = {"pos": (("rad", 1.0, "revolute"), ("deg", DEG, "revolute"), ("m"
 
 def _table(r: _Reader, sec: dict, arm: Arm, base: Path | None):
     """``[trajectory] type = "table"``: read the CSV (trajectory.Table's docstring states the interpolation)."""
-    import csv
-    import io
-    import os
-    import stat
-
-    from .. import trajectory as T
-
     key = "trajectory.file"
     raw = r.string(sec, key)
     p = _inside(r, key, raw, base)
@@ -295,8 +291,7 @@ def _log_section(r: _Reader, data: dict, arm: Arm):
     cols = log["columns"]
     if not isinstance(cols, dict):
         raise r.bad("log.columns", cols, 'a table of KEY = "CHANNEL[UNIT]", e.g. [log.columns] q1 = "enc1[deg]"')
-    from ..errors import LogError
-    from ..groundtest.readers import ColumnMap
+    from ..groundtest.readers import ColumnMap  # lazy: not loaded by zerog check, run paper
 
     n = arm.n
     names = ["t"] + [f"q{k}" for k in range(1, n + 1)] + [f"tau{k}" for k in range(1, n + 1)] + ["topic", "group"]
@@ -362,10 +357,6 @@ _MASS_CHECK_SOURCES = ("dynamics/__init__.py", "dynamics/rnea.py", "dynamics/_rn
 
 def _check_mass_matrix(r: _Reader, arm: Arm, field: Field, traj, t: np.ndarray, data: dict) -> None:
     """The forward runs need M(q) positive definite along the motion: check it at (up to 2001 of) the samples."""
-    import hashlib
-
-    from ..dynamics import forward_dynamics, mass_matrix, singular_joint
-
     ts = t if t.size <= 2001 else np.unique(np.concatenate([t[:: max(1, t.size // 2000)], t[-1:]]))
     q = np.ascontiguousarray(traj(ts)[0], dtype=float)
     try:

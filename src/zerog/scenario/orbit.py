@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from ..errors import SpacecraftError
+from ..spacecraft import Spacecraft
 from .reader import _Reader
 
 _SPACECRAFT_KEYS = ("mass", "inertia", "com", "mount", "mount_rpy_deg", "step")
@@ -24,8 +25,6 @@ def _rpy(deg) -> np.ndarray:
 
 def orbit_section(r: _Reader, data: dict):
     """(spacecraft or None, RK4 step s) of the scenario's ``[orbit]`` table (None: the fixed base)."""
-    from ..spacecraft import Spacecraft
-
     sec = r.table(data, "orbit", required=False)
     r.unknown(sec, "orbit", r.allowed("orbit"))
     base = r.string(sec, "orbit.base")

@@ -29,7 +29,7 @@ def _list(x) -> str:
 
 def rig_field(r: _Reader, data: dict, arm: Arm) -> tuple[Offload, object]:
     """The rig (``zerog.rig.Rig``) of ``data['rig']`` and the field it derives, checked against ``[field]``."""
-    from ..rig.config import parse_rig
+    from ..rig.config import parse_rig  # lazy: not loaded by zerog check, run paper
 
     sec = r.table(data, "field", required=False)
     if sec:
