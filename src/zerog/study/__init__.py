@@ -17,6 +17,7 @@
 """
 
 from .._lazy import lazy_names
+from ..errors import StudyError, ZerogError
 
 #: Where each name lives; imported on first use (PEP 562), so ``zerog study --help`` and ``zerog studies`` load
 #: neither Dask nor the engines.
@@ -38,7 +39,7 @@ def check(study, *, first_only: bool = False) -> "tuple[Study, int]":
 
     Raises :class:`zerog.errors.StudyError` naming the first invalid sample.
     """
-    from ..errors import StudyError, ZerogError
+    # lazy: not loaded by zerog --help, listings, check, run paper
     from .engine import scenario_of
     from .sampling import sample_values
     from .spec import Study, load_study

@@ -33,11 +33,13 @@ requirements and their columns; ≥ 0 where every requirement holds.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
 from .figures import figure_outputs
 from .margins import _col, _ok, worst_margin
+from ..report.outdir import write_run
 
 __all__ = ["worst_margin", "crossings", "bisection_runs", "analyse", "summarise"]
 
@@ -141,7 +143,6 @@ def _requirement_grid(st, table) -> dict | None:
 def _sobol(st, table, cols) -> dict | None:
     if st.plan != "saltelli":
         return None
-    import warnings
 
     from SALib.analyze import sobol as sa
 
@@ -189,8 +190,6 @@ def _integration(st, table) -> dict | None:
 
 def analyse(st, table, bisection, out, cols) -> dict:
     """summary.json's content, the figures written in ``out`` (added to zerog's manifest there)."""
-    from ..report.outdir import write_run
-
     summ, figs = summarise(st, table, bisection, cols)
     if figs:
         write_run(out, figs, whole=False)

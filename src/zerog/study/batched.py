@@ -80,7 +80,8 @@ from dataclasses import fields, is_dataclass
 
 import numpy as np
 
-from ..errors import StudyError
+from ..errors import StructureMismatchError, StudyError
+from .objectives import BUDGET_PARTS, from_rig_arrays
 
 __all__ = ["simulate_batch", "run_batch", "rig_result", "run_checked", "error_estimate", "BatchRun", "AGREEMENT", "AGREEMENT_SATURATED", "TOLERANCE",
            "MAX_HALVINGS", "SAFETY", "budget_of"]
@@ -110,6 +111,7 @@ class BatchRun:
 
 def _setup(sc, dt):
     """Per-scenario arrays (the same quantities zerog.rig.sim's model precomputes)."""
+    # lazy: not loaded by zerog listings
     from ..fields import Offload
     from ..kinematics import frames, joint_axes
 
@@ -258,6 +260,7 @@ def _orbit_torques(scenarios, traj_of, qr_o, qdr_o, qddr_o, q, qd, qdd):
     """(τ_orbit at the reference, the bare arm in orbit at the actual motion, the target's gravity torque G_t
     at the actual motion), (B, K, n) each, by RNEA. With a ``[target]`` (g_t > 0) the first is the reference
     motion in the target environment (:func:`zerog.fields.target_field`); in orbit the third is 0."""
+    # lazy: not loaded by zerog listings
     from ..dynamics import inverse_dynamics
     from ..fields import Ground, Orbit, target_field
 
@@ -285,9 +288,8 @@ def _compiled_groups(S):
     """[(indices, kernel parameters (b, nK), generated module)]: the batch split by compiled structure
     (scenarios whose parameters fit one compiled structure share its module). The structure is the arm with
     its hooks as comoving added masses at the suspension points, the parameters with δ = −1 (no lift)."""
-    from ..dynamics import compile_dynamics
-    from ..errors import StructureMismatchError
-    from ._compiled_rig import rig_module
+    from ..dynamics import compile_dynamics  # lazy: not loaded by zerog listings
+    from ._compiled_rig import rig_module  # lazy: not loaded by zerog listings
 
     groups: list = []  # [dyn, [indices], [params]]
     for b, s in enumerate(S):
@@ -312,8 +314,6 @@ def _compiled_groups(S):
 
 def budget_of(br: BatchRun, b: int):
     """(parts dict, total, closure error) of scenario b."""
-    from .objectives import BUDGET_PARTS
-
     parts = {p: br.parts[b, :, i, :] for i, p in enumerate(BUDGET_PARTS)}
     total = br.tau[b] - br.tau_orbit[b]
     closure = float(np.max(np.abs(sum(parts.values()) - total)))
@@ -371,8 +371,6 @@ def simulate_batch(scenarios, *, dt: float = 1e-3, tolerance: float = TOLERANCE,
     estimate of its integration error, fraction of each joint's peak torque), ``engine_dt_s`` (the step of
     the run they come from) and ``integration_note`` (None, or why the estimate is over ``tolerance`` at the
     finest step tried); or its failure message (a str). See :func:`run_checked`."""
-    from .objectives import from_rig_arrays
-
     try:
         runs, est, steps = run_checked(scenarios, dt=dt, tolerance=tolerance, max_halvings=max_halvings)
     except Exception as e:  # noqa: BLE001 - a batch that cannot be set up: one scenario at a time says which
@@ -415,6 +413,7 @@ def rig_result(br: BatchRun, b: int, sc):
     the reference motion, its orbit torques and the paper's model of this rig (:meth:`Rig.field` along
     the reference, by Newton–Euler) exactly as simulate_rig computes them. ``sc``: the scenario of row b.
     """
+    # lazy: not loaded by zerog listings; loads numba
     from ..dynamics.rnea import pack, rnea
     from ..fields import Ground, loads
     from ..kinematics import frames

@@ -11,11 +11,15 @@ import signal
 import sys
 import traceback
 from typing import Optional
+import json
+from pathlib import Path
 
 import typer
 from rich.markup import escape
 
 from ..report.terminal import Table, console
+from ..errors import ZerogError
+from . import check, check as check_study
 
 out_console = console(soft_wrap=True, highlight=False)
 err_console = console(stderr=True, soft_wrap=True, highlight=False)
@@ -58,13 +62,10 @@ def study(
     `zerog study check STUDY` validates the study and every scenario it makes, without running any; a run
     checks the first before it starts, and an invalid one among the rest is a row with its message.
     """
-    from ..errors import ZerogError
-
     if target == "check":
         if check_target is None:
             err_console.print("[red]error:[/red] zerog study check STUDY: expected a study file or built-in name")
             raise typer.Exit(2)
-        from . import check
 
         try:
             st, n = check(check_target)
@@ -78,7 +79,7 @@ def study(
         err_console.print(f"[red]error:[/red] unexpected argument {escape(check_target)!r}; expected "
                           "zerog study STUDY [options] or zerog study check STUDY")
         raise typer.Exit(2)
-    from . import check as check_study
+    # lazy: not loaded by zerog --help, listings, check, run paper
     from .execute import StudyStopped, check_scheduler, default_out, run, security_from_files
 
     try:
@@ -125,12 +126,7 @@ def study(
 
 
 def _print(st, table, out, report: bool = False, debug: bool = False) -> None:
-    import json
-    from pathlib import Path
-
-    from ..errors import ZerogError
-
-    from .execute import default_out
+    from .execute import default_out  # lazy: not loaded by zerog --help, listings, check, run paper
 
     folder = Path(out) if out is not None else default_out(st)
     summ = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
@@ -164,7 +160,7 @@ def _print(st, table, out, report: bool = False, debug: bool = False) -> None:
     out_console.print(f"wrote {escape(str(folder))}: results.parquet, results.csv, summary.json, "
                       f"{len(summ.get('figures', []))} figures")
     if report:
-        from ..report.html import write_report
+        from ..report.html import write_report  # lazy: not loaded by zerog --help, listings, check, run paper
 
         try:
             out_console.print(f"wrote {escape(str(write_report(folder)))}")
@@ -176,8 +172,7 @@ def _print(st, table, out, report: bool = False, debug: bool = False) -> None:
 
 def studies() -> None:
     """List the studies shipped with zerog."""
-    from ..errors import ZerogError
-    from .spec import builtin_studies, load_study
+    from .spec import builtin_studies, load_study  # lazy: not loaded by zerog --help, listings, check, run paper
 
     t = Table(title="built-in studies (zerog study NAME)")
     t.add_column("name")
@@ -185,7 +180,7 @@ def studies() -> None:
     t.add_column("description")
     for name in builtin_studies():
         try:
-            from .sampling import plan_size
+            from .sampling import plan_size  # lazy: not loaded by zerog --help, listings, check, run paper
 
             st = load_study(name, check_base=False)  # shipped studies: their bases are checked by the test suite
             t.add_row(name, str(plan_size(st)), escape(st.description))

@@ -22,9 +22,13 @@ import time
 
 import numpy as np
 
-from ..errors import StudyError
+from ..errors import StudyError, ZerogError
+from ..scenario import from_data
+from ..dynamics import inverse_dynamics
+from ..fields import target_field
 
-from .objectives import OBJECTIVES, columns
+from .objectives import OBJECTIVES, columns, from_inverse, from_rig_result
+from .batched import simulate_batch
 
 __all__ = ["run_chunk", "objective_columns", "scenario_of", "engine_for"]
 
@@ -46,8 +50,6 @@ def structure(sc) -> tuple[int, tuple[int, ...]]:
 
 def scenario_of(st, values):
     """The validated scenario of one sample (raises the scenario's own error if it is invalid)."""
-    from ..scenario import from_data
-
     return from_data(st.scenario_data(values), file=st.base_file, base=st.base_dir)
 
 
@@ -58,8 +60,6 @@ def engine_for(st) -> str:
 
 
 def _message(e: BaseException) -> str:
-    from ..errors import ZerogError
-
     s = str(e).strip().replace("\n", " ")
     return s if isinstance(e, ZerogError) else f"{type(e).__name__}: {s}"
 
@@ -70,10 +70,6 @@ def _g(sc) -> float:
 
 def _inverse_rows(scs):
     """Objectives of field-only scenarios, batched over those sharing arm and field."""
-    from ..dynamics import inverse_dynamics
-    from ..fields import target_field
-    from .objectives import from_inverse
-
     out = {}
     groups: dict = {}
     for i, sc in scs.items():
@@ -89,8 +85,7 @@ def _inverse_rows(scs):
 
 
 def _reference_rows(scs):
-    from ..rig import against_target, simulate_rig
-    from .objectives import from_rig_result
+    from ..rig import against_target, simulate_rig  # lazy: loads numba
 
     out = {}
     for i, sc in scs.items():
@@ -105,8 +100,6 @@ def _reference_rows(scs):
 
 
 def _batched_rows(scs, dt, tolerance):
-    from .batched import simulate_batch
-
     out = {}
     groups: dict = {}
     for i, sc in scs.items():

@@ -36,15 +36,30 @@ import re
 import threading
 import time
 from pathlib import Path
+import copy
+import asyncio
+import signal
+import logging
+import warnings
+from importlib.metadata import PackageNotFoundError, version
 
 import numpy as np
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.text import Text
 
-from ..errors import StudyError, StudyWarning
-from ..report.files import check_writable_dir
+from ..errors import OutputError, StudyError, StudyWarning
+from ..report.files import check_target_file, check_writable_dir
 from ..report.outdir import check_run_folder, output_lock, write_run
+from ..scenario import from_data
+from ..report import outdir
 from .results import (OUTPUT_PATTERNS, chunk_path, check_chunk, done_chunks, has_chunk_files, read_chunks,
                       read_ledger, read_record, results_outputs, write_chunk)
 from .spec import Study, load_study
+from .sampling import sample_values
+from .engine import engine_for, objective_columns, run_chunk, structure
+from .objectives import OBJECTIVES
+from .analysis import bisection_runs, summarise
 
 __all__ = ["run", "StudyStopped", "default_out", "plan_table"]
 
@@ -66,26 +81,15 @@ def default_out(st: Study) -> Path:
 
 def plan_table(st: Study):
     """(ids, values (N, d)) of the study's plan."""
-    from .sampling import sample_values
-
     vals = sample_values(st)
     return np.arange(len(vals)), vals
 
 
 def _base_structure(st: Study):
-    import copy
-
-    from ..scenario import from_data
-    from .engine import structure
-
     return structure(from_data(copy.deepcopy(st.base_data), file=st.base_file, base=st.base_dir))
 
 
 def _record(st: Study, N: int, chunk: int, n: int, cables, columns) -> dict:
-    from importlib.metadata import PackageNotFoundError, version
-
-    from .engine import engine_for
-
     try:
         ver = version("zerog")
     except PackageNotFoundError:  # pragma: no cover
@@ -152,8 +156,6 @@ def probe_scheduler(scheduler: str, security=None, timeout: float = CONNECT_TIME
     answers as a Dask scheduler (a closed port, a server that says nothing or something else, a TLS mismatch).
 
     dask's Client waits past its own ``timeout`` on a server that accepts and stays silent: this bounds it."""
-    import asyncio
-
     from distributed.comm import connect
 
     async def ask():
@@ -186,8 +188,6 @@ def _sigint_ignored():
     to the whole process group) stops only this process, which says so in one line and closes the cluster,
     instead of every worker printing its own KeyboardInterrupt traceback. Main thread only (elsewhere nothing
     is changed)."""
-    import signal
-
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -207,8 +207,6 @@ class _Cluster:
 
     def __init__(self, workers: int | None, scheduler: str | None, security=None, dashboard: bool = False,
                  connect_timeout: float = CONNECT_TIMEOUT_S):
-        import logging
-
         import dask
         from dask.distributed import Client, LocalCluster
         from distributed.security import Security
@@ -267,13 +265,9 @@ class _Cluster:
 def _progress(enabled: bool, total: int, done: int):
     if not enabled:
         return None
-    from rich.console import Console
-    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
-                               TimeRemainingColumn)
 
     class Rate(TextColumn):
         def render(self, task):  # scenarios per second since the start of this run
-            from rich.text import Text
 
             s = task.finished_speed or task.speed
             return Text(f"{s:.3g} scenarios/s" if s else "… scenarios/s")
@@ -289,8 +283,6 @@ def _progress(enabled: bool, total: int, done: int):
 def _submit_all(cl: _Cluster, st: Study, todo: dict, n: int, cables, on_done) -> None:
     """Submit every chunk ``k: (ids, values)`` of ``todo``; call on_done(k, cols) as each completes."""
     from dask.distributed import as_completed
-
-    from .engine import run_chunk
 
     st_f = cl.client.scatter(st, broadcast=True)
     futs = {}
@@ -311,10 +303,6 @@ def check_targets(out: Path, st: Study) -> None:
     """Refuse, before anything is computed, a study folder whose output files (study.json, results.parquet,
     results.csv, summary.json, the figures, chunks/ and its files) exist as anything but regular files (a symbolic
     link, a FIFO, a folder, a device): OutputError naming the first (:func:`zerog.report.files.check_target_file`)."""
-    from ..errors import OutputError
-    from ..report.files import check_target_file
-    from .objectives import OBJECTIVES
-
     out = Path(out)
     if not out.is_dir():
         return
@@ -370,7 +358,6 @@ def run(study: Study | str | Path, out: str | Path | None = None, *, workers: in
     ids, vals = plan_table(st)
     N = len(ids)
     n, cables = _base_structure(st)
-    from .engine import objective_columns
 
     cols = objective_columns(st, n, cables)
     check_writable_dir(out)  # before a lock file is made
@@ -407,9 +394,6 @@ _ACTIVE_GUARD = threading.Lock()
 @contextlib.contextmanager
 def _one_run_per_folder_here(out: Path):
     """The folder lock is re-entrant within a process: two runs in threads of one process are kept apart here."""
-    from ..errors import OutputError
-    from ..report import outdir
-
     real = Path(os.path.realpath(out))
     with _ACTIVE_GUARD:
         if real in _ACTIVE or real in outdir._HELD:
@@ -427,8 +411,6 @@ def _warn(say, msg: str) -> None:
     if say is not None:
         say(f"warning: {msg}")
     else:
-        import warnings
-
         warnings.warn(msg, StudyWarning, stacklevel=3)
 
 
@@ -487,8 +469,6 @@ def _run_in(st, out, workers, scheduler, rec_old, ids, vals, N, n, cables, cols,
         table = read_chunks(out, files=plan_files)
         extra = None
         if analyse:
-            from .analysis import bisection_runs
-
             extra = bisection_runs(st, table, lambda pts, r: _run_extra(cl, st, out, pts, r, n, cables, N, say,
                                                                         extras), say)
     finally:
@@ -500,8 +480,6 @@ def _run_in(st, out, workers, scheduler, rec_old, ids, vals, N, n, cables, cols,
     full = full.append_column("origin", pa.array(origin.tolist()))
     outputs = results_outputs(full)
     if analyse:
-        from .analysis import summarise
-
         summary, figs = summarise(st, table, extra, cols)
         outputs += figs + [("summary.json", _json_bytes(summary))]
     write_run(out, outputs, whole=False)

@@ -16,6 +16,7 @@ import numpy as np
 
 from .engine import objective_of
 from .margins import _col, _ok, worst_margin
+from ..report.figures import use_headless_backend
 
 __all__ = ["figure_outputs"]
 
@@ -33,8 +34,6 @@ def figure_outputs(st, table, cols, summary) -> list[tuple[str, bytes]]:
     """Every figure of the study as (file name, PNG bytes)."""
     # matplotlib is heavy (~0.5 s): loaded only when a study draws its figures
     import matplotlib
-
-    from ..report.figures import use_headless_backend
 
     use_headless_backend()  # in Jupyter the notebook's inline backend stays
     import matplotlib.pyplot as plt

@@ -16,6 +16,7 @@ import difflib
 import re
 
 from ..errors import StudyError
+from ..scenario import show_value
 
 __all__ = ["parse_key", "get_value", "set_value", "applied", "KeyProblem"]
 
@@ -92,8 +93,6 @@ def set_value(data: dict, key: str, value) -> None:
     node, p = _walk(data, parse_key(key), key)
     old = node[p]
     if isinstance(old, bool) or not isinstance(old, (int, float)):
-        from ..scenario import show_value
-
         raise KeyProblem(f"holds {show_value(old)} in the base scenario, not a number; expected a key whose value "
                          "is a number (vary list elements one by one, e.g. key[2])")
     v = float(value)

@@ -39,6 +39,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
+import difflib
 
 import numpy as np
 
@@ -122,7 +123,6 @@ def parse_requirement(text: str) -> Requirement:
     base = re.fullmatch(r"(.+?)_(j\d+|link\d+|rotation)", name)
     if base and base.group(1) in OBJECTIVES:
         return Requirement(text.strip(), base.group(1), name, op, lim)
-    import difflib
 
     close = difflib.get_close_matches(name, list(OBJECTIVES), n=1, cutoff=0.6)
     hint = f" (did you mean {close[0]}?)" if close else ""

@@ -31,9 +31,15 @@ import re
 import numpy as np
 from dataclasses import dataclass
 from pathlib import Path
+import hashlib
+import os
 
-from ..errors import StudyError
+from ..errors import ArgumentError, StudyError
 from ..safeio import read_regular
+from ..report.files import write_bytes
+from ..report.outdir import write_run
+from .objectives import OBJECTIVES
+from ..tables import html_summary, html_table
 
 __all__ = ["chunk_path", "write_chunk", "read_chunks", "write_results", "results_outputs", "OUTPUT_PATTERNS",
            "done_chunks", "read_record", "LEDGER", "read_ledger", "check_chunk", "has_chunk_files", "StudyResults",
@@ -65,11 +71,7 @@ def _schema(table) -> list[list[str]]:
 def write_chunk(out: Path, k: int, cols: dict, prefix: str = "chunk", study_sha256: str | None = None) -> Path:
     """Write one chunk's rows (a dict of columns, ``id`` consecutive) as Parquet, atomically; with
     ``study_sha256``, then record it in the ledger (ids, rows, schema, SHA-256)."""
-    import hashlib
-
     import pyarrow.parquet as pq
-
-    from ..report.files import write_bytes
 
     buf = io.BytesIO()
     t = _table(cols)
@@ -86,8 +88,6 @@ def write_chunk(out: Path, k: int, cols: dict, prefix: str = "chunk", study_sha2
 
 
 def _append_ledger(out: Path, entry: dict) -> None:
-    import os
-
     line = (json.dumps(entry, separators=(",", ":")) + "\n").encode("utf-8")
     fd = os.open(Path(out) / LEDGER, os.O_WRONLY | os.O_APPEND | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
     try:
@@ -122,8 +122,6 @@ def check_chunk(path: Path, entry: dict | None, first: int, last: int) -> str | 
     ``entry`` is its ledger line (:func:`read_ledger`). The file must have the SHA-256 recorded, and the record
     the ids expected; the file's own ids, row count and schema are read back as well.
     """
-    import hashlib
-
     import pyarrow.parquet as pq
 
     if entry is None:
@@ -188,8 +186,6 @@ def results_outputs(table) -> list[tuple[str, bytes]]:
 def write_results(out: Path, table) -> list[Path]:
     """results.parquet and results.csv, each atomically, added to zerog's manifest in ``out``
     (:func:`zerog.report.outdir.write_run`; a file there zerog did not write is refused, not replaced)."""
-    from ..report.outdir import write_run
-
     return write_run(out, results_outputs(table), whole=False)
 
 
@@ -231,8 +227,6 @@ class StudyResults:
         """Read the folder a study wrote (:func:`zerog.study.run`); raises StudyError where there is no table."""
         import pyarrow.parquet as pq
 
-        from ..errors import StudyError
-
         out = Path(out)
         p = out / "results.parquet"
         if not p.is_file():
@@ -256,9 +250,6 @@ class StudyResults:
         ``objective``, ``joint``, ``cable``, ``servo``, ``unit``, ``column``, ``value``."""
         import pandas as pd
 
-        from ..errors import ArgumentError
-        from .objectives import OBJECTIVES
-
         df = self.table.to_pandas().set_index("id")
         if form == "wide":
             return df
@@ -281,8 +272,6 @@ class StudyResults:
         objective, the parameters, ``status`` and the engine's columns as variables over ``scenario``; units as
         attributes (``1`` for a fraction)."""
         import xarray as xr
-
-        from .objectives import OBJECTIVES
 
         df = self.to_dataframe()
         ids = df.index.to_numpy()
@@ -312,8 +301,6 @@ class StudyResults:
                                                       "folder": str(self.out)})
 
     def _repr_html_(self) -> str:
-        from ..tables import html_summary, html_table
-
         s = self.summary or {}
         lines = [f"study {s.get('study', self.out.name)}: plan {s.get('plan', '?')}, "
                  f"{self.table.num_rows} scenarios over {', '.join(self.parameters) or 'no parameter'}"]
@@ -342,8 +329,6 @@ class StudyResults:
 
 def _objective_of(column: str):
     """(objective, joint, cable, servo) of a results column; objective None for a column that is no objective."""
-    from .objectives import OBJECTIVES
-
     if column in OBJECTIVES:
         return column, None, None, None
     if column.endswith("_rotation") and column[:-len("_rotation")] in OBJECTIVES:

@@ -69,11 +69,14 @@ import tomllib
 from dataclasses import dataclass, field as dc_field
 from importlib import resources
 from pathlib import Path
+import numpy as np
 
-from ..errors import StudyError
+from ..errors import ArgumentError, StudyError
 from ..safeio import read_regular
+from ..scenario import builtin_path as scenario_path, builtin_scenarios, key_lines, show_value
 from .keys import KeyProblem, applied, get_value, set_value
-from .objectives import OBJECTIVES, Requirement, parse_requirement
+from .objectives import OBJECTIVES, Requirement, columns, parse_requirement
+from .batched import TOLERANCE
 
 __all__ = ["Study", "Parameter", "Distribution", "load_study", "loads_study", "builtin_studies", "PLANS"]
 
@@ -175,8 +178,6 @@ class _R:
         return StudyError(f"{where}{key}: {msg}" if key else f"{where}{msg}", file=self.file, key=key, line=ln)
 
     def bad(self, key: str, v, expected: str, hint: str = "") -> StudyError:
-        from ..scenario import show_value
-
         ln = self.line(key)
         where = f"{self.file}:{ln}: " if ln else f"{self.file}: "
         return StudyError(f"{where}{key} = {show_value(v)}: expected {expected}" + (f" ({hint})" if hint else ""),
@@ -244,14 +245,12 @@ def _base(r: _R, data: dict, base_dir: Path | None, allow_outside: bool = False)
 
     As for a scenario's ``run.out``, a study reaches only into its own folder: a ``base`` path that is absolute,
     starts with ~ or climbs out with .. (symbolic links followed) is refused unless ``allow_outside``."""
-    from ..scenario import builtin_path, builtin_scenarios
-
     name = r.string(data, "base")
     if not name.strip() or any(ord(c) < 32 or ord(c) == 127 for c in name):
         raise r.bad("base", name, "a built-in scenario name or a scenario file's path, without control characters")
     p = Path(name)
     if not p.suffix and name in builtin_scenarios():
-        text = builtin_path(name).read_text(encoding="utf-8")
+        text = scenario_path(name).read_text(encoding="utf-8")
         return tomllib.loads(text), f"builtin:{name}", None
     folder = base_dir if base_dir is not None else Path.cwd()
     px = p.expanduser()
@@ -308,7 +307,6 @@ def _range(r: _R, v, key: str):
                     hint=f"the range is empty: {n} points between {a:g} and {a:g}")
     if spacing == "log" and (a <= 0 or b <= 0):
         raise r.bad(f"{key}.from" if a <= 0 else f"{key}.to", a if a <= 0 else b, "a number > 0 for a log range")
-    import numpy as np
 
     with np.errstate(all="ignore"):
         pts = np.geomspace(a, b, n) if spacing == "log" else np.linspace(a, b, n)
@@ -394,8 +392,6 @@ def loads_study(text: str, *, file: str = "<text>", base_dir: str | Path | None 
 
     ``check_base=False`` leaves out the one check that loads the base scenario in full (the schema, the checks
     along its motion) and the requirements' columns, which depend on it: for listing the shipped studies."""
-    from ..scenario import key_lines
-
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
@@ -508,7 +504,6 @@ def loads_study(text: str, *, file: str = "<text>", base_dir: str | Path | None 
     dt = r.number(eng, "engine.dt", default=1e-3, lo=0.0, lo_open=True, what="a step > 0 in s")
     if dt > 0.1:
         raise r.bad("engine.dt", dt, "a step of at most 0.1 s")
-    from .batched import TOLERANCE
 
     etol = r.number(eng, "engine.tolerance", default=TOLERANCE, lo=0.0, lo_open=True,
                     what="a fraction of each joint's peak torque > 0, e.g. 1e-6")
@@ -526,7 +521,7 @@ def loads_study(text: str, *, file: str = "<text>", base_dir: str | Path | None 
         return st
     # the base scenario itself (with [set]) must be valid
     from ..errors import ZerogError
-    from ..scenario import from_data
+    from ..scenario import from_data  # lazy: kept out of zerog studies
 
     try:
         sc = from_data(copy.deepcopy(base), file=base_file, base=base_folder)
@@ -551,8 +546,6 @@ def _reserved(name: str) -> bool:
 
 def _check_requirement_columns(r: _R, st: Study, sc) -> None:
     """A requirement naming one column (``peak_error_fraction_j9``) must name a column the study makes."""
-    from .objectives import columns
-
     n = sc.arm.n
     cables = tuple(s.link for s in sc.rig.suspensions) if sc.rig is not None else ()
     for i, req in enumerate(st.requirements, start=1):
@@ -583,8 +576,6 @@ def load_study(path_or_name: str | Path, *, allow_outside: bool = False, check_b
     Only a regular file of at most :data:`MAX_STUDY_BYTES` is read (a FIFO, a device or a larger file is refused
     before it is read); its ``base`` must lie inside its folder unless ``allow_outside``."""
     if isinstance(path_or_name, bytes) or not isinstance(path_or_name, (str, os.PathLike)):
-        from ..errors import ArgumentError
-
         raise ArgumentError(f"study {path_or_name!r} ({type(path_or_name).__name__}); expected a str or pathlib.Path")
     p = Path(path_or_name)
     if not p.suffix and not p.exists() and str(path_or_name) in builtin_studies():
