@@ -43,6 +43,7 @@ from ..fields import Field, Ground, Loads, Offload, Orbit, loads
 from ..kinematics import all_finite, as_joint_array, require_finite, require_real
 from .lagrange import CompiledDynamics, compile_dynamics, generated_module
 from .rnea import ExternalWrench, Packed, _rnea_counted, pack, rnea, rnea_forward, rnea_mass_matrix
+from . import lagrange
 
 __all__ = [
     "inverse_dynamics",
@@ -117,8 +118,6 @@ def _budget() -> float:
 
 def _auto_compiled(arm: Arm, field: Field, nsamples: int):
     """The CompiledDynamics method="auto" uses for this call, or None for RNEA."""
-    from . import lagrange
-
     a = _auto_state(arm, field)
     if a.compiled is not None:
         return a.compiled

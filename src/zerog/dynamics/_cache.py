@@ -54,6 +54,7 @@ import threading
 import types
 import warnings
 from pathlib import Path
+import pickle
 
 from ..errors import CacheWarning
 
@@ -397,8 +398,6 @@ def _checked_file_class():
     """A subclass of numba's IndexDataCacheFile whose files carry zerog's hash line and are checked before
     numba unpickles them (numba.core.caching, 0.5x–0.6x: ``_load_index``, ``_save_index``, ``_load_data``,
     ``_save_data``, ``_open_for_write``)."""
-    import pickle
-
     from numba.core.caching import IndexDataCacheFile
 
     class CheckedIndexDataCacheFile(IndexDataCacheFile):

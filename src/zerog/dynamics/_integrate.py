@@ -24,6 +24,8 @@ import hashlib
 import threading
 
 import numpy as np
+from . import generated_module
+from .lagrange import cache_dir
 
 __all__ = ["rk4_module", "rk4_run", "accelerations", "TEMPLATE_VERSION", "PIVOT_MIN"]
 
@@ -112,9 +114,6 @@ def _source(dyn) -> str:
 def rk4_module(dyn):
     """The generated module (``rk4_nodes``) for the compiled dynamics ``dyn`` (a CompiledDynamics); named by the
     hash of its source, so any change of the structure or of :data:`LOOP` makes a new one."""
-    from . import generated_module
-    from .lagrange import cache_dir
-
     key0 = (str(cache_dir()), dyn.structure_key)
     with _LOCK:
         mod = _LOADED.get(key0)

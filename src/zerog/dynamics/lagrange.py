@@ -64,6 +64,8 @@ import warnings
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
+import importlib.util
+import sys
 
 import numpy as np
 
@@ -77,7 +79,8 @@ from ..errors import (
     StructureMismatchError,
     ZerogError,
 )
-from ._cache import cache_dir
+from .. import __version__
+from ._cache import _read_verified, cache_dir, in_memory, load_module, purge_numba_cache
 from ._kernel_text import BIG_ANGLE, SINCOS
 from .structure import (
     CODE_VERSION,
@@ -223,12 +226,12 @@ def derive(arm: Arm, field, *, symbolic: bool = False, form: str = "auto") -> La
         form = "expanded" if st.n <= 4 and _right_angles(st) else "recursive"
     extra = {}
     if form == "expanded":
-        from . import _expanded
+        from . import _expanded  # lazy: loads sympy
 
         D = _expanded.derive_polys(st)
         e = _expanded.to_model_exprs(D, symbolic=symbolic, values=st.values)
     else:
-        from ._recursive_model import recursive_model_exprs
+        from ._recursive_model import recursive_model_exprs  # lazy: loads sympy
 
         e = recursive_model_exprs(st, symbolic=symbolic, values=st.values)
         extra = dict(steps=e["steps"], M_steps=e["M_steps"], P_steps=e["P_steps"])
@@ -269,13 +272,8 @@ def generator_fingerprint() -> str:
     :data:`GENERATOR_MODULES`, numba's and llvmlite's versions, the Python implementation and version, and
     zerog's version. Any change to one of them gives every structure a new cache file (read once per
     process, so an edit takes effect in the next process)."""
-    import importlib.util
-    import sys
-
     import llvmlite
     import numba
-
-    from .. import __version__
 
     h = hashlib.sha256()
     for name in GENERATOR_MODULES:
@@ -291,22 +289,20 @@ def generator_fingerprint() -> str:
 
 
 def _stem(st: Structure) -> str:
-    from ._ne_codegen import GENERATOR
+    from ._ne_codegen import GENERATOR  # lazy: not loaded by zerog check
 
     ident = "\n".join((generator_fingerprint(), CODE_VERSION, GENERATOR, st.key))
     return f"lagrange_{hashlib.sha256(ident.encode()).hexdigest()[:24]}"
 
 
 def _source(st: Structure) -> str:
-    from ._ne_codegen import generate_source
+    from ._ne_codegen import generate_source  # lazy: not loaded by zerog check
 
     return generate_source(st, key=st.key, code_version=CODE_VERSION)
 
 
 def _module_for(st: Structure):
     """(module, path) of a structure: from memory, from the disk cache, or generated now."""
-    from ._cache import load_module
-
     if st.n > MAX_JOINTS:
         raise CodegenError(f"this arm has {st.n} joints; the compiled dynamics accept at most {MAX_JOINTS} "
                            "(method='rnea' computes the same torques for any arm)")
@@ -344,8 +340,6 @@ def generated_module(stem: str, make_source, *, check=None):
     change whenever the source would (name it by a hash of the source, as the batched rig module is): a file
     found under that name with a valid hash line (which covers the name) is used without calling
     ``make_source``."""
-    from ._cache import load_module
-
     return load_module(stem, make_source, check=check)
 
 
@@ -372,7 +366,7 @@ def estimated_build_seconds(arm: Arm, field) -> float:
     2 ms per operation (measured on the paper arm, the PUMA 560 and random 6- and
     12-joint arms; the benchmark benchmarks/codegen.py prints the real figures).
     """
-    from ._ne_codegen import estimate
+    from ._ne_codegen import estimate  # lazy: not loaded by zerog check
 
     return 2.0 + 2e-3 * estimate(structure_of(arm, field))["ops_inverse"]
 
@@ -467,7 +461,7 @@ class CompiledDynamics:
         """Source of the per-sample kernels ``<kind>_one`` (kinds among forward, inverse, mass, bias, gravity,
         points), as in this structure's module, for another generated module to embed: they need the globals
         ``math``, ``np``, ``njit`` and ``_CACHE`` and take this structure's kernel parameters (:meth:`kernel_params`)."""
-        from ._ne_codegen import per_sample_source
+        from ._ne_codegen import per_sample_source  # lazy: not loaded by zerog check
 
         return per_sample_source(self._st, kinds)
 
@@ -480,7 +474,7 @@ class CompiledDynamics:
         ``*_one`` kernels (mass row-major; points per suspended link: P, V, A, J row-major). ``sincos``
         names a function of the generated module giving (sin, cos) of an angle (e.g. one defined from
         :data:`SINCOS_SOURCE`), used instead of math.sin and math.cos."""
-        from ._ne_codegen import per_sample_inline
+        from ._ne_codegen import per_sample_inline  # lazy: not loaded by zerog check
 
         return per_sample_inline(self._st, kinds, sincos)
 
@@ -492,12 +486,10 @@ class CompiledDynamics:
         except Exception as e:  # noqa: BLE001 - any failure to load numba's cached machine code
             if self._path is None:
                 raise
-            from ._cache import in_memory, purge_numba_cache
 
             k = purge_numba_cache(self._path)
             warnings.warn(f"zerog: numba's cache files of {self._path.name} in {self._path.parent} could not be used "
                           f"({type(e).__name__}); removed {k} of them, compiling in memory", CacheWarning, stacklevel=3)
-            from ._cache import _read_verified
 
             text = _read_verified(self._path, self._path.stem)
             self._mod = in_memory(_source(self._st) if text is None else text, f"zerog_mem_{self._path.stem}")

@@ -71,11 +71,11 @@ def __getattr__(name: str):
     Both load on first access (importing zerog must not load numba).
     """
     if name == "frame_kinematics":
-        from ._rnea_kernels import frame_kinematics
+        from ._rnea_kernels import frame_kinematics  # lazy: loads numba
 
         return frame_kinematics
     if name == "rnea_batch_kernel":
-        from ._rnea_kernels import _rnea_batch
+        from ._rnea_kernels import _rnea_batch  # lazy: loads numba
 
         return _rnea_batch
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
@@ -120,7 +120,7 @@ class Packed:
     def links(self):
         """(joint, link, base rotation): the constants of the link-coordinate kernel
         (:func:`zerog.dynamics._rnea_blocked.pack_links`), made once per pack."""
-        from ._rnea_blocked import pack_links
+        from ._rnea_blocked import pack_links  # lazy: loads numba
 
         return pack_links(self)
 
@@ -196,12 +196,12 @@ def _rnea_counted(arm: Arm, ld: Loads | Packed, q, qd, qdd, *, gravity: bool = T
     out = np.empty_like(Q)
     gacc = pk.g if gravity else 0.0
     if external is None:  # link coordinates, blocks of samples (zerog.dynamics._rnea_blocked)
-        from ._rnea_blocked import rnea_blocked
+        from ._rnea_blocked import rnea_blocked  # lazy: loads numba
 
         joint, links, rb = pk.links
         finite = rnea_blocked(Q, QD, QDD, joint, links, rb, gacc, lift, out) == 0
     else:  # world axes, one sample at a time
-        from . import _rnea_kernels as K
+        from . import _rnea_kernels as K  # lazy: loads numba
 
         ef, ep, em, has = _ext_arrays(pk, external, batch, n)
         K._rnea_batch(Q, QD, QDD, pk.dh, pk.trig, pk.rev, pk.modified, pk.base, pk.mass, pk.com, pk.inertia,
@@ -212,7 +212,7 @@ def _rnea_counted(arm: Arm, ld: Loads | Packed, q, qd, qdd, *, gravity: bool = T
 
 def rnea_mass_matrix(arm: Arm, ld: Loads | Packed, q) -> np.ndarray:
     """Joint-space inertia M(q) (..., n, n): column j is τ for q̈ = e_j, q̇ = 0, no gravity."""
-    from . import _rnea_kernels as K
+    from . import _rnea_kernels as K  # lazy: loads numba
 
     pk = ld if isinstance(ld, Packed) else pack(arm, ld)
     n = arm.n
@@ -230,7 +230,7 @@ def rnea_forward(arm: Arm, ld: Loads | Packed, q, qd, tau, *, external: External
 
     A pivot ratio of 0 means M is not positive definite at that sample (q̈ is NaN there).
     """
-    from . import _rnea_kernels as K
+    from . import _rnea_kernels as K  # lazy: loads numba
 
     pk = ld if isinstance(ld, Packed) else pack(arm, ld)
     n = arm.n
