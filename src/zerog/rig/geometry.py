@@ -25,8 +25,9 @@ import numpy as np
 from numba import njit
 
 from ..arm import Arm
-from ..dynamics.rnea import frame_kinematics
+from ..dynamics.rnea import frame_kinematics, pack
 from ..kinematics import as_joint_array, frames, joint_axes
+from ..fields import Orbit, loads
 from .parts import Rig
 
 __all__ = ["RigGeometry", "point_positions", "point_heights", "points_kernel", "points_into"]
@@ -115,9 +116,6 @@ def _heights(Q, dh, trig, rev, modified, base, links, points, Z_OUT):
 def point_heights(arm: Arm, q, links, points) -> np.ndarray:
     """World heights (K, m) of the points ``points`` (m, 3; link-frame coordinates, m) of links ``links`` at the
     postures q (K, n): the vertical component of :func:`point_positions`, computed sample by sample in numba."""
-    from ..dynamics.rnea import pack
-    from ..fields import Orbit, loads
-
     pk = pack(arm, loads(arm, Orbit()))
     Q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
     out = np.empty((Q.shape[0], len(links)))

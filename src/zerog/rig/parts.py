@@ -19,14 +19,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from typing import TYPE_CHECKING
-
 from ..arm import Arm
 from ..errors import RigError
 from ..validate import number
-
-if TYPE_CHECKING:
-    from ..fields import Offload
+from ..kinematics import joint_axes
+from ..fields import Offload, weight_error
 
 __all__ = ["RigError", "Servo", "BalanceBeam", "ConstantForce", "Suspension", "Measurement", "Rig"]
 
@@ -259,7 +256,6 @@ class Rig:
                 raise RigError(f"a suspension hangs link {sp.link + 1} (index {sp.link}); the arm has links 1..{arm.n}")
         if not arm.links[0].revolute:
             raise RigError("the rig's boom follows joint 1, which must be revolute about the vertical")
-        from ..kinematics import joint_axes
 
         z0 = joint_axes(arm, np.zeros(arm.n))[0][0]
         if z0[2] < 1 - 1e-9:
@@ -295,8 +291,6 @@ class Rig:
         >>> round(f.unloading_error, 12), [round(x, 12) for x in f.reflected_mass], f.suspended
         (-0.005, [0.0, 3.0, 2.0], (1, 2))
         """
-        from ..fields import Offload
-
         self.check(arm)
         if isinstance(g, bool) or not isinstance(g, (int, float, np.integer, np.floating)) or not (
                 math.isfinite(float(g)) and float(g) > 0):
@@ -336,8 +330,6 @@ class Rig:
         Offloading to a target gravity ``target_g`` > 0 (m/s², e.g. 1.62 for the Moon; the test's ``g``
         must then be given), each beam carries (1 + δ)·((m_i + hook)·g − m_i·target_g): δ is the error
         against the target load (:func:`zerog.fields.weight_error`)."""
-        from ..fields import weight_error
-
         if target_g and g is None:
             raise RigError(f"Rig.paper target_g = {target_g!r} m/s² needs the test's g; expected g in m/s² as well")
         sus = []

@@ -74,14 +74,17 @@ the unloader tension, friction, tracking), and those differences add up to
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..arm import Arm, friction_torque
 from ..dynamics.rnea import pack, rnea, rnea_mass_matrix
-from ..fields import Offload, Orbit, loads
+from ..fields import Ground, Offload, Orbit, loads, target_gravity
 from ..kinematics import as_joint_array
+from ..trajectory import MinimumJerk, Trapezoidal, UniformAcceleration, _ThroughWaypoints
+from ..tables import dataset, frame, html_rig_summary
+from ..report.rig import summary
 from .geometry import RigGeometry
 from .parts import Rig, RigError, Servo
 
@@ -141,8 +144,6 @@ def motion_breakpoints(trajectory, t0: float, t_end: float) -> np.ndarray:
     therefore end a step on each of them and evaluate the reference of a step from inside the step
     (see :func:`simulate_rig`). A profile of another kind gives none.
     """
-    from ..trajectory import MinimumJerk, Trapezoidal, UniformAcceleration, _ThroughWaypoints
-
     pts: list = []
     if isinstance(trajectory, Trapezoidal):
         T, tb = trajectory.duration, trajectory.blend_time
@@ -258,21 +259,14 @@ class RigResult:
         """Every series of the run, budget included, as a pandas DataFrame indexed by ``t_s``: the rig's columns of
         timeseries.csv (:func:`zerog.rig.columns.csv_columns`: ``tau1_rig_Nm``, ``budget1_cable_angle_Nm``,
         ``cable2_angle_deg``, ``carriage2_pos_m``…, numbers 1-based); ``form="long"``: one row per sample and series."""
-        from ..tables import frame
-
         return frame(*self._columns(), form=form)
 
     def to_xarray(self):
         """The run as an xarray Dataset over ``time``, ``joint``, ``cable`` (the link number it holds) and ``part``
         (the budget's parts: ``budget_parts``, with ``budget_total`` beside it); units as attributes."""
-        from ..tables import dataset
-
         return dataset(*self._columns(), attrs={"arm": self.arm.name, "g_m_s2": float(self.g)})
 
     def _repr_html_(self) -> str:
-        from ..report.rig import summary
-        from ..tables import html_rig_summary
-
         return html_rig_summary(summary(self))
 
 def against_target(rr: "RigResult", target_g: float) -> "RigResult":
@@ -289,10 +283,6 @@ def against_target(rr: "RigResult", target_g: float) -> "RigResult":
 
     The other parts do not depend on the target. ``target_g`` = 0 returns ``rr`` unchanged.
     """
-    from dataclasses import replace
-
-    from ..fields import Ground, target_gravity
-
     g_t = target_gravity(target_g)
     if g_t == 0.0:
         return rr

@@ -47,6 +47,7 @@ from ..arm import Arm
 from ..dynamics import inverse_dynamics
 from ..fields import target_field, target_gravity
 from ..kinematics import com_jacobians
+from ..errors import ScenarioError
 from .geometry import RigGeometry
 from .parts import Rig, RigError
 
@@ -232,8 +233,6 @@ def size_scenario(sc, *, max_cable_angle_deg: float, torque_fraction: float) -> 
     ScenarioError
         The scenario's field has no gravity (an orbit): a gravity-offload rig is sized against gravity.
     """
-    from ..errors import ScenarioError
-
     rig = sc.rig or Rig.paper(sc.arm)
     g = sc.field.g  # the scenario's own gravity, never a default
     if not g > 0:
