@@ -14,6 +14,7 @@ import sys
 import io
 
 import numpy as np
+from ..compare import TORQUE_FLOOR
 
 __all__ = ["crosscheck_figure", "ground_vs_orbit_figure", "fields_figure", "excitation_figure", "png_bytes"]
 
@@ -73,7 +74,6 @@ def crosscheck_figure(t, tau_model, tau_ref, *, joint: int, name: str, revolute:
     ax2.ticklabel_format(axis="y", style="sci", scilimits=(-3, 3), useOffset=False)
     ax2.grid(alpha=0.3)
     ax2.set_xlabel("time [s]")
-    from ..compare import TORQUE_FLOOR
 
     if scale is None:
         ref, of = max(float(np.max(np.abs(tau_ref))), TORQUE_FLOOR), "of peak"  # max(peak, the stated floor)

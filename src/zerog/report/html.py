@@ -45,10 +45,18 @@ import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
+import tomllib
+import importlib.util
+import csv
+from importlib import resources
 
 import numpy as np
 
-from ..errors import ReportError
+from ..errors import ReportError, ZerogError
+from .outdir import MANIFEST, add_output, manifest_files
+from ..arm import arm_from_rows
+from ..kinematics import frames
+from .files import write_bytes
 
 __all__ = ["REPORT_NAME", "RunData", "read_run", "render_run", "render_folder", "read_folder_files", "folder_kind",
            "build", "write_report", "verify", "Verification",
@@ -128,8 +136,6 @@ def read_files(folder: str | os.PathLike) -> dict[str, bytes]:
     ReportError
         No manifest (not a complete zerog output folder), or a listed file is missing or changed.
     """
-    from .outdir import MANIFEST, manifest_files
-
     folder = Path(folder)
     if not folder.is_dir():
         raise ReportError(f"{folder}: not a folder; expected the output folder of a zerog run", path=str(folder))
@@ -430,9 +436,6 @@ def _arm(run: RunData):
     Only the D-H rows, joint types, centres of mass and the base are recorded: enough for the frames
     (:func:`zerog.kinematics.frames`); the masses are not needed to draw it.
     """
-    from ..arm import arm_from_rows
-    from ..errors import ZerogError
-
     geo = run.summary.get("geometry", {}).get("arm")
     if not isinstance(geo, dict):
         return None
@@ -446,8 +449,6 @@ def _arm(run: RunData):
 
 def _scene(run: RunData, arm) -> dict | None:
     """Frame origins, joint axes, centres of mass and (rig) boom, carriages and suspension points, per frame."""
-    from ..kinematics import frames
-
     if arm is None:
         return None
     n = arm.n
@@ -575,8 +576,6 @@ def _closure(s: dict) -> list[dict]:
 
 def _parameters(sc_text: str) -> list[dict]:
     """Every value the scenario states (dotted key, value as written), for the input-pedigree table."""
-    import tomllib
-
     try:
         data = tomllib.loads(sc_text)
     except (tomllib.TOMLDecodeError, RecursionError):
@@ -668,8 +667,6 @@ def _plotly_js() -> tuple[str, str]:
     """(plotly.js source, its version): the file the plotly package ships, read without importing plotly."""
     global _PLOTLY
     if _PLOTLY is None:
-        import importlib.util
-
         spec = importlib.util.find_spec("plotly")
         path = None
         if spec is not None and spec.submodule_search_locations:
@@ -686,8 +683,6 @@ def _plotly_js() -> tuple[str, str]:
 
 
 def _static(name: str) -> str:
-    from importlib import resources
-
     return resources.files("zerog.report").joinpath("templates", name).read_text(encoding="utf-8")
 
 
@@ -760,13 +755,10 @@ def write_report(folder: str | os.PathLike, out: str | os.PathLike | None = None
     """
     data = build(folder)
     if out is None:
-        from .outdir import add_output, manifest_files
-
         if manifest_files(folder) is not None:
             add_output(folder, REPORT_NAME, data)
             return Path(folder) / REPORT_NAME
         out = Path(folder) / REPORT_NAME  # a folder without zerog's manifest (a study's, an analysis's)
-    from .files import write_bytes
 
     out = Path(out)
     write_bytes(out, data)
@@ -795,8 +787,6 @@ def folder_kind(summary: dict) -> str:
 def read_folder_files(folder: str | os.PathLike) -> dict[str, bytes]:
     """The files of a zerog output folder: those of its manifest (checked, :func:`read_files`) where it has one,
     else every regular, non-hidden file directly in it (a study's or an analysis's folder), the report left out."""
-    from .outdir import manifest_files
-
     folder = Path(folder)
     if not folder.is_dir():
         raise ReportError(f"{folder}: not a folder; expected the output folder of zerog run, study or analyse",
@@ -835,8 +825,6 @@ def _node(v, depth: int) -> dict:
 
 
 def _csv_table(data: bytes) -> dict | None:
-    import csv
-
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError:
@@ -931,8 +919,6 @@ def verify(report: str | os.PathLike, folder: str | os.PathLike) -> Verification
     Every file the report's manifest lists must be in the folder with the same bytes; a file of zerog's
     manifest there that the report does not list (other than the report itself) is a difference too.
     """
-    from .outdir import manifest_files
-
     report = Path(report)
     try:
         body = report.read_bytes()

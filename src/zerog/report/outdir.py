@@ -70,8 +70,10 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterable, Union
+import fcntl
 
 from ..errors import OutputError
+from .. import __version__
 from .files import JOURNAL as _JOURNAL
 from .files import check_target_file, check_writable_dir, existing, new_folder_mode, signals_held, write_bytes
 from .files import fsync_dir as _fsync_dir
@@ -214,8 +216,6 @@ def output_lock(folder: str | os.PathLike):
     OutputError
         Another process holds it (the message names its process id).
     """
-    import fcntl
-
     real = _real(folder)
     if real in _HELD:
         yield real
@@ -298,8 +298,6 @@ def _clean_leftovers(real: Path) -> None:
 
 
 def _manifest_bytes(files: dict, complete: bool = True) -> bytes:
-    from .. import __version__
-
     return (json.dumps({"written_by": f"zerog {__version__}", "complete": complete, "files": files}, indent=2,
                        sort_keys=True) + "\n").encode("utf-8")
 

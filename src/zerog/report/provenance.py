@@ -22,6 +22,7 @@ import sys
 import numpy as np
 from importlib import metadata
 from pathlib import Path
+from .. import __version__
 
 __all__ = ["provenance", "geometry", "DISTRIBUTIONS", "code_commit"]
 
@@ -61,8 +62,6 @@ def provenance(sc, *, now: datetime.datetime | None = None) -> dict:
     versions : distribution -> version (:data:`DISTRIBUTIONS`)
     date_utc : when the run was made (ISO 8601, seconds, UTC)
     """
-    from .. import __version__
-
     text = getattr(sc, "text", "") or ""
     now = now or datetime.datetime.now(datetime.timezone.utc)
     return {
@@ -95,7 +94,7 @@ def geometry(sc) -> dict:
                              for lk in arm.links]}}
     rig = getattr(sc, "rig", None)
     if rig is not None:
-        from ..rig.geometry import RigGeometry
+        from ..rig.geometry import RigGeometry  # lazy: loads numba
 
         q0 = np.asarray(sc.trajectory(sc.t[0])[0], dtype=float)
         g = RigGeometry(arm, rig, q0)

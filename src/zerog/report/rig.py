@@ -17,6 +17,8 @@ import numpy as np
 from .. import compare
 from ..fields import describe, target_name
 from ..rig.columns import csv_columns, servo_rows
+from ..crosscheck.rig_tolerance import TOLERANCES, TOLERANCE_BASIS, torque_scale
+from . import figures as F
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # annotations only: the run's module imports this one (RigResult._repr_html_)
@@ -80,8 +82,6 @@ def crosscheck(rr: RigResult, mj: dict, *, engine: str = "mujoco", rig_engine: d
     peak; per cable the largest cable-angle difference (rad); each against its stated tolerance
     (:data:`zerog.crosscheck.mujoco_rig.TOLERANCES`); ``passed`` is False beyond either (or for NaN).
     """
-    from ..crosscheck.rig_tolerance import TOLERANCE_BASIS, TOLERANCES, torque_scale
-
     diff = compare.max_abs_diff(rr.tau, mj["tau"])
     scale = torque_scale(rr.arm, rr.rig, rr.q, rr.qd, rr.qdd, mj["tau"], g=rr.g)
     rel = diff / scale
@@ -187,8 +187,6 @@ def summary(rr: RigResult, *, mujoco: dict | None = None, engine: str = "mujoco"
 
 def figures(rr: RigResult, *, names, revolute, plain_tau=None, mujoco: dict | None = None) -> list[tuple[str, object]]:
     """The rig run's figures: (file name, matplotlib Figure) pairs; with ``mujoco``, ``jointN_crosscheck.png``."""
-    from . import figures as F
-
     rev = revolute
     out = []
     if mujoco is not None:
