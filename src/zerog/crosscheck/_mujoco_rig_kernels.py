@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..dynamics._rnea_kernels import _rnea_batch
+from ..dynamics.kernels import rnea_batch
 
 __all__ = ["control_step", "row_bias", "hold_solve"]
 
@@ -33,8 +33,8 @@ def control_step(qpos, qvel, arm_qpos, arm_dof, qr, qdr, qddr, kp, kd, Q, QD, V,
         QD[0, j] = qvel[arm_dof[j]]
     for j in range(n):
         V[0, j] = qddr[j] + kd[j] * (qdr[j] - QD[0, j]) + kp[j] * (qr[j] - Q[0, j])
-    _rnea_batch(Q, QD, V, dh, trig, rev, modified, base, mass, com, inertia, vmass, vpoint, lift, lpoint, gacc, True,
-                no_ext, no_ext, no_ext, False, TAU)
+    rnea_batch(Q, QD, V, dh, trig, rev, modified, base, mass, com, inertia, vmass, vpoint, lift, lpoint, gacc, True,
+               no_ext, no_ext, no_ext, False, TAU)
     for k in range(qfrc_applied.shape[0]):
         qfrc_applied[k] = 0.0
     for j in range(n):

@@ -131,7 +131,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..arm import COULOMB_SMOOTHING, Arm
-from ..dynamics.rnea import pack
+from ..dynamics.rnea import pack, rnea_batch_kernel
 from ..fields import loads
 from ..kinematics import as_joint_array
 from ..rig.geometry import RigGeometry
@@ -139,6 +139,7 @@ from ..rig.parts import BalanceBeam, ConstantForce, Rig
 from ..rig.sim import SPEED_LIMIT_TAU, measurement_schedule, motion_breakpoints, piece_reference
 from .mujoco import POINT_INERTIA, CrosscheckError, add_arm
 from .rig_tolerance import TOLERANCE_BASIS, TOLERANCES, torque_scale  # the check's stated agreement (re-exported)
+from . import _mujoco_rig_kernels as kern
 
 __all__ = ["MujocoRig", "build_rig", "run_rig", "check_rig", "torque_scale", "TOLERANCES", "TOLERANCE_BASIS", "DRIVE_INERTIA", "BOOM_INERTIA", "CARRIAGE_MASS",
            "CABLE_SOLREF", "CABLE_SOLIMP"]
@@ -445,8 +446,6 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
     """
     import mujoco
 
-    from ..dynamics.rnea import rnea_batch_kernel
-
     t = np.asarray(t, dtype=float)
     if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
         raise CrosscheckError("t: expected at least two strictly increasing output times in s")
@@ -555,8 +554,6 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
     curved = bool(np.any(ddpoly_c))
 
     if compiled:
-        from . import _mujoco_rig_kernels as kern
-
         pt_i, car_i = np.array(pt_sites, dtype=np.int64), np.array(car_sites, dtype=np.int64)
         bt_i = np.asarray(b_tendons, dtype=np.int64)
         bias_out = np.empty(nb)
