@@ -11,6 +11,17 @@ from __future__ import annotations
 
 import contextlib
 from pathlib import Path
+from rich.markup import escape
+from .readers import ColumnMap, read_column_map_file, read_log
+from ..report.terminal import Table
+from ..errors import OutputError, ZerogError
+from ..report.outdir import claim
+from ..scenario import load
+from .outputs import OUTPUT_PATTERNS, write_analysis
+from .excitation import OUTPUT_PATTERNS as EXCITE_PATTERNS, design_excitation, write_excitation
+from .prediction import analyse
+from .identification import COND_LIMIT
+from ..report.html import write_report
 
 #: ``zerog analyse``'s exit status when a quantity asked for cannot be given from the log
 EXIT_NOT_IDENTIFIABLE = 4
@@ -20,13 +31,38 @@ __all__ = ["analyse_command", "excite_command", "read_column_map"]
 
 def read_column_map(text: str | None, n: int):
     """``--columns``: a map text (``q1=enc1[deg], ...``) or ``@FILE`` naming a text file holding one."""
-    from .readers import ColumnMap, read_column_map_file
-
     if not text:
         return None
     if text.startswith("@"):
         return read_column_map_file(text[1:], n)  # a regular UTF-8 file only (a FIFO would block)
     return ColumnMap.parse(text, n, where="--columns")
+
+
+def _error(err_console, err: Exception | str, status: int) -> int:
+    err_console.print(f"[red]error:[/red] {escape(str(err))}")
+    return status
+
+
+def _compute_and_write(scenario: str, folder_of, patterns, compute, write, err_console):
+    """The steps ``zerog analyse`` and ``zerog excite`` share: load the scenario, claim the output folder (before
+    anything is read or computed: a file zerog did not write that an output would replace is refused, and a second
+    writer into the folder is kept out until this one is done), ``compute(sc, folder)``, ``write(result, folder)``.
+
+    Returns ``(sc, folder, result, written)``, or the exit status after printing the error: 2 for bad input or a
+    failed computation (nothing written), 1 when the files could not be written."""
+    with contextlib.ExitStack() as held:
+        try:
+            sc = load(scenario)
+            folder = folder_of(sc)
+            held.enter_context(claim(folder, patterns))
+            result = compute(sc, folder)
+        except ZerogError as e:
+            return _error(err_console, e, 2)
+        try:
+            written = write(result, folder)
+        except OutputError as e:
+            return _error(err_console, e, 1)
+    return sc, folder, result, written
 
 
 def analyse_command(log_path: str, scenario: str, out: str | None, columns: str | None, rate_hz: float | None,
@@ -35,39 +71,17 @@ def analyse_command(log_path: str, scenario: str, out: str | None, columns: str 
 
     ``report``: also write ``report.html`` into the folder (:func:`zerog.report.html.write_report`) after its files.
     """
-    from rich.markup import escape
+    def compute(sc, folder):
+        cmap = read_column_map(columns, sc.arm.n) if columns else sc.columns  # --columns, else the scenario's [log]
+        log = read_log(log_path, arm=sc.arm, columns=cmap, rate_hz=rate_hz)
+        return log, analyse(log, sc, cutoff_hz=cutoff_hz, inertial=inertial)
 
-    from ..report.terminal import Table
-
-    from ..errors import OutputError, ZerogError
-    from ..report.outdir import claim
-    from ..scenario import load
-    from .outputs import OUTPUT_PATTERNS, write_analysis
-    from .prediction import analyse
-    from .readers import read_log
-
-    with contextlib.ExitStack() as held:
-        try:
-            sc = load(scenario)
-            folder = Path(out) if out else Path("zerog-out") / f"analyse-{Path(log_path).stem}"
-            # before the log is read: a measured log (or any file zerog did not write) an output would replace is
-            # refused, and a second writer into the folder is kept out until this one is done
-            held.enter_context(claim(folder, OUTPUT_PATTERNS))
-            cmap = read_column_map(columns, sc.arm.n) if columns else sc.columns  # --columns, else the scenario's [log]
-            log = read_log(log_path, arm=sc.arm, columns=cmap, rate_hz=rate_hz)
-        except ZerogError as e:
-            err_console.print(f"[red]error:[/red] {escape(str(e))}")
-            return 2
-        try:
-            a = analyse(log, sc, cutoff_hz=cutoff_hz, inertial=inertial)
-        except ZerogError as e:
-            err_console.print(f"[red]error:[/red] {escape(str(e))}")
-            return 2
-        try:
-            written = write_analysis(a, folder)
-        except OutputError as e:
-            err_console.print(f"[red]error:[/red] {escape(str(e))}")
-            return 1
+    default = Path("zerog-out") / f"analyse-{Path(log_path).stem}"
+    done = _compute_and_write(scenario, lambda sc: Path(out) if out else default, OUTPUT_PATTERNS, compute,
+                              lambda la, folder: write_analysis(la[1], folder), err_console)
+    if isinstance(done, int):
+        return done
+    sc, folder, (log, a), written = done
     idf = a.identification
     d = a.derivatives
     console.print(f"{escape(log.file)}: {log.t.size} samples at {log.rate_hz:.6g} Hz ({log.format}); "
@@ -115,7 +129,6 @@ def analyse_command(log_path: str, scenario: str, out: str | None, columns: str 
         t2.add_row(str(j + 1), *cells, f"{st['designed']['rms'][j]:.3g}", f"{st['identified']['rms'][j]:.3g}",
                    f"{100 * st['identified']['nrms'][j]:.2g} %", "refused" if a.orbit.refused else f"{100 * inside[j]:.0f} %")
     console.print(t2)
-    from .identification import COND_LIMIT
 
     if idf.condition_all > COND_LIMIT:
         console.print(f"[yellow]warning:[/yellow] with every parameter free the regressor's condition number is "
@@ -160,13 +173,10 @@ def analyse_command(log_path: str, scenario: str, out: str | None, columns: str 
                       "the samples of a joint: the arm's masses or inertias differ from the scenario's")
     console.print(f"wrote {len(written)} files to {escape(str(folder))}")
     if report:
-        from ..report.html import write_report
-
         try:
             console.print(f"wrote {escape(str(write_report(folder)))}")
         except ZerogError as e:
-            err_console.print(f"[red]error:[/red] the report: {escape(str(e))}")
-            return 1
+            return _error(err_console, f"the report: {e}", 1)
     missing = [s for s in idf.suspensions(a.arm) if not s["unloading_error"]["identified"]]
     for s in missing:
         err_console.print(f"[red]not identifiable:[/red] suspension {s['suspension']} (link {s['link']})'s unloading "
@@ -186,30 +196,17 @@ def excite_command(scenario: str, out: str | None, harmonics: int, period: float
 
     Every limit it keeps is printed with its name, unit and where it came from (the scenario key or the option).
     """
-    from rich.markup import escape
+    def compute(sc, folder):
+        return design_excitation(sc, harmonics=harmonics, period=period, rate_hz=rate_hz,
+                                 max_cable_angle_deg=max_cable_angle_deg, seed=seed, starts=starts,
+                                 max_joint_speed=max_joint_speed, max_joint_acc=max_joint_acc,
+                                 span_deg=max_excursion_deg, ramp=ramp, cycles=cycles)
 
-    from ..errors import OutputError, ZerogError
-    from ..report.outdir import claim
-    from ..scenario import load
-    from .excitation import OUTPUT_PATTERNS, design_excitation, write_excitation
-
-    with contextlib.ExitStack() as held:
-        try:
-            sc = load(scenario)
-            folder = Path(out) if out else Path("zerog-out") / f"excite-{sc.name}"
-            held.enter_context(claim(folder, OUTPUT_PATTERNS))  # before designing: see analyse_command
-            ex = design_excitation(sc, harmonics=harmonics, period=period, rate_hz=rate_hz,
-                                   max_cable_angle_deg=max_cable_angle_deg, seed=seed, starts=starts,
-                                   max_joint_speed=max_joint_speed, max_joint_acc=max_joint_acc,
-                                   span_deg=max_excursion_deg, ramp=ramp, cycles=cycles)
-        except ZerogError as e:
-            err_console.print(f"[red]error:[/red] {escape(str(e))}")
-            return 2
-        try:
-            written = write_excitation(ex, folder)
-        except OutputError as e:
-            err_console.print(f"[red]error:[/red] {escape(str(e))}")
-            return 1
+    done = _compute_and_write(scenario, lambda sc: Path(out) if out else Path("zerog-out") / f"excite-{sc.name}",
+                              EXCITE_PATTERNS, compute, write_excitation, err_console)
+    if isinstance(done, int):
+        return done
+    sc, folder, ex, written = done
     tr = ex.trajectory
     console.print(f"excitation for {escape(sc.name)}: {harmonics} harmonics of {1 / period:.4g} Hz, period {period:g} s; "
                   f"regressor condition number {ex.condition:.4g} (the scenario's own motion: {ex.reference_condition:.4g})")

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import IdentificationError
+from .identification import BOUNDS, label
 
 __all__ = ["pseudo_inertia", "PhysicalFit", "physical_fit", "RIDGE", "ACTIVE_TOL"]
 
@@ -78,8 +79,6 @@ class PhysicalFit:
         return {name: float(self.theta[self.keys.index(("l", link, name))]) for name in _ORDER}
 
     def describe(self) -> dict:
-        from .identification import label
-
         return {"method": "least squares with every link's pseudo-inertia positive semidefinite (Wensing, Kim & "
                           "Slotine 2017), an SDP solved by cvxpy; rig and joint parameters within their physical "
                           f"bounds; ridge {RIDGE:g} toward the design in the undetermined directions",
@@ -112,8 +111,6 @@ def physical_fit(arm, design, model, tau, *, weights=None, noise_gram=None, thet
     pseudo-inertias are reported beside (default: the plain least-squares solution, minimum norm).
     """
     import cvxpy as cp
-
-    from .identification import BOUNDS, label
 
     Y, keys, tau_arm = model
     keys = tuple(keys)

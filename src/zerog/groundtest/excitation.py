@@ -55,11 +55,19 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import KW_ONLY, dataclass
+from pathlib import Path
 
 import numpy as np
 
-from ..errors import IdentificationError
+from ..errors import IdentificationError, TrajectoryError
 from ..trajectory import Trajectory
+from ..kinematics import frames, joint_axes
+from .identification import RigDesign, regressor, servo_lag
+from ..scenario import load
+from ..report.figures import excitation_figure as draw, png_bytes
+from .. import __version__
+from ..report.files import csv_bytes
+from ..report.outdir import write_run
 
 __all__ = ["FourierTrajectory", "RampedExcitation", "Excitation", "Limit", "design_excitation", "write_excitation",
            "check_excitation_options", "EXCITE_LIMITS",
@@ -92,8 +100,6 @@ class FourierTrajectory(Trajectory):
     t0: float = 0.0
 
     def __post_init__(self) -> None:
-        from ..errors import TrajectoryError
-
         q0 = np.array(self.q0, dtype=float).reshape(-1)
         a = np.array(self.a, dtype=float)
         b = np.array(self.b, dtype=float)
@@ -182,8 +188,6 @@ class RampedExcitation(Trajectory):
     cycles: int = 1
 
     def __post_init__(self) -> None:
-        from ..errors import TrajectoryError
-
         if not isinstance(self.periodic, FourierTrajectory):
             raise TrajectoryError(f"RampedExcitation periodic = {self.periodic!r}; expected a FourierTrajectory")
         if not (isinstance(self.ramp, (int, float)) and math.isfinite(self.ramp) and self.ramp > 0):
@@ -317,8 +321,6 @@ class _Rig:
     """What the limits need of the scenario's rig: servo limits and bandwidths, cable geometry."""
 
     def __init__(self, arm, rig, design):
-        from ..kinematics import frames, joint_axes
-
         self.arm, self.rig, self.design = arm, rig, design
         zeros = np.zeros(arm.n)
         _, o = joint_axes(arm, zeros)
@@ -329,8 +331,6 @@ class _Rig:
 
     def points(self, q):
         """(M, m, 3) world positions of the suspension points."""
-        from ..kinematics import frames
-
         F = frames(self.arm, q)
         return np.stack([np.einsum("mij,j->mi", F[:, i + 1, :3, :3], p) + F[:, i + 1, :3, 3]
                          for i, p in zip(self.design.links, self.design.points)], axis=1)
@@ -407,8 +407,6 @@ def motion_limits(arm, rig, design, t, q, qd, qdd, period, *, q_center, bounds: 
 
     Cable angle: the estimate of the module docstring (servo lag × speed + a/ω²), 0 for an ideal rig.
     """
-    from .identification import servo_lag
-
     out = {}
     lim = arm.qlim
     src = bounds.sources
@@ -534,13 +532,9 @@ def design_excitation(scenario, *, harmonics: int = 3, period: float = 10.0, rat
     """
     from scipy.optimize import minimize
 
-    from .identification import RigDesign, regressor
-
     ramp = check_excitation_options(harmonics=harmonics, period=period, rate_hz=rate_hz, ramp=ramp, cycles=cycles,
                                     starts=starts, seed=seed, maxiter=maxiter, samples=samples)
     if isinstance(scenario, str) or hasattr(scenario, "__fspath__"):
-        from ..scenario import load
-
         scenario = load(scenario)
     arm = scenario.arm
     bounds = joint_bounds(scenario, max_joint_speed=max_joint_speed, max_joint_acc=max_joint_acc, span_deg=span_deg,
@@ -665,8 +659,6 @@ def design_excitation(scenario, *, harmonics: int = 3, period: float = 10.0, rat
 
 def excitation_figure(ex: Excitation):
     """The motion of every joint (q, q̇, q̈) with the limits it keeps (:func:`zerog.report.figures.excitation_figure`)."""
-    from ..report.figures import excitation_figure as draw
-
     tr = ex.trajectory
     # one legend entry per limit: the lower excursion line unlabelled
     lim = {k: [(v, lab or "_nolegend_") for v, lab in vals] for k, vals in (ex.figure_limits or {}).items()}
@@ -685,13 +677,6 @@ def write_excitation(ex: Excitation, out) -> list:
     """trajectory.csv (t_s, q<k>_rad, qd<k>_rad_s, qdd<k>_rad_s2; _m, _m_s, _m_s2 for a prismatic joint: what a
     ``[trajectory] type = "table"`` reads), motion.png (the motion and its limits), summary.json (coefficients,
     ramps, condition, limits)."""
-    from pathlib import Path
-
-    from .. import __version__
-    from ..report.figures import png_bytes
-    from ..report.files import csv_bytes
-    from ..report.outdir import write_run
-
     out = Path(out)
     n = ex.q.shape[1]
     rev = ex.revolute or (True,) * n

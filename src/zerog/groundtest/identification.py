@@ -70,13 +70,15 @@ Intervals are θ ± t(0.975, N − p)·σ_θ.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..arm import COULOMB_SMOOTHING, Arm
 from ..errors import IdentificationError, NameLookupError
 from ..fields import Ground, Loads, Offload, loads
+from ..kinematics import frames, jacobian, joint_axes
+from ..dynamics.rnea import rnea
 
 __all__ = ["RigDesign", "Parameter", "Identification", "regressor", "identify", "JOINT_PARAMS", "SUSPENSION_PARAMS"]
 
@@ -125,10 +127,6 @@ class RigDesign:
         """From a :class:`zerog.rig.Rig`: the compound field it realises in its ideal limit (``Rig.field``),
         and the boom's geometry and servo lags (:func:`servo_lag` of the rotation and the linear servos; 0 for an
         ideal rig)."""
-        from dataclasses import replace
-
-        from ..kinematics import frames, joint_axes
-
         base = cls.from_field(arm, rig.field(arm, g))
         zeros = np.zeros(arm.n)
         _, o = joint_axes(arm, zeros)
@@ -242,8 +240,6 @@ def lag_columns(arm: Arm, design: RigDesign, q, qd) -> tuple[np.ndarray, np.ndar
     the cable then pulls sideways by T_s·(c − p)/L (L = H − p_z), which the joints meet with −J_hᵀ·that:
     +(T_s/L)·J_hᵀ·(τ_rot·q̇1·ẑ×(p − o) + τ_lin·ṙ·e), linear in τ_rot and τ_lin.
     """
-    from ..kinematics import frames, jacobian
-
     pivot, psi0, top, _ = design.boom
     Fall = frames(arm, q)
     psi = q[:, 0] + psi0
@@ -276,8 +272,6 @@ def regressor(arm: Arm, design: RigDesign, q, qd, qdd, *, friction: bool = True,
 
     q, qd, qdd : (K, n). Keys: ("s", k, name) for suspension k, ("j", j, name) for joint j (0-based).
     """
-    from ..dynamics.rnea import rnea
-
     q, qd, qdd = (np.asarray(x, float) for x in (q, qd, qdd))
     n = arm.n
     zeros = np.zeros_like(q)

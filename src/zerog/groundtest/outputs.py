@@ -16,11 +16,17 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+import csv
+import io
 
 import numpy as np
 
 from .identification import COND_LIMIT, FAR_DELTA, FAR_FACTOR, REL_HALF_WIDTH
 from .prediction import Analysis
+from .. import __version__
+from ..report.figures import png_bytes, use_headless_backend
+from ..report.files import csv_bytes
+from ..report.outdir import write_run
 
 __all__ = ["summary", "write_analysis", "analysis_outputs", "OUTPUT_PATTERNS", "IDENTIFICATION_METHOD"]
 
@@ -66,8 +72,6 @@ def _inertial(idf) -> dict:
 
 def summary(a: Analysis, files: list[str] | None = None) -> dict:
     """The analysis as a JSON-ready dict (SI units; joints and suspensions numbered from 1)."""
-    from .. import __version__
-
     idf, arm, n = a.identification, a.arm, a.arm.n
     joints = []
     for j in range(n):
@@ -158,8 +162,6 @@ def summary(a: Analysis, files: list[str] | None = None) -> dict:
 def _figures(a: Analysis):
     import matplotlib
 
-    from ..report.figures import use_headless_backend
-
     use_headless_backend()  # in Jupyter the notebook's inline backend stays
     import matplotlib.pyplot as plt
 
@@ -204,13 +206,7 @@ OUTPUT_PATTERNS = ("parameters.csv", "ground_torques.csv", "orbit_torques.csv", 
 
 def analysis_outputs(a: Analysis) -> list[tuple[str, bytes]]:
     """Every output file of the analysis as (name, bytes), summary.json last."""
-    import csv
-    import io
-
     import matplotlib.pyplot as plt
-
-    from ..report.files import csv_bytes
-    from ..report.figures import png_bytes
 
     n = a.arm.n
     outputs = []
@@ -247,6 +243,4 @@ def analysis_outputs(a: Analysis) -> list[tuple[str, bytes]]:
 def write_analysis(a: Analysis, out) -> list[Path]:
     """Write every output file of the analysis in folder ``out`` as one whole run
     (:func:`zerog.report.outdir.write_run`); summary.json last. Returns the paths."""
-    from ..report.outdir import write_run
-
     return write_run(Path(out), analysis_outputs(a))

@@ -38,9 +38,14 @@ import numpy as np
 
 from ..arm import Arm
 from ..errors import IdentificationError, LogError
+from ..dynamics.rnea import rnea
+from ..fields import Ground, Orbit, loads
+from ..tables import dataset, frame, html_summary, html_table
+from ..scenario import load
 from .differentiation import Derivatives, differentiate, smoothing_noise_std
-from .identification import RATIO_REFUSE, Identification, RigDesign, identify, regressor
+from .identification import Identification, RATIO_REFUSE, RigDesign, identify, regressor, regressor_noise_gram
 from .readers import PLAUSIBLE_RATE_HZ, Log
+from .consistency import physical_fit
 
 __all__ = ["OrbitPrediction", "GroundComparison", "Analysis", "predict_orbit", "compare_ground", "analyse"]
 
@@ -101,9 +106,6 @@ class GroundComparison:
 
 def predict_orbit(arm: Arm, idf: Identification, d: Derivatives, tau) -> OrbitPrediction:
     """τ̂_orbit and its band at the samples of ``d`` (tau: the measured torques there, (K, n))."""
-    from ..dynamics.rnea import rnea
-    from ..fields import Ground, Orbit, loads
-
     tau = np.asarray(tau, float)
     if idf.model_at is not None:  # the rig-in-the-loop model (zerog.groundtest.rigmodel), linearised at its estimate
         Y, keys, tau_arm = idf.model_at(d)
@@ -188,14 +190,10 @@ class Analysis:
         ``tau1_designed_Nm``, ``tau1_identified_Nm``…) and orbit_torques.csv (``tau1_orbit_Nm`` with its 95 % band
         ``tau1_orbit_lo95_Nm``/``…_hi95_Nm``, ``tau1_model_Nm``, ``tau1_friction_Nm``…, ``valid`` 1/0);
         ``form="long"``: one row per sample and series. The parameters: :meth:`parameters_dataframe`."""
-        from ..tables import frame
-
         return frame(*self._columns(), form=form)
 
     def to_xarray(self):
         """The analysis per sample as an xarray Dataset over ``time`` and ``joint``, units as attributes."""
-        from ..tables import dataset
-
         return dataset(*self._columns(), attrs={"scenario": self.scenario_name, "log": self.log.file})
 
     def parameters_dataframe(self):
@@ -209,8 +207,6 @@ class Analysis:
                               "reason": p.reason} for p in self.identification.parameters])
 
     def _repr_html_(self) -> str:
-        from ..tables import html_summary, html_table
-
         o = self.orbit
         inside = o.inside()
         lines = [f"{self.log.file}: {self.log.t.size} samples at {self.log.rate_hz:g} Hz against {self.scenario_name}",
@@ -261,8 +257,6 @@ def analyse(log: Log, scenario, *, cutoff_hz: float | None = None, friction: boo
     Raises LogError when the log's time base is implausible for a time in seconds (:func:`check_time_base`).
     """
     if isinstance(scenario, (str,)) or hasattr(scenario, "__fspath__"):
-        from ..scenario import load
-
         scenario = load(scenario)
     arm = scenario.arm
     if log.n != arm.n:
@@ -289,7 +283,7 @@ def analyse(log: Log, scenario, *, cutoff_hz: float | None = None, friction: boo
                      "from this motion, so it cannot determine their bandwidths and dampings (a motion that does: "
                      "`zerog excite`); the least-squares result with the first-order lag model is reported")
     elif rig_model and design.rig is not None and not design.rig.ideal:
-        from .rigmodel import refine
+        from .rigmodel import refine  # lazy: loads numba
 
         try:
             idf = refine(arm, design, log.t, log.q, d, tau, ls=idf, friction=friction, offset=offset,
@@ -300,9 +294,6 @@ def analyse(log: Log, scenario, *, cutoff_hz: float | None = None, friction: boo
                          f"lag model is reported")
     full = physical = None
     if inertial:
-        from .consistency import physical_fit
-        from .identification import regressor_noise_gram
-
         full = identify(arm, design, d.q[keep], d.qd[keep], d.qdd[keep], tau[keep], inertial=True, **kw)
         model = regressor(arm, design, d.q[keep], d.qd[keep], d.qdd[keep], friction=friction, offset=offset,
                           inertial=True)

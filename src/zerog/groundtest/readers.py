@@ -45,6 +45,7 @@ import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
+import stat as _stat
 
 import numpy as np
 
@@ -877,7 +878,6 @@ def _check_bag_files(p: Path, file: str) -> None:
         st = os.stat(p)
     except OSError:
         raise LogError(f"{file}: no such bag", file=file) from None
-    import stat as _stat
 
     parts = [p] if not _stat.S_ISDIR(st.st_mode) else [f for f in sorted(p.iterdir())
                                                        if f.suffix in (".mcap", ".db3", ".yaml")]

@@ -47,13 +47,15 @@ Units: SI; servo bandwidths in Hz (ω = 2π·bandwidth), dampings dimensionless.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numba import njit
 
 from ..arm import COULOMB_SMOOTHING, Arm
 from ..errors import IdentificationError, NameLookupError
+from ..rig.geometry import RigGeometry
+from .identification import _gram, identify, regressor
 
 __all__ = ["SERVO_PARAMS", "RigReplay", "Refinement", "prepare_replay", "replay_servos", "rig_columns", "refine", "H_MAX",
            "FD_STEP"]
@@ -160,8 +162,6 @@ def prepare_replay(arm: Arm, rig, t_log, q_log, t_out, q, qd) -> RigReplay:
     """The commands the rig's controller gave (from the log's angles ``q_log`` (L, n) at ``t_log`` (L,)), and the
     suspension points' kinematics at the model's samples ``t_out`` (K,) with their (q, q̇) (K, n) each."""
     from scipy.interpolate import CubicSpline
-
-    from ..rig.geometry import RigGeometry
 
     t_log, q_log = np.asarray(t_log, float), np.asarray(q_log, float)
     t_out = np.asarray(t_out, float)
@@ -273,8 +273,6 @@ class _Columns:
     lag columns, the hooks' inertia, τ_arm), the φ-dependent ones per call of :meth:`Y`."""
 
     def __init__(self, arm, design, rp, q, qd, qdd, friction, offset):
-        from .identification import regressor
-
         self.rp, self.qdd, self.g, self.m = rp, np.asarray(qdd, float), design.g, design.m
         self.base, keys, self.tau_arm = regressor(arm, design, q, qd, qdd, friction=friction, offset=offset,
                                                   lag=False)
@@ -298,8 +296,6 @@ def _noise_gram(arm, design, rp, q, phi, p_all, sigma_qd, sigma_qdd, friction, o
     """E[ΔZᵀΔZ] per joint of the angle noise through q̈ (and q̇ in the viscous column), as
     :func:`zerog.groundtest.identification.regressor_noise_gram`, for the linear columns of this model (the φ
     columns' own q̈-dependence left out)."""
-    from .identification import _gram
-
     K, n = q.shape
     zeros = np.zeros_like(q)
     c0 = _Columns(arm, design, rp, q, zeros, zeros, friction, offset)
@@ -360,11 +356,7 @@ def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool 
     its linearised (Y, keys, τ_arm) at every sample of ``d`` (unfiltered), ``refinement`` its :class:`Refinement`
     and ``least_squares`` the ``ls`` it started from.
     """
-    from dataclasses import replace
-
     from scipy.optimize import least_squares
-
-    from .identification import identify
 
     rig = design.rig
     if rig is None or rig.ideal:
