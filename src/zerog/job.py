@@ -7,8 +7,9 @@ outcome into a folder (every file atomically); the CLI prints the table.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field as dc_field
+from dataclasses import dataclass, field as dc_field, replace
 from pathlib import Path
+import json
 
 import numpy as np
 
@@ -16,6 +17,13 @@ from . import checks, compare
 from .fields import Ground, Offload, Orbit, describe, ground_g, target_name
 from .scenario import Scenario
 from .simulate import Feedforward, Result, compiled_forward_applies, forward, inverse
+from .arm import friction_torque, torque_offsets
+from .crosscheck import mujoco as zm
+from .errors import DynamicsError, IntegrationError, SimulationError, ZerogError
+from .report.provenance import geometry, provenance
+from .report import figures as F
+from .report.files import csv_bytes
+from .report.outdir import write_run
 
 __all__ = ["JobResult", "compute", "write", "summary", "crosscheck_scale", "FIELD_KEYS", "compute_keeping",
            "failure_outputs", "partial_forward_csv"]
@@ -44,14 +52,14 @@ class JobResult:
     def to_dataframe(self, form: str = "wide"):
         """timeseries.csv of this run as a pandas DataFrame indexed by ``t_s``, the same columns (``form="long"``:
         one row per sample and series)."""
-        from .tables import frame
+        from .tables import frame  # lazy: not loaded by zerog run paper
 
         return frame(*_csv(self), form=form)
 
     def to_xarray(self):
         """timeseries.csv of this run as an xarray Dataset over ``time``, ``joint``, ``cable``, ``part`` (the torque's
         parts; a rig's budget over ``budget_part``), units as attributes."""
-        from .tables import dataset
+        from .tables import dataset  # lazy: not loaded by zerog run paper
 
         return dataset(*_csv(self), attrs={"scenario": self.scenario.name, "arm": self.scenario.arm.name},
                        part_dims={"budget_parts": "budget_part"})
@@ -63,7 +71,7 @@ class JobResult:
         return pd.DataFrame(summary(self)["checks"]["items"])
 
     def _repr_html_(self) -> str:
-        from .tables import html_run_summary
+        from .tables import html_run_summary  # lazy: not loaded by zerog run paper
 
         return html_run_summary(summary(self))
     floating: object = None  # zerog.floating_orbit.FloatingOrbit when [orbit] base = "free-floating"
@@ -71,8 +79,6 @@ class JobResult:
 
 def _joint_extra(sc: Scenario, res: Result) -> np.ndarray | None:
     """(K, n) the joints' friction and torque offsets along ``res`` (:func:`zerog.arm.joint_torque`), None if none."""
-    from .arm import friction_torque, torque_offsets
-
     arm = sc.arm
     if not any(lk.viscous or lk.coulomb or lk.torque_offset for lk in arm.links):
         return None
@@ -89,8 +95,6 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
     cross-check compares the rigid-body dynamics. ``tolerances`` overrides the stated tolerances of the
     cross-checks (:data:`zerog.checks.TOLERANCES`); :func:`summary` judges them.
     """
-    from dataclasses import replace
-
     say = progress or (lambda msg: None)
     crosscheck = sc.crosscheck if crosscheck is None else crosscheck
     timings = {}
@@ -122,8 +126,6 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
     has_rig = getattr(sc, "rig", None) is not None
     if crosscheck and not has_rig:  # with a rig, MuJoCo checks the ground test: the rig run (below)
         import mujoco
-
-        from .crosscheck import mujoco as zm
 
         version = mujoco.__version__
         say("MuJoCo inverse dynamics")
@@ -161,7 +163,7 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
         if crosscheck:
             import mujoco
 
-            from .crosscheck import mujoco_rig as zmr
+            from .crosscheck import mujoco_rig as zmr  # lazy: loads numba
 
             version = mujoco.__version__
             say("the rig run in MuJoCo (cross-check)")
@@ -171,7 +173,7 @@ def compute(sc: Scenario, *, crosscheck: bool | None = None, forward_check: bool
             cpu["mujoco_rig"] = time.process_time() - c1
     floating = None
     if sc.spacecraft is not None:  # [orbit] base = "free-floating"
-        from . import floating_orbit
+        from . import floating_orbit  # lazy: not loaded by zerog run paper
 
         say("the arm on the free-floating spacecraft (momentum, RK4)")
         t1, c1 = time.perf_counter(), time.process_time()
@@ -199,13 +201,12 @@ def rig_run(sc: Scenario):
     each joint's peak torque); ``fallback_reason`` where auto fell back. The check ``rig_engine_error``
     (:mod:`zerog.checks`) fails when the estimate is over the tolerance.
     """
-    from .errors import SimulationError, ZerogError
-    from .rig import against_target, simulate_rig
+    from .rig import against_target, simulate_rig  # lazy: loads numba
 
     requested = getattr(sc, "engine", "auto")
     reason = None
     if requested in ("auto", "batched"):
-        from .study import batched
+        from .study import batched  # lazy: not loaded by zerog run paper
 
         try:
             runs, est, steps = batched.run_checked([sc], dt=sc.engine_dt, tolerance=sc.engine_tolerance)
@@ -265,8 +266,6 @@ def model_forward(sc: Scenario, tolerance: float) -> Result:
     Where the compiled path does not apply, solve_ivp (DOP853, rtol = atol = 1e-12) runs instead.
     Blow-ups and other faults raise :class:`~zerog.errors.IntegrationError` as before.
     """
-    from .errors import IntegrationError
-
     q0, qd0, _ = sc.trajectory(sc.t[0])
     args = (sc.arm, sc.field, q0, qd0, (sc.t[0], sc.t[-1]), Feedforward(sc.arm, sc.field, sc.trajectory))
     if not compiled_forward_applies(sc.arm, sc.field):
@@ -339,14 +338,14 @@ def summary(jr: JobResult) -> dict:
         out["ground_vs_target"] = {"test_field": key, "target": target_name(sc.target_g), "g_m_s2": sc.target_g,
                                    "max_abs_diff_Nm": _lst(compare.max_abs_diff(test.tau, fields["target"].tau))}
     if jr.rig is not None:  # the ground test is the rig in the loop (zerog.report.rig)
-        from .report import rig as rig_report
+        from .report import rig as rig_report  # lazy: not loaded by zerog run paper
 
         out.update(rig_report.summary(jr.rig, mujoco=jr.rig_mujoco, engine=f"mujoco {jr.mujoco_version}",
                                       rig_engine=jr.rig_engine))
         if jr.rig_engine is not None:
             out["rig_engine"] = dict(jr.rig_engine)
     if jr.floating is not None:  # the free-floating orbit beside the fixed-base one and the ground test
-        from . import floating_orbit
+        from . import floating_orbit  # lazy: not loaded by zerog run paper
 
         fixed = fields["orbit"].tau if "orbit" in fields else None
         if fixed is None:
@@ -356,7 +355,6 @@ def summary(jr: JobResult) -> dict:
     out["checks"] = {"passed": not checks.failed(judged), "failed": [c.name for c in checks.failed(judged)],
                      "items": [c.as_dict() for c in judged]}
     out["timings_s"] = {k: round(v, 4) for k, v in jr.timings.items()}
-    from .report.provenance import geometry, provenance
 
     out["geometry"] = geometry(sc)  # the arm's D-H frames and the rig's parts: the report's 3-D view
     out["provenance"] = provenance(sc)  # what made the figures: scenario text and hash, versions, date
@@ -399,7 +397,7 @@ def _csv(jr: JobResult):
         header += [f"tau{j + 1}_free_floating_model_{tu[j]}" for j in range(n)]
         cols += [fo.attitude_deg[:, None], fo.translation_m[:, None], fo.pose, fo.ee_free, fo.ee_fixed, fo.tau]
     if jr.rig is not None:  # every rig series (zerog.report.rig.csv_columns)
-        from .report import rig as rig_report
+        from .report import rig as rig_report  # lazy: not loaded by zerog run paper
 
         h, c = rig_report.csv_columns(jr.rig, jr.rig_mujoco)
         header += h
@@ -427,12 +425,6 @@ def write(jr: JobResult, out_dir: str | Path, *, extra=(), report: bool = False)
     a lock against a second writer); files zerog did not write are never
     touched, and one that an output would replace is refused.
     """
-    import json
-
-    from .report import figures as F
-    from .report.files import csv_bytes
-    from .report.outdir import write_run
-
     out = Path(out_dir)
     sc, test = jr.scenario, jr.test
     key = FIELD_KEYS[type(sc.field)]
@@ -447,7 +439,7 @@ def write(jr: JobResult, out_dir: str | Path, *, extra=(), report: bool = False)
                                              revolute=bool(rev[j]), field_label=FIELD_LABELS[key],
                                              scale=float(scale[j]))))
     if jr.rig is not None:  # the ground test is the rig in the loop, the paper's model of the rig beside it
-        from .report import rig as rig_report
+        from .report import rig as rig_report  # lazy: not loaded by zerog run paper
 
         plain = jr.compare["ground"].tau if "ground" in jr.compare else None
         figs += rig_report.figures(jr.rig, names=names, revolute=rev, plain_tau=plain, mujoco=jr.rig_mujoco)
@@ -471,7 +463,7 @@ def write(jr: JobResult, out_dir: str | Path, *, extra=(), report: bool = False)
         figs.append(("fields.png", F.fields_figure(test.t, taus, names=names, revolute=rev)))
 
     if jr.floating is not None:  # the base's attitude, the end-effector paths (zerog.report.floating)
-        from .report import floating as floating_report
+        from .report import floating as floating_report  # lazy: not loaded by zerog run paper
 
         figs += floating_report.figures(jr.floating)
     header, table = _csv(jr)
@@ -480,7 +472,7 @@ def write(jr: JobResult, out_dir: str | Path, *, extra=(), report: bool = False)
     outputs += list(extra)
     outputs.append(("summary.json", (json.dumps(summary(jr), indent=2) + "\n").encode("utf-8")))
     if report:
-        from .report.html import REPORT_NAME, parse_run, render_run
+        from .report.html import REPORT_NAME, parse_run, render_run  # lazy: not loaded by zerog run paper
 
         outputs = [(name, value() if callable(value) else value) for name, value in outputs]
         outputs.append((REPORT_NAME, render_run(parse_run(dict(outputs), where=str(out)))))
@@ -496,8 +488,6 @@ def compute_keeping(sc: Scenario, *, crosscheck: bool | None = None, progress=No
     ``partial`` run, if any, goes to ``forward_partial.csv`` (:func:`failure_outputs`). ``on_failure(err)`` is
     called inside the ``except`` block (the CLI shows the traceback there with ``--debug``).
     """
-    from .errors import DynamicsError
-
     try:
         return compute(sc, crosscheck=crosscheck, progress=progress), None
     except DynamicsError as err:
@@ -508,8 +498,6 @@ def compute_keeping(sc: Scenario, *, crosscheck: bool | None = None, progress=No
 
 def partial_forward_csv(partial) -> bytes:
     """The forward run a failure kept (``err.partial``: t, q, q̇, τ up to where it stopped) as CSV bytes."""
-    from .report.files import csv_bytes
-
     n = partial.arm.n
     rev = partial.arm.revolute
     header = (["t_s"] + [f"q{j + 1}_{'rad' if rev[j] else 'm'}" for j in range(n)]
