@@ -13,11 +13,16 @@ import sys
 import traceback
 from pathlib import Path
 from typing import NoReturn, Optional
+import threading
+import contextlib
+import time
+import stat
 
 import typer
 from rich.markup import escape
 
 from .report.terminal import Table, console as _console, safe
+from .errors import CrosscheckFailure, OptionError, OutputError, ZerogError
 
 app = typer.Typer(
     help="zerog: space manipulators on orbit, on a gravity-offload suspension rig, and in 1 g.",
@@ -34,8 +39,7 @@ DEFAULT_POSTURE_DEG = {"paper": (0.0, 30.0, -60.0)}
 
 
 def _arm_or_exit(name: str):
-    from .arms import get_arm
-    from .errors import ZerogError
+    from .arms import get_arm  # lazy: not loaded by zerog --help, listings
 
     try:
         return get_arm(name)
@@ -94,7 +98,7 @@ ALLOW_LARGE_HELP = ("run it even if its estimated memory, forward-check steps, r
 def _load_checked(scenario: str, crosscheck: Optional[bool], debug: bool, allow_large: bool = False):
     """Load and validate ``scenario`` (zerog check and zerog run): exit 2 with the message if it is bad
     or if running it would pass the documented limits (unless ``allow_large``)."""
-    from .errors import ZerogError
+    # lazy: not loaded by zerog --help, listings
     from .scenario import load, preflight
     from .scenario.limits import check_limits
 
@@ -111,7 +115,7 @@ def _load_checked(scenario: str, crosscheck: Optional[bool], debug: bool, allow_
 
 def _check_out(folder: Path, from_option: bool, debug: bool, patterns=None) -> None:
     """The output folder can be written (and, for a run, holds no foreign file an output would replace): else exit 2."""
-    from .errors import OutputError
+    # lazy: not loaded by zerog --help, listings, check
     from .report.files import check_writable_dir
     from .report.outdir import check_run_folder
 
@@ -175,7 +179,7 @@ def check(
     Prints a one-line summary and exits 0, or says what to fix (file, line,
     key, value found, what was expected) and exits 2.
     """
-    from .scenario import describe
+    from .scenario import describe  # lazy: not loaded by zerog --help, listings
 
     sc = _load_checked(scenario, crosscheck, debug, allow_large)
     if sc.out is not None:
@@ -201,7 +205,7 @@ def _say_interrupted(state: _RunState, signame: str) -> None:
         rest = f"nothing was written; {folder} is as it was" if folder else "nothing was written"
         err_console.print(f"[red]interrupted[/red] by {signame} during {escape(state.stage)}: {escape(rest)}.")
         return
-    from .report.outdir import MANIFEST
+    from .report.outdir import MANIFEST  # lazy: not loaded by zerog --help, listings, check
 
     written = [p.name for p in state.done if p.name != MANIFEST]
     if not written:  # staged: the folder still holds the earlier run (or does not exist)
@@ -253,8 +257,6 @@ def run(
     def on_term(signum, frame):
         raise _Terminated()
 
-    import threading
-
     main = threading.current_thread() is threading.main_thread()  # only there can handlers be set
     old_int = signal.getsignal(signal.SIGINT)
     old = signal.signal(signal.SIGTERM, on_term) if main else None
@@ -276,11 +278,8 @@ def run(
 
 def _run(scenario: str, out: Optional[str], crosscheck: Optional[bool], debug: bool, state: _RunState,
          allow_outside: bool = False, allow_large: bool = False, report: bool = False) -> None:
-    import contextlib
-    import time
-
-    from . import job
-    from .errors import OutputError, ZerogError
+    from . import job  # lazy: not loaded by zerog --help, listings, check
+    # lazy: not loaded by zerog --help, listings, check
     from .report.files import journal
     from .report.outdir import output_lock
 
@@ -320,7 +319,7 @@ def _run(scenario: str, out: Optional[str], crosscheck: Optional[bool], debug: b
                 written = job.write(jr, folder, extra=job.failure_outputs(failure), report=report)
     except ZerogError as err:
         if state.done is not None:  # the outputs could not be written: say what became of the folder
-            from .report.outdir import MANIFEST
+            from .report.outdir import MANIFEST  # lazy: not loaded by zerog --help, listings, check
 
             wrote = [p.name for p in state.done if p.name != MANIFEST]
             if debug:
@@ -340,8 +339,7 @@ def _run(scenario: str, out: Optional[str], crosscheck: Optional[bool], debug: b
     summ = job.summary(jr)
     _print_run(sc, summ, folder, written, time.perf_counter() - t0)
     if failure is None:
-        from .checks import confirm
-        from .errors import CrosscheckFailure
+        from .checks import confirm  # lazy: not loaded by zerog --help, listings, check
 
         try:
             confirm(summ)
@@ -491,7 +489,7 @@ def schema(reference: bool = typer.Option(False, "--reference",
     repository keeps them as docs/scenario.schema.json and
     docs/scenario-reference.md (python -m zerog.scenario.docs rewrites them).
     """
-    from .scenario import docs
+    from .scenario import docs  # lazy: not loaded by zerog --help, listings, check, run paper
 
     sys.stdout.write(docs.reference() if reference else docs.schema_text())
 
@@ -499,7 +497,7 @@ def schema(reference: bool = typer.Option(False, "--reference",
 @app.command()
 def scenarios() -> None:
     """List the scenarios shipped with zerog."""
-    from .scenario.builtin import builtin_descriptions
+    from .scenario.builtin import builtin_descriptions  # lazy: not loaded by zerog --help, listings
 
     t = Table(title="built-in scenarios (zerog run NAME)")
     t.add_column("name")
@@ -517,9 +515,9 @@ def show(
     ),
 ) -> None:
     """Show an arm's D-H table and its end-effector pose at a posture."""
-    import numpy as np
+    import numpy as np  # lazy: not loaded by zerog --help, listings
 
-    from .kinematics import fk
+    from .kinematics import fk  # lazy: not loaded by zerog --help, listings
 
     model = _arm_or_exit(arm)
     if q_deg is None:
@@ -554,7 +552,7 @@ def show(
 @app.command()
 def arms() -> None:
     """List the arms in the catalogue."""
-    from .arms import CATALOGUE
+    from .arms import CATALOGUE  # lazy: not loaded by zerog --help, listings
 
     t = Table(title="zerog catalogue")
     t.add_column("name")
@@ -576,8 +574,7 @@ def export(
     debug: bool = typer.Option(False, "--debug", help="show the traceback of an error"),
 ) -> None:
     """Write a catalogue arm as URDF or MJCF (link frames are its D-H frames; MJCF with visual geometry)."""
-    from .errors import ZerogError
-    from .export import export as do_export
+    from .export import export as do_export  # lazy: not loaded by zerog --help, listings, check, run paper
 
     model = _arm_or_exit(arm)
     options = {}
@@ -586,7 +583,7 @@ def export(
             err_console.print(f"[red]error:[/red] --field {escape(field)} applies to --format mjcf only; URDF carries "
                               "no gravity (leave --field out, or use --format mjcf)")
             raise typer.Exit(2)
-        from .fields import Ground, Offload, Orbit
+        from .fields import Ground, Offload, Orbit  # lazy: not loaded by zerog --help, listings
 
         fields = {"orbit": lambda: Orbit(), "ground": lambda: Ground(), "offload": lambda: Offload.paper(model)}
         if field.lower() not in fields:
@@ -604,9 +601,8 @@ def export(
         err_console.print(f"[red]error:[/red] --out {escape(repr(out))} is empty; expected a file name, "
                           f"e.g. --out {escape(arm + '.' + format)}")
         raise typer.Exit(2)
-    import stat
 
-    from .errors import OutputError
+    # lazy: not loaded by zerog --help, listings, check, run paper; not loaded by zerog --help, listings, check
     from .export import export_file
     from .report.files import existing
 
@@ -645,8 +641,7 @@ def size(
     Works from the scenario's trajectory; with no \\[rig] in the scenario, the
     paper's rig (links 2..n on balance beams) on its arm is assumed.
     """
-    from .errors import OptionError, ZerogError
-    from .validate import number
+    from .validate import number  # lazy: not loaded by zerog --help, listings
 
     try:
         number(max_cable_angle_deg, "--max-cable-angle-deg", error=OptionError, unit="°", lo=0, lo_open=True, hi=90,
@@ -656,6 +651,7 @@ def size(
     except ZerogError as err:
         _fail(err, debug)
     try:
+        # lazy: loads numba; not loaded by zerog --help, listings
         from .rig.sizing import size_scenario
         from .scenario import load
 
@@ -710,8 +706,7 @@ def report_cmd(
     the folder matches the report, 1 when a file differs (each difference is printed). Exit status 2: bad
     input (not a complete run folder, a file changed since zerog wrote it, not a report).
     """
-    from .errors import ZerogError
-    from .report import html as report_html
+    from .report import html as report_html  # lazy: not loaded by zerog --help, listings, check, run paper
 
     try:
         if verify is not None:
@@ -749,7 +744,7 @@ def analyse(
     Writes summary.json, parameters.csv, ground_torques.csv, orbit_torques.csv and figures. Exit status 4: written,
     but a suspension's unloading error cannot be given from this log (or the orbit prediction is refused).
     """
-    from .groundtest.commands import analyse_command
+    from .groundtest.commands import analyse_command  # lazy: not loaded by zerog --help, listings, check, run paper
 
     raise typer.Exit(analyse_command(log, scenario, out, columns, rate_hz, cutoff_hz, out_console, err_console,
                                      inertial, report))
@@ -784,7 +779,7 @@ def excite(
 
     Writes trajectory.csv (replays as \\[trajectory] type = "table"), motion.png and summary.json.
     """
-    from .groundtest.commands import excite_command
+    from .groundtest.commands import excite_command  # lazy: not loaded by zerog --help, listings, check, run paper
 
     raise typer.Exit(excite_command(scenario, out, harmonics, period, rate_hz, max_cable_angle_deg, seed, out_console,
                                     err_console, starts, max_joint_speed=max_joint_speed, max_joint_acc=max_joint_acc,

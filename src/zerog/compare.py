@@ -20,6 +20,9 @@ about, a small fraction of their moments (:func:`static_moments`,
 from __future__ import annotations
 
 import numpy as np
+from .dynamics import resolved_loads
+from .kinematics import frames
+from .dynamics.rnea import rnea
 
 __all__ = ["peak", "rms", "max_abs_diff", "max_rel_diff", "magnitude_scale", "static_moments", "torque_magnitudes",
            "crosscheck_scale", "TORQUE_FLOOR", "MOMENT_ALLOWANCE", "CANCELLATION_SHARE", "SCALE_IS", "MAGNITUDE_PARTS"]
@@ -118,9 +121,6 @@ def static_moments(arm, field, q) -> tuple[np.ndarray, np.ndarray]:
     bound the joint's weight and unloading torques and the rounding of their axial components, also for
     a joint whose axis a force has no moment about (the weight about a vertical joint 1).
     """
-    from .dynamics import resolved_loads
-    from .kinematics import frames
-
     ld = resolved_loads(arm, field)
     q = np.asarray(q, dtype=float)
     F = frames(arm, q)
@@ -152,9 +152,6 @@ def torque_magnitudes(arm, field, q, parts) -> dict:
     gravity of the links and of the devices' masses, lift off) and |unloading| (the lift of the field's
     unloading forces, gravity off), one Newton–Euler pass each at rest.
     """
-    from .dynamics import resolved_loads
-    from .dynamics.rnea import rnea
-
     ld = resolved_loads(arm, field)
     q = np.asarray(q, dtype=float)
     z = np.zeros_like(q)

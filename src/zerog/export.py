@@ -92,11 +92,16 @@ import re
 import unicodedata
 import xml.etree.ElementTree as ET
 from typing import Sequence
+from pathlib import Path
 
 import numpy as np
 
 from .arm import Arm
 from .errors import ExportError, OutputError, ShapeError
+from .crosscheck.mujoco import build
+from .fields import Offload, Orbit
+from .report.files import check_target_file
+from .report.outdir import claim, write_run
 
 __all__ = [
     "FORMATS",
@@ -514,9 +519,6 @@ def to_mjcf(arm: Arm, field=None, *, radius: float | None = None) -> str:
     """
     import mujoco
 
-    from .crosscheck.mujoco import build
-    from .fields import Offload, Orbit
-
     for k, lk in enumerate(arm.links):
         lo, hi = lk.limits
         if math.isinf(lo) != math.isinf(hi):
@@ -728,11 +730,6 @@ def export_file(arm: Arm, fmt: str, path, **kwargs):
     ExportError
         ``fmt`` or an option is not one this exporter knows.
     """
-    from pathlib import Path
-
-    from .report.files import check_target_file
-    from .report.outdir import claim, write_run
-
     p = Path(path)
     check_target_file(p, what="--out")  # a folder, FIFO, device or link: refused, whatever the manifest says
     with claim(p.parent, [p.name]):

@@ -22,10 +22,13 @@ import numpy as np
 
 from .arm import Arm, require_arm
 from .dynamics import TorqueParts, decompose, forward_dynamics, inverse_dynamics, mass_matrix, bias_torque, gravity_torque
+from .dynamics import compile_dynamics, lagrange
 from .errors import IntegrationError, NonFiniteError, OptionError, ShapeError, SimulationError, ZerogError
-from .fields import Field
+from .fields import Field, describe
 from .kinematics import as_joint_array
 from .validate import numbers
+from . import compare, dynamics
+from .dynamics._integrate import accelerations, rk4_run
 
 __all__ = [
     "Result",
@@ -108,23 +111,20 @@ class Result:
         ``qdd1_rad_s2``…, ``tau1_offload_model_Nm``… (a forward run: ``…_applied_…``), the parts
         ``tau1_offload_inertial_Nm``…; ``form="long"``: one row per sample and series (:mod:`zerog.tables`).
         """
-        from .tables import frame, result_columns
+        from .tables import frame, result_columns  # lazy: not loaded by zerog run paper
 
         return frame(*result_columns(self), form=form)
 
     def to_xarray(self):
         """The run as an xarray Dataset over ``time`` and ``joint`` (and ``part`` for the torque's parts), units as
         attributes (:mod:`zerog.tables`)."""
-        from .fields import describe
-        from .tables import dataset, result_columns
+        from .tables import dataset, result_columns  # lazy: not loaded by zerog run paper
 
         return dataset(*result_columns(self), attrs={"kind": self.kind, "status": self.status, "arm": self.arm.name,
                                                      "field": describe(self.field), "integrator": self.integrator})
 
     def _repr_html_(self) -> str:
-        from . import compare
-        from .fields import describe
-        from .tables import TORQUE_PARTS, html_summary, html_table
+        from .tables import TORQUE_PARTS, html_summary, html_table  # lazy: not loaded by zerog run paper
 
         lines = [f"{self.kind} run of {self.arm.name} ({self.arm.n} joints) in {describe(self.field)}",
                  f"{self.t.size} samples, t = {self.t[0]:g} … {self.t[-1]:g} s; status: {self.status}"
@@ -382,7 +382,6 @@ def forward(arm: Arm, field: Field, q0, qd0, t_span, control: Controller, *, t_e
         if limits:
             raise OptionError("integrator='rk4' watches no joint limits; pass stop_at_limits=False, or use "
                               "integrator='solve_ivp' to stop at a limit")
-        from .dynamics import compile_dynamics
 
         return _forward_rk4(compile_dynamics(arm, field), arm, field, q0, qd0, t0, t1, control, t_eval, rtol, atol,
                             max_step, blowup, max_steps)
@@ -466,9 +465,6 @@ def _rk4_dynamics(arm: Arm, field: Field):
     """The compiled dynamics integrator="auto" runs RK4 on, or None (solve_ivp): ready in this process or the
     cache folder, or buildable within the build budget of zerog.dynamics (a structure the compiled path does
     not take: None)."""
-    from . import dynamics
-    from .dynamics import lagrange
-
     try:
         if not lagrange.is_ready(arm, field):
             if arm.n > lagrange.MAX_JOINTS or lagrange.estimated_build_seconds(arm, field) > dynamics._budget():
@@ -510,8 +506,6 @@ def _forward_rk4(dyn, arm, field, q0, qd0, t0, t1, control, t_eval, rtol, atol, 
     """forward(integrator="rk4"): the runs at step h and 2h, refined until the estimate is within tolerance.
     A run that stops at a fault (blow-up, non-finite torque, singular M) raises IntegrationError, or with
     ``faults=False`` returns None."""
-    from .dynamics._integrate import rk4_run
-
     n = arm.n
     span = t1 - t0
     h = min(2.0 * float(max_step), span / RK4_FIRST_STEPS)  # the coarse run's largest step
@@ -606,8 +600,6 @@ def _result_from_states(arm, field, t, y, control, kind, status, message, *, dyn
     else:
         tau = np.array([control(ti, qi, qdi) for ti, qi, qdi in zip(t, q, qd)]).reshape(len(t), n)
     if dyn is not None and np.isfinite(y).all() and np.isfinite(tau).all():
-        from .dynamics._integrate import accelerations
-
         qdd = accelerations(dyn, q, qd, tau)
         if not np.isfinite(qdd).all():
             qdd = forward_dynamics(arm, field, q, qd, tau)  # (its message names the joint)

@@ -54,6 +54,7 @@ import numpy as np
 from .arm import Arm
 from .errors import ArgumentError, ShapeError, SingularMassMatrixError, SpacecraftError
 from .validate import number
+from .kinematics import com_positions, fk, jacobian
 
 __all__ = [
     "Spacecraft", "BaseMode", "inverse_dynamics", "forward_dynamics", "mass_matrix", "bias", "momentum",
@@ -257,7 +258,7 @@ def _cat(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _generalized_force(arm, pk, pose, twist, q, qd, acc, qdd):
-    from .dynamics import _floating_kernels as K
+    from .dynamics import _floating_kernels as K  # lazy: loads numba
 
     n = arm.n
     batch, (P, TW, Q, QD, A, QDD) = _flat([pose, twist, q, qd, acc, qdd], [7, 6, n, n, 6, n])
@@ -314,7 +315,7 @@ def mass_matrix(arm: Arm, sc: Spacecraft, pose, q) -> np.ndarray:
     joint-space inertia). Rows 0–2 are world axes, rows 3–5 body axes about the body origin o, so that
     ``H @ ν`` is (linear momentum world axes, angular momentum about o in body axes, joint momenta).
     """
-    from .dynamics import _floating_kernels as K
+    from .dynamics import _floating_kernels as K  # lazy: loads numba
 
     pk = _pack(arm, sc)
     n = arm.n
@@ -336,7 +337,7 @@ def forward_dynamics(arm: Arm, sc: Spacecraft, pose, twist, q, qd, tau, wrench=N
 
     Raises SingularMassMatrixError where H is not positive definite.
     """
-    from .dynamics import _floating_kernels as K
+    from .dynamics import _floating_kernels as K  # lazy: loads numba
 
     fixed = _mode(base)
     pk = _pack(arm, sc)
@@ -362,8 +363,6 @@ def forward_dynamics(arm: Arm, sc: Spacecraft, pose, twist, q, qd, tau, wrench=N
 
 def system_com(arm: Arm, sc: Spacecraft, pose, q) -> np.ndarray:
     """(..., 3) the centre of mass of spacecraft + arm, world coordinates, m."""
-    from .kinematics import com_positions
-
     pose = _pose(pose)
     q = _arr(q, arm.n, "q")
     cb = com_positions(mounted_arm(arm, sc), q)  # (..., n, 3) body frame
@@ -396,8 +395,6 @@ def momentum(arm: Arm, sc: Spacecraft, pose, twist, q, qd) -> tuple[np.ndarray, 
 def _ee_jacobians(arm, sc, pose, q):
     """(J_b (..., 6, 6), J_m (..., 6, n), p_ee world): end-effector twist (linear world, angular world)
     = J_b·(v_o, ω) + J_m·q̇, at the tool origin."""
-    from .kinematics import fk, jacobian
-
     ma = mounted_arm(arm, sc)
     R = quat_to_matrix(pose[..., 3:])
     Jbody = jacobian(ma, q)  # (..., 6, n) body axes
@@ -437,8 +434,6 @@ def generalized_jacobian(arm: Arm, sc: Spacecraft, pose, q, *, base: BaseMode = 
 
 def end_effector(arm: Arm, sc: Spacecraft, pose, q) -> np.ndarray:
     """(..., 4, 4) the tool frame's pose in the world for the base at ``pose``."""
-    from .kinematics import fk
-
     pose, q = _pose(pose), _arr(q, arm.n, "q")
     T = np.zeros(pose.shape[:-1] + (4, 4))
     T[..., :3, :3] = quat_to_matrix(pose[..., 3:])
@@ -517,7 +512,7 @@ def prescribed_run(arm: Arm, sc: Spacecraft, trajectory, t_end: float, dt: float
     integrated from it by RK4 at step ``dt`` (the joints are evaluated at each stage's time), the quaternion
     renormalised after each step. ``pose0`` (7,) defaults to :meth:`Spacecraft.initial_pose`.
     """
-    from .dynamics import _floating_kernels as K
+    from .dynamics import _floating_kernels as K  # lazy: loads numba
 
     pk = _pack(arm, sc)
     t_end = number(t_end, "prescribed_run t_end", error=SpacecraftError, unit="s", lo=0, lo_open=True)
@@ -545,7 +540,7 @@ def forward_run(arm: Arm, sc: Spacecraft, tau, dt: float, *, pose0=None, twist0=
     (default :meth:`Spacecraft.initial_pose`), ``twist0`` (6,) (v_o world, ω body; default 0), ``q0``, ``qd0``
     (n,) (default 0). The quaternion is renormalised after every step. Returns K + 1 states.
     """
-    from .dynamics import _floating_kernels as K
+    from .dynamics import _floating_kernels as K  # lazy: loads numba
 
     fixed = _mode(base)
     pk = _pack(arm, sc)

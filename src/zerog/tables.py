@@ -31,6 +31,8 @@ import html
 import re
 
 import numpy as np
+from .errors import ArgumentError
+from .fields import Ground, Offload, Orbit
 
 __all__ = ["UNITS", "split_unit", "parse_column", "frame", "long_frame", "dataset", "html_table", "html_summary",
            "field_key", "result_columns", "TORQUE_PARTS", "html_run_summary", "html_rig_summary"]
@@ -88,8 +90,6 @@ def frame(header, table, *, index: str = "t_s", form: str = "wide"):
     header = list(header)
     table = np.asarray(table, dtype=float)
     if form not in ("wide", "long"):
-        from .errors import ArgumentError
-
         raise ArgumentError(f"form = {form!r}; expected 'wide' (one column per series) or 'long' (one row per sample "
                             "and series)")
     k = header.index(index)
@@ -138,8 +138,6 @@ def dataset(header, table, *, attrs: dict | None = None, index: str = "t_s", par
         var, dim, idx, part, unit = parse_column(c)
         s = spec.setdefault(var, {"dim": dim, "cells": {}, "parts": [], "numbers": [], "units": {}})
         if dim != s["dim"]:
-            from .errors import ArgumentError
-
             raise ArgumentError(f"column {c!r}: its series {var!r} is counted over {dim} elsewhere over {s['dim']}")
         if idx is not None and idx not in s["numbers"]:
             s["numbers"].append(idx)
@@ -199,8 +197,6 @@ def dataset(header, table, *, attrs: dict | None = None, index: str = "t_s", par
 
 def field_key(field) -> str:
     """timeseries.csv's name of a field: ``offload``, ``ground`` or ``orbit``."""
-    from .fields import Ground, Offload, Orbit
-
     for cls, key in ((Offload, "offload"), (Ground, "ground"), (Orbit, "orbit")):
         if isinstance(field, cls):
             return key
