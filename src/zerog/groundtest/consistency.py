@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import IdentificationError
+from ..linalg import guarded
 from .identification import BOUNDS, label
 
 __all__ = ["pseudo_inertia", "PhysicalFit", "physical_fit", "RIDGE", "ACTIVE_TOL"]
@@ -101,6 +102,7 @@ def _min_eigs(theta, keys, links):
     return np.array(out)
 
 
+@guarded("the physically consistent fit (zerog.groundtest.consistency.physical_fit)")
 def physical_fit(arm, design, model, tau, *, weights=None, noise_gram=None, theta_unconstrained=None) -> PhysicalFit:
     """Least squares of the inertial regressor ``model`` = (Y (K, n, p), keys, τ_arm) of
     :func:`zerog.groundtest.identification.regressor` (``inertial=True``) against ``tau`` (K, n), every link's

@@ -62,6 +62,7 @@ import numpy as np
 from ..errors import IdentificationError, TrajectoryError
 from ..trajectory import Trajectory
 from ..kinematics import frames, joint_axes
+from ..linalg import guarded
 from .identification import RigDesign, regressor, servo_lag
 from ..scenario import load
 from ..report.figures import excitation_figure as draw, png_bytes
@@ -516,6 +517,7 @@ def check_excitation_options(*, harmonics, period, rate_hz, ramp=None, cycles=1,
     return ramp
 
 
+@guarded("the excitation design (zerog.groundtest.design_excitation)")
 def design_excitation(scenario, *, harmonics: int = 3, period: float = 10.0, rate_hz: float = 100.0,
                       max_cable_angle_deg: float = 1.0, span_deg: float = 45.0, max_joint_speed: float | None = 1.0,
                       max_joint_acc: float | None = 2.0, ramp: float | None = None, cycles: int = 1, seed: int = 0,

@@ -78,6 +78,7 @@ from ..arm import COULOMB_SMOOTHING, Arm
 from ..errors import IdentificationError, NameLookupError
 from ..fields import Ground, Loads, Offload, loads
 from ..kinematics import frames, jacobian, joint_axes
+from ..linalg import guarded, measured
 from ..dynamics.rnea import rnea
 
 __all__ = ["RigDesign", "Parameter", "Identification", "regressor", "identify", "JOINT_PARAMS", "SUSPENSION_PARAMS"]
@@ -676,6 +677,7 @@ def _bandwidth(r: np.ndarray, floor: int) -> int:
     return int(min(max(L, floor, 1), max(K // 4, 1)))
 
 
+@guarded("identification (zerog.groundtest.identify)")
 def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = True, offset: bool = True,
              rank_tol: float = 1e-6, weighted: bool = True, model=None, inertial: bool = False,
              regressor_noise=None, gate: bool = True, bounded: bool = True, hac: bool = True,
@@ -700,10 +702,13 @@ def identify(arm: Arm, design: RigDesign, q, qd, qdd, tau, *, friction: bool = T
     from scipy.linalg import qr
     from scipy.stats import t as student_t
 
-    tau = np.asarray(tau, float)
+    tau = measured("tau", tau, unit="N·m (N)")
     if model is None:
+        q, qd, qdd = (measured(nm, v, unit=u) for nm, v, u in (("q", q, "rad (m)"), ("q̇", qd, "rad/s (m/s)"),
+                                                                ("q̈", qdd, "rad/s² (m/s²)")))
         model = regressor(arm, design, q, qd, qdd, friction=friction, offset=offset, inertial=inertial)
     Y, keys, tau_arm = model
+    measured("the regressor", Y, unit="(SI)")
     keys = list(keys)
     K, n, p = Y.shape
     if K * n <= p + n:

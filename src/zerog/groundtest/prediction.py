@@ -40,6 +40,7 @@ from ..arm import Arm
 from ..errors import IdentificationError, LogError
 from ..dynamics.rnea import rnea
 from ..fields import Ground, Orbit, loads
+from ..linalg import guarded
 from ..tables import dataset, frame, html_summary, html_table
 from ..scenario import load
 from .differentiation import Derivatives, differentiate, smoothing_noise_std
@@ -239,6 +240,7 @@ def check_time_base(log: Log) -> None:
                        file=log.file)
 
 
+@guarded("the analysis of the log (zerog.groundtest.analyse)")
 def analyse(log: Log, scenario, *, cutoff_hz: float | None = None, friction: bool = True, offset: bool = True,
             rank_tol: float = 1e-6, inertial: bool = False, compensate: bool = True,
             rig_model: bool = True) -> Analysis:

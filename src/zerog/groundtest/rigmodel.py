@@ -54,6 +54,7 @@ from numba import njit
 
 from ..arm import COULOMB_SMOOTHING, Arm
 from ..errors import IdentificationError, NameLookupError
+from ..linalg import guarded
 from ..rig.geometry import RigGeometry
 from .identification import _gram, identify, regressor
 
@@ -337,6 +338,7 @@ def _smooth3(x: np.ndarray) -> np.ndarray:
     return out
 
 
+@guarded("the rig-model refinement (zerog.groundtest.rigmodel.refine)")
 def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool = True, offset: bool = True,
            regressor_noise=None, torque_noise=None, **identify_kw):
     """Refine a least-squares identification with the model of the rig the log came from (module docstring).
