@@ -126,9 +126,90 @@ def test_rosbag_round_trip(tmp_path, signals, storage):
     _write_bag(p, t, q, tau, storage)
     log = read_log(p, n=N)
     assert log.format == "ros2"
-    np.testing.assert_allclose(log.t, t + 1.0, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(log.t, t - t[0], rtol=0, atol=1e-9)  # s since the first stamp (1 s after the epoch)
     np.testing.assert_allclose(log.q, q, rtol=0, atol=1e-6 * 0.3)  # resampled over ns-rounded stamps
+    assert any("since the first (1970-01-01T00:00:01.000000 UTC)" in s for s in log.notes), log.notes
     np.testing.assert_allclose(log.tau, tau, rtol=0, atol=1e-6 * 2.0)
+
+
+def _bag_of(path, recorded_ns, stamp_ns, q, tau):
+    """A ROS 2 bag (MCAP) written by rosbags: message i recorded at recorded_ns[i] (the bag's log time), its
+    header stamped stamp_ns[i] (both integer ns since the Unix epoch)."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    JointState, Header, Time = (ts.types[k] for k in
+                                ("sensor_msgs/msg/JointState", "std_msgs/msg/Header", "builtin_interfaces/msg/Time"))
+    with Writer(path, version=8, storage_plugin=StoragePlugin.MCAP) as w:
+        conn = w.add_connection("/joint_states", JointState.__msgtype__, typestore=ts)
+        for i, (rec, ns) in enumerate(zip(recorded_ns, stamp_ns)):
+            msg = JointState(header=Header(stamp=Time(sec=int(ns) // 10**9, nanosec=int(ns) % 10**9), frame_id=""),
+                             name=["j1", "j2", "j3"], position=np.asarray(q[i], np.float64), velocity=np.zeros(0),
+                             effort=np.asarray(tau[i], np.float64))
+            w.write(conn, int(rec), ts.serialize_cdr(msg, JointState.__msgtype__))
+
+
+#: 2024-05-01T12:00:00Z in s since the Unix epoch (date -u -d 2024-05-01T12:00:00Z +%s)
+EPOCH_2024 = 1_714_564_800
+
+
+def test_rosbag_absolute_stamps_keep_the_nanosecond(tmp_path):
+    """Header stamps of 2024 at 1 kHz, 123 ns past each millisecond: read as integer ns, the time is s since the
+    first stamp, exactly k·1 ms, and the rate 1000 Hz. (As floats, sec + nanosec·1e-9 near 1.7e9 s has a
+    resolution of 2^-22 s ≈ 0.24 µs: the steps came out jittered by that much, and the time 1.7e9 s.) The note
+    gives the first stamp's UTC date."""
+    k = np.arange(1001)
+    stamps = EPOCH_2024 * 10**9 + k * 1_000_000 + 123
+    q = np.column_stack([0.2 * np.sin(2 * np.pi * 1.0 * k / 1000 + j) for j in range(N)])
+    tau = np.column_stack([np.cos(2 * np.pi * 0.5 * k / 1000 + j) for j in range(N)])
+    _bag_of(tmp_path / "bag", stamps + 40_000, stamps, q, tau)  # recorded 40 µs after each stamp
+    log = read_log(tmp_path / "bag", n=N)
+    np.testing.assert_allclose(log.t, k * 1e-3, rtol=0, atol=1e-12)  # a few ulps of 1 s
+    assert log.rate_hz == pytest.approx(1000.0, rel=1e-12)
+    np.testing.assert_allclose(log.q, q, rtol=0, atol=1e-12)  # on the stamps: nothing to interpolate
+    assert any("header stamps" in s and "(2024-05-01T12:00:00.000000 UTC)" in s for s in log.notes), log.notes
+
+
+def test_rosbag_unstamped_messages_take_the_recording_time(tmp_path, signals):
+    """A driver that leaves every header stamp 0: the bag's recording times (100 Hz, 2024) are the time, for
+    every message, and the note says so."""
+    t, q, tau = signals
+    rec = EPOCH_2024 * 10**9 + np.arange(K) * 10_000_000
+    _bag_of(tmp_path / "bag", rec, np.zeros(K, np.int64), q, tau)
+    log = read_log(tmp_path / "bag", n=N)
+    np.testing.assert_allclose(log.t, np.arange(K) * 0.01, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(log.q, q, rtol=0, atol=1e-12)
+    assert any("recording time" in s and "every JointState header stamp" in s for s in log.notes), log.notes
+
+
+def test_rosbag_partly_stamped_messages_never_mix_the_clocks(tmp_path, signals):
+    """Header stamps 0.5 s behind the recording time on every other message, 0 on the rest: mixing the two clocks
+    (the reader did, message by message) would give a time that jumps back and forth by 0.5 s. The recording time
+    of every message is the time, and the note counts the unstamped ones."""
+    t, q, tau = signals
+    rec = EPOCH_2024 * 10**9 + np.arange(K) * 10_000_000
+    stamps = np.where(np.arange(K) % 2 == 0, rec - 500_000_000, 0)
+    _bag_of(tmp_path / "bag", rec, stamps, q, tau)
+    log = read_log(tmp_path / "bag", n=N)
+    np.testing.assert_allclose(log.t, np.arange(K) * 0.01, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(log.tau, tau, rtol=0, atol=1e-12)
+    assert any(f"{K // 2} of the {K} JointState header stamps" in s and "(the first: message 2)" in s
+               for s in log.notes), log.notes
+
+
+def test_rosbag_messages_recorded_out_of_stamp_order(tmp_path, signals):
+    """Two messages recorded in the other order than their stamps (transport delay): the log follows the stamps,
+    and a note says it."""
+    t, q, tau = signals
+    stamps = EPOCH_2024 * 10**9 + np.arange(K) * 10_000_000
+    order = np.arange(K)
+    order[[50, 51]] = [51, 50]  # message 51 reached the recorder before message 50
+    _bag_of(tmp_path / "bag", stamps[np.arange(K)] + 1000, stamps[order], q[order], tau[order])
+    log = read_log(tmp_path / "bag", n=N)
+    np.testing.assert_allclose(log.t, np.arange(K) * 0.01, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(log.q, q, rtol=0, atol=1e-12)
+    assert any("1 message(s) on /joint_states were recorded after a later-stamped one" in s for s in log.notes)
 
 
 def test_rosbag_joint_names_map(tmp_path, signals):
