@@ -192,6 +192,40 @@ def test_tampered_chunks_are_recomputed_on_resume(tmp_path, done_study, plain_cl
     _cmp(pq.read_table(out / "results.parquet"), ref)
 
 
+def test_a_folder_from_before_the_manifest_and_ledger_is_resumed(tmp_path, done_study, plain_cluster):
+    """A study folder as zerog wrote it before it kept a manifest and a chunk ledger (commit 9013d14: study.json
+    with the study's SHA-256 and chunk size, chunks/chunk-*.parquet, results; the same files as today's, less
+    .zerog-manifest.json and chunks/ledger.jsonl), stopped before its last chunk, one chunk's parameter value
+    edited since: --resume (it was refused: "not in zerog's manifest") warns that it adopts the folder, uses the
+    chunks whose ids, columns and parameter values match the plan, recomputes the edited one and the missing one,
+    and gives the uninterrupted run's table; the folder is zerog's again (a manifest, a ledger of 4 chunks)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from zerog.report.outdir import MANIFEST, inspect
+    from zerog.study import run
+
+    s, ref_out, ref = done_study
+    out = tmp_path / "out"
+    shutil.copytree(ref_out, out)
+    (out / MANIFEST).unlink()
+    (out / "chunks" / "ledger.jsonl").unlink()
+    (out / "chunks" / "chunk-000003.parquet").unlink()  # stopped before the last chunk
+    t1 = pq.read_table(out / "chunks" / "chunk-000001.parquet")
+    edited = t1.set_column(t1.column_names.index("delta"), "delta", pa.array([t1.column("delta")[0].as_py() + 1e-3]))
+    pq.write_table(edited, out / "chunks" / "chunk-000001.parquet")
+    with pytest.warns(StudyWarning) as w:
+        table = run(s, out, scheduler=plain_cluster, resume=True, analyse=False)
+    said = " | ".join(str(x.message) for x in w)
+    assert "kept no manifest or chunk ledger" in said and "2 chunk file(s)" in said, said
+    assert "recomputing chunk-000001.parquet (its parameter column 'delta' is not the plan's values" in said, said
+    _cmp(table, ref)
+    _cmp(pq.read_table(out / "results.parquet"), ref)
+    assert not inspect(out).foreign
+    ledger = [json.loads(x) for x in (out / "chunks" / "ledger.jsonl").read_text().splitlines()]
+    assert sorted({e["file"] for e in ledger}) == [f"chunk-00000{k}.parquet" for k in range(4)]
+
+
 @pytest.mark.parametrize("record", ["missing", "invalid"])
 def test_chunks_without_a_valid_study_json_are_not_adopted(tmp_path, done_study, plain_cluster, record):
     """A's chunks in a folder whose study.json is gone (or not JSON): study B, even with --resume, is

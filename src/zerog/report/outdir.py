@@ -79,7 +79,7 @@ from .files import check_target_file, check_writable_dir, existing, new_folder_m
 from .files import fsync_dir as _fsync_dir
 
 __all__ = ["MANIFEST", "FolderState", "inspect", "check_run_folder", "write_run", "add_output", "output_lock",
-           "manifest_files", "claim"]
+           "manifest_files", "claim", "adopt"]
 
 #: The manifest's name inside an output folder.
 MANIFEST = ".zerog-manifest.json"
@@ -430,6 +430,35 @@ def _in_place(folder, real: Path, state: FolderState, outputs: list[Output]) -> 
         if isinstance(e, OutputError):
             raise
         raise OutputError(f"cannot write the output folder {folder}: {e.strerror or e}", path=str(folder)) from e
+
+
+def adopt(folder: str | os.PathLike, names: Iterable[str], folders: Iterable[str] = ()) -> list[str]:
+    """List as zerog's, in a new manifest, the regular files ``names`` (and the folders ``folders``) of a folder
+    zerog wrote before it kept a manifest (a study folder of an earlier zerog, whose study.json the caller has
+    matched): they may then be replaced like any file of zerog's. Names that are missing, links or not regular
+    files are left out. Returns the names listed. Refused (OutputError) where a manifest exists already.
+    """
+    with output_lock(folder) as real:
+        if (real / MANIFEST).exists() or (real / MANIFEST).is_symlink():
+            raise OutputError(f"output folder {folder} has a manifest already; nothing to adopt", path=str(folder))
+        files: dict[str, dict] = {}
+        for name in names:
+            p = real / name
+            try:
+                st = os.lstat(p)
+            except OSError:
+                continue
+            if stat.S_ISREG(st.st_mode):
+                files[name] = {"bytes": st.st_size, "sha256": _sha256(p)}
+        for name in folders:
+            p = real / name
+            if p.is_dir() and not p.is_symlink():
+                files[name] = {"folder": True}
+        try:
+            write_bytes(real / MANIFEST, _manifest_bytes(files, complete=False))
+        except OSError as e:
+            raise OutputError(f"cannot write the output folder {folder}: {e.strerror or e}", path=str(folder)) from e
+        return sorted(files)
 
 
 def add_output(folder: str | os.PathLike, name: str, data: bytes) -> Path:

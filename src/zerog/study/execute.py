@@ -29,6 +29,7 @@ same, row for row, whatever the workers, the chunking or the scheduler (the
 from __future__ import annotations
 
 import contextlib
+import fnmatch
 import json
 import math
 import os
@@ -53,8 +54,8 @@ from ..report.files import check_target_file, check_writable_dir
 from ..report.outdir import check_run_folder, output_lock, write_run
 from ..scenario import from_data
 from ..report import outdir
-from .results import (OUTPUT_PATTERNS, chunk_path, check_chunk, done_chunks, has_chunk_files, read_chunks,
-                      read_ledger, read_record, results_outputs, write_chunk)
+from .results import (LEDGER, OUTPUT_PATTERNS, adopt_chunk, chunk_path, check_chunk, done_chunks, has_chunk_files,
+                      read_chunks, read_ledger, read_record, results_outputs, write_chunk)
 from .spec import Study, load_study
 from .sampling import sample_values
 from .engine import engine_for, objective_columns, run_chunk, structure
@@ -374,6 +375,8 @@ def run(study: Study | str | Path, out: str | Path | None = None, *, workers: in
         if rec_old is not None and not resume and done_chunks(out):
             raise StudyError(f"{out}: holds {len(done_chunks(out))} completed chunk(s) of this study; expected "
                              "--resume to finish it (nothing is recomputed), or another --out DIR")
+        if rec_old is not None and outdir.manifest_files(out) is None and not (out / LEDGER).exists():
+            _adopt_legacy(out, st, rec_old, ids, vals, cols, say)
         # zerog.report.outdir.claim's rule, after the study's own checks (whose messages say more): a file zerog did
         # not write that an output would replace (a user's results.csv) is refused before anything runs
         check_run_folder(out, OUTPUT_PATTERNS)
@@ -385,6 +388,37 @@ def run(study: Study | str | Path, out: str | Path | None = None, *, workers: in
             raise
         except KeyboardInterrupt as e:  # running, assembling or analysing: every completed chunk is kept
             raise StudyStopped(state["done"], N, out, getattr(e, "signame", "Ctrl-C")) from None
+
+
+def _adopt_legacy(out: Path, st: Study, rec: dict, ids, vals, cols, say) -> None:
+    """A folder an earlier zerog wrote before it kept a manifest and a chunk ledger, whose study.json is this
+    study's (same SHA-256): its outputs become zerog's again (a manifest listing them), and each chunk file is
+    checked against the plan as far as it can be (:func:`zerog.study.results.adopt_chunk`) and recorded in the
+    ledger if it passes; a warning says so, and names each chunk that is recomputed instead."""
+    chunk = rec.get("chunk")
+    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+        raise StudyError(f"{out}/study.json: chunk = {chunk!r}, expected a whole number ≥ 1 (a study.json of an "
+                         "earlier zerog that cannot be resumed: run the study into another --out DIR)")
+    names = [p.name for p in out.iterdir() if any(fnmatch.fnmatchcase(p.name, pat) for pat in OUTPUT_PATTERNS)
+             and p.name != "chunks"]
+    adopted = outdir.adopt(out, names, folders=("chunks",) if (out / "chunks").is_dir() else ())
+    nchunks = math.ceil(len(ids) / chunk)
+    kept, redo = 0, []
+    for k in sorted(done_chunks(out)):
+        if k >= nchunks:
+            continue  # _usable_chunks names it
+        part = slice(k * chunk, (k + 1) * chunk)
+        values = {p.name: vals[part, i] for i, p in enumerate(st.parameters)}
+        why = adopt_chunk(out, chunk_path(out, k), st.sha256, ids[part], values, cols)
+        if why is None:
+            kept += 1
+        else:
+            redo.append(f"{chunk_path(out, k).name} ({why})")
+    _warn(say, f"{out}: a study folder from a zerog that kept no manifest or chunk ledger; its study.json is this "
+               f"study's, so its files ({', '.join(adopted)}) are taken as zerog's, and {kept} chunk file(s) whose ids, "
+               "columns and parameter values match the plan are used (their objective values were recorded "
+               "nowhere and are not checked: delete chunks/ to recompute everything)"
+               + (f"; recomputing {', '.join(redo)}" if redo else ""))
 
 
 _ACTIVE: set = set()  # real paths of the study folders run in this process

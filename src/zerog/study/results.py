@@ -41,7 +41,7 @@ from ..report.outdir import write_run
 from .objectives import OBJECTIVES
 from ..tables import html_summary, html_table
 
-__all__ = ["chunk_path", "write_chunk", "read_chunks", "write_results", "results_outputs", "OUTPUT_PATTERNS",
+__all__ = ["chunk_path", "write_chunk", "adopt_chunk", "read_chunks", "write_results", "results_outputs", "OUTPUT_PATTERNS",
            "done_chunks", "read_record", "LEDGER", "read_ledger", "check_chunk", "has_chunk_files", "StudyResults",
            "read_results"]
 
@@ -81,10 +81,44 @@ def write_chunk(out: Path, k: int, cols: dict, prefix: str = "chunk", study_sha2
     p.parent.mkdir(parents=True, exist_ok=True)
     write_bytes(p, data)
     if study_sha256 is not None:
-        ids = [int(i) for i in cols["id"]]
-        _append_ledger(out, {"study": study_sha256, "file": p.name, "ids": [ids[0], ids[-1]] if ids else [],
-                             "rows": t.num_rows, "schema": _schema(t), "sha256": hashlib.sha256(data).hexdigest()})
+        _append_ledger(out, _ledger_entry(study_sha256, p.name, t, data))
     return p
+
+
+def _ledger_entry(study_sha256: str, name: str, table, data: bytes) -> dict:
+    ids = [int(i) for i in table.column("id").to_pylist()]
+    return {"study": study_sha256, "file": name, "ids": [ids[0], ids[-1]] if ids else [], "rows": table.num_rows,
+            "schema": _schema(table), "sha256": hashlib.sha256(data).hexdigest()}
+
+
+def adopt_chunk(out: Path, path: Path, study_sha256: str, ids: np.ndarray, values: dict[str, np.ndarray],
+                columns) -> str | None:
+    """A chunk file of a study folder written before the ledger existed: checked as far as study.json and the
+    plan allow (a readable regular Parquet file; its ids the plan's ``ids`` for this chunk, once each, in order;
+    the ``columns`` the study makes; each parameter column equal to the plan's ``values``), then recorded in the
+    ledger as if just written. Returns why it is not used (None: adopted). Its objective values cannot be
+    checked: nothing recorded them."""
+    import pyarrow.parquet as pq
+
+    try:
+        data = read_regular(path, max_bytes=1 << 34, error=StudyError, expected="a chunk file")
+    except StudyError as e:
+        return str(e).split(": ", 1)[-1]
+    try:
+        t = pq.read_table(io.BytesIO(data))
+    except Exception as e:  # noqa: BLE001 - any unreadable Parquet is a chunk to recompute
+        return f"is not readable Parquet ({e})"
+    if "id" not in t.column_names or t.column("id").to_pylist() != [int(i) for i in ids]:
+        return f"its ids are not the plan's ids {int(ids[0])}..{int(ids[-1])} for this chunk"
+    missing = [c for c in list(values) + list(columns) if c not in t.column_names]
+    if missing:
+        return f"it lacks the column(s) {missing[:5]} the study makes"
+    for name, want in values.items():
+        got = np.asarray(t.column(name).to_pylist(), dtype=float)
+        if got.shape != np.shape(want) or not np.array_equal(got, np.asarray(want, dtype=float)):
+            return f"its parameter column {name!r} is not the plan's values for these ids"
+    _append_ledger(out, _ledger_entry(study_sha256, path.name, t, data))
+    return None
 
 
 def _append_ledger(out: Path, entry: dict) -> None:
