@@ -6,13 +6,12 @@ from __future__ import annotations
 import csv
 import datetime as _dt
 import re
-from pathlib import Path
 
 import numpy as np
 
 from ..errors import LogError
 from ..safeio import read_regular
-from .logcore import LIMITS, TIME_UNITS, ColumnMap, Log, _assemble, _check_rate, _path, _want
+from .logcore import LIMITS, TIME_UNITS, ColumnMap, Log, _assemble, _start
 
 
 # ---------------------------------------------------------------------------
@@ -29,10 +28,7 @@ def read_csv(path, *, arm=None, n: int | None = None, columns: ColumnMap | str |
     cannot take is looked up row by row for the message. The time column holds numbers (in the map's unit) or
     ISO 8601 time stamps (``2024-05-01T12:00:00.125Z``), which become seconds since the first.
     """
-    p = _path(path)
-    file = str(path) if isinstance(path, (str, Path)) else str(p)
-    cmap = _want(columns, arm, n)
-    _check_rate(rate_hz)
+    p, file, cmap = _start(path, columns, arm, n, rate_hz)
     raw = read_regular(p, max_bytes=LIMITS["log_bytes"], error=LogError, expected="a CSV log file")
     try:
         raw.decode("utf-8-sig")  # checked whole; the text itself is made only where lines are needed

@@ -383,6 +383,15 @@ def _check_rate(rate_hz) -> None:
                        "or None for the log's own (median) rate")
 
 
+def _start(path, columns, arm, n: int | None, rate_hz, what: str = "log") -> tuple[Path, str, ColumnMap]:
+    """What a file reader does first: (its path, the name messages give it, its column map), the rate checked."""
+    p = _path(path, what)
+    file = str(path) if isinstance(path, (str, Path)) else str(p)
+    cmap = _want(columns, arm, n)
+    _check_rate(rate_hz)
+    return p, file, cmap
+
+
 def _want(cmap: ColumnMap | str | None, arm, n: int | None) -> ColumnMap:
     if n is None:
         if arm is None and not isinstance(cmap, ColumnMap):

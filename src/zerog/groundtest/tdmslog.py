@@ -3,13 +3,12 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 
 from ..errors import LogError
 from ..safeio import open_regular
-from .logcore import ANGLE_UNITS, LIMITS, TIME_UNITS, TORQUE_UNITS, ColumnMap, Log, _assemble, _check_rate, _path, _want
+from .logcore import ANGLE_UNITS, LIMITS, TIME_UNITS, TORQUE_UNITS, ColumnMap, Log, _assemble, _start
 
 
 # ---------------------------------------------------------------------------
@@ -28,10 +27,7 @@ def read_tdms(path, *, arm=None, n: int | None = None, columns: ColumnMap | str 
     """
     from nptdms import TdmsFile
 
-    p = _path(path)
-    file = str(path) if isinstance(path, (str, Path)) else str(p)
-    cmap = _want(columns, arm, n)
-    _check_rate(rate_hz)
+    p, file, cmap = _start(path, columns, arm, n, rate_hz)
     fh = open_regular(p, max_bytes=LIMITS["log_bytes"], error=LogError, expected="a TDMS log file")
     try:
         with fh:
