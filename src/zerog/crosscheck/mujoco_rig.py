@@ -836,7 +836,7 @@ def run_rig(arm: Arm, rig: Rig, trajectory, t, *, g: float, kp=400.0, kd=40.0, t
 
     nat = None
     if compiled and native:
-        from . import _mujoco_rig_native as native_cb
+        from . import _mujoco_rig_native as native_cb  # lazy: llvmlite and the cfunc's compile, only when it runs
 
         offsets = native_cb.struct_offsets(d) if native_cb.applies(model, d, nb) else None
         if offsets is not None:

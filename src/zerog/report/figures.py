@@ -71,7 +71,7 @@ def crosscheck_figure(t, tau_model, tau_ref, *, joint: int, name: str, revolute:
     diff = np.asarray(tau_model) - np.asarray(tau_ref)
     ax2.plot(t, diff, color="C3", lw=0.6, label=f"zerog − {ref_label} (lower axis)")
     ax2.set_ylabel(f"zerog − {ref_label}\n[{u}]", fontsize=8)
-    _sci_axis(ax2.yaxis)
+    sci_axis(ax2.yaxis)
     ax2.grid(alpha=0.3)
     ax2.set_xlabel("time [s]")
 
@@ -88,7 +88,7 @@ def crosscheck_figure(t, tau_model, tau_ref, *, joint: int, name: str, revolute:
     return fig
 
 
-def _sci_axis(axis) -> None:
+def sci_axis(axis) -> None:
     """Tick labels of a tiny or huge quantity: plain mantissas, the power of ten written once beside the axis
     (never an offset that shifts every label), at most 5 ticks so they never run into each other."""
     from matplotlib.ticker import MaxNLocator, ScalarFormatter
@@ -140,7 +140,7 @@ def ground_vs_orbit_figure(t, tau_test, tau_orbit, *, names, revolute, test_labe
             a.grid(alpha=0.3)
         ax.set_ylabel(f"joint {j + 1} [{u}]")
         axd.set_ylabel(f"test − {reference}\n[{u}]", fontsize=8)
-        _sci_axis(axd.yaxis)
+        sci_axis(axd.yaxis)
         ax.tick_params(labelbottom=False)
         if j < n - 1:
             axd.tick_params(labelbottom=False)
@@ -306,7 +306,7 @@ def servo_figure(t, rows):
         ax, axl, axv = axes[i]
         axl.plot(t, np.asarray(cmd) - np.asarray(pos), color="C3", lw=1.2, label="lag, command − position")
         axl.set_ylabel(f"lag, command − position [{unit}]", fontsize=8)
-        _sci_axis(axl.yaxis)
+        sci_axis(axl.yaxis)
         axl.grid(alpha=0.3)
         ax.plot(t, cmd, color="C1", lw=1.0, ls="--", label="command")
         ax.plot(t, pos, color="C0", lw=1.6, label="position")

@@ -57,6 +57,7 @@ from .outdir import MANIFEST, add_output, manifest_files
 from ..arm import arm_from_rows
 from ..kinematics import frames
 from .files import write_bytes
+from .sections import analysis_sections, study_sections
 
 __all__ = ["REPORT_NAME", "RunData", "read_run", "render_run", "render_folder", "read_folder_files", "folder_kind",
            "build", "write_report", "verify", "Verification",
@@ -866,8 +867,6 @@ def render_folder(files: dict[str, bytes], *, where: str = "folder") -> bytes:
         elif name.endswith(".png") and data.startswith(b"\x89PNG"):
             images.append({"name": name, "src": "data:image/png;base64," + base64.b64encode(data).decode("ascii"),
                            "id": f"image-{len(images) + 1}"})
-    from .sections import analysis_sections, study_sections
-
     sections = (study_sections(files, summary) if kind == "study" else
                 analysis_sections(files, summary) if kind == "analysis" else [])
     shown = {name for sec in sections for name in sec["images"]}

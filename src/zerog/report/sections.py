@@ -24,6 +24,13 @@ import io
 import json
 import math
 import re
+import tomllib
+
+import numpy as np
+
+from ..errors import ZerogError
+from ..scenario.schema import spec
+from ..study.objectives import OBJECTIVES
 
 __all__ = ["study_sections", "analysis_sections", "REALISTIC_DELTA"]
 
@@ -68,8 +75,6 @@ _PER = re.compile(r"^(?P<name>.+?)_(?P<kind>j|link)(?P<k>\d+)$")
 
 def _objective_unit(column: str) -> str:
     """The unit of an objective column (``peak_error_Nm_j2`` -> N·m), from zerog.study.objectives."""
-    from ..study.objectives import OBJECTIVES
-
     m = _PER.match(column)
     name = m.group("name") if m else column
     for suffix in ("_rotation",):
@@ -85,8 +90,6 @@ def _objective_unit(column: str) -> str:
 
 def _parameter_units(study_text: str) -> dict[str, dict]:
     """name -> {"unit", "keys", "is_delta", "spec"} of each varied parameter, from the study file's text."""
-    import tomllib
-
     try:
         data = tomllib.loads(study_text)
     except (tomllib.TOMLDecodeError, RecursionError):
@@ -102,9 +105,6 @@ def _parameter_units(study_text: str) -> dict[str, dict]:
         if p.get("scale"):
             unit = "× the base scenario's value"
         elif keys:
-            from ..errors import ZerogError
-            from ..scenario.schema import spec
-
             try:
                 unit = spec(re.sub(r"\[\d+\]", "[]", keys[0])).unit
             except ZerogError:  # a key the schema does not know: no unit shown
@@ -127,8 +127,6 @@ def study_sections(files: dict[str, bytes], summary: dict) -> list[dict]:
     record = _json(files.get("study.json"))
     text = record.get("text", "") if isinstance(record.get("text"), str) else ""
     try:
-        import tomllib
-
         spec_data = tomllib.loads(text) if text else {}
     except (tomllib.TOMLDecodeError, RecursionError):
         spec_data = {}
@@ -214,8 +212,6 @@ def study_sections(files: dict[str, bytes], summary: dict) -> list[dict]:
     objs = summary.get("objectives") or {}
     ok_rows = [r for r in rows if len(r) == len(header) and r[col.get("status", 0)] == "ok"] if "status" in col else rows
     table = []
-    import numpy as np
-
     for c, e in objs.items():
         ps = {q: e.get(f"p{q}") for q in (50, 95, 99)}
         derived = False

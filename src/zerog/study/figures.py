@@ -11,12 +11,16 @@
 from __future__ import annotations
 
 import io
+import re
 
 import numpy as np
 
+from ..errors import ZerogError
+from ..scenario.schema import spec
 from .engine import objective_of
+from .objectives import OBJECTIVES
 from .margins import _col, _ok, worst_margin
-from ..report.figures import use_headless_backend
+from ..report.figures import sci_axis, use_headless_backend
 
 __all__ = ["figure_outputs"]
 
@@ -34,11 +38,6 @@ def _unit_of_parameter(p) -> str:
     """The unit of a varied parameter, for its axis label (the scenario key's declared unit)."""
     if p.scale:
         return "× base value"
-    import re
-
-    from ..errors import ZerogError
-    from ..scenario.schema import spec
-
     if any(k.endswith("unloading_error") for k in p.keys):
         return "1, fraction of the load"
     try:
@@ -48,8 +47,6 @@ def _unit_of_parameter(p) -> str:
 
 
 def _unit_of_objective(obj: str) -> str:
-    from .objectives import OBJECTIVES
-
     if obj in OBJECTIVES:
         u = OBJECTIVES[obj][1]
         return "1, fraction of the orbit peak" if u == "1" else u
@@ -58,8 +55,6 @@ def _unit_of_objective(obj: str) -> str:
 
 def _series(suffix: str) -> str:
     """A column's suffix in words: j2 -> joint 2, link3 -> link 3, rotation -> rotation servo."""
-    import re
-
     m = re.fullmatch(r"(j|link)(\d+)", suffix)
     if m:
         return ("joint " if m.group(1) == "j" else "link ") + m.group(2)
@@ -76,8 +71,6 @@ def _ticks(ax, which: str, log: bool) -> None:
     only, at most 6, each written in full; no minor labels. Call it after the data is drawn (it reads the limits)."""
     from matplotlib.ticker import LogLocator, MaxNLocator, NullFormatter, StrMethodFormatter
 
-    from ..report.figures import _sci_axis
-
     axis = ax.xaxis if which == "x" else ax.yaxis
     if log:
         lo, hi = sorted(abs(v) for v in (ax.get_xlim() if which == "x" else ax.get_ylim()))
@@ -87,7 +80,7 @@ def _ticks(ax, which: str, log: bool) -> None:
         axis.set_major_formatter(StrMethodFormatter("{x:g}"))
         axis.set_minor_formatter(NullFormatter())
     else:
-        _sci_axis(axis)
+        sci_axis(axis)
         axis.set_major_locator(MaxNLocator(nbins=4))
 
 
