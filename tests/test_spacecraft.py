@@ -52,7 +52,7 @@ def _systems():
 SYSTEMS = _systems()
 
 
-def _random_states(rng, n, B=20):
+def _random_states(rng, n, B=40):
     quat = rng.normal(size=(B, 4))
     quat /= np.linalg.norm(quat, axis=1, keepdims=True)
     pose = np.concatenate([rng.normal(size=(B, 3)), quat], 1)

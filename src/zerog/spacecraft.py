@@ -215,6 +215,19 @@ def _pack(arm: Arm, sc: Spacecraft, *, base_inertia: bool = True) -> _Pack:
                  bI=c(np.array(sc.inertia, dtype=float)) if base_inertia else np.zeros((3, 3)))
 
 
+def _links(pk: _Pack) -> tuple[np.ndarray, np.ndarray]:
+    """(joint, link): the arm's constants of the link-coordinate kernel (no added masses or lifts on orbit)."""
+    from .dynamics._rnea_blocked import pack_links
+    from .dynamics.rnea import Packed
+
+    n = pk.mass.shape[0]
+    z, z3 = np.zeros(n), np.zeros((n, 3))
+    joint, link, _ = pack_links(Packed(dh=pk.dh, trig=pk.trig, rev=pk.rev, modified=pk.modified, base=pk.mount,
+                                       mass=pk.mass, com=pk.com, inertia=pk.inertia, vmass=z, vpoint=z3, lift=z,
+                                       lpoint=z3, g=0.0))
+    return joint, link
+
+
 def _mode(base: str) -> bool:
     if base not in _MODES:
         raise SpacecraftError(f"base = {base!r}; expected one of {list(_MODES)}")
@@ -262,8 +275,9 @@ def _generalized_force(arm, pk, pose, twist, q, qd, acc, qdd):
     n = arm.n
     batch, (P, TW, Q, QD, A, QDD) = _flat([pose, twist, q, qd, acc, qdd], [7, 6, n, n, 6, n])
     out = np.empty((P.shape[0], 6 + n))
-    K.inverse_batch(P, TW, Q, QD, A, QDD, pk.dh, pk.trig, pk.rev, pk.modified, pk.mount, pk.mass, pk.com, pk.inertia,
-                    pk.bm, pk.bc, pk.bI, out)
+    joint, link = _links(pk)
+    K.inverse_blocked(P, TW, A, Q, QD, QDD, joint, link, pk.mount[:3, :3].copy(), pk.mount[:3, 3].copy(), pk.bm,
+                      pk.bc, pk.bI, out)
     return out.reshape(batch + (6 + n,))
 
 

@@ -15,7 +15,8 @@ import math
 import numpy as np
 from numba import njit
 
-from ._rnea_kernels import _cross, _world, frame_kinematics
+from ._rnea_blocked import _A, _C, _D, _F, _L, _N, _S, _SL, _W, NB, _block, _point_acc, _rot_out
+from ._rnea_kernels import _cross, _world, frame_kinematics, recursion_from
 
 
 @njit(cache=True, inline="always")
@@ -33,107 +34,53 @@ def quat_matrix(qw, qx, qy, qz, Rb):
 
 
 @njit(cache=True, inline="always")
+def _body_wrench(m, c0, c1, c2, I, w0, w1, w2, l0, l1, l2, a0, a1, a2):
+    """(F (3), N (3)) a rigid body needs: mass m, centre of mass c and inertia I (3, 3) about it, angular velocity w,
+    angular acceleration l and the acceleration a of the origin, all in one set of axes; N about the origin."""
+    y0, y1, y2 = _point_acc(a0, a1, a2, w0, w1, w2, l0, l1, l2, c0, c1, c2)
+    F0, F1, F2 = m * y0, m * y1, m * y2
+    h0 = I[0, 0] * w0 + I[0, 1] * w1 + I[0, 2] * w2
+    h1 = I[1, 0] * w0 + I[1, 1] * w1 + I[1, 2] * w2
+    h2 = I[2, 0] * w0 + I[2, 1] * w1 + I[2, 2] * w2
+    g0, g1, g2 = _cross(w0, w1, w2, h0, h1, h2)
+    t0, t1, t2 = _cross(c0, c1, c2, F0, F1, F2)
+    return (F0, F1, F2,
+            t0 + I[0, 0] * l0 + I[0, 1] * l1 + I[0, 2] * l2 + g0,
+            t1 + I[1, 0] * l0 + I[1, 1] * l1 + I[1, 2] * l2 + g1,
+            t2 + I[2, 0] * l0 + I[2, 1] * l1 + I[2, 2] * l2 + g2)
+
+
+@njit(cache=True)
 def _pass(QD, bd, QDD, ba, wb0, wb1, wb2, al0, al1, al2, ao0, ao1, ao2, rev, R, P, Z, O, mass, com, inertia,
-          W, AL, AO, TAU, tb, WR, bm, bc, bI):
-    """One Newton–Euler pass of base + arm, body axes.
+          W, AL, AO, TAU, tb, WR, bm, bc, bI, ZX):
+    """One Newton–Euler pass of base + arm, body axes (the fixed-base pass of
+    :func:`zerog.dynamics._rnea_kernels.recursion_from`, from the moving base, plus the base body).
 
     Base: angular velocity (wb), angular acceleration (al) and the acceleration of its origin (ao), body axes.
     Writes the joint forces TAU[tb] and the wrench WR (6,) the base needs from outside: force (body axes) and
     moment about the base origin (body axes). bm, bc, bI: base mass, centre of mass (body frame), inertia about it.
+    ZX (1, n, 3): zeros (no added masses, lifts or external wrenches on the arm).
     """
-    n = QD.shape[1]
-    w0, w1, w2 = wb0, wb1, wb2
-    l0, l1, l2 = al0, al1, al2
-    a0, a1, a2 = ao0, ao1, ao2
-    p0, p1, p2 = 0.0, 0.0, 0.0
-    for k in range(n):
-        z0, z1, z2 = Z[k, 0], Z[k, 1], Z[k, 2]
-        r0, r1, r2 = O[k, 0] - p0, O[k, 1] - p1, O[k, 2] - p2
-        c0, c1, c2 = _cross(l0, l1, l2, r0, r1, r2)
-        u0, u1, u2 = _cross(w0, w1, w2, r0, r1, r2)
-        e0, e1, e2 = _cross(w0, w1, w2, u0, u1, u2)
-        a0, a1, a2 = a0 + c0 + e0, a1 + c1 + e1, a2 + c2 + e2
-        qv, qa = QD[bd, k], QDD[ba, k]
-        x0, x1, x2 = _cross(w0, w1, w2, z0 * qv, z1 * qv, z2 * qv)
-        if rev[k]:
-            w0, w1, w2 = w0 + z0 * qv, w1 + z1 * qv, w2 + z2 * qv
-            l0, l1, l2 = l0 + z0 * qa + x0, l1 + z1 * qa + x1, l2 + z2 * qa + x2
-        else:
-            a0, a1, a2 = a0 + z0 * qa + 2.0 * x0, a1 + z1 * qa + 2.0 * x1, a2 + z2 * qa + 2.0 * x2
-        W[k, 0], W[k, 1], W[k, 2] = w0, w1, w2
-        AL[k, 0], AL[k, 1], AL[k, 2] = l0, l1, l2
-        AO[k, 0], AO[k, 1], AO[k, 2] = a0, a1, a2
-        p0, p1, p2 = O[k, 0], O[k, 1], O[k, 2]
-    f0 = f1 = f2 = 0.0
-    N0 = N1 = N2 = 0.0
-    for k in range(n - 1, -1, -1):
-        o0, o1, o2 = O[k, 0], O[k, 1], O[k, 2]
-        w0, w1, w2 = W[k, 0], W[k, 1], W[k, 2]
-        l0, l1, l2 = AL[k, 0], AL[k, 1], AL[k, 2]
-        if k < n - 1:
-            s0, s1, s2 = _cross(O[k + 1, 0] - o0, O[k + 1, 1] - o1, O[k + 1, 2] - o2, f0, f1, f2)
-            N0, N1, N2 = N0 + s0, N1 + s1, N2 + s2
-        cx, cy, cz = _world(R, P, k, com[k, 0], com[k, 1], com[k, 2])
-        r0, r1, r2 = cx - o0, cy - o1, cz - o2
-        c0, c1, c2 = _cross(l0, l1, l2, r0, r1, r2)
-        u0, u1, u2 = _cross(w0, w1, w2, r0, r1, r2)
-        e0, e1, e2 = _cross(w0, w1, w2, u0, u1, u2)
-        m = mass[k]
-        F0, F1, F2 = m * (AO[k, 0] + c0 + e0), m * (AO[k, 1] + c1 + e1), m * (AO[k, 2] + c2 + e2)
-        t0, t1, t2 = _cross(r0, r1, r2, F0, F1, F2)
-        wb0_ = R[k + 1, 0, 0] * w0 + R[k + 1, 1, 0] * w1 + R[k + 1, 2, 0] * w2
-        wb1_ = R[k + 1, 0, 1] * w0 + R[k + 1, 1, 1] * w1 + R[k + 1, 2, 1] * w2
-        wb2_ = R[k + 1, 0, 2] * w0 + R[k + 1, 1, 2] * w1 + R[k + 1, 2, 2] * w2
-        lb0 = R[k + 1, 0, 0] * l0 + R[k + 1, 1, 0] * l1 + R[k + 1, 2, 0] * l2
-        lb1 = R[k + 1, 0, 1] * l0 + R[k + 1, 1, 1] * l1 + R[k + 1, 2, 1] * l2
-        lb2 = R[k + 1, 0, 2] * l0 + R[k + 1, 1, 2] * l1 + R[k + 1, 2, 2] * l2
-        h0 = inertia[k, 0, 0] * wb0_ + inertia[k, 0, 1] * wb1_ + inertia[k, 0, 2] * wb2_
-        h1 = inertia[k, 1, 0] * wb0_ + inertia[k, 1, 1] * wb1_ + inertia[k, 1, 2] * wb2_
-        h2 = inertia[k, 2, 0] * wb0_ + inertia[k, 2, 1] * wb1_ + inertia[k, 2, 2] * wb2_
-        g0, g1, g2 = _cross(wb0_, wb1_, wb2_, h0, h1, h2)
-        b0 = inertia[k, 0, 0] * lb0 + inertia[k, 0, 1] * lb1 + inertia[k, 0, 2] * lb2 + g0
-        b1 = inertia[k, 1, 0] * lb0 + inertia[k, 1, 1] * lb1 + inertia[k, 1, 2] * lb2 + g1
-        b2 = inertia[k, 2, 0] * lb0 + inertia[k, 2, 1] * lb1 + inertia[k, 2, 2] * lb2 + g2
-        t0 += R[k + 1, 0, 0] * b0 + R[k + 1, 0, 1] * b1 + R[k + 1, 0, 2] * b2
-        t1 += R[k + 1, 1, 0] * b0 + R[k + 1, 1, 1] * b1 + R[k + 1, 1, 2] * b2
-        t2 += R[k + 1, 2, 0] * b0 + R[k + 1, 2, 1] * b1 + R[k + 1, 2, 2] * b2
-        f0, f1, f2 = f0 + F0, f1 + F1, f2 + F2
-        N0, N1, N2 = N0 + t0, N1 + t1, N2 + t2
-        if rev[k]:
-            TAU[tb, k] = Z[k, 0] * N0 + Z[k, 1] * N1 + Z[k, 2] * N2
-        else:
-            TAU[tb, k] = Z[k, 0] * f0 + Z[k, 1] * f1 + Z[k, 2] * f2
-    # the arm's wrench on the base, moved from joint 1's point to the base origin
-    s0, s1, s2 = _cross(O[0, 0], O[0, 1], O[0, 2], f0, f1, f2)
-    N0, N1, N2 = N0 + s0, N1 + s1, N2 + s2
-    # the base body itself
-    r0, r1, r2 = bc[0], bc[1], bc[2]
-    c0, c1, c2 = _cross(al0, al1, al2, r0, r1, r2)
-    u0, u1, u2 = _cross(wb0, wb1, wb2, r0, r1, r2)
-    e0, e1, e2 = _cross(wb0, wb1, wb2, u0, u1, u2)
-    F0, F1, F2 = bm * (ao0 + c0 + e0), bm * (ao1 + c1 + e1), bm * (ao2 + c2 + e2)
-    t0, t1, t2 = _cross(r0, r1, r2, F0, F1, F2)
-    h0 = bI[0, 0] * wb0 + bI[0, 1] * wb1 + bI[0, 2] * wb2
-    h1 = bI[1, 0] * wb0 + bI[1, 1] * wb1 + bI[1, 2] * wb2
-    h2 = bI[2, 0] * wb0 + bI[2, 1] * wb1 + bI[2, 2] * wb2
-    g0, g1, g2 = _cross(wb0, wb1, wb2, h0, h1, h2)
-    t0 += bI[0, 0] * al0 + bI[0, 1] * al1 + bI[0, 2] * al2 + g0
-    t1 += bI[1, 0] * al0 + bI[1, 1] * al1 + bI[1, 2] * al2 + g1
-    t2 += bI[2, 0] * al0 + bI[2, 1] * al1 + bI[2, 2] * al2 + g2
+    Z0 = ZX[0]
+    z0 = Z0[:, 0]
+    f0, f1, f2, N0, N1, N2 = recursion_from(QD, bd, QDD, ba, wb0, wb1, wb2, al0, al1, al2, ao0, ao1, ao2, False,
+                                            rev, R, P, Z, O, mass, com, inertia, z0, Z0, z0, Z0, ZX, ZX, ZX, 0, False,
+                                            W, AL, AO, TAU, tb)
+    F0, F1, F2, t0, t1, t2 = _body_wrench(bm, bc[0], bc[1], bc[2], bI, wb0, wb1, wb2, al0, al1, al2, ao0, ao1, ao2)
     WR[0], WR[1], WR[2] = f0 + F0, f1 + F1, f2 + F2
     WR[3], WR[4], WR[5] = N0 + t0, N1 + t1, N2 + t2
 
 
 @njit(cache=True)
 def workspace(n):
-    """Scratch: R, P (frames in body axes), Z, O, W, AL, AO, Rb (3, 3), WR (6,)."""
+    """Scratch: R, P (frames in body axes), Z, O, W, AL, AO, Rb (3, 3), WR (6,), ZX (1, n, 3) zeros."""
     return (np.empty((n + 1, 3, 3)), np.empty((n + 1, 3)), np.empty((n, 3)), np.empty((n, 3)),
-            np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((3, 3)), np.empty(6))
+            np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((3, 3)), np.empty(6), np.zeros((1, n, 3)))
 
 
 @njit(cache=True, inline="always")
 def _id_at(Rb, wb, QD, bd, QDD, ba, acc, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, TAU, tb, WR, bm, bc, bI,
-           u):
+           u, ZX):
     """u (6+n,) ← generalized force for base acceleration ``acc`` (6,: a_o world, ω̇ body) and q̈ = QDD[ba],
     at the kinematics already in R, P, Z, O and base rotation Rb, base angular velocity wb (body), q̇ = QD[bd]."""
     n = QD.shape[1]
@@ -141,7 +88,7 @@ def _id_at(Rb, wb, QD, bd, QDD, ba, acc, rev, R, P, Z, O, mass, com, inertia, W,
     ao1 = Rb[0, 1] * acc[0] + Rb[1, 1] * acc[1] + Rb[2, 1] * acc[2]
     ao2 = Rb[0, 2] * acc[0] + Rb[1, 2] * acc[1] + Rb[2, 2] * acc[2]
     _pass(QD, bd, QDD, ba, wb[0], wb[1], wb[2], acc[3], acc[4], acc[5], ao0, ao1, ao2, rev, R, P, Z, O, mass, com,
-          inertia, W, AL, AO, TAU, tb, WR, bm, bc, bI)
+          inertia, W, AL, AO, TAU, tb, WR, bm, bc, bI, ZX)
     for i in range(3):
         u[i] = Rb[i, 0] * WR[0] + Rb[i, 1] * WR[1] + Rb[i, 2] * WR[2]
         u[3 + i] = WR[3 + i]
@@ -149,24 +96,110 @@ def _id_at(Rb, wb, QD, bd, QDD, ba, acc, rev, R, P, Z, O, mass, com, inertia, W,
         u[6 + k] = TAU[tb, k]
 
 
+@njit(cache=True, fastmath={"contract"})
+def _inverse_block(POSE, TW, ACC, Q, QD, QDD, OUT, joint, link, mrot, mpos, bm, bc, bI, BUF, TB, SC):
+    """OUT (NB, 6+n) ← (F world, N_o body, τ) of NB samples, in link coordinates.
+
+    The fixed-base blocked kernel (:func:`zerog.dynamics._rnea_blocked._block`) runs the arm from a moving base:
+    its slot 0 gets each sample's base state, resolved in the arm's frame 0 (ω, ω̇ and the inertial acceleration
+    of frame 0's origin); what the base exerts on joint 1 (slot 1's f, N about A_0's origin, in A_0) is moved back
+    to frame 0, then to the body origin in body axes, and the base body's own wrench added. SC: (15·NB) scratch.
+    """
+    n = joint.shape[0]
+    m00, m01, m02 = mrot[0, 0], mrot[0, 1], mrot[0, 2]
+    m10, m11, m12 = mrot[1, 0], mrot[1, 1], mrot[1, 2]
+    m20, m21, m22 = mrot[2, 0], mrot[2, 1], mrot[2, 2]
+    px, py, pz = mpos[0], mpos[1], mpos[2]
+    for j in range(NB):
+        qw, qx, qy, qz = POSE[j, 3], POSE[j, 4], POSE[j, 5], POSE[j, 6]
+        r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
+        r01 = 2.0 * (qx * qy - qw * qz)
+        r02 = 2.0 * (qx * qz + qw * qy)
+        r10 = 2.0 * (qx * qy + qw * qz)
+        r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
+        r12 = 2.0 * (qy * qz - qw * qx)
+        r20 = 2.0 * (qx * qz - qw * qy)
+        r21 = 2.0 * (qy * qz + qw * qx)
+        r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+        w0, w1, w2 = TW[j, 3], TW[j, 4], TW[j, 5]
+        l0, l1, l2 = ACC[j, 3], ACC[j, 4], ACC[j, 5]
+        b0, b1, b2 = ACC[j, 0], ACC[j, 1], ACC[j, 2]
+        a0 = r00 * b0 + r10 * b1 + r20 * b2  # a_o in body axes
+        a1 = r01 * b0 + r11 * b1 + r21 * b2
+        a2 = r02 * b0 + r12 * b1 + r22 * b2
+        F0, F1, F2, N0, N1, N2 = _body_wrench(bm, bc[0], bc[1], bc[2], bI, w0, w1, w2, l0, l1, l2, a0, a1, a2)
+        c0, c1, c2 = _point_acc(a0, a1, a2, w0, w1, w2, l0, l1, l2, px, py, pz)  # frame 0's origin
+        BUF[_W * NB + j] = m00 * w0 + m10 * w1 + m20 * w2  # in frame 0's axes
+        BUF[(_W + 1) * NB + j] = m01 * w0 + m11 * w1 + m21 * w2
+        BUF[(_W + 2) * NB + j] = m02 * w0 + m12 * w1 + m22 * w2
+        BUF[_L * NB + j] = m00 * l0 + m10 * l1 + m20 * l2
+        BUF[(_L + 1) * NB + j] = m01 * l0 + m11 * l1 + m21 * l2
+        BUF[(_L + 2) * NB + j] = m02 * l0 + m12 * l1 + m22 * l2
+        BUF[_A * NB + j] = m00 * c0 + m10 * c1 + m20 * c2
+        BUF[(_A + 1) * NB + j] = m01 * c0 + m11 * c1 + m21 * c2
+        BUF[(_A + 2) * NB + j] = m02 * c0 + m12 * c1 + m22 * c2
+        SC[j], SC[NB + j], SC[2 * NB + j] = r00, r01, r02
+        SC[3 * NB + j], SC[4 * NB + j], SC[5 * NB + j] = r10, r11, r12
+        SC[6 * NB + j], SC[7 * NB + j], SC[8 * NB + j] = r20, r21, r22
+        SC[9 * NB + j], SC[10 * NB + j], SC[11 * NB + j] = F0, F1, F2
+        SC[12 * NB + j], SC[13 * NB + j], SC[14 * NB + j] = N0, N1, N2
+    _block(Q, QD, QDD, TB, joint, link, False, False, BUF)
+    ap, ca, sa = joint[0, 0], joint[0, 1], joint[0, 2]
+    o = _SL  # slot 1: joint 1's sin, cos, d and the wrench on links 1..n about A_0's origin
+    for j in range(NB):
+        s, c, d = BUF[o + _S * NB + j], BUF[o + _C * NB + j], BUF[o + _D * NB + j]
+        f0, f1, f2 = _rot_out(BUF[o + _F * NB + j], BUF[o + (_F + 1) * NB + j], BUF[o + (_F + 2) * NB + j],
+                              ca, sa, c, s)
+        n0, n1, n2 = _rot_out(BUF[o + _N * NB + j], BUF[o + (_N + 1) * NB + j], BUF[o + (_N + 2) * NB + j],
+                              ca, sa, c, s)
+        p0, p1, p2 = ap, -sa * d, ca * d
+        n0, n1, n2 = n0 + (p1 * f2 - p2 * f1), n1 + (p2 * f0 - p0 * f2), n2 + (p0 * f1 - p1 * f0)
+        g0 = m00 * f0 + m01 * f1 + m02 * f2  # frame 0 → body axes
+        g1 = m10 * f0 + m11 * f1 + m12 * f2
+        g2 = m20 * f0 + m21 * f1 + m22 * f2
+        h0 = m00 * n0 + m01 * n1 + m02 * n2 + (py * g2 - pz * g1)  # about the body origin
+        h1 = m10 * n0 + m11 * n1 + m12 * n2 + (pz * g0 - px * g2)
+        h2 = m20 * n0 + m21 * n1 + m22 * n2 + (px * g1 - py * g0)
+        g0 += SC[9 * NB + j]
+        g1 += SC[10 * NB + j]
+        g2 += SC[11 * NB + j]
+        OUT[j, 0] = SC[j] * g0 + SC[NB + j] * g1 + SC[2 * NB + j] * g2  # body → world
+        OUT[j, 1] = SC[3 * NB + j] * g0 + SC[4 * NB + j] * g1 + SC[5 * NB + j] * g2
+        OUT[j, 2] = SC[6 * NB + j] * g0 + SC[7 * NB + j] * g1 + SC[8 * NB + j] * g2
+        OUT[j, 3] = h0 + SC[12 * NB + j]
+        OUT[j, 4] = h1 + SC[13 * NB + j]
+        OUT[j, 5] = h2 + SC[14 * NB + j]
+    for j in range(NB):
+        for k in range(n):
+            OUT[j, 6 + k] = TB[j, k]
+
+
 @njit(cache=True)
-def inverse_batch(POSE, TW, Q, QD, ACC, QDD, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc, bI, out):
-    """out (B, 6+n) ← (F world, N_o body, τ) for every sample; see :func:`zerog.spacecraft.inverse_dynamics`."""
+def inverse_blocked(POSE, TW, ACC, Q, QD, QDD, joint, link, mrot, mpos, bm, bc, bI, out):
+    """out (B, 6+n) ← (F world, N_o body, τ) for every sample (see :func:`zerog.spacecraft.inverse_dynamics`),
+    NB samples at a time; joint, link from :func:`zerog.dynamics._rnea_blocked.pack_links` of the arm,
+    mrot (3, 3), mpos (3,) the mount (frame 0 in the body frame). All arrays C-contiguous (B, ·)."""
     B, n = Q.shape
-    R, P, Z, O, W, AL, AO, Rb, WR = workspace(n)
-    TAU = np.empty((1, n))
-    u = np.empty(6 + n)
-    for b in range(B):
-        quat_matrix(POSE[b, 3], POSE[b, 4], POSE[b, 5], POSE[b, 6], Rb)
-        frame_kinematics(Q, b, dh, trig, rev, modified, mount, R, P, Z, O)
-        _id_at(Rb, TW[b, 3:6], QD, b, QDD, b, ACC[b], rev, R, P, Z, O, mass, com, inertia, W, AL, AO, TAU, 0, WR,
-               bm, bc, bI, u)
-        for i in range(6 + n):
-            out[b, i] = u[i]
+    BUF = np.zeros((n + 1) * _SL)
+    TB = np.empty((NB, n))
+    SC = np.empty(15 * NB)
+    full = B - B % NB
+    for b0 in range(0, full, NB):
+        e = b0 + NB
+        _inverse_block(POSE[b0:e], TW[b0:e], ACC[b0:e], Q[b0:e], QD[b0:e], QDD[b0:e], out[b0:e], joint, link, mrot,
+                       mpos, bm, bc, bI, BUF, TB, SC)
+    if full < B:  # the last, partial block, through zero-padded copies
+        nb = B - full
+        Pp, Tp, Ap = np.zeros((NB, 7)), np.zeros((NB, 6)), np.zeros((NB, 6))
+        Qp, QDp, QDDp, Op = np.zeros((NB, n)), np.zeros((NB, n)), np.zeros((NB, n)), np.empty((NB, 6 + n))
+        Pp[:nb], Tp[:nb], Ap[:nb] = POSE[full:], TW[full:], ACC[full:]
+        Qp[:nb], QDp[:nb], QDDp[:nb] = Q[full:], QD[full:], QDD[full:]
+        _inverse_block(Pp, Tp, Ap, Qp, QDp, QDDp, Op, joint, link, mrot, mpos, bm, bc, bI, BUF, TB, SC)
+        out[full:] = Op[:nb]
 
 
 @njit(cache=True)
-def _mass_at(Rb, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, WR, bm, bc, bI, H, zq, E, acc0, wz, TAU, u):
+def _mass_at(Rb, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, WR, bm, bc, bI, H, zq, E, acc0, wz, TAU, u, ZX):
     """H (6+n, 6+n) ← generalized inertia at the kinematics in R, P, Z, O.
 
     The arm's columns by Newton–Euler passes (unit q̈, zero velocity); the base–arm rows by symmetry; the base
@@ -179,7 +212,7 @@ def _mass_at(Rb, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, WR, bm, bc, bI,
         acc0[i] = 0.0
     for j in range(6, 6 + n):
         _id_at(Rb, wz, zq, 0, E, j - 6, acc0, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, TAU, 0, WR, bm,
-               bc, bI, u)
+               bc, bI, u, ZX)
         for i in range(6 + n):
             H[i, j] = u[i]
     for i in range(6, 6 + n):  # symmetrise the arm block against round-off
@@ -252,7 +285,7 @@ def _mass_at(Rb, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, WR, bm, bc, bI,
 def mass_batch(POSE, Q, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc, bI, out):
     """out (B, 6+n, 6+n) ← the generalized inertia of every sample."""
     B, n = Q.shape
-    R, P, Z, O, W, AL, AO, Rb, WR = workspace(n)
+    R, P, Z, O, W, AL, AO, Rb, WR, ZX = workspace(n)
     zq = np.zeros((1, n))
     E = np.eye(n)
     acc0 = np.zeros(6)
@@ -262,7 +295,7 @@ def mass_batch(POSE, Q, dh, trig, rev, modified, mount, mass, com, inertia, bm, 
     for b in range(B):
         quat_matrix(POSE[b, 3], POSE[b, 4], POSE[b, 5], POSE[b, 6], Rb)
         frame_kinematics(Q, b, dh, trig, rev, modified, mount, R, P, Z, O)
-        _mass_at(Rb, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, WR, bm, bc, bI, out[b], zq, E, acc0, wz, TAU, u)
+        _mass_at(Rb, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, WR, bm, bc, bI, out[b], zq, E, acc0, wz, TAU, u, ZX)
 
 
 @njit(cache=True)
@@ -305,15 +338,15 @@ def _cholesky_solve(H, rhs, m0, L, y, x):
 def _forward_at(pose, tw, Q, bq, QD, bd, U, bu, fixed, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc,
                 bI, ws, out):
     """out (6+n,) ← ν̇ under the generalized force U[bu] (F world, N_o body, τ); returns the pivot ratio."""
-    R, P, Z, O, W, AL, AO, Rb, WR, H, L, y, rhs, zq, E, acc0, wz, TAU, u = ws
+    R, P, Z, O, W, AL, AO, Rb, WR, ZX, H, L, y, rhs, zq, E, acc0, wz, TAU, u = ws
     n = Q.shape[1]
     quat_matrix(pose[3], pose[4], pose[5], pose[6], Rb)
     frame_kinematics(Q, bq, dh, trig, rev, modified, mount, R, P, Z, O)
-    _mass_at(Rb, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, WR, bm, bc, bI, H, zq, E, acc0, wz, TAU, u)
+    _mass_at(Rb, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, WR, bm, bc, bI, H, zq, E, acc0, wz, TAU, u, ZX)
     for i in range(6):
         acc0[i] = 0.0
     _id_at(Rb, tw[3:6], QD, bd, zq, 0, acc0, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, TAU, 0, WR, bm, bc, bI,
-           u)
+           u, ZX)
     for i in range(6 + n):
         rhs[i] = U[bu, i] - u[i]
     return _cholesky_solve(H, rhs, 6 if fixed else 0, L, y, out)
@@ -321,9 +354,9 @@ def _forward_at(pose, tw, Q, bq, QD, bd, U, bu, fixed, dh, trig, rev, modified, 
 
 @njit(cache=True)
 def forward_workspace(n):
-    R, P, Z, O, W, AL, AO, Rb, WR = workspace(n)
+    R, P, Z, O, W, AL, AO, Rb, WR, ZX = workspace(n)
     m = 6 + n
-    return (R, P, Z, O, W, AL, AO, Rb, WR, np.empty((m, m)), np.zeros((m, m)), np.empty(m), np.empty(m),
+    return (R, P, Z, O, W, AL, AO, Rb, WR, ZX, np.empty((m, m)), np.zeros((m, m)), np.empty(m), np.empty(m),
             np.zeros((1, n)), np.eye(n), np.zeros(6), np.zeros(3), np.empty((1, n)), np.empty(m))
 
 
@@ -411,11 +444,11 @@ def rk4_run(x0, U, dt, fixed, dh, trig, rev, modified, mount, mass, com, inertia
 @njit(cache=True)
 def _base_rate(x, t, QS, QDS, dh, trig, rev, modified, mount, mass, com, inertia, bm, bc, bI, ws, dx):
     """dx (7,) ← (v_o, q̇uat) of the base under zero momentum while the joints follow QS[t], QDS[t]."""
-    R, P, Z, O, W, AL, AO, Rb, WR, H, L, y, rhs, zq, E, acc0, wz, TAU, u = ws
+    R, P, Z, O, W, AL, AO, Rb, WR, ZX, H, L, y, rhs, zq, E, acc0, wz, TAU, u = ws
     n = QS.shape[1]
     quat_matrix(x[3], x[4], x[5], x[6], Rb)
     frame_kinematics(QS, t, dh, trig, rev, modified, mount, R, P, Z, O)
-    _mass_at(Rb, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, WR, bm, bc, bI, H, zq, E, acc0, wz, TAU, u)
+    _mass_at(Rb, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, WR, bm, bc, bI, H, zq, E, acc0, wz, TAU, u, ZX)
     # H_bb ν_b = −H_bm q̇ ; solve the 6×6 base block with the same Cholesky on a bordered copy
     for i in range(6):
         s = 0.0
@@ -481,7 +514,7 @@ def prescribed_run(x0, QS, QDS, dt, dh, trig, rev, modified, mount, mass, com, i
     n = QS.shape[1]
     ws = forward_workspace(n)
     k1, k2, k3, k4, xs = np.empty(7), np.empty(7), np.empty(7), np.empty(7), np.empty(7)
-    u = ws[18]
+    u = ws[19]
     for i in range(7):
         X[0, i] = x0[i]
     mp = np.inf

@@ -68,12 +68,23 @@ def _world(R, P, k, x0, x1, x2):
 @njit(cache=True, inline="always")
 def _recursion(QD, bd, QDD, ba, gacc, use_lift, rev, R, P, Z, O, mass, com, inertia, vmass, vpoint, lift, lpoint,
                EXTF, EXTP, EXTM, eb, has_ext, W, AL, AO, TAU, tb):
-    """One Newton–Euler pass at the kinematics (R, P, Z, O) with q̇ = QD[bd], q̈ = QDD[ba]; writes TAU[tb]."""
+    """One Newton–Euler pass at the kinematics (R, P, Z, O) with q̇ = QD[bd], q̈ = QDD[ba]; writes TAU[tb].
+    The base is at rest, accelerating upward at ``gacc`` (gravity)."""
+    recursion_from(QD, bd, QDD, ba, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, gacc, use_lift, rev, R, P, Z, O, mass,
+                   com, inertia, vmass, vpoint, lift, lpoint, EXTF, EXTP, EXTM, eb, has_ext, W, AL, AO, TAU, tb)
+
+
+@njit(cache=True)
+def recursion_from(QD, bd, QDD, ba, w0, w1, w2, l0, l1, l2, a0, a1, a2, use_lift, rev, R, P, Z, O, mass, com,
+                   inertia, vmass, vpoint, lift, lpoint, EXTF, EXTP, EXTM, eb, has_ext, W, AL, AO, TAU, tb):
+    """The Newton–Euler pass of :func:`_recursion` from a moving base, for the free-floating kernels too.
+
+    The base has angular velocity (w0, w1, w2), angular acceleration (l0, l1, l2) and the acceleration
+    (a0, a1, a2) of the point of it at the axes' origin, all in the axes of R, P, Z, O. Writes TAU[tb] and
+    returns (f (3), N (3)): the force and the moment about that origin that the base exerts on the arm.
+    """
     n = QD.shape[1]
     # forward
-    w0 = w1 = w2 = 0.0
-    l0 = l1 = l2 = 0.0
-    a0, a1, a2 = 0.0, 0.0, gacc
     p0, p1, p2 = 0.0, 0.0, 0.0
     for k in range(n):
         z0, z1, z2 = Z[k, 0], Z[k, 1], Z[k, 2]
@@ -158,6 +169,9 @@ def _recursion(QD, bd, QDD, ba, gacc, use_lift, rev, R, P, Z, O, mass, com, iner
             TAU[tb, k] = Z[k, 0] * N0 + Z[k, 1] * N1 + Z[k, 2] * N2
         else:
             TAU[tb, k] = Z[k, 0] * f0 + Z[k, 1] * f1 + Z[k, 2] * f2
+    # from joint 1's point O[0] to the origin
+    s0, s1, s2 = _cross(O[0, 0], O[0, 1], O[0, 2], f0, f1, f2)
+    return f0, f1, f2, N0 + s0, N1 + s1, N2 + s2
 
 
 @njit(cache=True)
