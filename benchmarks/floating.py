@@ -9,7 +9,9 @@ spacecraft:
   ``zerog.inverse_dynamics`` (orbit field) on the same batch, and beside Pinocchio's free-flyer ``rnea`` per call
   from Python; target (issue 24): free-floating ≤ 2× fixed-base;
 - a 20 s forward run at 1 ms steps (``forward_run``, RK4, torques held per step); target < 0.5 s.
-It first checks that zerog and Pinocchio give the same generalized forces. One core (NUMBA_NUM_THREADS=1).
+It first checks that zerog and Pinocchio give the same generalized forces. One core (NUMBA_NUM_THREADS=1);
+times are the process's CPU time (``time.process_time``, best of 3), which a shared machine's other load
+inflates far less than wall time does.
 """
 
 from __future__ import annotations
@@ -39,9 +41,9 @@ N_LOOP = 20_000
 def best_of(fn, repeat=3):
     times = []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         fn()
-        times.append(time.perf_counter() - t0)
+        times.append(time.process_time() - t0)
     return min(times)
 
 

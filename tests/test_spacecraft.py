@@ -388,3 +388,23 @@ def test_initial_pose_puts_frame_0_where_the_fixed_base_arm_has_it():
     T = S.end_effector(arm, sc, sc.initial_pose(arm), q)
     assert np.abs(T - zerog.fk(arm, q)).max() <= 1e-12
     assert math.isclose(np.linalg.norm(sc.initial_pose(arm)[3:]), 1.0, rel_tol=0, abs_tol=1e-15)
+
+
+def test_inverse_dynamics_refuses_nan_and_non_unit_quaternions_in_any_block():
+    """The blocked kernel counts bad inputs as it reads them; the full checks then name the input, wherever in a
+    batch of several blocks (here sample 70 of 100: the third block of 32) the bad value sits."""
+    arm, sc = zerog.paper_arm(), S.Spacecraft(mass=10.0, inertia=(1.0, 1.0, 1.0))
+    rng = np.random.default_rng(3)
+    pose, tw, q, qd, acc, qdd = _random_states(rng, 3, B=100)
+    bad_tw = tw.copy()
+    bad_tw[70, 4] = np.nan
+    with pytest.raises(zerog.errors.ShapeError, match="twist"):
+        S.inverse_dynamics(arm, sc, pose, bad_tw, q, qd, acc, qdd)
+    bad_pose = pose.copy()
+    bad_pose[70, 3:] *= 1.0 + 1e-5
+    with pytest.raises(SpacecraftError, match="unit quaternion"):
+        S.inverse_dynamics(arm, sc, bad_pose, tw, q, qd, acc, qdd)
+    bad_q = q.copy()
+    bad_q[99, 0] = np.inf
+    with pytest.raises(zerog.errors.ShapeError, match="q "):
+        S.bias(arm, sc, pose, tw, bad_q, qd)

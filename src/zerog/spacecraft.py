@@ -234,13 +234,20 @@ def _mode(base: str) -> bool:
     return base == "fixed"
 
 
-def _arr(x, last: int, what: str) -> np.ndarray:
+def _loose(x, last: int, what: str) -> np.ndarray:
+    """x as a float array of shape (..., last), its values not checked (the inverse-dynamics kernel counts NaN,
+    ±inf and non-unit quaternions as it reads them; :func:`_generalized_force` then checks in full)."""
     try:
         a = np.asarray(x, dtype=float)
     except (TypeError, ValueError):
         raise ShapeError(f"{what} is not numeric; expected (..., {last}) numbers") from None
     if a.ndim == 0 or a.shape[-1] != last:
         raise ShapeError(f"{what} has shape {a.shape}; expected (..., {last})")
+    return a
+
+
+def _arr(x, last: int, what: str) -> np.ndarray:
+    a = _loose(x, last, what)
     if not np.all(np.isfinite(a)):
         raise ShapeError(f"{what} holds NaN or inf; expected finite numbers")
     return a
@@ -276,8 +283,12 @@ def _generalized_force(arm, pk, pose, twist, q, qd, acc, qdd):
     batch, (P, TW, Q, QD, A, QDD) = _flat([pose, twist, q, qd, acc, qdd], [7, 6, n, n, 6, n])
     out = np.empty((P.shape[0], 6 + n))
     joint, link = _links(pk)
-    K.inverse_blocked(P, TW, A, Q, QD, QDD, joint, link, pk.mount[:3, :3].copy(), pk.mount[:3, 3].copy(), pk.bm,
-                      pk.bc, pk.bI, out)
+    bad = K.inverse_blocked(P, TW, A, Q, QD, QDD, joint, link, pk.mount[:3, :3].copy(), pk.mount[:3, 3].copy(), pk.bm,
+                            pk.bc, pk.bI, out)
+    if bad:  # some input was NaN or ±inf or a quaternion not a unit one: the full checks name which
+        _pose(pose)
+        for x, k, w in ((twist, 6, "twist"), (q, n, "q"), (qd, n, "qd"), (acc, 6, "base_acc"), (qdd, n, "qdd")):
+            _arr(x, k, w)
     return out.reshape(batch + (6 + n,))
 
 
@@ -303,11 +314,12 @@ def inverse_dynamics(arm: Arm, sc: Spacecraft, pose, twist, q, qd, base_acc, qdd
     """
     fixed = _mode(base)
     pk = _pack(arm, sc)
-    pose = _pose(pose)
-    twist, base_acc = _arr(twist, 6, "twist"), _arr(base_acc, 6, "base_acc")
+    pose = _loose(pose, 7, "pose (x, y, z, qw, qx, qy, qz)")
+    twist, base_acc = _loose(twist, 6, "twist"), _loose(base_acc, 6, "base_acc")
     if fixed:
+        _arr(twist, 6, "twist"), _arr(base_acc, 6, "base_acc")
         twist, base_acc = np.zeros(6), np.zeros(6)
-    q, qd, qdd = (_arr(x, arm.n, w) for x, w in ((q, "q"), (qd, "qd"), (qdd, "qdd")))
+    q, qd, qdd = (_loose(x, arm.n, w) for x, w in ((q, "q"), (qd, "qd"), (qdd, "qdd")))
     u = _generalized_force(arm, pk, pose, twist, q, qd, base_acc, qdd)
     return u[..., :6], u[..., 6:]
 
@@ -316,8 +328,9 @@ def bias(arm: Arm, sc: Spacecraft, pose, twist, q, qd) -> np.ndarray:
     """C (..., 6 + n): the generalized force at zero generalized acceleration (velocity terms; no gravity on orbit),
     in the order (F world, N_o body, τ)."""
     pk = _pack(arm, sc)
-    q, qd = _arr(q, arm.n, "q"), _arr(qd, arm.n, "qd")
-    return _generalized_force(arm, pk, _pose(pose), _arr(twist, 6, "twist"), q, qd, np.zeros(6), np.zeros(arm.n))
+    q, qd = _loose(q, arm.n, "q"), _loose(qd, arm.n, "qd")
+    return _generalized_force(arm, pk, _loose(pose, 7, "pose (x, y, z, qw, qx, qy, qz)"), _loose(twist, 6, "twist"),
+                              q, qd, np.zeros(6), np.zeros(arm.n))
 
 
 def mass_matrix(arm: Arm, sc: Spacecraft, pose, q) -> np.ndarray:

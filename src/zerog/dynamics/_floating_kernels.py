@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._rnea_blocked import _A, _C, _D, _F, _L, _N, _S, _SL, _W, NB, _block, _point_acc, _rot_out
+from ._rnea_blocked import _A, _C, _D, _F, _L, _N, _S, _SL, _W, NB, _block, _nonfinite, _point_acc, _rot_out
 from ._rnea_kernels import _cross, _world, frame_kinematics, recursion_from
 
 
@@ -50,22 +50,22 @@ def _body_wrench(m, c0, c1, c2, I, w0, w1, w2, l0, l1, l2, a0, a1, a2):
             t2 + I[2, 0] * l0 + I[2, 1] * l1 + I[2, 2] * l2 + g2)
 
 
-@njit(cache=True)
-def _pass(QD, bd, QDD, ba, wb0, wb1, wb2, al0, al1, al2, ao0, ao1, ao2, rev, R, P, Z, O, mass, com, inertia,
-          W, AL, AO, TAU, tb, WR, bm, bc, bI, ZX):
+@njit(cache=True, inline="always")
+def _pass(QD, bd, QDD, ba, base, rev, R, P, Z, O, mass, com, inertia, W, AL, AO, TAU, tb, WR, bm, bc, bI, ZX):
     """One Newton–Euler pass of base + arm, body axes (the fixed-base pass of
     :func:`zerog.dynamics._rnea_kernels.recursion_from`, from the moving base, plus the base body).
 
-    Base: angular velocity (wb), angular acceleration (al) and the acceleration of its origin (ao), body axes.
+    base = (ω (3), ω̇ (3), a_o (3)): the base's angular velocity, angular acceleration and the acceleration of its
+    origin, body axes.
     Writes the joint forces TAU[tb] and the wrench WR (6,) the base needs from outside: force (body axes) and
     moment about the base origin (body axes). bm, bc, bI: base mass, centre of mass (body frame), inertia about it.
     ZX (1, n, 3): zeros (no added masses, lifts or external wrenches on the arm).
     """
     Z0 = ZX[0]
     z0 = Z0[:, 0]
-    f0, f1, f2, N0, N1, N2 = recursion_from(QD, bd, QDD, ba, wb0, wb1, wb2, al0, al1, al2, ao0, ao1, ao2, False,
-                                            rev, R, P, Z, O, mass, com, inertia, z0, Z0, z0, Z0, ZX, ZX, ZX, 0, False,
-                                            W, AL, AO, TAU, tb)
+    f0, f1, f2, N0, N1, N2 = recursion_from(QD, bd, QDD, ba, base, False, rev, R, P, Z, O, mass, com, inertia, z0, Z0,
+                                            z0, Z0, ZX, ZX, ZX, 0, False, W, AL, AO, TAU, tb)
+    wb0, wb1, wb2, al0, al1, al2, ao0, ao1, ao2 = base
     F0, F1, F2, t0, t1, t2 = _body_wrench(bm, bc[0], bc[1], bc[2], bI, wb0, wb1, wb2, al0, al1, al2, ao0, ao1, ao2)
     WR[0], WR[1], WR[2] = f0 + F0, f1 + F1, f2 + F2
     WR[3], WR[4], WR[5] = N0 + t0, N1 + t1, N2 + t2
@@ -87,7 +87,7 @@ def _id_at(Rb, wb, QD, bd, QDD, ba, acc, rev, R, P, Z, O, mass, com, inertia, W,
     ao0 = Rb[0, 0] * acc[0] + Rb[1, 0] * acc[1] + Rb[2, 0] * acc[2]
     ao1 = Rb[0, 1] * acc[0] + Rb[1, 1] * acc[1] + Rb[2, 1] * acc[2]
     ao2 = Rb[0, 2] * acc[0] + Rb[1, 2] * acc[1] + Rb[2, 2] * acc[2]
-    _pass(QD, bd, QDD, ba, wb[0], wb[1], wb[2], acc[3], acc[4], acc[5], ao0, ao1, ao2, rev, R, P, Z, O, mass, com,
+    _pass(QD, bd, QDD, ba, (wb[0], wb[1], wb[2], acc[3], acc[4], acc[5], ao0, ao1, ao2), rev, R, P, Z, O, mass, com,
           inertia, W, AL, AO, TAU, tb, WR, bm, bc, bI, ZX)
     for i in range(3):
         u[i] = Rb[i, 0] * WR[0] + Rb[i, 1] * WR[1] + Rb[i, 2] * WR[2]
@@ -96,22 +96,53 @@ def _id_at(Rb, wb, QD, bd, QDD, ba, acc, rev, R, P, Z, O, mass, com, inertia, W,
         u[6 + k] = TAU[tb, k]
 
 
+#: Fields of the scratch SC of :func:`_inverse_block`, each NB samples long (offsets in units of NB): the inputs
+#: transposed (pose 7, twist 6, base acceleration 6), then the body → world rotation (9, row-major), the base body's
+#: own wrench (6), the result (6).
+_XP, _XT, _XA, _XR, _XB, _XO = 0, 7, 13, 19, 28, 34
+_XN = 40
+#: A quaternion's squared norm outside these bounds is not a unit one (its norm is off 1 by more than 1e-6).
+_QLO, _QHI = (1.0 - 1e-6) ** 2, (1.0 + 1e-6) ** 2
+
+
 @njit(cache=True, fastmath={"contract"})
-def _inverse_block(POSE, TW, ACC, Q, QD, QDD, OUT, joint, link, mrot, mpos, bm, bc, bI, BUF, TB, SC):
-    """OUT (NB, 6+n) ← (F world, N_o body, τ) of NB samples, in link coordinates.
+def _inverse_block(POSE, TW, ACC, Q, QD, QDD, OUT, joint, link, mrot, mpos, bm, bc, bI, BUF, SC):
+    """OUT (NB, 6+n) ← (F world, N_o body, τ) of NB samples, in link coordinates; returns how many inputs and
+    outputs were NaN or ±inf plus how many quaternions were not unit ones (norm off 1 by > 1e-6).
 
     The fixed-base blocked kernel (:func:`zerog.dynamics._rnea_blocked._block`) runs the arm from a moving base:
     its slot 0 gets each sample's base state, resolved in the arm's frame 0 (ω, ω̇ and the inertial acceleration
     of frame 0's origin); what the base exerts on joint 1 (slot 1's f, N about A_0's origin, in A_0) is moved back
-    to frame 0, then to the body origin in body axes, and the base body's own wrench added. SC: (15·NB) scratch.
+    to frame 0, then to the body origin in body axes, and the base body's own wrench added. The base's inputs are
+    first transposed into SC (fields of NB samples, as BUF's), so that the loops over the samples vectorise.
     """
     n = joint.shape[0]
+    bad = 0
+    for j in range(NB):  # transpose (strided reads: a scalar loop, which also counts NaN and ±inf)
+        for i in range(7):
+            x = POSE[j, i]
+            SC[(_XP + i) * NB + j] = x
+            bad += _nonfinite(x)
+        for i in range(6):
+            x = TW[j, i]
+            SC[(_XT + i) * NB + j] = x
+            bad += _nonfinite(x)
+            x = ACC[j, i]
+            SC[(_XA + i) * NB + j] = x
+            bad += _nonfinite(x)
     m00, m01, m02 = mrot[0, 0], mrot[0, 1], mrot[0, 2]
     m10, m11, m12 = mrot[1, 0], mrot[1, 1], mrot[1, 2]
     m20, m21, m22 = mrot[2, 0], mrot[2, 1], mrot[2, 2]
     px, py, pz = mpos[0], mpos[1], mpos[2]
+    bc0, bc1, bc2 = bc[0], bc[1], bc[2]
+    I00, I01, I02, I10, I11, I12, I20, I21, I22 = (bI[0, 0], bI[0, 1], bI[0, 2], bI[1, 0], bI[1, 1], bI[1, 2],
+                                                   bI[2, 0], bI[2, 1], bI[2, 2])
+    unit = 0
     for j in range(NB):
-        qw, qx, qy, qz = POSE[j, 3], POSE[j, 4], POSE[j, 5], POSE[j, 6]
+        qw, qx = SC[(_XP + 3) * NB + j], SC[(_XP + 4) * NB + j]
+        qy, qz = SC[(_XP + 5) * NB + j], SC[(_XP + 6) * NB + j]
+        nq = qw * qw + qx * qx + qy * qy + qz * qz
+        unit += 0 if _QLO <= nq <= _QHI else 1
         r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
         r01 = 2.0 * (qx * qy - qw * qz)
         r02 = 2.0 * (qx * qz + qw * qy)
@@ -121,13 +152,22 @@ def _inverse_block(POSE, TW, ACC, Q, QD, QDD, OUT, joint, link, mrot, mpos, bm, 
         r20 = 2.0 * (qx * qz - qw * qy)
         r21 = 2.0 * (qy * qz + qw * qx)
         r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
-        w0, w1, w2 = TW[j, 3], TW[j, 4], TW[j, 5]
-        l0, l1, l2 = ACC[j, 3], ACC[j, 4], ACC[j, 5]
-        b0, b1, b2 = ACC[j, 0], ACC[j, 1], ACC[j, 2]
+        w0, w1, w2 = SC[(_XT + 3) * NB + j], SC[(_XT + 4) * NB + j], SC[(_XT + 5) * NB + j]
+        l0, l1, l2 = SC[(_XA + 3) * NB + j], SC[(_XA + 4) * NB + j], SC[(_XA + 5) * NB + j]
+        b0, b1, b2 = SC[_XA * NB + j], SC[(_XA + 1) * NB + j], SC[(_XA + 2) * NB + j]
         a0 = r00 * b0 + r10 * b1 + r20 * b2  # a_o in body axes
         a1 = r01 * b0 + r11 * b1 + r21 * b2
         a2 = r02 * b0 + r12 * b1 + r22 * b2
-        F0, F1, F2, N0, N1, N2 = _body_wrench(bm, bc[0], bc[1], bc[2], bI, w0, w1, w2, l0, l1, l2, a0, a1, a2)
+        # the base body's own wrench (about o, body axes)
+        y0, y1, y2 = _point_acc(a0, a1, a2, w0, w1, w2, l0, l1, l2, bc0, bc1, bc2)
+        F0, F1, F2 = bm * y0, bm * y1, bm * y2
+        h0 = I00 * w0 + I01 * w1 + I02 * w2
+        h1 = I10 * w0 + I11 * w1 + I12 * w2
+        h2 = I20 * w0 + I21 * w1 + I22 * w2
+        SC[_XB * NB + j], SC[(_XB + 1) * NB + j], SC[(_XB + 2) * NB + j] = F0, F1, F2
+        SC[(_XB + 3) * NB + j] = (bc1 * F2 - bc2 * F1) + (I00 * l0 + I01 * l1 + I02 * l2) + (w1 * h2 - w2 * h1)
+        SC[(_XB + 4) * NB + j] = (bc2 * F0 - bc0 * F2) + (I10 * l0 + I11 * l1 + I12 * l2) + (w2 * h0 - w0 * h2)
+        SC[(_XB + 5) * NB + j] = (bc0 * F1 - bc1 * F0) + (I20 * l0 + I21 * l1 + I22 * l2) + (w0 * h1 - w1 * h0)
         c0, c1, c2 = _point_acc(a0, a1, a2, w0, w1, w2, l0, l1, l2, px, py, pz)  # frame 0's origin
         BUF[_W * NB + j] = m00 * w0 + m10 * w1 + m20 * w2  # in frame 0's axes
         BUF[(_W + 1) * NB + j] = m01 * w0 + m11 * w1 + m21 * w2
@@ -138,12 +178,10 @@ def _inverse_block(POSE, TW, ACC, Q, QD, QDD, OUT, joint, link, mrot, mpos, bm, 
         BUF[_A * NB + j] = m00 * c0 + m10 * c1 + m20 * c2
         BUF[(_A + 1) * NB + j] = m01 * c0 + m11 * c1 + m21 * c2
         BUF[(_A + 2) * NB + j] = m02 * c0 + m12 * c1 + m22 * c2
-        SC[j], SC[NB + j], SC[2 * NB + j] = r00, r01, r02
-        SC[3 * NB + j], SC[4 * NB + j], SC[5 * NB + j] = r10, r11, r12
-        SC[6 * NB + j], SC[7 * NB + j], SC[8 * NB + j] = r20, r21, r22
-        SC[9 * NB + j], SC[10 * NB + j], SC[11 * NB + j] = F0, F1, F2
-        SC[12 * NB + j], SC[13 * NB + j], SC[14 * NB + j] = N0, N1, N2
-    _block(Q, QD, QDD, TB, joint, link, False, False, BUF)
+        SC[_XR * NB + j], SC[(_XR + 1) * NB + j], SC[(_XR + 2) * NB + j] = r00, r01, r02
+        SC[(_XR + 3) * NB + j], SC[(_XR + 4) * NB + j], SC[(_XR + 5) * NB + j] = r10, r11, r12
+        SC[(_XR + 6) * NB + j], SC[(_XR + 7) * NB + j], SC[(_XR + 8) * NB + j] = r20, r21, r22
+    bad += unit + _block(Q, QD, QDD, OUT[:, 6:], joint, link, False, False, BUF)
     ap, ca, sa = joint[0, 0], joint[0, 1], joint[0, 2]
     o = _SL  # slot 1: joint 1's sin, cos, d and the wrench on links 1..n about A_0's origin
     for j in range(NB):
@@ -154,48 +192,51 @@ def _inverse_block(POSE, TW, ACC, Q, QD, QDD, OUT, joint, link, mrot, mpos, bm, 
                               ca, sa, c, s)
         p0, p1, p2 = ap, -sa * d, ca * d
         n0, n1, n2 = n0 + (p1 * f2 - p2 * f1), n1 + (p2 * f0 - p0 * f2), n2 + (p0 * f1 - p1 * f0)
-        g0 = m00 * f0 + m01 * f1 + m02 * f2  # frame 0 → body axes
-        g1 = m10 * f0 + m11 * f1 + m12 * f2
-        g2 = m20 * f0 + m21 * f1 + m22 * f2
-        h0 = m00 * n0 + m01 * n1 + m02 * n2 + (py * g2 - pz * g1)  # about the body origin
-        h1 = m10 * n0 + m11 * n1 + m12 * n2 + (pz * g0 - px * g2)
-        h2 = m20 * n0 + m21 * n1 + m22 * n2 + (px * g1 - py * g0)
-        g0 += SC[9 * NB + j]
-        g1 += SC[10 * NB + j]
-        g2 += SC[11 * NB + j]
-        OUT[j, 0] = SC[j] * g0 + SC[NB + j] * g1 + SC[2 * NB + j] * g2  # body → world
-        OUT[j, 1] = SC[3 * NB + j] * g0 + SC[4 * NB + j] * g1 + SC[5 * NB + j] * g2
-        OUT[j, 2] = SC[6 * NB + j] * g0 + SC[7 * NB + j] * g1 + SC[8 * NB + j] * g2
-        OUT[j, 3] = h0 + SC[12 * NB + j]
-        OUT[j, 4] = h1 + SC[13 * NB + j]
-        OUT[j, 5] = h2 + SC[14 * NB + j]
+        g0 = m00 * f0 + m01 * f1 + m02 * f2 + SC[_XB * NB + j]  # frame 0 → body axes, + the base body
+        g1 = m10 * f0 + m11 * f1 + m12 * f2 + SC[(_XB + 1) * NB + j]
+        g2 = m20 * f0 + m21 * f1 + m22 * f2 + SC[(_XB + 2) * NB + j]
+        h0, h1, h2 = g0 - SC[_XB * NB + j], g1 - SC[(_XB + 1) * NB + j], g2 - SC[(_XB + 2) * NB + j]
+        SC[(_XO + 3) * NB + j] = m00 * n0 + m01 * n1 + m02 * n2 + (py * h2 - pz * h1) + SC[(_XB + 3) * NB + j]
+        SC[(_XO + 4) * NB + j] = m10 * n0 + m11 * n1 + m12 * n2 + (pz * h0 - px * h2) + SC[(_XB + 4) * NB + j]
+        SC[(_XO + 5) * NB + j] = m20 * n0 + m21 * n1 + m22 * n2 + (px * h1 - py * h0) + SC[(_XB + 5) * NB + j]
+        SC[_XO * NB + j] = SC[_XR * NB + j] * g0 + SC[(_XR + 1) * NB + j] * g1 + SC[(_XR + 2) * NB + j] * g2
+        SC[(_XO + 1) * NB + j] = (SC[(_XR + 3) * NB + j] * g0 + SC[(_XR + 4) * NB + j] * g1
+                                  + SC[(_XR + 5) * NB + j] * g2)
+        SC[(_XO + 2) * NB + j] = (SC[(_XR + 6) * NB + j] * g0 + SC[(_XR + 7) * NB + j] * g1
+                                  + SC[(_XR + 8) * NB + j] * g2)
     for j in range(NB):
-        for k in range(n):
-            OUT[j, 6 + k] = TB[j, k]
+        for i in range(6):
+            x = SC[(_XO + i) * NB + j]
+            OUT[j, i] = x
+            bad += _nonfinite(x)
+    return bad
 
 
 @njit(cache=True)
 def inverse_blocked(POSE, TW, ACC, Q, QD, QDD, joint, link, mrot, mpos, bm, bc, bI, out):
     """out (B, 6+n) ← (F world, N_o body, τ) for every sample (see :func:`zerog.spacecraft.inverse_dynamics`),
     NB samples at a time; joint, link from :func:`zerog.dynamics._rnea_blocked.pack_links` of the arm,
-    mrot (3, 3), mpos (3,) the mount (frame 0 in the body frame). All arrays C-contiguous (B, ·)."""
+    mrot (3, 3), mpos (3,) the mount (frame 0 in the body frame). All arrays C-contiguous (B, ·). Returns how many
+    inputs and outputs were NaN or ±inf plus how many pose quaternions were not unit ones (0: all were good)."""
     B, n = Q.shape
     BUF = np.zeros((n + 1) * _SL)
-    TB = np.empty((NB, n))
-    SC = np.empty(15 * NB)
+    SC = np.empty(_XN * NB)
     full = B - B % NB
+    bad = 0
     for b0 in range(0, full, NB):
         e = b0 + NB
-        _inverse_block(POSE[b0:e], TW[b0:e], ACC[b0:e], Q[b0:e], QD[b0:e], QDD[b0:e], out[b0:e], joint, link, mrot,
-                       mpos, bm, bc, bI, BUF, TB, SC)
-    if full < B:  # the last, partial block, through zero-padded copies
+        bad += _inverse_block(POSE[b0:e], TW[b0:e], ACC[b0:e], Q[b0:e], QD[b0:e], QDD[b0:e], out[b0:e], joint, link,
+                              mrot, mpos, bm, bc, bI, BUF, SC)
+    if full < B:  # the last, partial block, through padded copies (unit quaternions: the padding counts nothing)
         nb = B - full
         Pp, Tp, Ap = np.zeros((NB, 7)), np.zeros((NB, 6)), np.zeros((NB, 6))
+        Pp[:, 3] = 1.0
         Qp, QDp, QDDp, Op = np.zeros((NB, n)), np.zeros((NB, n)), np.zeros((NB, n)), np.empty((NB, 6 + n))
         Pp[:nb], Tp[:nb], Ap[:nb] = POSE[full:], TW[full:], ACC[full:]
         Qp[:nb], QDp[:nb], QDDp[:nb] = Q[full:], QD[full:], QDD[full:]
-        _inverse_block(Pp, Tp, Ap, Qp, QDp, QDDp, Op, joint, link, mrot, mpos, bm, bc, bI, BUF, TB, SC)
+        bad += _inverse_block(Pp, Tp, Ap, Qp, QDp, QDDp, Op, joint, link, mrot, mpos, bm, bc, bI, BUF, SC)
         out[full:] = Op[:nb]
+    return bad
 
 
 @njit(cache=True)

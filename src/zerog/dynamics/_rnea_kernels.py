@@ -70,20 +70,23 @@ def _recursion(QD, bd, QDD, ba, gacc, use_lift, rev, R, P, Z, O, mass, com, iner
                EXTF, EXTP, EXTM, eb, has_ext, W, AL, AO, TAU, tb):
     """One Newton–Euler pass at the kinematics (R, P, Z, O) with q̇ = QD[bd], q̈ = QDD[ba]; writes TAU[tb].
     The base is at rest, accelerating upward at ``gacc`` (gravity)."""
-    recursion_from(QD, bd, QDD, ba, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, gacc, use_lift, rev, R, P, Z, O, mass,
+    recursion_from(QD, bd, QDD, ba, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, gacc), use_lift, rev, R, P, Z, O, mass,
                    com, inertia, vmass, vpoint, lift, lpoint, EXTF, EXTP, EXTM, eb, has_ext, W, AL, AO, TAU, tb)
 
 
-@njit(cache=True)
-def recursion_from(QD, bd, QDD, ba, w0, w1, w2, l0, l1, l2, a0, a1, a2, use_lift, rev, R, P, Z, O, mass, com,
-                   inertia, vmass, vpoint, lift, lpoint, EXTF, EXTP, EXTM, eb, has_ext, W, AL, AO, TAU, tb):
+@njit(cache=True, inline="always")
+def recursion_from(QD, bd, QDD, ba, base, use_lift, rev, R, P, Z, O, mass, com, inertia, vmass, vpoint, lift, lpoint,
+                   EXTF, EXTP, EXTM, eb, has_ext, W, AL, AO, TAU, tb):
     """The Newton–Euler pass of :func:`_recursion` from a moving base, for the free-floating kernels too.
 
-    The base has angular velocity (w0, w1, w2), angular acceleration (l0, l1, l2) and the acceleration
-    (a0, a1, a2) of the point of it at the axes' origin, all in the axes of R, P, Z, O. Writes TAU[tb] and
-    returns (f (3), N (3)): the force and the moment about that origin that the base exerts on the arm.
+    ``base`` = (ω (3), ω̇ (3), a (3)): the base's angular velocity, its angular acceleration and the
+    acceleration of its point at the axes' origin, all in the axes of R, P, Z, O (one tuple, so that a call stays
+    under CPython's 30 positional arguments, beyond which it is compiled as a ``*args`` call that numba cannot
+    inline). Writes TAU[tb] and returns (f (3), N (3)): the force and the moment about that origin that the base
+    exerts on the arm.
     """
     n = QD.shape[1]
+    w0, w1, w2, l0, l1, l2, a0, a1, a2 = base
     # forward
     p0, p1, p2 = 0.0, 0.0, 0.0
     for k in range(n):
