@@ -249,3 +249,84 @@ def test_rig_sizing_bounds_delta_against_the_moon():
     assert np.max(np.abs(residual[:, j])) == pytest.approx(f * peak_moon[j], rel=1e-9)
     for k in range(rig.arm.n):  # no other joint is over its share
         assert np.max(np.abs(residual[:, k])) <= f * peak_moon[k] * (1 + 1e-9)
+
+
+MOON_ANALYSE = f"""
+name = "moon-analyse"
+[arm]
+catalogue = "paper"
+[target]
+gravity = "moon"
+[field]
+type = "offload"
+g = {G}
+unloading_error = -0.01
+suspended_links = [2, 3]
+[trajectory]
+type = "uniform-acceleration"
+q0 = {Q_HOLD}
+qdd = [0.0, 0.0, 0.0]
+duration = 1.0
+samples = 3
+[run]
+crosscheck = false
+"""
+
+
+def test_analyse_predicts_the_moons_torques_from_a_moon_rig_log():
+    """`zerog analyse` of a log from a rig offloading to the Moon predicts the Moon's torques.
+
+    By hand: the test's orbit torques are τ̂_orbit = τ_meas − G(q) − Y·θ̂ (no gravity, no rig); on the Moon the same
+    motion also carries the arm's own weight at g_t, whose joint torque is the holding torque G_t(q) (gravity
+    torques are linear in g: G_t = (g_t/g)·G), so τ̂_moon = τ̂_orbit + G_t(q). Checked: (1) τ̂_moon − τ̂_orbit equals
+    MuJoCo's holding torque of the bare arm at 1.62 m/s² at the analysed angles, to rounding (1e-12 of its peak);
+    (2) the error of τ̂_moon against MuJoCo's inverse dynamics of the true motion at 1.62 m/s² is the orbit
+    prediction's error against MuJoCo's at 0 g plus G_t(analysed angles) − G_t(true angles), to rounding (the
+    weight added is exact, nothing else changes);
+    (3) that error is small beside the Moon's weight (the differentiator's q̈, 3 orders below the weight's
+    torque), so the prediction is the Moon's, not orbit's; (4) target_torques.csv and summary.json carry it.
+
+    The log: the paper arm under the offload field to the Moon (δ −1 % against the lunar load) along a
+    two-harmonic motion at 200 Hz, torques by zerog's inverse dynamics in that field (the ground test), no noise.
+    """
+    from zerog.groundtest.excitation import FourierTrajectory
+    from zerog.groundtest.outputs import analysis_outputs
+    from zerog.groundtest.prediction import analyse
+    from zerog.groundtest.readers import Log
+
+    sc = loads_text(MOON_ANALYSE)
+    arm = sc.arm
+    traj = FourierTrajectory(np.radians([0.0, 60.0, -90.0]), [[0.5, 0.1], [0.6, -0.15], [-0.7, 0.2]],
+                             [[0.1, 0.1], [-0.2, 0.1], [0.2, -0.1]], f0=0.2)
+    t = np.arange(0.0, 5.0, 1.0 / 200.0)
+    q, qd, qdd = traj(t)
+    tau = zerog.inverse_dynamics(arm, sc.field, q, qd, qdd)
+    log = Log(t=t, q=q, tau=tau, rate_hz=200.0, file="moon.csv", format="csv",
+              channels=tuple(f"q{j}" for j in (1, 2, 3)) + tuple(f"tau{j}" for j in (1, 2, 3)))
+    a = analyse(log, sc)
+    o = a.orbit
+    assert o.target_g == G_MOON
+    d = a.derivatives
+    z = np.zeros_like(d.q)
+    hold = zm.inverse(zm.build(arm, Ground(G_MOON)), d.q, z, z)
+    scale = float(np.max(np.abs(hold)))
+    assert scale > 1.0
+    np.testing.assert_allclose(o.tau_target - o.tau_orbit, hold, rtol=0, atol=1e-12 * scale)
+    i = d.index
+    moon = zm.inverse(zm.build(arm, Ground(G_MOON)), q[i], qd[i], qdd[i])
+    orbit = zm.inverse(zm.build(arm, zerog.Orbit()), q[i], qd[i], qdd[i])
+    err_moon, err_orbit = o.tau_target - moon, o.tau_orbit - orbit
+    # the weight is added at the analysed (smoothed) angles d.q, the reference has it at the true ones
+    moved = hold - zm.inverse(zm.build(arm, Ground(G_MOON)), q[i], np.zeros_like(q[i]), np.zeros_like(q[i]))
+    np.testing.assert_allclose(err_moon, err_orbit + moved, rtol=0, atol=1e-11 * scale)
+    v = o.valid
+    assert np.max(np.abs(err_moon[v])) < 1e-3 * scale
+    np.testing.assert_allclose(o.tau_target_model, moon, rtol=0, atol=1e-3 * scale)  # zerog's model beside it
+    files = dict(analysis_outputs(a))
+    assert files["target_torques.csv"].decode().splitlines()[0].startswith("t_s,tau1_target_Nm")
+    import json
+
+    summ = json.loads(files["summary.json"])
+    assert summ["target"]["gravity_m_s2"] == G_MOON
+    peak = [j["peak_target_Nm"] for j in summ["target"]["joints"]]
+    np.testing.assert_allclose(peak, np.max(np.abs(o.tau_target[v]), axis=0), rtol=1e-12)

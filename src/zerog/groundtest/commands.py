@@ -115,6 +115,13 @@ def analyse_command(log_path: str, scenario: str, out: str | None, columns: str 
         t2.add_row(str(j + 1), *cells, f"{st['designed']['rms'][j]:.3g}", f"{st['identified']['rms'][j]:.3g}",
                    f"{100 * st['identified']['nrms'][j]:.2g} %", "refused" if a.orbit.refused else f"{100 * inside[j]:.0f} %")
     console.print(t2)
+    o = a.orbit
+    if o.target_g > 0:  # the scenario's [target]: the torques the motion needs there (target_torques.csv)
+        v = o.valid
+        console.print(f"target environment ({o.target_g:g} m/s²): peak torque from the test "
+                      + ", ".join(f"{abs(o.tau_target[v, j]).max():.4g}" for j in range(a.arm.n))
+                      + " (zerog's model " + ", ".join(f"{abs(o.tau_target_model[v, j]).max():.4g}"
+                                                        for j in range(a.arm.n)) + ") N·m, joints 1…n")
     from .identification import COND_LIMIT
 
     if idf.condition_all > COND_LIMIT:

@@ -4,6 +4,8 @@ Files (every one written atomically by :mod:`zerog.report.files`; summary.json l
 
 - ``parameters.csv``: every parameter, design value, estimate, std, 95 % interval, or why it is not identified;
 - ``ground_torques.csv``: per sample, each joint's measured torque and the models' (rig as designed, as identified);
+- ``target_torques.csv`` (a scenario with a ``[target]`` other than orbit): per sample, each joint's torque in
+  the target environment from the test (τ_orbit + the arm's weight at g_t) with its 95 % band, zerog's model's;
 - ``orbit_torques.csv``: per sample, each joint's orbit torque from the test with its 95 % band, zerog's model's,
   the identified friction, and whether the sample is valid (away from velocity reversals);
 - ``ground_torques.png``, ``orbit_torques.png``;
@@ -151,6 +153,15 @@ def summary(a: Analysis, files: list[str] | None = None) -> dict:
                   "model_agrees": agrees,
                   "model_agrees_criterion": "zerog's model orbit torques inside the 95 % band on ≥ 90 % of the valid "
                                             "samples of every joint"},
+        "target": None if o.target_g <= 0 else {
+            "gravity_m_s2": o.target_g,
+            "definition": "τ_target = τ_orbit + G_t(q), G_t the holding torque of the arm's designed masses at the "
+                          "target's gravity (no variance added: the band is τ_orbit's); model: zerog's inverse "
+                          "dynamics of the motion at g_t",
+            "joints": [{"joint": j + 1, "peak_target_Nm": float(np.max(np.abs(o.tau_target[o.valid, j]))),
+                        "peak_target_model_Nm": float(np.max(np.abs(o.tau_target_model[o.valid, j]))),
+                        "rms_model_minus_test_Nm": float(np.sqrt(np.mean(
+                            (o.tau_target_model - o.tau_target)[o.valid, j] ** 2)))} for j in range(n)]},
         "files": files or [],
     }
 
@@ -199,7 +210,8 @@ def _figures(a: Analysis):
 
 #: Name patterns of the files ``zerog analyse`` writes (a file zerog did not write matching one is refused
 #: before anything is read or computed: :func:`zerog.report.outdir.claim`).
-OUTPUT_PATTERNS = ("parameters.csv", "ground_torques.csv", "orbit_torques.csv", "*.png", "summary.json")
+OUTPUT_PATTERNS = ("parameters.csv", "ground_torques.csv", "orbit_torques.csv", "target_torques.csv", "*.png",
+                   "summary.json")
 
 
 def analysis_outputs(a: Analysis) -> list[tuple[str, bytes]]:
@@ -236,6 +248,13 @@ def analysis_outputs(a: Analysis) -> list[tuple[str, bytes]]:
     outputs.append(("orbit_torques.csv", csv_bytes(hdr, np.column_stack([o.t, o.tau_orbit, o.tau_orbit - o.band,
                                                                          o.tau_orbit + o.band, o.tau_model,
                                                                          o.tau_friction, o.valid.astype(float)]))))
+    if o.target_g > 0:  # the scenario's [target]: the Moon's, Mars'… torques of the motion (prediction.py)
+        hdr = (["t_s"] + [f"tau{j}_target_Nm" for j in range(1, n + 1)]
+               + [f"tau{j}_target_lo95_Nm" for j in range(1, n + 1)] + [f"tau{j}_target_hi95_Nm" for j in range(1, n + 1)]
+               + [f"tau{j}_target_model_Nm" for j in range(1, n + 1)] + ["valid"])
+        outputs.append(("target_torques.csv", csv_bytes(hdr, np.column_stack([
+            o.t, o.tau_target, o.tau_target - o.band, o.tau_target + o.band, o.tau_target_model,
+            o.valid.astype(float)]))))
     for fig, name in zip(_figures(a), ("ground_torques.png", "orbit_torques.png")):
         outputs.append((name, png_bytes(fig)))
         plt.close(fig)

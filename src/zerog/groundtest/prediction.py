@@ -25,6 +25,16 @@ zerog's own model of the same motion in orbit, τ_model = rnea(arm, Orbit, q, q�
 valid samples inside the band, and the RMS of the difference. Where the arm's
 inertias are as designed, the two agree within the band.
 
+The target environment. Where the scenario's ``[target]`` is the Moon, Mars or another gravity g_t > 0
+(the rig offloads to it, :mod:`zerog.fields`), the torques the same motion needs there are the orbit
+torques plus the arm's own weight at g_t:
+
+    τ̂_target = τ̂_orbit + G_t(q),   G_t(q) = (g_t / g)·G(q),
+
+G_t the holding torque of the arm's designed masses at g_t (gravity torques scale with g). The band is
+τ̂_orbit's: G_t is computed from the design, not estimated, so it adds no variance. zerog's model beside
+it is rnea(arm, Ground(g_t), q, q̇, q̈). With g_t = 0 (orbit) both are the orbit's.
+
 Ground torques: measured against the model of the rig as designed
 (τ_arm + Y·θ_design) and as identified (τ_arm + Y·θ̂); per joint the residual,
 its RMS and the normalised RMS (RMS / range of the measured torque).
@@ -58,6 +68,13 @@ class OrbitPrediction:
     valid: np.ndarray
     #: the residual diagnostics say the model error is too large for a band (the band is then NaN): the reason
     refused: str = ""
+    #: m/s², the target environment's gravity (the scenario's ``[target]``; 0: orbit)
+    target_g: float = 0.0
+    #: (K, n) τ̂_target = τ̂_orbit + G_t(q), the target environment's torques from the test (band: ``band``);
+    #: the orbit's when target_g = 0
+    tau_target: np.ndarray | None = None
+    #: (K, n) zerog's model of the motion in the target environment, rnea(arm, Ground(g_t), q, q̇, q̈)
+    tau_target_model: np.ndarray | None = None
 
     def inside(self) -> np.ndarray:
         """(n,) fraction of valid samples where the model lies inside the band (NaN when refused)."""
@@ -99,8 +116,9 @@ class GroundComparison:
                 "identified": self._stats((self.measured - self.identified)[v], self.measured[v])}
 
 
-def predict_orbit(arm: Arm, idf: Identification, d: Derivatives, tau) -> OrbitPrediction:
-    """τ̂_orbit and its band at the samples of ``d`` (tau: the measured torques there, (K, n))."""
+def predict_orbit(arm: Arm, idf: Identification, d: Derivatives, tau, *, target_g: float = 0.0) -> OrbitPrediction:
+    """τ̂_orbit and its band at the samples of ``d`` (tau: the measured torques there, (K, n)); with ``target_g``
+    (m/s², > 0: the Moon, Mars…) also the target environment's τ̂_target = τ̂_orbit + G_t(q) (module docstring)."""
     from ..dynamics.rnea import rnea
     from ..fields import Ground, Orbit, loads
 
@@ -131,7 +149,14 @@ def predict_orbit(arm: Arm, idf: Identification, d: Derivatives, tau) -> OrbitPr
                    f"{RATIO_REFUSE:g}) and the model error {dg.model_error.max():.3g} N·m is not small against the "
                    f"torques: the model does not explain this log, so no band is given")
         std = np.full_like(std, np.nan)
-    return OrbitPrediction(d.t, tau_orbit, std, idf.t95 * std, model, fric, d.valid.copy(), refused)
+    g_t = float(target_g)
+    if g_t > 0.0:
+        tau_target = tau_orbit + rnea(arm, loads(arm, Ground(g=g_t)), d.q, z, z)
+        model_target = rnea(arm, loads(arm, Ground(g=g_t)), d.q, d.qd, d.qdd)
+    else:
+        g_t, tau_target, model_target = 0.0, tau_orbit, model
+    return OrbitPrediction(d.t, tau_orbit, std, idf.t95 * std, model, fric, d.valid.copy(), refused, g_t, tau_target,
+                           model_target)
 
 
 def compare_ground(arm: Arm, idf: Identification, d: Derivatives, tau) -> GroundComparison:
@@ -310,6 +335,7 @@ def analyse(log: Log, scenario, *, cutoff_hz: float | None = None, friction: boo
         physical = physical_fit(arm, design, model, tau[keep], weights=1.0 / np.maximum(full.sigma_tau, 1e-300),
                                 noise_gram=Cn, theta_unconstrained=full.theta)
     return Analysis(log=log, scenario_name=scenario.name, arm=arm, design=design, derivatives=d, identification=idf,
-                    ground=compare_ground(arm, idf, d, tau), orbit=predict_orbit(arm, idf, d, tau),
+                    ground=compare_ground(arm, idf, d, tau),
+                    orbit=predict_orbit(arm, idf, d, tau, target_g=float(getattr(scenario, "target_g", 0.0) or 0.0)),
                     used_samples=int(keep.sum()), notes=tuple(notes), inertial=full, least_squares=ls,
                     physical=physical)
