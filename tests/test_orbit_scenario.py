@@ -100,3 +100,34 @@ def test_a_heavy_spacecraft_turns_in_proportion_to_one_over_its_inertia():
         drift.append(job.compute(sc, crosscheck=False, forward_check=False).floating.attitude_deg[-1])
     assert drift[1] > 0.0
     assert abs(drift[0] / drift[1] / 10.0 - 1.0) < 1e-3
+
+
+def test_run_prints_the_free_floating_table_and_the_three_torques(short_job, monkeypatch, tmp_path):
+    """`zerog run`'s terminal output of a free-floating scenario: base attitude drift (deg), base translation (mm),
+    end-effector deviation (mm), peak reaction force and torque, the momentum and energy evidence, and per joint
+    the torques of the fixed-base orbit, the free-floating orbit and the ground test; each figure as summary.json
+    has it (4 significant digits)."""
+    from rich.console import Console
+
+    from zerog import cli
+
+    s = job.summary(short_job)
+    rec = Console(record=True, width=220, color_system=None)
+    monkeypatch.setattr(cli, "console", rec)
+    cli._print_run(short_job.scenario, s, tmp_path, [], 0.0)
+    text = rec.export_text()
+    ff = s["free_floating"]
+    lines = {ln.split("│")[1].strip(): ln for ln in text.splitlines() if ln.count("│") >= 3}
+    for label, key in (("base attitude drift [deg]", "attitude_drift_deg"),
+                       ("base translation [mm]", "base_translation_mm"),
+                       ("end-effector deviation from the fixed-base path [mm]", "ee_deviation_from_fixed_base_mm"),
+                       ("reaction force on the base [N]", "peak_reaction_force_N"),
+                       ("reaction torque on the base, about its CoM [N·m]", "peak_reaction_torque_Nm")):
+        assert f"{ff[key]:.4g}" in lines[label], (label, lines.get(label))
+    assert "linear momentum, rel. error (tolerance 1e-10)" in text and "FAILED" not in text
+    pk = ff["peak_torque_Nm"]
+    for j, lk in enumerate(short_job.scenario.arm.links):
+        row = [ln for ln in text.splitlines() if ln.startswith(f"│ {j + 1} {lk.name}")][-1]
+        cells = [c.strip() for c in row.split("│")[2:-1]]
+        assert cells[:3] == [f"{pk['fixed_base_orbit'][j]:.4g}", f"{pk['free_floating_orbit'][j]:.4g}",
+                             f"{pk['ground_test'][j]:.4g}"]

@@ -448,6 +448,11 @@ def _print_run(sc, summ: dict, folder, written, elapsed: float) -> None:
                              f"{summ['paper_model']['what']}."))
     if "budget" in summ:
         _print_budget(sc, summ)
+    if "free_floating" in summ:  # [orbit] base = "free-floating": the base, the end effector, the three torques
+        from .report.floating import terminal_tables
+
+        for table in terminal_tables(summ, [_sanitize(lk.name) for lk in sc.arm.links]):
+            console.print(table)
     console.print(f"wrote {len(written)} files to {escape(str(folder))}/ in {elapsed:.1f} s")
 
 
