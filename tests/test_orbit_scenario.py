@@ -131,3 +131,83 @@ def test_run_prints_the_free_floating_table_and_the_three_torques(short_job, mon
         cells = [c.strip() for c in row.split("│")[2:-1]]
         assert cells[:3] == [f"{pk['fixed_base_orbit'][j]:.4g}", f"{pk['free_floating_orbit'][j]:.4g}",
                              f"{pk['ground_test'][j]:.4g}"]
+
+
+STUDY_FLOATING = '''
+base = "BASE"
+objectives = ["peak_error_Nm", "orbit_peak_Nm", "attitude_drift_deg", "base_translation_mm", "ee_deviation_mm",
+              "reaction_force_peak_N", "reaction_torque_peak_Nm", "free_floating_peak_Nm", "free_floating_vs_fixed_Nm"]
+[plan]
+type = "grid"
+[[parameter]]
+name = "spacecraft_scale"
+keys = ["orbit.mass", "orbit.inertia[1]", "orbit.inertia[2]", "orbit.inertia[3]"]
+scale = true
+values = [0.5, 4.0]
+[[parameter]]
+key = "target.gravity"
+values = [1.62, 3.71]
+'''
+
+
+def test_a_study_varies_the_spacecraft_and_the_target_like_any_key(tmp_path):
+    """A study over the spacecraft's mass and inertia (scaled together) and the target gravity (the base says
+    "moon"; the study writes m/s²) gives, row by row, the numbers a direct `zerog run` of that scenario gives in
+    summary.json (free_floating and ground_vs_target; the same dynamics by another path, to 1e-12 of each
+    figure), and the rows differ as the physics says: a spacecraft 8× heavier turns less, but by less than 8×: the
+    base's rate is −H_bb⁻¹·H_bm·q̇ with H_bb = s·(spacecraft) + (arm), so from s = 0.5 to 4 the drift falls by
+    (4a + b)/(0.5a + b) ∈ (1, 8) in a scalar picture (measured 3.7: the 10 kg arm is not small beside 50 kg); and
+    Mars' target leaves the free-floating figures unchanged."""
+    import itertools
+    import tomllib
+
+    from zerog.study.engine import run_chunk, scenario_of, structure
+    from zerog.study.spec import loads_study
+
+    text = builtin_path("paper-orbit").read_text(encoding="utf-8")
+    for old, new in (("duration = 20.0", "duration = 4.0"), ("samples = 2001", "samples = 41")):
+        assert old in text
+        text = text.replace(old, new)
+    base = tmp_path / "orbit-moon.toml"
+    base.write_text(text + '\n[target]\ngravity = "moon"\n', encoding="utf-8")
+    st = loads_study(STUDY_FLOATING.replace("BASE", base.name), base_dir=tmp_path)
+    values = [list(v) for v in itertools.product([0.5, 4.0], [1.62, 3.71])]
+    sc0 = scenario_of(st, values[0])
+    n, cables = structure(sc0)
+    rows = run_chunk(st, list(range(len(values))), values, n, cables)
+    assert rows["status"] == ["ok"] * len(values), rows["status"]
+    raw = tomllib.loads(base.read_text())
+    for r, (s, g_t) in enumerate(values):
+        dd = tomllib.loads(base.read_text())
+        dd["orbit"]["mass"] = raw["orbit"]["mass"] * s
+        dd["orbit"]["inertia"] = [x * s for x in raw["orbit"]["inertia"]]
+        dd["target"]["gravity"] = g_t
+        summ = job.summary(job.compute(from_data(dd), crosscheck=False, forward_check=False))
+        ff, gt = summ["free_floating"], summ["ground_vs_target"]
+        assert summ["scenario"]["target_g_m_s2"] == g_t
+        pairs = [("attitude_drift_deg", ff["max_attitude_drift_deg"]), ("base_translation_mm", ff["max_base_translation_mm"]),
+                 ("ee_deviation_mm", ff["max_ee_deviation_from_fixed_base_mm"]),
+                 ("reaction_force_peak_N", ff["peak_reaction_force_N"]),
+                 ("reaction_torque_peak_Nm", ff["peak_reaction_torque_Nm"])]
+        for j in range(n):
+            pairs += [(f"free_floating_peak_Nm_j{j + 1}", ff["peak_torque_Nm"]["free_floating_orbit"][j]),
+                      (f"free_floating_vs_fixed_Nm_j{j + 1}", ff["max_abs_diff_free_floating_vs_fixed_Nm"][j]),
+                      (f"peak_error_Nm_j{j + 1}", gt["max_abs_diff_Nm"][j]),
+                      (f"orbit_peak_Nm_j{j + 1}", summ["target"]["peak_torque_Nm"][j])]
+        for col, want in pairs:
+            assert rows[col][r] == pytest.approx(want, rel=1e-12, abs=1e-300), (r, col)
+    drift = {(s, g): rows["attitude_drift_deg"][i] for i, (s, g) in enumerate(values)}
+    assert 1.5 < drift[(0.5, 1.62)] / drift[(4.0, 1.62)] < 8.0
+    assert drift[(0.5, 1.62)] == drift[(0.5, 3.71)]
+    assert rows["peak_error_Nm_j2"][1] != rows["peak_error_Nm_j2"][0]  # the target changes the ground test
+
+
+def test_free_floating_objectives_need_a_free_floating_base():
+    """A study of a fixed-base scenario cannot ask for the free-floating objectives: StudyError naming the objective."""
+    from zerog.errors import StudyError
+    from zerog.study.spec import loads_study
+
+    text = 'base = "paper"\nobjectives = ["attitude_drift_deg"]\n[plan]\ntype = "grid"\n[[parameter]]\n' \
+           'key = "field.unloading_error"\nvalues = [-0.01]\n'
+    with pytest.raises(StudyError, match=r"objectives\[1\].*fixed base"):
+        loads_study(text)

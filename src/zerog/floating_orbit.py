@@ -61,8 +61,11 @@ def _angle(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
     return 2.0 * np.arctan2(np.linalg.norm(v, axis=-1), np.abs(w))
 
 
-def run(arm: Arm, sc: S.Spacecraft, trajectory, t: np.ndarray, step: float) -> FloatingOrbit:
-    """The free-floating run of ``trajectory`` at the evenly spaced sample times ``t`` (K,), RK4 at ≤ ``step`` s."""
+def run(arm: Arm, sc: S.Spacecraft, trajectory, t: np.ndarray, step: float, *, evidence: bool = True) -> FloatingOrbit:
+    """The free-floating run of ``trajectory`` at the evenly spaced sample times ``t`` (K,), RK4 at ≤ ``step`` s.
+
+    ``evidence=False`` skips the torque-driven forward run (2. of the module's docstring; a study's rows): its
+    momentum, energy and joint-deviation figures are then NaN."""
     t = np.asarray(t, dtype=float)
     t0 = float(t[0])
     K = t.size
@@ -84,6 +87,14 @@ def run(arm: Arm, sc: S.Spacecraft, trajectory, t: np.ndarray, step: float) -> F
     ee_fixed = fk(arm, q)[:, :3, 3]
     com = S.system_com(arm, sc, pose, q)
 
+    pose_att = np.degrees(_angle(pose[:, 3:], pose[:1, 3:]))
+    if not evidence:
+        nan = float("nan")
+        return FloatingOrbit(
+            t=t, pose=pose, twist=twist, attitude_deg=pose_att, translation_m=np.linalg.norm(pose[:, :3] - pose[0, :3], axis=1),
+            com_drift_m=float(np.max(np.linalg.norm(com - com[0], axis=1))), ee_free=ee_free, ee_fixed=ee_fixed,
+            tau=tau_f[idx], reaction_force=F, reaction_torque=N, step_s=dt, momentum_linear_rel=nan,
+            momentum_angular_rel=nan, energy_balance_rel=nan, forward_joint_deviation=nan, min_pivot=pr.min_pivot)
     # evidence: the torque-driven forward run under the free-floating torques
     fw = S.forward_run(arm, sc, tau_f[:-1], dt, pose0=pr.pose[0], twist0=pr.twist[0], q0=pr.q[0], qd0=pr.qd[0])
     fp, ft, fq, fqd = fw.pose[idx], fw.twist[idx], fw.q[idx], fw.qd[idx]
@@ -105,7 +116,7 @@ def run(arm: Arm, sc: S.Spacecraft, trajectory, t: np.ndarray, step: float) -> F
     peak_T = float(np.max(np.abs(T)))
     energy = float(np.max(np.abs(T - T[0] - W)) / peak_T) if peak_T > 0 else 0.0
     return FloatingOrbit(
-        t=t, pose=pose, twist=twist, attitude_deg=np.degrees(_angle(pose[:, 3:], pose[:1, 3:])),
+        t=t, pose=pose, twist=twist, attitude_deg=pose_att,
         translation_m=np.linalg.norm(pose[:, :3] - pose[0, :3], axis=1),
         com_drift_m=float(np.max(np.linalg.norm(com - com[0], axis=1))), ee_free=ee_free, ee_fixed=ee_fixed,
         tau=tau_f[idx], reaction_force=F, reaction_torque=N, step_s=dt, momentum_linear_rel=lin,

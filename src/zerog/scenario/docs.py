@@ -118,14 +118,14 @@ def study_reference() -> str:
     """The study file's keys (:mod:`zerog.study.spec`; a study file is not a scenario: its ``[engine]`` and
     ``[analysis]`` say how its scenarios are run and analysed)."""
     from ..study.batched import TOLERANCE
-    from ..study.objectives import OBJECTIVES
+    from ..study.objectives import FREE_FLOATING, OBJECTIVES
     from ..study.spec import DISTRIBUTIONS, ENGINES, PLANS
 
     plans = " \\| ".join(f'`"{p}"`' for p in PLANS)
     engines = " \\| ".join(f'`"{e}"`' for e in ENGINES)
     dists = "; ".join(f"`{k}`: {', '.join(v)}" for k, v in DISTRIBUTIONS.items())
-    objs = ", ".join(f"`{o}` ({OBJECTIVES[o][1]}, per {OBJECTIVES[o][0]}{', rig only' if OBJECTIVES[o][2] else ''})"
-                     for o in OBJECTIVES)
+    objs = ", ".join(f"`{o}` ({OBJECTIVES[o][1]}, per {OBJECTIVES[o][0]}{', rig only' if OBJECTIVES[o][2] else ''}"
+                     f"{', free-floating base only' if o in FREE_FLOATING else ''})" for o in OBJECTIVES)
     rows = [
         ("## Study files", None),
         ("A study file (TOML) runs many variants of one scenario (`zerog study FILE`, `zerog.study.run`). Its keys are "

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import StudyError
 
-from .objectives import OBJECTIVES, columns
+from .objectives import FREE_FLOATING, OBJECTIVES, columns
 
 __all__ = ["run_chunk", "objective_columns", "scenario_of", "engine_for"]
 
@@ -86,6 +86,22 @@ def _inverse_rows(scs):
         for b, i in enumerate(idx):
             out[i] = from_inverse(tau[b], tau_o[b])
     return out
+
+
+def _floating_row(sc) -> dict:
+    """The free-floating objectives of one scenario (:func:`zerog.study.objectives.from_floating`): its motion on the
+    ``[orbit]`` spacecraft under zero momentum (:func:`zerog.floating_orbit.run`, without the evidence run)."""
+    from .. import floating_orbit
+    from ..dynamics import inverse_dynamics
+    from ..fields import Orbit
+    from .objectives import from_floating
+
+    if sc.spacecraft is None:
+        raise StudyError('the scenario\'s base is fixed; expected [orbit] base = "free-floating" for the '
+                         "free-floating objectives")
+    fo = floating_orbit.run(sc.arm, sc.spacecraft, sc.trajectory, sc.t, sc.orbit_step, evidence=False)
+    q, qd, qdd = sc.trajectory(sc.t)
+    return from_floating(fo, inverse_dynamics(sc.arm, Orbit(), q, qd, qdd))
 
 
 def _reference_rows(scs):
@@ -171,6 +187,15 @@ def run_chunk(st, ids, values, n: int, cables: tuple[int, ...]) -> dict:
             status[j] = r
         else:
             rows[j] = r
+    if any(o in FREE_FLOATING for o in st.objectives):  # the arm on its free-floating spacecraft, row by row
+        for j in list(rows):
+            t0 = time.perf_counter()
+            try:
+                rows[j] = {**rows[j], **_floating_row(scs[j])}
+            except Exception as e:  # noqa: BLE001 - a failing scenario is a row with its message
+                status[j] = _message(e)
+                del rows[j]
+            wall[j] += time.perf_counter() - t0
     out = {"id": ids}
     for i, p in enumerate(st.parameters):
         out[p.name] = values[:, i].tolist()

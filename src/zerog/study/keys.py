@@ -6,7 +6,9 @@ indices in brackets, as every scenario message writes it:
 ``[[rig.suspension]]`` table), ``arm.links[3].mass``,
 ``trajectory.qdd_deg_s2[2]`` (the second element of that list). A study may
 only vary a value the base scenario writes: a key the base does not hold is
-an error with a did-you-mean among the keys it does hold at that level.
+an error with a did-you-mean among the keys it does hold at that level. A
+named value that stands for a number varies as that number:
+``target.gravity = "moon"`` is 1.62 m/s² (:data:`zerog.fields.TARGETS`).
 """
 
 from __future__ import annotations
@@ -81,16 +83,32 @@ def _walk(data, path: list[str | int], key: str):
     raise KeyProblem("empty key")  # pragma: no cover
 
 
+def _named_number(key: str, value):
+    """The number a named value stands for at ``key`` (``target.gravity = "moon"`` → 1.62 m/s²), else None.
+
+    Such a key varies like a number: the study reads the name's value and writes numbers."""
+    if key == "target.gravity" and isinstance(value, str):
+        from ..fields import TARGETS
+
+        return TARGETS.get(value.strip().lower())
+    return None
+
+
 def get_value(data: dict, key: str):
-    """The value at ``key`` in the parsed scenario ``data``; KeyProblem if the base does not hold it."""
+    """The value at ``key`` in the parsed scenario ``data``; KeyProblem if the base does not hold it. A named value
+    that stands for a number (``target.gravity = "moon"``) is that number."""
     node, p = _walk(data, parse_key(key), key)
-    return node[p]
+    named = _named_number(key, node[p])
+    return node[p] if named is None else named
 
 
 def set_value(data: dict, key: str, value) -> None:
     """Set ``key`` in ``data`` (in place) to ``value``; the key must already be there with a number."""
     node, p = _walk(data, parse_key(key), key)
     old = node[p]
+    named = _named_number(key, old)
+    if named is not None:
+        old = named
     if isinstance(old, bool) or not isinstance(old, (int, float)):
         from ..scenario import show_value
 

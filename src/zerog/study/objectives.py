@@ -28,6 +28,15 @@ the time (s, sum of sample intervals) during which the servo is at a limit:
 |ẍ| ≥ (1 − 1e-6)·a_max or |ẋ| ≥ (1 − 1e-3)·v_max. Per scenario: ``budget_closure_Nm``
 (max |Σ parts − Δτ|, rig only).
 
+A scenario whose arm sits on a free-floating spacecraft (``[orbit] base = "free-floating"``;
+:mod:`zerog.floating_orbit`, zero momentum, RK4 at ``orbit.step``) also has, per scenario:
+``attitude_drift_deg`` (deg, the largest rotation of the base from its start), ``base_translation_mm``
+(mm, the largest distance its body origin moves), ``ee_deviation_mm`` (mm, the largest distance of the end
+effector from the fixed-base arm's path), ``reaction_force_peak_N`` and ``reaction_torque_peak_Nm`` (the
+arm's peak force on the spacecraft and its moment about the spacecraft's centre of mass); per joint:
+``free_floating_peak_Nm`` (max_t |τ_free-floating,j|) and ``free_floating_vs_fixed_Nm``
+(max_t |τ_free-floating,j − τ_fixed-base orbit,j|) (:data:`FREE_FLOATING`: free-floating base only).
+
 A requirement is a text ``OBJECTIVE OP LIMIT`` (OP one of ``<=``, ``<``, ``>=``, ``>``),
 e.g. ``"peak_error_fraction <= 0.01"``: it must hold on every column of that
 objective (every joint); ``"peak_error_fraction_j2 <= 0.01"`` names one column.
@@ -44,7 +53,7 @@ import numpy as np
 
 from ..errors import StudyError
 
-__all__ = ["OBJECTIVES", "BUDGET_PARTS", "Requirement", "parse_requirement", "columns", "from_rig_arrays",
+__all__ = ["OBJECTIVES", "FREE_FLOATING", "from_floating", "BUDGET_PARTS", "Requirement", "parse_requirement", "columns", "from_rig_arrays",
            "from_inverse", "from_rig_result", "LIMIT_REL_A", "LIMIT_REL_V"]
 
 BUDGET_PARTS = ("residual_gravity", "added_inertia", "cable_angle", "friction", "remainder")
@@ -64,7 +73,18 @@ OBJECTIVES: dict[str, tuple[str, str, bool]] = {
     "max_cable_angle_deg": ("cable", "deg", True),
     "servo_limit_time_s": ("servo", "s", True),
     "budget_closure_Nm": ("scenario", "N·m", True),
+    "attitude_drift_deg": ("scenario", "deg", False),
+    "base_translation_mm": ("scenario", "mm", False),
+    "ee_deviation_mm": ("scenario", "mm", False),
+    "reaction_force_peak_N": ("scenario", "N", False),
+    "reaction_torque_peak_Nm": ("scenario", "N·m", False),
+    "free_floating_peak_Nm": ("joint", "N·m", False),
+    "free_floating_vs_fixed_Nm": ("joint", "N·m", False),
 }
+
+#: The objectives of a free-floating base only (``[orbit] base = "free-floating"``).
+FREE_FLOATING = ("attitude_drift_deg", "base_translation_mm", "ee_deviation_mm", "reaction_force_peak_N",
+                 "reaction_torque_peak_Nm", "free_floating_peak_Nm", "free_floating_vs_fixed_Nm")
 
 
 def columns(name: str, n: int, cables: tuple[int, ...]) -> list[str]:
@@ -152,6 +172,18 @@ def from_inverse(tau, tau_orbit) -> dict[str, np.ndarray]:
     return {"peak_error_Nm": _peak(d), "rms_error_Nm": np.sqrt(np.mean(d * d, axis=0)),
             "peak_error_fraction": _peak(d) / den, "rms_error_fraction": np.sqrt(np.mean(d * d, axis=0)) / den,
             "orbit_peak_Nm": op}
+
+
+def from_floating(fo, tau_fixed) -> dict[str, np.ndarray]:
+    """The free-floating objectives of a :class:`zerog.floating_orbit.FloatingOrbit` run ``fo`` beside the
+    fixed-base orbit torques ``tau_fixed`` (K, n) of the same motion."""
+    ee = np.linalg.norm(fo.ee_free - fo.ee_fixed, axis=1)
+    return {"attitude_drift_deg": float(np.max(fo.attitude_deg)),
+            "base_translation_mm": float(1e3 * np.max(fo.translation_m)),
+            "ee_deviation_mm": float(1e3 * np.max(ee)),
+            "reaction_force_peak_N": float(np.max(np.linalg.norm(fo.reaction_force, axis=1))),
+            "reaction_torque_peak_Nm": float(np.max(np.linalg.norm(fo.reaction_torque, axis=1))),
+            "free_floating_peak_Nm": _peak(fo.tau), "free_floating_vs_fixed_Nm": _peak(fo.tau - tau_fixed)}
 
 
 def from_rig_arrays(*, t, q, q_ref, tau, tau_orbit, parts: dict, closure: float, cable_angle, boom_rate, boom_acc,

@@ -73,7 +73,7 @@ from pathlib import Path
 from ..errors import StudyError
 from ..safeio import read_regular
 from .keys import KeyProblem, applied, get_value, set_value
-from .objectives import OBJECTIVES, Requirement, parse_requirement
+from .objectives import FREE_FLOATING, OBJECTIVES, Requirement, parse_requirement
 
 __all__ = ["Study", "Parameter", "Distribution", "load_study", "loads_study", "builtin_studies", "PLANS"]
 
@@ -475,8 +475,11 @@ def loads_study(text: str, *, file: str = "<text>", base_dir: str | Path | None 
     if total > MAX_SCENARIOS:
         raise r.err("plan", f"asks for {total} scenarios; expected at most {MAX_SCENARIOS}")
     objectives = data.get("objectives")
+    orbit_t = base.get("orbit")
+    floating = isinstance(orbit_t, dict) and orbit_t.get("base") == "free-floating"
     if objectives is None:
-        objectives = tuple(o for o, (_, _, rig_only) in OBJECTIVES.items() if "rig" in base or not rig_only)
+        objectives = tuple(o for o, (_, _, rig_only) in OBJECTIVES.items()
+                           if ("rig" in base or not rig_only) and (floating or o not in FREE_FLOATING))
     else:
         if not isinstance(objectives, list) or not objectives:
             raise r.bad("objectives", objectives, "a list of objective names, e.g. [\"peak_error_fraction\"]")
@@ -488,6 +491,9 @@ def loads_study(text: str, *, file: str = "<text>", base_dir: str | Path | None 
             if OBJECTIVES[o][2] and "rig" not in base:
                 raise r.bad(f"objectives[{i}]", o, "an objective of a scenario without a rig",
                             hint=f"the base {base_file} has no [rig] section")
+            if o in FREE_FLOATING and not floating:
+                raise r.bad(f"objectives[{i}]", o, "an objective of a scenario on a fixed base",
+                            hint=f'the base {base_file} has no [orbit] base = "free-floating"')
         objectives = tuple(dict.fromkeys(objectives))
     reqs = []
     rq = data.get("requirements", [])
