@@ -6,8 +6,10 @@ Prints, for the paper arm and a 7-joint arm (an iiwa-like D-H table, masses of o
 spacecraft:
 - free-floating inverse dynamics (base wrench + joint torques) per sample, through the public call
   ``zerog.spacecraft.inverse_dynamics`` on a batch, beside the fixed-base RNEA through
-  ``zerog.inverse_dynamics`` (orbit field) on the same batch, and beside Pinocchio's free-flyer ``rnea`` per call
-  from Python; target (issue 24): free-floating ≤ 2× fixed-base;
+  ``zerog.inverse_dynamics`` (orbit field, ``method="rnea"``: the default may pick a compiled kernel) on the same batch, and beside Pinocchio's free-flyer ``rnea`` per call
+  from Python, and beside the fixed-base generated kernel (``method="lagrange"``, the structure's compiled
+  module; why the free-floating path has none: zerog.dynamics._floating_kernels); target (issue 24):
+  free-floating ≤ 2× fixed-base;
 - a 20 s forward run at 1 ms steps (``forward_run``, RK4, torques held per step); target < 0.5 s.
 It first checks that zerog and Pinocchio give the same generalized forces. One core (NUMBA_NUM_THREADS=1);
 times are the process's CPU time (``time.process_time``, best of 3), which a shared machine's other load
@@ -65,7 +67,8 @@ def main() -> None:
     mount = np.eye(4)
     mount[:3, 3] = (0.0, 0.0, 0.5)
     sc = S.Spacecraft(mass=100.0, inertia=(16.7, 16.7, 16.7), mount=mount)
-    print(f"{'arm':<12}{'free-floating':>15}{'fixed-base':>12}{'ratio':>8}{'pin ff rnea':>13}   target")
+    print(f"{'arm':<12}{'free-floating':>15}{'fixed-base':>12}{'ratio':>8}{'generated fb':>14}{'pin ff rnea':>13}"
+          "   target")
     for arm in (zerog.paper_arm(), seven_joint_arm()):
         n = arm.n
         quat = rng.normal(size=(N_BATCH, 4))
@@ -82,8 +85,10 @@ def main() -> None:
             assert np.abs(np.concatenate([w[i], tau[i]]) - ref).max() <= 1e-11 * np.abs(ref).max()
         t_ff = best_of(lambda: S.inverse_dynamics(arm, sc, pose, tw, q, qd, acc, qdd)) / N_BATCH
         ma = S.mounted_arm(arm, sc)
-        zerog.inverse_dynamics(ma, zerog.Orbit(), q[:10], qd[:10], qdd[:10])
-        t_fb = best_of(lambda: zerog.inverse_dynamics(ma, zerog.Orbit(), q, qd, qdd)) / N_BATCH
+        zerog.inverse_dynamics(ma, zerog.Orbit(), q[:10], qd[:10], qdd[:10], method="rnea")
+        t_fb = best_of(lambda: zerog.inverse_dynamics(ma, zerog.Orbit(), q, qd, qdd, method="rnea")) / N_BATCH
+        zerog.inverse_dynamics(ma, zerog.Orbit(), q[:10], qd[:10], qdd[:10], method="lagrange")
+        t_gen = best_of(lambda: zerog.inverse_dynamics(ma, zerog.Orbit(), q, qd, qdd, method="lagrange")) / N_BATCH
         args = [FR.to_pin(pose[i], tw[i], q[i], qd[i], acc[i], qdd[i]) for i in range(N_LOOP)]
 
         def pin_loop():
@@ -91,7 +96,8 @@ def main() -> None:
                 pin.rnea(model, data, *a)
 
         t_pin = best_of(pin_loop) / N_LOOP
-        print(f"{arm.name:<12}{t_ff * 1e9:>12.0f} ns{t_fb * 1e9:>9.0f} ns{t_ff / t_fb:>8.2f}{t_pin * 1e9:>10.0f} ns"
+        print(f"{arm.name:<12}{t_ff * 1e9:>12.0f} ns{t_fb * 1e9:>9.0f} ns{t_ff / t_fb:>8.2f}{t_gen * 1e9:>11.0f} ns"
+              f"{t_pin * 1e9:>10.0f} ns"
               f"   free-floating ≤ 2× fixed-base: {'met' if t_ff <= 2 * t_fb else 'NOT met'}")
 
     arm = zerog.paper_arm()

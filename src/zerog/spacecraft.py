@@ -38,9 +38,11 @@ Base modes
 it) or ``base="fixed"`` (the base is held: base acceleration zero; the wrench is what holds it;
 today's fixed-base orbit).
 
-Numerics: a Newton–Euler recursion of base + arm in numba (``zerog.dynamics._floating_kernels``),
-H by its columns (unit accelerations), forward dynamics by Cholesky of H, runs by classical RK4 with
-the quaternion renormalised after each step. SI units throughout.
+Numerics: a Newton–Euler recursion of base + arm in numba (``zerog.dynamics._floating_kernels``):
+inverse dynamics in link coordinates on blocks of samples (the fixed-base RNEA's kernel from the moving
+base), H by its columns (unit accelerations), forward dynamics by Cholesky of H, runs by classical RK4
+with the quaternion renormalised after each step. The kernels' module says, with measured figures, why
+the numeric recursion and not a generated kernel is the route here. SI units throughout.
 """
 
 from __future__ import annotations

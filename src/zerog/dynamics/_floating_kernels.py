@@ -8,6 +8,26 @@ and the base force are converted to and from world axes at the edges, so the gen
 
 with v_o, a_o the velocity and acceleration of the body frame's origin o and N_o the moment about o.
 Kept apart so that importing zerog does not import numba.
+
+Two Newton–Euler passes, each shared with the fixed-base arm rather than copied:
+
+- inverse dynamics of many samples (:func:`inverse_blocked`): the fixed-base link-coordinate kernel on blocks
+  of samples (:func:`zerog.dynamics._rnea_blocked._block`), its base slot filled per sample with the
+  spacecraft's motion, the wrench on the base and the base body's own added per block;
+- the mass matrix, forward dynamics and the runs (one sample at a time): the world-axes pass
+  :func:`zerog.dynamics._rnea_kernels.recursion_from` from the moving base, in body axes.
+
+Why no generated kernel here. zerog's generated kernels (:func:`zerog.dynamics.compile_dynamics`, straight-line
+Newton–Euler code per arm structure) gain on the numeric recursion by specialising on what the structure fixes:
+D-H entries that are 0 or ±90°, and a base at rest whose first links then move about fixed axes. A free-floating
+base takes the second away: its angular velocity, angular acceleration and the acceleration of its origin are
+dense per-sample inputs, so joint 1's recursion is already the general one. Measured (benchmarks/floating.py,
+one core, process CPU time, 2×10⁵ random states, a shared machine): the fixed-base generated kernel 26 ns a
+sample (paper arm) and 78 ns (7 joints) against the fixed-base blocked RNEA's 48 and 116 ns, and the
+free-floating blocked kernel here 88 and 157 ns, i.e. 1.8× and 1.35× the fixed-base RNEA (target ≤ 2×) and
+about 20× and 14× faster than Pinocchio's free-flyer ``rnea`` called per sample from Python. The blocked
+kernel meets the issue's target with no per-structure build (5.7–6.1 s for those two arms' generated modules);
+a generated free-floating kernel could at best approach the fixed-base ratio (1.5–1.8×) on the arm part.
 """
 
 import math
