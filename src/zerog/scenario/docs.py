@@ -17,7 +17,7 @@ from pathlib import Path
 from .reader import _fmt
 from .schema import KeySpec, _specs, json_schema, tables
 from ..study.batched import TOLERANCE
-from ..study.objectives import OBJECTIVES
+from ..study.objectives import FREE_FLOATING, OBJECTIVES
 from ..study.spec import DISTRIBUTIONS, ENGINES, PLANS
 
 __all__ = ["reference", "schema_text", "main"]
@@ -123,8 +123,8 @@ def study_reference() -> str:
     plans = " \\| ".join(f'`"{p}"`' for p in PLANS)
     engines = " \\| ".join(f'`"{e}"`' for e in ENGINES)
     dists = "; ".join(f"`{k}`: {', '.join(v)}" for k, v in DISTRIBUTIONS.items())
-    objs = ", ".join(f"`{o}` ({OBJECTIVES[o][1]}, per {OBJECTIVES[o][0]}{', rig only' if OBJECTIVES[o][2] else ''})"
-                     for o in OBJECTIVES)
+    objs = ", ".join(f"`{o}` ({OBJECTIVES[o][1]}, per {OBJECTIVES[o][0]}{', rig only' if OBJECTIVES[o][2] else ''}"
+                     f"{', free-floating base only' if o in FREE_FLOATING else ''})" for o in OBJECTIVES)
     rows = [
         ("## Study files", None),
         ("A study file (TOML) runs many variants of one scenario (`zerog study FILE`, `zerog.study.run`). Its keys are "
