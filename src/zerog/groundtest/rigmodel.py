@@ -294,6 +294,46 @@ class _Columns:
         return Y
 
 
+class _KColumns:
+    """The model seen through the differentiator: at the log's samples (pointwise, for ``model_at``) and filtered by
+    the q̈ differentiator's Peano kernel (the fit's equation), the φ-free columns computed once, the φ columns from
+    one servo replay at the samples and the Gauss points of every log interval (module docstring)."""
+
+    def __init__(self, arm, design, rp, i_pt, i_a, i_b, d, w, friction, offset):
+        from .identification import regressor
+
+        self.rp, self.g, self.m, self.w = rp, design.g, design.m, w
+        self.i_pt, self.i_a, self.i_b = i_pt, i_a, i_b  # rp.t_out: the samples, then the points A, then B (sorted)
+        self.qdd = np.asarray(d.qdd, float)
+        self.mw = w.shape[1] // 2
+        self.base, keys, self.tau_arm = regressor(arm, design, d.q, d.qd, d.qdd, friction=friction, offset=offset,
+                                                  lag=False)
+        self.keys = list(keys)
+        self.i_lift = [self.keys.index(("s", k, "net_lift")) for k in range(self.m)]
+        self.i_hook = [self.keys.index(("s", k, "hook_mass")) for k in range(self.m)]
+        self.i_refl = [self.keys.index(("s", k, "reflected_mass")) for k in range(self.m)]
+        self.zeros = np.zeros((rp.t_out.size, d.q.shape[1]))
+
+    def both(self, phi):
+        """(Y at every sample (K, n, p), Y filtered at samples m … K − m − 1 (K − 2m, n, p)) at servo parameters φ."""
+        lift, hookc, refl = rig_columns(self.rp, self.zeros, phi, self.g)  # the q̈-free parts, (N, m, n)
+        pt, a, b = self.i_pt, self.i_a, self.i_b
+        lp = lift[pt]
+        acc = lp * np.einsum("kmn,kn->km", lp, self.qdd)[..., None]  # −Jᵀu·(−uᵀJ·q̈): the reflected mass's q̈ part
+        inner = slice(self.mw, self.qdd.shape[0] - self.mw)
+        Yp = self.base.copy()
+        Yf = self.base[inner].copy()
+        kf = [_kfilter(x[a], x[b], self.w) for x in (lift, hookc, refl)]
+        for k in range(self.m):
+            Yp[..., self.i_lift[k]] = lp[:, k]
+            Yp[..., self.i_hook[k]] += hookc[pt][:, k]
+            Yp[..., self.i_refl[k]] = refl[pt][:, k] + acc[:, k]
+            Yf[..., self.i_lift[k]] = kf[0][:, k]
+            Yf[..., self.i_hook[k]] += kf[1][:, k]
+            Yf[..., self.i_refl[k]] = kf[2][:, k] + acc[inner][:, k]
+        return Yp, Yf
+
+
 def _noise_gram(arm, design, rp, q, phi, p_all, sigma_qd, sigma_qdd, friction, offset):
     """E[ΔZᵀΔZ] per joint of the angle noise through q̈ (and q̇ in the viscous column), as
     :func:`zerog.groundtest.identification.regressor_noise_gram`, for the linear columns of this model (the φ
@@ -334,11 +374,86 @@ class Refinement:
     method: str
 
 
-def _smooth3(x: np.ndarray) -> np.ndarray:
-    """The zero-phase filter [¼, ½, ¼] along axis 0 (ends kept as they are): zero gain at the log's Nyquist rate."""
-    out = x.copy()
-    out[1:-1] = 0.25 * x[:-2] + 0.5 * x[1:-1] + 0.25 * x[2:]
+#: the two Gauss–Legendre points of each log interval, as fractions of it (the kernel quadrature, exact for a cubic)
+_GAUSS = (0.5 - 0.5 / math.sqrt(3.0), 0.5 + 0.5 / math.sqrt(3.0))
+
+
+def differentiator_kernel(window: int, polyorder: int, h: float) -> np.ndarray:
+    """(2, 2m) the quadrature weights of the Savitzky–Golay q̈ differentiator's Peano kernel.
+
+    The differentiator's q̈_k = Σ_i c_i q(t_k + i·h) vanishes on every straight line, so (Peano's kernel theorem)
+    q̈_k = ∫ K(s) q̈(s) ds exactly, with K(s) = Σ_i c_i (t_k + i·h − s)₊: piecewise linear with knots at the log's
+    samples, zero outside the window, unit area. ``w[g, l]·f(s_gl)`` summed over the two Gauss points g of each of the
+    window's 2m intervals l (s_gl = t_k + (l − m + _GAUSS[g])·h) is ∫K·f, exact where f is a cubic on each interval.
+    """
+    from scipy.signal import savgol_coeffs
+
+    m = window // 2
+    c = savgol_coeffs(window, polyorder, deriv=2, delta=h, use="dot")
+    ti = np.arange(-m, m + 1) * h
+    w = np.empty((2, 2 * m))
+    for g, a in enumerate(_GAUSS):
+        s = (np.arange(-m, m) + a) * h
+        w[g] = np.sum(c[None, :] * np.maximum(ti[None, :] - s[:, None], 0.0), axis=1) * h / 2
+    return w
+
+
+def _kfilter(fA: np.ndarray, fB: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """∫K·f at samples m … K − m − 1 from f at the first (fA) and second (fB) Gauss points of the K − 1 intervals."""
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    M = w.shape[1]
+    out = np.tensordot(sliding_window_view(fA, M, axis=0), w[0], axes=([-1], [0]))
+    return out + np.tensordot(sliding_window_view(fB, M, axis=0), w[1], axes=([-1], [0]))
+
+
+def torque_between_samples(t, tau, tf, rig, t0: float) -> np.ndarray:
+    """(F, n) the measured torques ``tau`` (K, n) at times ``t`` (K,) interpolated to ``tf`` (F,); ``t0``: the
+    controller's first sample instant (s).
+
+    The rig's controller holds its commands between its sample instants, so the arm's q̈ (and the torque that
+    reacts to it) jumps in slope at each instant and is smooth between them. When the controller's period is a whole
+    number r ≥ 2 of log intervals and its instants fall on log samples (the sample phase held at design: the first
+    instant at the log's first time), each point is interpolated by the Lagrange polynomial through the (up to 4)
+    nearest samples of its own controller period, never across an instant; otherwise by a cubic spline.
+    """
+    from scipy.interpolate import CubicSpline
+
+    t, tau, tf = (np.asarray(x, float) for x in (t, tau, tf))
+    h = float(t[1] - t[0])
+    meas = rig.measurement
+    r = 0
+    if meas.rate_hz is not None:
+        ratio = 1.0 / (meas.rate_hz * h)
+        phase = (t[0] - t0) / h
+        if abs(ratio - round(ratio)) < 1e-6 and round(ratio) >= 2 and abs(phase - round(phase)) < 1e-6:
+            r = int(round(ratio))
+    if r == 0:
+        return CubicSpline(t, tau, axis=0)(tf)
+    off = int(round((t[0] - t0) / h))
+    j = np.clip(np.floor((tf - t[0]) / h + 1e-9).astype(int), 0, t.size - 2)
+    p0 = ((j + off) // r) * r - off
+    npt = min(r + 1, 4)
+    start = np.clip(np.clip(j - (npt - 2) // 2, p0, p0 + r - (npt - 1)), 0, t.size - npt)
+    out = np.zeros((tf.size,) + tau.shape[1:])
+    for a in range(npt):
+        la = np.ones(tf.size)
+        for b in range(npt):
+            if b != a:
+                la *= (tf - t[start + b]) / (t[start + a] - t[start + b])
+        out += la[:, None] * tau[start + a]
     return out
+
+
+def _kernel_noise_gain(d, rig, wk, t0c) -> float:
+    """The std of ∫K·τ (interpolated between samples as the fit does) per unit white noise std of the samples."""
+    mw = wk.shape[1] // 2
+    N = 4 * mw + 8 * int(round(d.rate_hz / (rig.measurement.rate_hz or d.rate_hz))) + 9
+    h = 1.0 / d.rate_hz
+    t = d.t[0] + h * np.arange(N)
+    tg = [t[:-1] + a * h for a in _GAUSS]
+    W = _kfilter(*(torque_between_samples(t, np.eye(N), x, rig, t0c) for x in tg), wk)  # rows: weights per sample
+    return float(np.sqrt(np.mean(np.sum(W[mw:-mw] ** 2, axis=1))))
 
 
 def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool = True, offset: bool = True,
@@ -372,15 +487,32 @@ def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool 
                                   "scenario [rig] that is not ideal")
     tau_d = np.asarray(tau_d, float)
     K, n = d.q.shape
-    v = np.asarray(d.valid, bool)
-    keep = v.copy()
-    keep[1:-1] &= v[:-2] & v[2:]
-    keep[[0, -1]] = False
-    if keep.sum() < 0.2 * K:
-        keep = np.zeros(K, bool)
-        keep[1:-1] = True
-    rp = prepare_replay(arm, rig, t_log, q_log, d.t, d.q, d.qd)
-    cols = _Columns(arm, design, rp, d.q, d.qd, d.qdd, friction, offset)
+    h = 1.0 / d.rate_hz
+    mw = d.window // 2
+    if K < 2 * mw + 3:
+        raise IdentificationError(f"refine: {K} samples; expected more than two differentiator windows "
+                                  f"({2 * mw + 3})")
+    inner = np.arange(mw, K - mw)  # the samples whose differentiator window lies inside d
+    keep = np.asarray(d.valid, bool)[inner]
+    if keep.sum() < 0.2 * inner.size:
+        keep = np.ones(inner.size, bool)
+    kidx = inner[keep]
+    # the Gauss points of every interval of d, the states there by cubic splines of d's (smoothed) q and q̇
+    from scipy.interpolate import CubicSpline
+
+    tg = [d.t[:-1] + a * h for a in _GAUSS]
+    t_all = np.concatenate([d.t] + tg)
+    q_all = np.concatenate([d.q] + [CubicSpline(d.t, d.q, axis=0)(x) for x in tg])
+    qd_all = np.concatenate([d.qd] + [CubicSpline(d.t, d.qd, axis=0)(x) for x in tg])
+    order = np.argsort(t_all, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    rp = replace(prepare_replay(arm, rig, t_log, q_log, t_all[order], q_all[order], qd_all[order]), window=0.0)
+    i_pt, i_a, i_b = rank[:K], rank[K:2 * K - 1], rank[2 * K - 1:]
+    wk = differentiator_kernel(d.window, d.polyorder, h)
+    cols = _KColumns(arm, design, rp, i_pt, i_a, i_b, d, wk, friction, offset)
+    t0c = float(rp.instants[0])
+    tau_f = _kfilter(*(torque_between_samples(d.t, tau_d, x, rig, t0c) for x in tg), wk)  # (K − 2m, n): ∫K·τ
     phi_d = np.array([rig.rotation.bandwidth_hz, rig.rotation.damping, rig.linear.bandwidth_hz, rig.linear.damping])
     phi0 = phi_d.copy()
     meas = rig.measurement
@@ -395,19 +527,20 @@ def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool 
                 phi0[a] = phi_d[a + 1] / (math.pi * (p.value - extra))
     keys_lin = cols.keys
     pl = len(keys_lin)
-    yf = _smooth3(tau_d - cols.tau_arm)[keep]
+    ta_f = cols.tau_arm[inner]
+    yf = (tau_f - ta_f)[keep]
     w = np.ones(n)
     if ls is not None:
         w = 1.0 / np.maximum(ls.sigma_tau, 1e-12 * max(float(ls.sigma_tau.max()), 1e-300))
     Cn = None
     if regressor_noise is not None:
         sq_d, sq_dd = (np.asarray(x, float) for x in regressor_noise)
-        rpk = prepare_replay(arm, rig, t_log, q_log, d.t[keep], d.q[keep], d.qd[keep])
-        Cn = _noise_gram(arm, design, rpk, d.q[keep], phi0, pl + 4, sq_d, sq_dd, friction, offset)
+        rpk = replace(prepare_replay(arm, rig, t_log, q_log, d.t[kidx], d.q[kidx], d.qd[kidx]), window=0.0)
+        Cn = _noise_gram(arm, design, rpk, d.q[kidx], phi0, pl + 4, sq_d, sq_dd, friction, offset)
     Cl = None if Cn is None else Cn[np.ix_(range(n), list(range(pl)) + [pl + 4], list(range(pl)) + [pl + 4])]
 
     def Yf(phi):
-        return _smooth3(cols.Y(phi))[keep]
+        return cols.both(phi)[1][keep]
 
     def theta_of(Y):
         Z = np.concatenate([Y, yf[..., None]], axis=-1)
@@ -426,24 +559,28 @@ def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool 
     sol = least_squares(resid, phi0, bounds=(np.full(4, 1e-3), np.full(4, np.inf)), x_scale=np.abs(phi0),
                         method="trf", diff_step=FD_STEP, xtol=1e-12, ftol=1e-14, gtol=1e-14, max_nfev=200)
     phi = sol.x
-    th_hat = theta_of(Yf(phi))
-
-    def linearised():
-        """(Y_aug, keys, τ_arm − D·φ̂) of the model linearised in φ at φ̂, every sample of d."""
-        D = np.empty(cols.tau_arm.shape + (4,))
-        for a in range(4):
-            hstep = FD_STEP * max(abs(phi[a]), 1e-3)
-            pp, pm = phi.copy(), phi.copy()
-            pp[a] += hstep
-            pm[a] -= hstep
-            D[..., a] = ((cols.Y(pp) - cols.Y(pm)) @ th_hat) / (2 * hstep)
-        return (np.concatenate([cols.Y(phi), D], axis=-1), keys_lin + [("r", 0, nm) for nm in SERVO_PARAMS],
-                cols.tau_arm - D @ phi)
-
-    Ya, keys, ta = linearised()
-    idf = identify(arm, design, d.q[keep], d.qd[keep], d.qdd[keep], _smooth3(tau_d)[keep],
-                   model=(_smooth3(Ya)[keep], keys, _smooth3(ta)[keep]), friction=friction, offset=offset,
-                   noise_gram=Cn, window=d.window, torque_noise=torque_noise, **identify_kw)
+    Yp0, Yf0 = cols.both(phi)
+    th_hat = theta_of(Yf0[keep])
+    # the model linearised in φ at φ̂: pointwise at every sample (model_at) and filtered (the fit)
+    Dp = np.empty(cols.tau_arm.shape + (4,))
+    Df = np.empty(ta_f.shape + (4,))
+    for a in range(4):
+        hstep = FD_STEP * max(abs(phi[a]), 1e-3)
+        pp, pm = phi.copy(), phi.copy()
+        pp[a] += hstep
+        pm[a] -= hstep
+        (Ypp, Yfp), (Ypm, Yfm) = cols.both(pp), cols.both(pm)
+        Dp[..., a] = ((Ypp - Ypm) @ th_hat) / (2 * hstep)
+        Df[..., a] = ((Yfp - Yfm) @ th_hat) / (2 * hstep)
+    keys = keys_lin + [("r", 0, nm) for nm in SERVO_PARAMS]
+    Ya, ta = np.concatenate([Yp0, Dp], axis=-1), cols.tau_arm - Dp @ phi
+    sig_f = None
+    if torque_noise is not None:  # white torque noise through the interpolation and the kernel
+        sig_f = np.asarray(torque_noise, float) * _kernel_noise_gain(d, rig, wk, t0c)
+    idf = identify(arm, design, d.q[kidx], d.qd[kidx], d.qdd[kidx], tau_f[keep],
+                   model=(np.concatenate([Yf0, Df], axis=-1)[keep], keys, (ta_f - Df @ phi)[keep]),
+                   friction=friction, offset=offset, noise_gram=Cn, window=d.window, torque_noise=sig_f,
+                   **identify_kw)
 
     # the motion must determine the servos: a servo parameter not identified, on its bound, or whose optimiser ended
     # on its floor means the refinement has nothing to add to least squares (the caller keeps that)
