@@ -299,7 +299,7 @@ class _KColumns:
     the q̈ differentiator's Peano kernel (the fit's equation), the φ-free columns computed once, the φ columns from
     one servo replay at the samples and the Gauss points of every log interval (module docstring)."""
 
-    def __init__(self, arm, design, rp, i_pt, i_a, i_b, d, w, friction, offset):
+    def __init__(self, arm, design, rp, i_pt, i_a, i_b, d, w, friction, offset, q_fine):
         from .identification import regressor
 
         self.rp, self.g, self.m, self.w = rp, design.g, design.m, w
@@ -309,6 +309,16 @@ class _KColumns:
         self.base, keys, self.tau_arm = regressor(arm, design, d.q, d.qd, d.qdd, friction=friction, offset=offset,
                                                   lag=False)
         self.keys = list(keys)
+        # the φ-free columns seen through the kernel: their q̈ part at the samples (× the differentiator's q̈, which
+        # is ∫K·q̈), their q̈-free part (gravity, velocity terms, friction, offsets) filtered at the Gauss points
+        inner = slice(self.mw, self.qdd.shape[0] - self.mw)
+        z = np.zeros_like(d.q)
+        b0, _, t0 = regressor(arm, design, d.q, d.qd, z, friction=friction, offset=offset, lag=False)
+        qg, qdg = q_fine
+        bg, _, tg = regressor(arm, design, qg, qdg, np.zeros_like(qg), friction=friction, offset=offset, lag=False)
+        F = qg.shape[0] // 2
+        self.base_f = (self.base - b0)[inner] + _kfilter(bg[:F], bg[F:], w)
+        self.tau_arm_f = (self.tau_arm - t0)[inner] + _kfilter(tg[:F], tg[F:], w)
         self.i_lift = [self.keys.index(("s", k, "net_lift")) for k in range(self.m)]
         self.i_hook = [self.keys.index(("s", k, "hook_mass")) for k in range(self.m)]
         self.i_refl = [self.keys.index(("s", k, "reflected_mass")) for k in range(self.m)]
@@ -322,7 +332,7 @@ class _KColumns:
         acc = lp * np.einsum("kmn,kn->km", lp, self.qdd)[..., None]  # −Jᵀu·(−uᵀJ·q̈): the reflected mass's q̈ part
         inner = slice(self.mw, self.qdd.shape[0] - self.mw)
         Yp = self.base.copy()
-        Yf = self.base[inner].copy()
+        Yf = self.base_f.copy()
         kf = [_kfilter(x[a], x[b], self.w) for x in (lift, hookc, refl)]
         for k in range(self.m):
             Yp[..., self.i_lift[k]] = lp[:, k]
@@ -378,23 +388,30 @@ class Refinement:
 _GAUSS = (0.5 - 0.5 / math.sqrt(3.0), 0.5 + 0.5 / math.sqrt(3.0))
 
 
-def differentiator_kernel(window: int, polyorder: int, h: float) -> np.ndarray:
-    """(2, 2m) the quadrature weights of the Savitzky–Golay q̈ differentiator's Peano kernel.
+def differentiator_kernel(window: int, polyorder: int, h: float, deriv: int = 2) -> np.ndarray:
+    """(2, 2m) quadrature weights of the Peano kernel of the Savitzky–Golay filter's error in derivative ``deriv``.
 
-    The differentiator's q̈_k = Σ_i c_i q(t_k + i·h) vanishes on every straight line, so (Peano's kernel theorem)
-    q̈_k = ∫ K(s) q̈(s) ds exactly, with K(s) = Σ_i c_i (t_k + i·h − s)₊: piecewise linear with knots at the log's
-    samples, zero outside the window, unit area. ``w[g, l]·f(s_gl)`` summed over the two Gauss points g of each of the
-    window's 2m intervals l (s_gl = t_k + (l − m + _GAUSS[g])·h) is ∫K·f, exact where f is a cubic on each interval.
+    The filter's output y_k = Σ_i c_i q(t_k + i·h) is exact on straight lines, so (Peano's kernel theorem) its error
+    y_k − q⁽ᵈ⁾(t_k) = ∫ P(s) q̈(s) ds with P(s) = Σ_i c_i (t_k + i·h − s)₊ − ∂ᵈ/∂tᵈ (t − s)₊ at t_k. For d = 2 the
+    second part is the point value itself, left out here: ∫K·q̈ is then the differentiator's q̈ exactly (K piecewise
+    linear with knots at the log's samples, zero outside the window, unit area). For d = 0, 1 P has a kink or a step
+    at t_k, a knot. ``w[g, l]·f(s_gl)`` summed over the two Gauss points g of each of the window's 2m intervals l
+    (s_gl = t_k + (l − m + _GAUSS[g])·h) is ∫P·f, exact where f is a cubic on each interval.
     """
     from scipy.signal import savgol_coeffs
 
     m = window // 2
-    c = savgol_coeffs(window, polyorder, deriv=2, delta=h, use="dot")
+    c = savgol_coeffs(window, polyorder, deriv=deriv, delta=h, use="dot")
     ti = np.arange(-m, m + 1) * h
     w = np.empty((2, 2 * m))
     for g, a in enumerate(_GAUSS):
         s = (np.arange(-m, m) + a) * h
-        w[g] = np.sum(c[None, :] * np.maximum(ti[None, :] - s[:, None], 0.0), axis=1) * h / 2
+        P = np.sum(c[None, :] * np.maximum(ti[None, :] - s[:, None], 0.0), axis=1)
+        if deriv == 0:
+            P -= np.maximum(-s, 0.0)
+        elif deriv == 1:
+            P -= (s < 0).astype(float)
+        w[g] = P * h / 2
     return w
 
 
@@ -443,6 +460,48 @@ def torque_between_samples(t, tau, tf, rig, t0: float) -> np.ndarray:
                 la *= (tf - t[start + b]) / (t[start + a] - t[start + b])
         out += la[:, None] * tau[start + a]
     return out
+
+
+def _points(arm, rig, t_log, q_log, t, q, qd, tg):
+    """The servo replay at the samples t (K,) and the Gauss points tg (two (K − 1,) arrays), states (q, q̇) at the
+    samples and by cubic splines through them at the points: (replay, rows of the samples, of the first and the
+    second Gauss points in the replay's sorted times, q and q̇ there (N, n))."""
+    from dataclasses import replace
+
+    from scipy.interpolate import CubicSpline
+
+    K = t.size
+    t_all = np.concatenate([t] + list(tg))
+    q_all = np.concatenate([q] + [CubicSpline(t, q, axis=0)(x) for x in tg])
+    qd_all = np.concatenate([qd] + [CubicSpline(t, qd, axis=0)(x) for x in tg])
+    order = np.argsort(t_all, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    rp = replace(prepare_replay(arm, rig, t_log, q_log, t_all[order], q_all[order], qd_all[order]), window=0.0)
+    return rp, rank[:K], rank[K:2 * K - 1], rank[2 * K - 1:], q_all[order], qd_all[order]
+
+
+def _state_errors(arm, design, pts, c0, th0, phi0, tau_all, d, h, friction, offset):
+    """The smoother's errors in q and q̇ at samples m … K − m − 1, ((K − 2m, n) each): ∫P₀·q̈ and ∫P₁·q̈
+    (:func:`differentiator_kernel`) with q̈ the model's own acceleration at the Gauss points, A⁻¹·(τ − b) at the start
+    (θ₀, φ₀) (A = ∂τ/∂q̈, b the torques at q̈ = 0, τ interpolated as the fit does). Near a velocity reversal the
+    arm's response to the friction step is faster than the smoother's pass band, and a bias of ~1e-6 rad there
+    is ~1e-4 N·m through the cables' lateral stiffness."""
+    rp, i_pt, i_a, i_b, q_s, qd_s = pts
+    n = q_s.shape[1]
+    b = c0.tau_arm + c0.Y(phi0) @ th0
+    A = np.empty(q_s.shape + (n,))
+    for j in range(n):
+        e = np.zeros_like(q_s)
+        e[:, j] = 1.0
+        cj = _Columns(arm, design, rp, q_s, qd_s, e, friction, offset)
+        A[..., j] = cj.tau_arm + cj.Y(phi0) @ th0 - b
+    K = i_pt.size
+    tau_s = np.empty_like(b)
+    tau_s[np.concatenate([i_pt, i_a, i_b])] = tau_all
+    qdd = np.linalg.solve(A, (tau_s - b)[..., None])[..., 0]
+    return tuple(_kfilter(qdd[i_a], qdd[i_b], differentiator_kernel(d.window, d.polyorder, h, deriv))
+                 for deriv in (0, 1))
 
 
 def _kernel_noise_gain(d, rig, wk, t0c) -> float:
@@ -497,22 +556,6 @@ def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool 
     if keep.sum() < 0.2 * inner.size:
         keep = np.ones(inner.size, bool)
     kidx = inner[keep]
-    # the Gauss points of every interval of d, the states there by cubic splines of d's (smoothed) q and q̇
-    from scipy.interpolate import CubicSpline
-
-    tg = [d.t[:-1] + a * h for a in _GAUSS]
-    t_all = np.concatenate([d.t] + tg)
-    q_all = np.concatenate([d.q] + [CubicSpline(d.t, d.q, axis=0)(x) for x in tg])
-    qd_all = np.concatenate([d.qd] + [CubicSpline(d.t, d.qd, axis=0)(x) for x in tg])
-    order = np.argsort(t_all, kind="stable")
-    rank = np.empty_like(order)
-    rank[order] = np.arange(order.size)
-    rp = replace(prepare_replay(arm, rig, t_log, q_log, t_all[order], q_all[order], qd_all[order]), window=0.0)
-    i_pt, i_a, i_b = rank[:K], rank[K:2 * K - 1], rank[2 * K - 1:]
-    wk = differentiator_kernel(d.window, d.polyorder, h)
-    cols = _KColumns(arm, design, rp, i_pt, i_a, i_b, d, wk, friction, offset)
-    t0c = float(rp.instants[0])
-    tau_f = _kfilter(*(torque_between_samples(d.t, tau_d, x, rig, t0c) for x in tg), wk)  # (K − 2m, n): ∫K·τ
     phi_d = np.array([rig.rotation.bandwidth_hz, rig.rotation.damping, rig.linear.bandwidth_hz, rig.linear.damping])
     phi0 = phi_d.copy()
     meas = rig.measurement
@@ -525,9 +568,29 @@ def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool 
                 continue
             if p.value is not None and p.value - extra > 1e-3:
                 phi0[a] = phi_d[a + 1] / (math.pi * (p.value - extra))
+    wk = differentiator_kernel(d.window, d.polyorder, h)
+    tg = [d.t[:-1] + a * h for a in _GAUSS]
+    t0c = float(t_log[0])  # the controller's first instant (prepare_replay)
+    tau_g = [torque_between_samples(d.t, tau_d, x, rig, t0c) for x in tg]
+    tau_f = _kfilter(*tau_g, wk)  # (K − 2m, n): ∫K·τ
+    # the states at the samples: d's, less the smoother's own error there (from the model's accelerations at the
+    # start, see _state_errors), then at the Gauss points by cubic splines through them
+    prior = design.theta(arm)
+    lsv = {} if ls is None else {p.key: p.value for p in ls.parameters}
+    pts = _points(arm, rig, t_log, q_log, d.t, d.q, d.qd, tg)
+    c0 = _Columns(arm, design, pts[0], pts[4], pts[5], np.zeros_like(pts[4]), friction, offset)
+    th0 = np.array([lsv[k] if lsv.get(k) is not None else prior[k] for k in c0.keys])
+    e0, e1 = _state_errors(arm, design, pts, c0, th0, phi0, np.concatenate([tau_d] + tau_g), d, h, friction, offset)
+    qc, qdc = d.q.copy(), d.qd.copy()
+    qc[mw:K - mw] -= e0
+    qdc[mw:K - mw] -= e1
+    dc = replace(d, q=qc, qd=qdc)
+    rp, i_pt, i_a, i_b, q_s, qd_s = pts = _points(arm, rig, t_log, q_log, d.t, qc, qdc, tg)
+    gab = np.concatenate([i_a, i_b])
+    cols = _KColumns(arm, design, rp, i_pt, i_a, i_b, dc, wk, friction, offset, (q_s[gab], qd_s[gab]))
     keys_lin = cols.keys
     pl = len(keys_lin)
-    ta_f = cols.tau_arm[inner]
+    ta_f = cols.tau_arm_f
     yf = (tau_f - ta_f)[keep]
     w = np.ones(n)
     if ls is not None:
@@ -535,8 +598,8 @@ def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool 
     Cn = None
     if regressor_noise is not None:
         sq_d, sq_dd = (np.asarray(x, float) for x in regressor_noise)
-        rpk = replace(prepare_replay(arm, rig, t_log, q_log, d.t[kidx], d.q[kidx], d.qd[kidx]), window=0.0)
-        Cn = _noise_gram(arm, design, rpk, d.q[kidx], phi0, pl + 4, sq_d, sq_dd, friction, offset)
+        rpk = replace(prepare_replay(arm, rig, t_log, q_log, d.t[kidx], dc.q[kidx], dc.qd[kidx]), window=0.0)
+        Cn = _noise_gram(arm, design, rpk, dc.q[kidx], phi0, pl + 4, sq_d, sq_dd, friction, offset)
     Cl = None if Cn is None else Cn[np.ix_(range(n), list(range(pl)) + [pl + 4], list(range(pl)) + [pl + 4])]
 
     def Yf(phi):
@@ -577,7 +640,7 @@ def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool 
     sig_f = None
     if torque_noise is not None:  # white torque noise through the interpolation and the kernel
         sig_f = np.asarray(torque_noise, float) * _kernel_noise_gain(d, rig, wk, t0c)
-    idf = identify(arm, design, d.q[kidx], d.qd[kidx], d.qdd[kidx], tau_f[keep],
+    idf = identify(arm, design, dc.q[kidx], dc.qd[kidx], d.qdd[kidx], tau_f[keep],
                    model=(np.concatenate([Yf0, Df], axis=-1)[keep], keys, (ta_f - Df @ phi)[keep]),
                    friction=friction, offset=offset, noise_gram=Cn, window=d.window, torque_noise=sig_f,
                    **identify_kw)
