@@ -66,6 +66,10 @@ H_MAX = 5e-4
 #: relative step of the central differences in φ
 FD_STEP = 1e-5
 _TAU_V = 1e-3  # zerog.rig.sim.SPEED_LIMIT_TAU
+#: samples whose differentiator window holds a joint speed below SLOW_FACTOR·ε (ε: zerog.arm.COULOMB_SMOOTHING) are
+#: left out of the refinement: there tanh(q̇/ε) is more than 0.5 % from ±1, the Coulomb law's slope τ_c·sech²(q̇/ε)/ε
+#: reaches τ_c/ε (50 N·m per rad/s for τ_c = 0.05 N·m), and a q̇ error of 1e-5 rad/s is 5e-4 N·m
+SLOW_FACTOR = 3.0
 
 
 @njit(cache=True)
@@ -500,8 +504,14 @@ def _state_errors(arm, design, pts, c0, th0, phi0, tau_all, d, h, friction, offs
     tau_s = np.empty_like(b)
     tau_s[np.concatenate([i_pt, i_a, i_b])] = tau_all
     qdd = np.linalg.solve(A, (tau_s - b)[..., None])[..., 0]
-    return tuple(_kfilter(qdd[i_a], qdd[i_b], differentiator_kernel(d.window, d.polyorder, h, deriv))
-                 for deriv in (0, 1))
+    e0, e1 = (_kfilter(qdd[i_a], qdd[i_b], differentiator_kernel(d.window, d.polyorder, h, deriv))
+              for deriv in (0, 1))
+    wk = differentiator_kernel(d.window, d.polyorder, h)
+    Aq = np.einsum("kij,kj->ki", A, qdd)
+    m = wk.shape[1] // 2
+    Ak = A[i_pt][m:K - m]
+    drift = _kfilter(Aq[i_a], Aq[i_b], wk) - np.einsum("kij,kj->ki", Ak, _kfilter(qdd[i_a], qdd[i_b], wk))
+    return e0, e1, drift
 
 
 def _kernel_noise_gain(d, rig, wk, t0c) -> float:
@@ -553,6 +563,11 @@ def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool 
                                   f"({2 * mw + 3})")
     inner = np.arange(mw, K - mw)  # the samples whose differentiator window lies inside d
     keep = np.asarray(d.valid, bool)[inner]
+    if friction:  # nor any window through the smoothed Coulomb law's transition (|q̇| < SLOW_FACTOR·ε)
+        slow = np.any(np.abs(d.qd) < SLOW_FACTOR * COULOMB_SMOOTHING, axis=1).astype(float)
+        near = np.convolve(slow, np.ones(2 * mw + 1), mode="same")[inner] > 0
+        if (keep & ~near).sum() >= 0.2 * inner.size:
+            keep &= ~near
     if keep.sum() < 0.2 * inner.size:
         keep = np.ones(inner.size, bool)
     kidx = inner[keep]
@@ -580,7 +595,7 @@ def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool 
     pts = _points(arm, rig, t_log, q_log, d.t, d.q, d.qd, tg)
     c0 = _Columns(arm, design, pts[0], pts[4], pts[5], np.zeros_like(pts[4]), friction, offset)
     th0 = np.array([lsv[k] if lsv.get(k) is not None else prior[k] for k in c0.keys])
-    e0, e1 = _state_errors(arm, design, pts, c0, th0, phi0, np.concatenate([tau_d] + tau_g), d, h, friction, offset)
+    e0, e1, drift = _state_errors(arm, design, pts, c0, th0, phi0, np.concatenate([tau_d] + tau_g), d, h, friction, offset)
     qc, qdc = d.q.copy(), d.qd.copy()
     qc[mw:K - mw] -= e0
     qdc[mw:K - mw] -= e1
@@ -590,7 +605,7 @@ def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool 
     cols = _KColumns(arm, design, rp, i_pt, i_a, i_b, dc, wk, friction, offset, (q_s[gab], qd_s[gab]))
     keys_lin = cols.keys
     pl = len(keys_lin)
-    ta_f = cols.tau_arm_f
+    ta_f = cols.tau_arm_f + drift
     yf = (tau_f - ta_f)[keep]
     w = np.ones(n)
     if ls is not None:
