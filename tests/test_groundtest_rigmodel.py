@@ -2,13 +2,16 @@
 the loop: paper-rig's own rig (2 Hz rotation and 3 Hz linear servos with their speed and acceleration limits,
 50 Hz sampled measurement, 5 ms latency) with joint friction and δ = −1.2 % on link 2, noise-free, along the
 `zerog excite --scenario paper-rig` excitation (its default design, seed 0: the coefficients below; 10 s ramps
-and one 10 s period), logged at 100 Hz.
+and one 10 s period), logged at 100 Hz (the issue's log) and, from the same run, at 200 Hz.
 
 The simulation runs once per module (about a minute on one core): it is the only independent source of a log of
-the rig in the loop with a sampled controller.
+the rig in the loop with a sampled controller. It is output at 200 Hz; the 100 Hz log is every other sample (the
+output times do not enter the integration, which is split at the controller's instants: a run output at 1 kHz
+gives the 100 Hz run's angles and torques to the last bit).
 """
 
 import dataclasses
+import types
 
 import numpy as np
 import pytest
@@ -29,7 +32,7 @@ EXCITE_B = [[-0.08349064195120857, -0.04704605128920859, -0.06608106287157728],
             [-0.08751128834312777, 0.04652888367750049, -0.02073125955334972]]
 
 
-def make_log(rtol=1e-10):
+def make_log(rtol=1e-10, rate_hz=100.0):
     from zerog.rig import BalanceBeam, simulate_rig
     from zerog.scenario import load
 
@@ -44,15 +47,19 @@ def make_log(rtol=1e-10):
                               measurement=dataclasses.replace(sc.rig.measurement, noise_rad=0.0))
     q0 = np.asarray(sc.trajectory(sc.t[0])[0], float)
     traj = RampedExcitation(FourierTrajectory(q0, np.array(EXCITE_A), np.array(EXCITE_B), f0=0.1), ramp=10.0)
-    t = np.arange(0.0, traj.t_end + 1e-9, 0.01)
+    t = np.arange(0.0, traj.t_end + 1e-9, 1.0 / rate_hz)
     res = simulate_rig(arm, rig, traj, t, g=sc.field.g, rtol=rtol, atol=rtol)
     return dict(arm=arm, rig=rig, res=res, g=sc.field.g, design=RigDesign.from_rig(arm, rig, sc.field.g))
 
 
+_FIELDS = ("t", "q", "qd", "qdd", "tau", "boom", "boom_rate", "boom_acc", "carriage", "carriage_rate", "carriage_acc")
+
+
 @pytest.fixture(scope="module")
 def rig_log():
-    L = make_log()
-    res = L["res"]
+    L = make_log(rate_hz=200.0)
+    L["res200"] = L["res"]
+    L["res"] = res = types.SimpleNamespace(**{f: getattr(L["res200"], f)[::2] for f in _FIELDS})
     d = differentiate(res.t, res.q)
     L["d"] = d
     k = d.valid
@@ -109,9 +116,8 @@ def test_noise_free_rig_in_the_loop_recovery(rig_log):
     joint's RMS torque), and δ within 0.02 points; the reflected masses closer to the truth than least squares with
     the first-order lag model had them, whose rotation lag is ≥ 10 % off, and the refined servo lags 2ζ/ω within 2 %.
 
-    Issue 20 asks 1e-3 relative: not met (see test_noise_free_recovery_to_1e_3): the log's 100 Hz samples alias the
-    ripple the 50 Hz held commands put into the arm's q̈, which no differentiator recovers; it stays in the
-    residual as a model error of ~2e-4 N·m at low frequency."""
+    Issue 20's own figure (1e-3) is test_noise_free_recovery_to_1e_3's; these are the looser checks of what the
+    refinement adds to least squares."""
     arm, design, refined, ls = rig_log["arm"], rig_log["design"], rig_log["refined"], rig_log["ls"]
     truth = design.theta(arm)
     err = _errors(refined, truth, design, arm, rig_log["res"].tau)
@@ -133,15 +139,39 @@ def test_noise_free_rig_in_the_loop_recovery(rig_log):
     assert refined.least_squares is ls and refined.refinement.nfev > 0
 
 
-@pytest.mark.xfail(strict=True, reason="issue 20 item 5: 1e-3 relative with covering intervals is not reached on a "
-                                       "100 Hz log of a 50 Hz sampled rig (aliased command ripple), see the report")
 def test_noise_free_recovery_to_1e_3(rig_log):
-    """The issue's figure: every parameter within 1e-3 of its scale and inside its 95 % interval."""
+    """The issue's figure: every parameter of the refined fit of the noise-free 100 Hz log within 1e-3 of its scale
+    (identification.parameter_scale) of the truth the simulation ran (measured: 7.4e-4 at most, a torque offset;
+    the servos' bandwidths and dampings 2e-4)."""
     arm, design, refined = rig_log["arm"], rig_log["design"], rig_log["refined"]
     truth = design.theta(arm)
     err = _errors(refined, truth, design, arm, rig_log["res"].tau)
     assert max(err.values()) < 1e-3, err
-    assert all(p.ci95[0] <= truth[p.key] <= p.ci95[1] for p in refined.parameters)
+
+
+def test_noise_free_recovery_at_200_hz(rig_log):
+    """The same run logged at 200 Hz (four samples per controller period): every parameter within 1e-3 of its scale
+    (measured: 9.3e-5 at most; the torque between samples, the 100 Hz log's main remaining error, is resolved)."""
+    arm, design, res = rig_log["arm"], rig_log["design"], rig_log["res200"]
+    d = differentiate(res.t, res.q)
+    k = d.valid
+    tau = res.tau[d.index]
+    ls = identify(arm, design, d.q[k], d.qd[k], d.qdd[k], tau[k], window=d.window)
+    refined = refine(arm, design, res.t, res.q, d, tau, ls=ls,
+                     torque_noise=smoothing_noise_std(res.tau, d.window, d.polyorder))
+    err = _errors(refined, design.theta(arm), design, arm, res.tau)
+    assert max(err.values()) < 1e-3, err
+
+
+@pytest.mark.xfail(strict=True, reason="issue 20 item 5: the residual-based (Newey-West) intervals of a noise-free "
+                                       "log do not hold the part of the remaining model error that lies in the "
+                                       "regressors' span; the errors reach ~5 half-widths (see the report)")
+def test_noise_free_intervals_cover_the_truth(rig_log):
+    """The issue's second half: every parameter of the noise-free fit inside its 95 % interval."""
+    arm, design, refined = rig_log["arm"], rig_log["design"], rig_log["refined"]
+    truth = design.theta(arm)
+    out = [p.name for p in refined.parameters if not p.ci95[0] <= truth[p.key] <= p.ci95[1]]
+    assert not out, out
 
 
 def test_coverage_with_angle_and_torque_noise(rig_log):

@@ -32,6 +32,46 @@ against the whole coupled simulation (DIDIM): the same rig model, but one replay
 simulate_rig run costs a minute, and the angles' own measurement (the rig's controller saw the same angles) drives
 it, so no simulation error of the arm's motion enters.
 
+The equation through the differentiator
+---------------------------------------
+The equation above holds at every instant, but the log gives q̈ only through the Savitzky–Golay differentiator,
+and a rig whose controller samples at 50 Hz gives the arm's q̈ a ripple at the controller's rate (each held command
+makes the carriages' acceleration, the unloaders' L̈ and so q̈ jump at every sample instant) that a 100 Hz log
+aliases: evaluated pointwise with the differentiator's q̈ the model is ~2e-4 N·m wrong at low frequency, and near
+velocity reversals (the friction step, the arm's fast response to it) the smoothed q, q̇, q̈ are off by ~1e-6 rad,
+~1e-4 rad/s, ~1e-3 rad/s² — a few per cent of the servo parameters and 10–20 % of the torque offsets' scale. The
+fit therefore compares what the differentiator sees:
+
+- Peano's kernel theorem: the differentiator's q̈_k = Σ c_i q(t_k + i·h) vanishes on straight lines, so it is
+  exactly ∫K(s)·q̈(s) ds, K piecewise linear with knots at the log's samples (:func:`differentiator_kernel`). The
+  arm's equation τ = A(q)·q̈ + b (A = ∂τ/∂q̈, b the rest) integrated against K is ∫K·τ = A(t_k)·q̈_k + ∫K·b
+  + [∫K·A·q̈ − A(t_k)·∫K·q̈]: linear in the parameters, with q̈ only where the differentiator gives it.
+- ∫K·b: every q̈-free column (the cables' pull along their replayed lean with the unloaders' L̈ from the carriages'
+  replayed, held-command accelerations; gravity, velocity terms, friction, offsets) evaluated at the two Gauss
+  points of each log interval and summed with K's weights (exact for a cubic between samples; the controller's
+  instants fall on log samples, so no jump is inside an interval). This is the sampled controller reproduced:
+  the same held commands, latency and saturated second-order loops as the rig (see above), now also between the
+  log's samples, so the aliasing the log has is in the model rather than in the residual.
+- ∫K·τ: the measured torque between samples by the Lagrange polynomial through the samples of its own controller
+  period (:func:`torque_between_samples`; the torque's slope jumps at each instant, where the arm's q̈ does).
+- The states at the samples are the smoothed ones less the smoother's own errors, ∫P₀·q̈ and ∫P₁·q̈ (the Peano
+  kernels of its q and q̇ errors), and the bracket (the inertia's change along the window), both with q̈ the
+  model's own acceleration A⁻¹(τ − b) at the Gauss points at the least-squares start (they are second order in
+  its error: computing them again at the refined estimate moved no parameter by more than 5e-5 of its scale).
+- Windows through a velocity reversal, or through a joint speed below ``SLOW_FACTOR``·ε where the smoothed
+  Coulomb law tanh(q̇/ε) has its steep slope, are left out.
+
+Measured on the noise-free paper-rig log of the tests (100 Hz, the excitation, friction, δ = −1.2 %): the largest
+error of a parameter falls from 0.18 of its scale (the [¼, ½, ¼]-filtered pointwise model this replaced) to
+7.4e-4; on the same run logged at 200 Hz to 9.3e-5. What remains at 100 Hz is mostly the torque between samples
+(with the simulation's own torque there the largest error is 3.9e-4): the log has three samples per controller
+period, and what the controller's torque does between them is not in it.
+
+Why not an output-error fit against :func:`zerog.rig.simulate_rig` (DIDIM): the analysis would need the joint
+controller (its gains and model), which no log or scenario holds, and one run costs a minute; the kernel form
+keeps the same rig equations (the replay is checked against simulate_rig to 1e-6 m) at the cost of one replay at
+3× the samples per evaluation.
+
 The intervals: at φ̂ the model is linearised in φ (central differences, relative step ``FD_STEP``) and the whole
 vector (linear parameters and φ) goes through :func:`zerog.groundtest.identification.identify` — its noise
 compensation, physical bounds, Newey–West covariance, "identified" gate and residual diagnostics — so every
@@ -534,14 +574,12 @@ def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool 
     samples; ``ls``: the least-squares :class:`~zerog.groundtest.identification.Identification` (its lags start φ,
     its residual std weights the joints, its estimates are kept for comparison as each parameter's ``value_ls``).
 
-    Parallel filtering (M. Gautier, "Dynamic identification of robots with power model", ICRA 1997): the torques
-    and every column pass the same zero-phase [¼, ½, ¼] filter before the fit; it takes out the log's Nyquist-rate
-    component, where a controller sampling at half the log's rate leaves the aliased ripple of its held commands
-    (the arm's q̈ ripples with the cables' pull, the differentiator cannot see it at the log's rate, the replayed
-    carriages are averaged over one controller period). The samples used are those valid with both neighbours.
+    The fit's equation is the model seen through the differentiator (module docstring, "The equation through the
+    differentiator"): at samples m … K − m − 1 that are valid and whose window holds no velocity reversal nor a
+    joint speed below ``SLOW_FACTOR``·ε.
 
     Returns an Identification whose keys are the linear ones and φ's (``SERVO_PARAMS``), with ``model_at`` giving
-    its linearised (Y, keys, τ_arm) at every sample of ``d`` (unfiltered), ``refinement`` its :class:`Refinement`
+    its linearised (Y, keys, τ_arm) at every sample of ``d`` (pointwise, not through the kernel), ``refinement`` its :class:`Refinement`
     and ``least_squares`` the ``ls`` it started from.
     """
     from dataclasses import replace
@@ -595,7 +633,8 @@ def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool 
     pts = _points(arm, rig, t_log, q_log, d.t, d.q, d.qd, tg)
     c0 = _Columns(arm, design, pts[0], pts[4], pts[5], np.zeros_like(pts[4]), friction, offset)
     th0 = np.array([lsv[k] if lsv.get(k) is not None else prior[k] for k in c0.keys])
-    e0, e1, drift = _state_errors(arm, design, pts, c0, th0, phi0, np.concatenate([tau_d] + tau_g), d, h, friction, offset)
+    e0, e1, drift = _state_errors(arm, design, pts, c0, th0, phi0, np.concatenate([tau_d] + tau_g), d, h,
+                                   friction, offset)
     qc, qdc = d.q.copy(), d.qd.copy()
     qc[mw:K - mw] -= e0
     qdc[mw:K - mw] -= e1
@@ -677,8 +716,10 @@ def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool 
     ref = Refinement(phi, phi0, int(sol.nfev), str(sol.message), held,
                      "separable non-linear least squares (variable projection) over the servos' bandwidths and "
                      "dampings, the servos replayed from the log's angles (sampled, late, held, saturated "
-                     "second-order loops), the cables' actual lean and the unloaders' T = T_s + M_r·L̈; torques and "
-                     "columns through the same zero-phase [1/4, 1/2, 1/4] filter; scipy.optimize.least_squares "
+                     "second-order loops), the cables' actual lean and the unloaders' T = T_s + M_r·L̈; the equation "
+                     "seen through the differentiator (its Peano kernel applied to the torques, interpolated within "
+                     "each controller period, and to every q̈-free column at two Gauss points per log interval; the "
+                     "smoother's own errors taken out of q and q̇); scipy.optimize.least_squares "
                      "(trf), started from the least-squares lags")
     params = idf.parameters
     if ls is not None:
