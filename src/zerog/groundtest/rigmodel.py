@@ -461,11 +461,13 @@ def differentiator_kernel(window: int, polyorder: int, h: float, deriv: int = 2)
 
 def _kfilter(fA: np.ndarray, fB: np.ndarray, w: np.ndarray) -> np.ndarray:
     """∫K·f at samples m … K − m − 1 from f at the first (fA) and second (fB) Gauss points of the K − 1 intervals."""
-    from numpy.lib.stride_tricks import sliding_window_view
-
     M = w.shape[1]
-    out = np.tensordot(sliding_window_view(fA, M, axis=0), w[0], axes=([-1], [0]))
-    return out + np.tensordot(sliding_window_view(fB, M, axis=0), w[1], axes=([-1], [0]))
+    N = fA.shape[0] - M + 1
+    out = w[0, 0] * fA[:N] + w[1, 0] * fB[:N]
+    for l in range(1, M):
+        out += w[0, l] * fA[l:l + N]
+        out += w[1, l] * fB[l:l + N]
+    return out
 
 
 def torque_between_samples(t, tau, tf, rig, t0: float) -> np.ndarray:
