@@ -95,10 +95,25 @@ def test_figures_have_the_expected_axes():
                               field_label="compound force field")
     assert len(fig.axes) == 2
     assert fig.axes[0].get_ylabel() == "joint 1 torque [N·m]" and fig.axes[1].get_xlabel() == "time [s]"
-    assert [t.get_text() for t in fig.axes[0].get_legend().get_texts()] == ["zerog model", "MuJoCo"]
+    # the legend sits below the plots (a figure legend), off the data
+    assert fig.axes[0].get_legend() is None
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["zerog model", "MuJoCo", "zerog − MuJoCo (lower axis)"]
     fig = F.ground_vs_orbit_figure(t, a, 0.5 * a, names=["a", "b", "c"], revolute=[True, True, False], test_label="test")
-    assert len(fig.axes) == 3 and fig.axes[2].get_ylabel() == "joint 3 [N]"
+    # two axes per joint: the torques, and below them ground test − orbit (0.5·a here) alone on its own axis
+    assert len(fig.axes) == 6 and fig.axes[4].get_ylabel() == "joint 3 [N]"
+    for j in range(3):
+        lines = [ln for ln in fig.axes[2 * j + 1].get_lines() if ln.get_label() == "ground test − orbit (lower axis)"]
+        assert len(lines) == 1 and np.allclose(lines[0].get_ydata(), 0.5 * a[:, j])
+    assert all(ax.get_legend() is None for ax in fig.axes) and len(fig.legends) == 1
     assert F.png_bytes(fig)[:8] == PNG_MAGIC
+    # fields: plain 1 g in its own panel (right column), never on the ground test's and orbit's axis
+    fig = F.fields_figure(t, {"test": a, "orbit (0 g)": 0.5 * a, "plain 1 g": 40 * a}, names=["a", "b", "c"],
+                          revolute=[True, True, True])
+    assert len(fig.axes) == 6
+    for j in range(3):
+        left = {ln.get_label() for ln in fig.axes[2 * j].get_lines()}
+        right = {ln.get_label() for ln in fig.axes[2 * j + 1].get_lines()}
+        assert left == {"test", "orbit (0 g)"} and right == {"plain 1 g (right panels)"}
 
 
 PUMA_SCENARIO = """
@@ -168,3 +183,29 @@ def test_help_imports_nothing_heavy():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=HANG_S)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_paper_crosscheck_figures_as_before(paper_run):
+    """The MuJoCo checks give the figures they gave before issue 22's speed-ups, within 1e-12: MuJoCo's torques
+    in timeseries.csv (repr precision) every 100th sample, within 1e-12 of each joint's peak, and the cross-check's
+    figures in summary.json (relative errors and angle errors within 1e-12 absolute, N·m errors within 1e-12 of
+    the torque scale). Reference: tests/mujoco_paper_before.json, recorded from main (commit 91103af) before the
+    changes by zerog.job.compute(load("paper")). The rig's are in tests/test_mujoco_figures_kept.py."""
+    from pathlib import Path
+
+    recorded = json.loads((Path(__file__).parent / "mujoco_paper_before.json").read_text(encoding="utf-8"))
+    rel = 1e-12
+    out, _ = paper_run
+    s = json.loads((out / "summary.json").read_text(encoding="utf-8"))["crosscheck"]
+    before = recorded["crosscheck"]
+    for k in ("max_rel_error", "forward_max_angle_error_rad"):
+        assert np.max(np.abs(np.subtract(s[k], before[k]))) <= rel, k
+    scale = np.asarray(before["scale_Nm"])
+    assert np.max(np.abs(np.subtract(s["max_abs_error_Nm"], before["max_abs_error_Nm"])) / scale) <= rel
+    with (out / "timeseries.csv").open(encoding="utf-8") as f:
+        rows = list(csv.reader(f))
+    cols = [i for i, h in enumerate(rows[0]) if "_mujoco_" in h]
+    tau = np.array([[float(r[i]) for i in cols] for r in rows[1:]])[::recorded["every"]]
+    ref = np.asarray(recorded["mujoco_tau"])
+    assert tau.shape == ref.shape
+    assert np.all(np.max(np.abs(tau - ref), axis=0) <= rel * np.max(np.abs(ref), axis=0))

@@ -1,9 +1,11 @@
 """Compiled arithmetic of the MuJoCo rig twin's control callback (:func:`zerog.crosscheck.mujoco_rig.run_rig`).
 
-The callback still calls MuJoCo's own functions (site Jacobians and their rates, the actuation and
-smooth acceleration, M⁻¹) from Python; everything it computes between them runs here, in one
-numba call each, the same operations in the same order as the NumPy code they replace, so a run's
-figures stay those of the plain-Python callback (tests/test_mujoco_rig_fast.py).
+The Python callback calls MuJoCo's own functions (site Jacobians and their rates, the actuation and
+smooth acceleration, M⁻¹) from Python and everything it computes between them here, in one numba call
+each, the same operations in the same order as the NumPy code they replace, so a run's figures stay
+those of the plain-Python callback (tests/test_mujoco_rig_fast.py). The compiled callback MuJoCo calls
+itself (:mod:`zerog.crosscheck._mujoco_rig_native`, the default) runs these same kernels, MuJoCo's
+functions called directly between them.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..dynamics._rnea_kernels import _rnea_batch
+from ..dynamics.kernels import rnea_batch
 
 __all__ = ["control_step", "row_bias", "hold_solve"]
 
@@ -33,8 +35,8 @@ def control_step(qpos, qvel, arm_qpos, arm_dof, qr, qdr, qddr, kp, kd, Q, QD, V,
         QD[0, j] = qvel[arm_dof[j]]
     for j in range(n):
         V[0, j] = qddr[j] + kd[j] * (qdr[j] - QD[0, j]) + kp[j] * (qr[j] - Q[0, j])
-    _rnea_batch(Q, QD, V, dh, trig, rev, modified, base, mass, com, inertia, vmass, vpoint, lift, lpoint, gacc, True,
-                no_ext, no_ext, no_ext, False, TAU)
+    rnea_batch(Q, QD, V, dh, trig, rev, modified, base, mass, com, inertia, vmass, vpoint, lift, lpoint, gacc, True,
+               no_ext, no_ext, no_ext, False, TAU)
     for k in range(qfrc_applied.shape[0]):
         qfrc_applied[k] = 0.0
     for j in range(n):

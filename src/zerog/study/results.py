@@ -31,11 +31,17 @@ import re
 import numpy as np
 from dataclasses import dataclass
 from pathlib import Path
+import hashlib
+import os
 
-from ..errors import StudyError
+from ..errors import ArgumentError, StudyError
 from ..safeio import read_regular
+from ..report.files import write_bytes
+from ..report.outdir import write_run
+from .objectives import OBJECTIVES
+from ..tables import html_summary, html_table
 
-__all__ = ["chunk_path", "write_chunk", "read_chunks", "write_results", "results_outputs", "OUTPUT_PATTERNS",
+__all__ = ["chunk_path", "write_chunk", "adopt_chunk", "read_chunks", "write_results", "results_outputs", "OUTPUT_PATTERNS",
            "done_chunks", "read_record", "LEDGER", "read_ledger", "check_chunk", "has_chunk_files", "StudyResults",
            "read_results"]
 
@@ -65,11 +71,7 @@ def _schema(table) -> list[list[str]]:
 def write_chunk(out: Path, k: int, cols: dict, prefix: str = "chunk", study_sha256: str | None = None) -> Path:
     """Write one chunk's rows (a dict of columns, ``id`` consecutive) as Parquet, atomically; with
     ``study_sha256``, then record it in the ledger (ids, rows, schema, SHA-256)."""
-    import hashlib
-
     import pyarrow.parquet as pq
-
-    from ..report.files import write_bytes
 
     buf = io.BytesIO()
     t = _table(cols)
@@ -79,15 +81,47 @@ def write_chunk(out: Path, k: int, cols: dict, prefix: str = "chunk", study_sha2
     p.parent.mkdir(parents=True, exist_ok=True)
     write_bytes(p, data)
     if study_sha256 is not None:
-        ids = [int(i) for i in cols["id"]]
-        _append_ledger(out, {"study": study_sha256, "file": p.name, "ids": [ids[0], ids[-1]] if ids else [],
-                             "rows": t.num_rows, "schema": _schema(t), "sha256": hashlib.sha256(data).hexdigest()})
+        _append_ledger(out, _ledger_entry(study_sha256, p.name, t, data))
     return p
 
 
-def _append_ledger(out: Path, entry: dict) -> None:
-    import os
+def _ledger_entry(study_sha256: str, name: str, table, data: bytes) -> dict:
+    ids = [int(i) for i in table.column("id").to_pylist()]
+    return {"study": study_sha256, "file": name, "ids": [ids[0], ids[-1]] if ids else [], "rows": table.num_rows,
+            "schema": _schema(table), "sha256": hashlib.sha256(data).hexdigest()}
 
+
+def adopt_chunk(out: Path, path: Path, study_sha256: str, ids: np.ndarray, values: dict[str, np.ndarray],
+                columns) -> str | None:
+    """A chunk file of a study folder written before the ledger existed: checked as far as study.json and the
+    plan allow (a readable regular Parquet file; its ids the plan's ``ids`` for this chunk, once each, in order;
+    the ``columns`` the study makes; each parameter column equal to the plan's ``values``), then recorded in the
+    ledger as if just written. Returns why it is not used (None: adopted). Its objective values cannot be
+    checked: nothing recorded them."""
+    import pyarrow.parquet as pq
+
+    try:
+        data = read_regular(path, max_bytes=1 << 34, error=StudyError, expected="a chunk file")
+    except StudyError as e:
+        return str(e).split(": ", 1)[-1]
+    try:
+        t = pq.read_table(io.BytesIO(data))
+    except Exception as e:  # noqa: BLE001 - any unreadable Parquet is a chunk to recompute
+        return f"is not readable Parquet ({e})"
+    if "id" not in t.column_names or t.column("id").to_pylist() != [int(i) for i in ids]:
+        return f"its ids are not the plan's ids {int(ids[0])}..{int(ids[-1])} for this chunk"
+    missing = [c for c in list(values) + list(columns) if c not in t.column_names]
+    if missing:
+        return f"it lacks the column(s) {missing[:5]} the study makes"
+    for name, want in values.items():
+        got = np.asarray(t.column(name).to_pylist(), dtype=float)
+        if got.shape != np.shape(want) or not np.array_equal(got, np.asarray(want, dtype=float)):
+            return f"its parameter column {name!r} is not the plan's values for these ids"
+    _append_ledger(out, _ledger_entry(study_sha256, path.name, t, data))
+    return None
+
+
+def _append_ledger(out: Path, entry: dict) -> None:
     line = (json.dumps(entry, separators=(",", ":")) + "\n").encode("utf-8")
     fd = os.open(Path(out) / LEDGER, os.O_WRONLY | os.O_APPEND | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
     try:
@@ -122,8 +156,6 @@ def check_chunk(path: Path, entry: dict | None, first: int, last: int) -> str | 
     ``entry`` is its ledger line (:func:`read_ledger`). The file must have the SHA-256 recorded, and the record
     the ids expected; the file's own ids, row count and schema are read back as well.
     """
-    import hashlib
-
     import pyarrow.parquet as pq
 
     if entry is None:
@@ -188,8 +220,6 @@ def results_outputs(table) -> list[tuple[str, bytes]]:
 def write_results(out: Path, table) -> list[Path]:
     """results.parquet and results.csv, each atomically, added to zerog's manifest in ``out``
     (:func:`zerog.report.outdir.write_run`; a file there zerog did not write is refused, not replaced)."""
-    from ..report.outdir import write_run
-
     return write_run(out, results_outputs(table), whole=False)
 
 
@@ -231,8 +261,6 @@ class StudyResults:
         """Read the folder a study wrote (:func:`zerog.study.run`); raises StudyError where there is no table."""
         import pyarrow.parquet as pq
 
-        from ..errors import StudyError
-
         out = Path(out)
         p = out / "results.parquet"
         if not p.is_file():
@@ -256,9 +284,6 @@ class StudyResults:
         ``objective``, ``joint``, ``cable``, ``servo``, ``unit``, ``column``, ``value``."""
         import pandas as pd
 
-        from ..errors import ArgumentError
-        from .objectives import OBJECTIVES
-
         df = self.table.to_pandas().set_index("id")
         if form == "wide":
             return df
@@ -281,8 +306,6 @@ class StudyResults:
         objective, the parameters, ``status`` and the engine's columns as variables over ``scenario``; units as
         attributes (``1`` for a fraction)."""
         import xarray as xr
-
-        from .objectives import OBJECTIVES
 
         df = self.to_dataframe()
         ids = df.index.to_numpy()
@@ -312,8 +335,6 @@ class StudyResults:
                                                       "folder": str(self.out)})
 
     def _repr_html_(self) -> str:
-        from ..tables import html_summary, html_table
-
         s = self.summary or {}
         lines = [f"study {s.get('study', self.out.name)}: plan {s.get('plan', '?')}, "
                  f"{self.table.num_rows} scenarios over {', '.join(self.parameters) or 'no parameter'}"]
@@ -342,8 +363,6 @@ class StudyResults:
 
 def _objective_of(column: str):
     """(objective, joint, cable, servo) of a results column; objective None for a column that is no objective."""
-    from .objectives import OBJECTIVES
-
     if column in OBJECTIVES:
         return column, None, None, None
     if column.endswith("_rotation") and column[:-len("_rotation")] in OBJECTIVES:
