@@ -575,8 +575,8 @@ def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool 
     joint speed below ``SLOW_FACTOR``·ε.
 
     Returns an Identification whose keys are the linear ones and φ's (``SERVO_PARAMS``), with ``model_at`` giving
-    its linearised (Y, keys, τ_arm) at every sample of ``d`` (pointwise, not through the kernel), ``refinement`` its :class:`Refinement`
-    and ``least_squares`` the ``ls`` it started from.
+    its linearised (Y, keys, τ_arm) at every sample of ``d`` (pointwise, not through the kernel), ``refinement``
+    its :class:`Refinement` and ``least_squares`` the ``ls`` it started from.
     """
     from scipy.optimize import least_squares
 
