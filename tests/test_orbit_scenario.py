@@ -109,12 +109,12 @@ def test_run_prints_the_free_floating_table_and_the_three_torques(short_job, mon
     has it (4 significant digits)."""
     from rich.console import Console
 
-    from zerog import cli
+    from zerog import cli_run
 
     s = job.summary(short_job)
     rec = Console(record=True, width=220, color_system=None)
-    monkeypatch.setattr(cli, "console", rec)
-    cli._print_run(short_job.scenario, s, tmp_path, [], 0.0)
+    monkeypatch.setattr(cli_run, "console", rec)
+    cli_run._print_run(short_job.scenario, s, tmp_path, [], 0.0)
     text = rec.export_text()
     ff = s["free_floating"]
     lines = {ln.split("│")[1].strip(): ln for ln in text.splitlines() if ln.count("│") >= 3}

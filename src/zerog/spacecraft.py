@@ -220,6 +220,7 @@ def _pack(arm: Arm, sc: Spacecraft, *, base_inertia: bool = True) -> _Pack:
 
 def _links(pk: _Pack) -> tuple[np.ndarray, np.ndarray]:
     """(joint, link): the arm's constants of the link-coordinate kernel (no added masses or lifts on orbit)."""
+    # lazy: the blocked kernel's module loads numba
     from .dynamics._rnea_blocked import pack_links
     from .dynamics.rnea import Packed
 

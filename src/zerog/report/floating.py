@@ -5,7 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from rich.markup import escape
+
 from .figures import _plt
+from .terminal import Table
 
 __all__ = ["figures"]
 
@@ -56,9 +59,6 @@ def terminal_tables(summ: dict, joint_names: list[str]) -> list:
     """The free-floating run in the terminal (rich Tables), from summary.json's ``free_floating`` section and its
     checks: what the base and the end effector do and the reaction on the base, with the run's evidence; then the
     joint torques of the fixed-base orbit, the free-floating orbit and the ground test."""
-    from rich.markup import escape
-    from rich.table import Table
-
     ff = summ["free_floating"]
     sc = ff["spacecraft"]
     verdict = {c["name"]: c for c in summ.get("checks", {}).get("items", [])}

@@ -87,6 +87,7 @@ def _inverse_rows(scs):
 def _floating_row(sc) -> dict:
     """The free-floating objectives of one scenario (:func:`zerog.study.objectives.from_floating`): its motion on the
     ``[orbit]`` spacecraft under zero momentum (:func:`zerog.floating_orbit.run`, without the evidence run)."""
+    # lazy: free-floating rows only; these load the floating kernels (numba)
     from .. import floating_orbit
     from ..dynamics import inverse_dynamics
     from ..fields import Orbit

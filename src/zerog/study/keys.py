@@ -18,6 +18,7 @@ import difflib
 import re
 
 from ..errors import StudyError
+from ..fields import TARGETS
 from ..scenario import show_value
 
 __all__ = ["parse_key", "get_value", "set_value", "applied", "KeyProblem"]
@@ -89,8 +90,6 @@ def _named_number(key: str, value):
 
     Such a key varies like a number: the study reads the name's value and writes numbers."""
     if key == "target.gravity" and isinstance(value, str):
-        from ..fields import TARGETS
-
         return TARGETS.get(value.strip().lower())
     return None
 
