@@ -1,6 +1,7 @@
 """The run report (zerog.report.html): deterministic, verifiable, escaped, and checked in a real browser.
 
-One paper run (and one short rig run) per session, shared by every test here. The browser tests open the
+One paper run and one run of the built-in paper-rig (conftest's ``paper_rig_run``, shared with
+test_rig.py) per session, shared by every test here. The browser tests open the
 reports in Debian's headless Chromium through chromedriver (selenium); where /usr/bin/chromium or
 /usr/bin/chromedriver is absent they are skipped with that reason (``make test`` installs them where it can).
 Screenshots are kept in each test's tmp folder.
@@ -72,10 +73,10 @@ def hostile_run(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="session")
-def rig_run(tmp_path_factory) -> Path:
-    """The built-in paper-rig scenario shortened to 2 s (201 samples): boom, carriages, cables, budget."""
-    folder = tmp_path_factory.mktemp("report-rig") / "rig"
-    return _run(folder, _scenario_text("paper-rig", duration=2.0, samples=201))
+def rig_run(paper_rig_run) -> Path:
+    """The built-in paper-rig scenario as shipped (20 s, 2001 samples, MuJoCo twin on), `zerog run paper-rig --report`:
+    boom, carriages, cables, budget. conftest's ``paper_rig_run``, the one run test_rig.py checks end to end."""
+    return paper_rig_run[0]
 
 
 # ---------------------------------------------------------------------------
@@ -494,15 +495,21 @@ def study_folder(tmp_path_factory) -> Path:
     return root / "out"
 
 
+ANALYSED_ROWS = 201  # t = 0 … 2 s of the 20 s, 2001-sample log
+
+
 @pytest.fixture(scope="module")
 def analysis_folder(rig_run, tmp_path_factory) -> Path:
-    """`zerog analyse --report` on the rig run's own log (the built-in paper-rig, 2 s): its rig angles and torques."""
+    """`zerog analyse --report` on the rig run's own log (the built-in paper-rig), its first 2 s (201 of its 2001
+    rows, as the test ran before the shared 20 s run; the whole log costs the analysis ~4× the time): its rig angles
+    and torques."""
     from typer.testing import CliRunner
 
     from zerog.cli import app
 
     root = tmp_path_factory.mktemp("report-analysis")
-    shutil.copy(rig_run / "timeseries.csv", root / "ground.csv")
+    lines = (rig_run / "timeseries.csv").read_text(encoding="utf-8").splitlines(keepends=True)
+    (root / "ground.csv").write_text("".join(lines[:1 + ANALYSED_ROWS]), encoding="utf-8")
     cols = "t=t_s, " + ", ".join(f"q{j}=q{j}_rig_rad, tau{j}=tau{j}_rig_Nm" for j in (1, 2, 3))
     r = CliRunner().invoke(app, ["analyse", str(root / "ground.csv"), "--scenario", "paper-rig", "--out",
                                  str(root / "out"), "--columns", cols, "--report"])

@@ -235,24 +235,20 @@ def test_rig_follows_a_moved_and_turned_base():
         Rig.paper(down).check(down)
 
 
-def test_paper_rig_scenario_end_to_end(tmp_path):
-    """`zerog run paper-rig` as shipped, its MuJoCo cross-check on: the budget closes to ≤ 1e-9 N·m, the rig run
+def test_paper_rig_scenario_end_to_end(paper_rig_run):
+    """`zerog run paper-rig` as shipped (conftest's ``paper_rig_run``, shared with test_report.py), its MuJoCo
+    cross-check on: the budget closes to ≤ 1e-9 N·m, the rig run
     agrees with the same rig in MuJoCo within the stated tolerances (1e-6 of each joint's torque scale and of its own
     peak torque, 1e-6 rad of cable angle;
     zerog.crosscheck.mujoco_rig.TOLERANCES), summary.json carries the budget, rig and crosscheck keys, the rig
     figures are written."""
     import json
-    import subprocess
-    import sys
 
     from zerog.scenario import load
 
     sc = load("paper-rig")
     assert sc.rig is not None and len(sc.rig.suspensions) == 2 and sc.crosscheck
-    out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "zerog.cli", "run", "paper-rig", "--out", str(out)],
-                          capture_output=True, text=True, timeout=HANG_S)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
+    out, stdout = paper_rig_run
     files = {p.name for p in out.iterdir()}
     assert {"budget_joint1.png", "budget_joint2.png", "budget_joint3.png", "cable_angles.png", "servos.png",
             "joint1_crosscheck.png", "ground_test_vs_orbit.png", "fields.png"} <= files
@@ -286,7 +282,7 @@ def test_paper_rig_scenario_end_to_end(tmp_path):
     # the scale is at least each joint's peak (MuJoCo's, within 1e-6 of zerog's) and the 1 g torque where larger
     assert np.all(np.array(cc["torque_scale_Nm"]) >= np.array(s["ground_test"]["peak_torque_Nm"]) * (1 - 1e-6))
     assert cc["torque_scale_Nm"][1] > 100 * s["ground_test"]["peak_torque_Nm"][1]  # joint 2: ≈ 1/δ × its rig torque
-    assert "within tolerance" in " ".join(proc.stdout.split())
+    assert "within tolerance" in " ".join(stdout.split())
 
 
 def test_cli_rig_size():
