@@ -203,7 +203,27 @@ class _Pack:
     bI: np.ndarray
 
 
+#: Packs made, keyed by the identities of the (frozen) arm and spacecraft and the base_inertia flag; each entry
+#: holds the arm and spacecraft themselves, so that their ids stay theirs while the entry lives. Bounded: cleared
+#: when full. Making a pack (and the blocked kernel's link constants) costs ~0.2 ms of Python, which on a batch of
+#: 10⁴ samples was 20 ns a sample, more than the base's share of the kernel.
+_PACKS: dict = {}
+_PACKS_MAX = 32
+
+
 def _pack(arm: Arm, sc: Spacecraft, *, base_inertia: bool = True) -> _Pack:
+    key = (id(arm), id(sc), base_inertia)
+    hit = _PACKS.get(key)
+    if hit is not None and hit[0] is arm and hit[1] is sc:
+        return hit[2]
+    pk = _make_pack(arm, sc, base_inertia)
+    if len(_PACKS) >= _PACKS_MAX:
+        _PACKS.clear()
+    _PACKS[key] = (arm, sc, pk)
+    return pk
+
+
+def _make_pack(arm: Arm, sc: Spacecraft, base_inertia: bool) -> _Pack:
     if not isinstance(arm, Arm):
         raise ArgumentError(f"arm = {arm!r}; expected a zerog.Arm")
     if not isinstance(sc, Spacecraft):
@@ -218,8 +238,17 @@ def _pack(arm: Arm, sc: Spacecraft, *, base_inertia: bool = True) -> _Pack:
                  bI=c(np.array(sc.inertia, dtype=float)) if base_inertia else np.zeros((3, 3)))
 
 
-def _links(pk: _Pack) -> tuple[np.ndarray, np.ndarray]:
-    """(joint, link): the arm's constants of the link-coordinate kernel (no added masses or lifts on orbit)."""
+def _links(pk: _Pack) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(joint, link, mount rotation (3, 3), mount offset (3,)): the arm's constants of the link-coordinate kernel
+    (no added masses or lifts on orbit) and the mount's parts, contiguous; made once per pack."""
+    got = pk.__dict__.get("_links")
+    if got is None:
+        got = _make_links(pk)
+        object.__setattr__(pk, "_links", got)
+    return got
+
+
+def _make_links(pk: _Pack) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     # lazy: the blocked kernel's module loads numba
     from .dynamics._rnea_blocked import pack_links
     from .dynamics.rnea import Packed
@@ -229,7 +258,7 @@ def _links(pk: _Pack) -> tuple[np.ndarray, np.ndarray]:
     joint, link, _ = pack_links(Packed(dh=pk.dh, trig=pk.trig, rev=pk.rev, modified=pk.modified, base=pk.mount,
                                        mass=pk.mass, com=pk.com, inertia=pk.inertia, vmass=z, vpoint=z3, lift=z,
                                        lpoint=z3, g=0.0))
-    return joint, link
+    return joint, link, pk.mount[:3, :3].copy(), pk.mount[:3, 3].copy()
 
 
 def _mode(base: str) -> bool:
@@ -269,8 +298,9 @@ def _pose(x) -> np.ndarray:
 def _flat(arrs, lasts):
     """Broadcast the batch shapes of arrays with given last sizes; return batch and (B, last) contiguous arrays."""
     batch = np.broadcast_shapes(*(a.shape[:-1] for a in arrs))
-    B = int(np.prod(batch)) if batch else 1
-    out = [np.ascontiguousarray(np.broadcast_to(a, batch + (k,)).reshape(B, k)) for a, k in zip(arrs, lasts)]
+    B = math.prod(batch)
+    out = [a.reshape(B, k) if a.shape[:-1] == batch and a.flags.c_contiguous  # a view: no broadcast, no copy
+           else np.ascontiguousarray(np.broadcast_to(a, batch + (k,)).reshape(B, k)) for a, k in zip(arrs, lasts)]
     return batch, out
 
 
@@ -286,9 +316,8 @@ def _generalized_force(arm, pk, pose, twist, q, qd, acc, qdd):
     n = arm.n
     batch, (P, TW, Q, QD, A, QDD) = _flat([pose, twist, q, qd, acc, qdd], [7, 6, n, n, 6, n])
     out = np.empty((P.shape[0], 6 + n))
-    joint, link = _links(pk)
-    bad = K.inverse_blocked(P, TW, A, Q, QD, QDD, joint, link, pk.mount[:3, :3].copy(), pk.mount[:3, 3].copy(), pk.bm,
-                            pk.bc, pk.bI, out)
+    joint, link, mrot, mpos = _links(pk)
+    bad = K.inverse_blocked(P, TW, A, Q, QD, QDD, joint, link, mrot, mpos, pk.bm, pk.bc, pk.bI, out)
     if bad:  # some input was NaN or ±inf or a quaternion not a unit one: the full checks name which
         _pose(pose)
         for x, k, w in ((twist, 6, "twist"), (q, n, "q"), (qd, n, "qd"), (acc, 6, "base_acc"), (qdd, n, "qdd")):
