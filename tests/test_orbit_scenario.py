@@ -211,3 +211,51 @@ def test_free_floating_objectives_need_a_free_floating_base():
            'key = "field.unloading_error"\nvalues = [-0.01]\n'
     with pytest.raises(StudyError, match=r"objectives\[1\].*fixed base"):
         loads_study(text)
+
+
+def test_a_study_of_a_rig_scenario_gives_the_direct_runs_free_floating_figures(tmp_path):
+    """The free-floating objectives of a study whose base scenario has a [rig] (the rig rows come from the rig
+    engine, the free-floating ones are added row by row): each row's figures equal those a direct run of that
+    scenario puts in summary.json's free_floating (the same dynamics by another path, to 1e-12 of each figure), a
+    spacecraft 8× heavier and stiffer in rotation (mass and inertia scaled together) turns less (the base's rate
+    is −H_bb⁻¹·H_bm·q̇ with H_bb = s·(spacecraft) + (arm), as in the study test above),
+    and the rig's own objective is there beside them (a finite peak error of the ground test)."""
+    import tomllib
+
+    from zerog.study.engine import run_chunk, scenario_of, structure
+    from zerog.study.spec import loads_study
+
+    text = builtin_path("paper-rig").read_text(encoding="utf-8")
+    for old, new in (("duration = 20.0", "duration = 1.0"), ("samples = 2001", "samples = 11")):
+        assert old in text
+        text = text.replace(old, new)
+    orbit = tomllib.loads(builtin_path("paper-orbit").read_text(encoding="utf-8"))["orbit"]
+    text += "\n[orbit]\n" + "".join(f"{k} = {v!r}\n".replace("'", '"') for k, v in orbit.items())
+    base = tmp_path / "rig-orbit.toml"
+    base.write_text(text, encoding="utf-8")
+    study = ('base = "rig-orbit.toml"\nobjectives = ["peak_error_Nm", "attitude_drift_deg", "ee_deviation_mm", '
+             '"free_floating_peak_Nm", "free_floating_vs_fixed_Nm"]\n[plan]\ntype = "grid"\n[[parameter]]\n'
+             'name = "spacecraft_scale"\nkeys = ["orbit.mass", "orbit.inertia[1]", "orbit.inertia[2]", '
+             '"orbit.inertia[3]"]\nscale = true\nvalues = [0.5, 4.0]\n')
+    st = loads_study(study, base_dir=tmp_path)
+    values = [[0.5], [4.0]]
+    sc0 = scenario_of(st, values[0])
+    assert sc0.rig is not None and sc0.spacecraft is not None
+    n, cables = structure(sc0)
+    rows = run_chunk(st, [0, 1], values, n, cables)
+    assert rows["status"] == ["ok", "ok"], rows["status"]
+    raw = tomllib.loads(base.read_text(encoding="utf-8"))["orbit"]
+    for r, (s,) in enumerate(values):
+        dd = tomllib.loads(base.read_text(encoding="utf-8"))
+        dd["orbit"]["mass"] = raw["mass"] * s
+        dd["orbit"]["inertia"] = [x * s for x in raw["inertia"]]
+        ff = job.summary(job.compute(from_data(dd), crosscheck=False, forward_check=False))["free_floating"]
+        pairs = [("attitude_drift_deg", ff["max_attitude_drift_deg"]),
+                 ("ee_deviation_mm", ff["max_ee_deviation_from_fixed_base_mm"])]
+        for j in range(n):
+            pairs += [(f"free_floating_peak_Nm_j{j + 1}", ff["peak_torque_Nm"]["free_floating_orbit"][j]),
+                      (f"free_floating_vs_fixed_Nm_j{j + 1}", ff["max_abs_diff_free_floating_vs_fixed_Nm"][j])]
+        for col, want in pairs:
+            assert rows[col][r] == pytest.approx(want, rel=1e-12, abs=1e-300), (r, col)
+        assert all(np.isfinite(rows[f"peak_error_Nm_j{j + 1}"][r]) for j in range(n))
+    assert rows["attitude_drift_deg"][1] < rows["attitude_drift_deg"][0]
