@@ -10,6 +10,7 @@ spacecraft:
   from Python, and beside the fixed-base generated kernel (``method="lagrange"``, the structure's compiled
   module; why the free-floating path has none: zerog.dynamics._floating_kernels); target (issue 24):
   free-floating ≤ 2× fixed-base;
+- the same two public calls on batches of 10³ samples, where their per-call Python work shows;
 - a 20 s forward run at 1 ms steps (``forward_run``, RK4, torques held per step); target < 0.5 s.
 It first checks that zerog and Pinocchio give the same generalized forces. One core (NUMBA_NUM_THREADS=1);
 times are the process's CPU time (``time.process_time``, best of 3), which a shared machine's other load
@@ -38,6 +39,7 @@ import floating_refs as FR  # noqa: E402
 
 N_BATCH = 200_000
 N_LOOP = 20_000
+N_SMALL, N_CALLS = 1_000, 200  # small batches, where the per-call Python work shows
 
 
 def best_of(fn, repeat=3):
@@ -69,6 +71,7 @@ def main() -> None:
     sc = S.Spacecraft(mass=100.0, inertia=(16.7, 16.7, 16.7), mount=mount)
     print(f"{'arm':<12}{'free-floating':>15}{'fixed-base':>12}{'ratio':>8}{'generated fb':>14}{'pin ff rnea':>13}"
           "   target")
+    small_rows = []
     for arm in (zerog.paper_arm(), seven_joint_arm()):
         n = arm.n
         quat = rng.normal(size=(N_BATCH, 4))
@@ -89,6 +92,19 @@ def main() -> None:
         t_fb = best_of(lambda: zerog.inverse_dynamics(ma, zerog.Orbit(), q, qd, qdd, method="rnea")) / N_BATCH
         zerog.inverse_dynamics(ma, zerog.Orbit(), q[:10], qd[:10], qdd[:10], method="lagrange")
         t_gen = best_of(lambda: zerog.inverse_dynamics(ma, zerog.Orbit(), q, qd, qdd, method="lagrange")) / N_BATCH
+        sl = slice(0, N_SMALL)
+        small = (pose[sl], tw[sl], q[sl], qd[sl], acc[sl], qdd[sl])
+
+        def ff_small():
+            for _ in range(N_CALLS):
+                S.inverse_dynamics(arm, sc, *small)
+
+        def fb_small():
+            for _ in range(N_CALLS):
+                zerog.inverse_dynamics(ma, zerog.Orbit(), q[sl], qd[sl], qdd[sl], method="rnea")
+
+        t_ffs, t_fbs = best_of(ff_small) / (N_SMALL * N_CALLS), best_of(fb_small) / (N_SMALL * N_CALLS)
+        small_rows.append(f"{arm.name:<12}{t_ffs * 1e9:>12.0f} ns{t_fbs * 1e9:>9.0f} ns{t_ffs / t_fbs:>8.2f}")
         args = [FR.to_pin(pose[i], tw[i], q[i], qd[i], acc[i], qdd[i]) for i in range(N_LOOP)]
 
         def pin_loop():
@@ -100,6 +116,9 @@ def main() -> None:
               f"{t_pin * 1e9:>10.0f} ns"
               f"   free-floating ≤ 2× fixed-base: {'met' if t_ff <= 2 * t_fb else 'NOT met'}")
 
+    print(f"per sample on batches of {N_SMALL} ({N_CALLS} calls; the per-call work included):")
+    for row in small_rows:
+        print(row)
     arm = zerog.paper_arm()
     traj = zerog.UniformAcceleration(np.radians([-50.0, 40.0, -100.0]), np.radians([0.5, -0.5, 1.0]), duration=20.0)
     t = np.arange(20_000) * 1e-3
