@@ -348,8 +348,6 @@ def forward(arm: Arm, field: Field, q0, qd0, t_span, control: Controller, *, t_e
         "auto", an RK4 run that stops at a fault is run again by solve_ivp, whose events
         give the time and state of the fault exactly.)
     """
-    from scipy.integrate import OdeSolver, solve_ivp
-
     require_arm(arm)
     n = arm.n
     q0 = as_joint_array(arm, q0, "q0")
@@ -363,7 +361,7 @@ def forward(arm: Arm, field: Field, q0, qd0, t_span, control: Controller, *, t_e
     explicit_method = method is not None
     method = "DOP853" if method is None else method
     if not (isinstance(method, str) and method in IVP_METHODS) and not (isinstance(method, type)
-                                                                       and issubclass(method, OdeSolver)):
+                                                                       and issubclass(method, _ode_solver())):
         raise SimulationError(f"method = {method!r}; expected one of scipy's solve_ivp methods "
                               f"({', '.join(repr(m) for m in IVP_METHODS)}) or an OdeSolver subclass")
     if t_eval is not None:
@@ -394,6 +392,8 @@ def forward(arm: Arm, field: Field, q0, qd0, t_span, control: Controller, *, t_e
             if res is not None:
                 return res
             # (None: a blow-up, NaN torques, a singular M; solve_ivp's events locate the moment and state exactly)
+
+    from scipy.integrate import solve_ivp  # heavy (scipy.optimize, .sparse, .special; ~0.3 s): the compiled RK4 needs none
 
     bad_torque: list = []  # first time the controller returned NaN/inf
 
@@ -453,6 +453,13 @@ def forward(arm: Arm, field: Field, q0, qd0, t_span, control: Controller, *, t_e
                     ys = np.vstack([ys, sol.y_events[k][0]])
                 return _result_from_states(arm, field, ts, ys, control, "forward", "joint limit", message)
     return _result_from_states(arm, field, sol.t, sol.y.T, control, "forward", "completed", "")
+
+
+def _ode_solver() -> type:
+    """scipy's OdeSolver, the base class of the solve_ivp methods ``forward(method=...)`` also accepts."""
+    from scipy.integrate import OdeSolver  # heavy: imported only to check a method given as a class
+
+    return OdeSolver
 
 
 def compiled_forward_applies(arm: Arm, field: Field) -> bool:

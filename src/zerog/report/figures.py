@@ -24,7 +24,7 @@ _PLT: list = []  # pyplot, once its backend is set up (Agg, once a process; a no
 def use_headless_backend() -> None:
     """Draw with Agg (no display needed), except in a Jupyter kernel, whose inline backend is kept (zerog closes
     every figure it makes, so none shows up in the notebook): the backend is read without resolving it."""
-    import matplotlib
+    import matplotlib  # heavy (~0.3 s): only the commands that draw pay for it
 
     backend = str(dict.get(matplotlib.rcParams, "backend", ""))
     if "inline" not in backend and "matplotlib_inline" not in sys.modules:
@@ -32,19 +32,43 @@ def use_headless_backend() -> None:
 
 
 def _plt():
+    """pyplot with its backend set up, once a process (for the figures of other modules that draw through it)."""
     if not _PLT:
         use_headless_backend()
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # heavy: imported by the commands that draw only
 
         _PLT.append(plt)
     return _PLT[0]
 
 
+def _subplots(nrows: int = 1, ncols: int = 1, *, figsize, **kw):
+    """(figure, axes) as ``pyplot.subplots`` makes them, on an Agg canvas of its own: no pyplot, no backend to
+    set up or switch (a notebook's backend is left alone: the figure is never registered with pyplot, so it
+    is neither shown nor kept open), nothing to close but the figure itself."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg  # heavy: imported by the commands that draw only
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig, fig.subplots(nrows, ncols, **kw)
+
+
 def png_bytes(fig, dpi: int = 120) -> bytes:
-    """The PNG of ``fig`` (closed after)."""
+    """The PNG of ``fig`` (closed after, if pyplot holds it).
+
+    One drawing: the figures of this module are laid out when made (``tight_layout``), so the canvas is
+    saved as it is, without ``bbox_inches="tight"`` (which draws the whole figure once more to find its
+    extent). ``tight_layout`` leaves a place-holder layout engine behind, for which ``savefig`` would also
+    draw the figure once before drawing it: a figure that is laid out already goes without one.
+    """
+    from matplotlib.layout_engine import PlaceHolderLayoutEngine
+
+    if isinstance(fig.get_layout_engine(), PlaceHolderLayoutEngine):  # laid out; nothing left to execute
+        fig.set_layout_engine(None)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
-    _plt().close(fig)
+    fig.savefig(buf, format="png", dpi=dpi)
+    if getattr(fig.canvas, "manager", None) is not None:  # a pyplot figure (other modules'): release it
+        _plt().close(fig)
     return buf.getvalue()
 
 
@@ -59,9 +83,8 @@ def crosscheck_figure(t, tau_model, tau_ref, *, joint: int, name: str, revolute:
     The title gives the largest difference relative to max(``scale``, the torque floor), the run's stated
     scale of this joint (:func:`zerog.job.crosscheck_scale`), or without one to the reference's peak.
     """
-    plt = _plt()
     u = _unit(revolute)
-    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(7.5, 5.0), sharex=True, height_ratios=(3, 1.4))
+    fig, (ax, ax2) = _subplots(2, 1, figsize=(7.5, 5.0), sharex=True, height_ratios=(3, 1.4))
     ax.plot(t, tau_model, color="C0", lw=2.2, label="zerog model")
     ax.plot(t, tau_ref, color="C1", lw=1.2, ls="--", label=ref_label)
     ax.set_ylabel(f"joint {joint + 1} torque [{u}]")
@@ -94,9 +117,8 @@ def ground_vs_orbit_figure(t, tau_test, tau_orbit, *, names, revolute, test_labe
     the rig), labelled ``model_label``, with its own difference from orbit. ``reference`` and
     ``reference_label`` name what ``tau_orbit`` is when the test stands for another target (the Moon, Mars).
     """
-    plt = _plt()
     n = tau_test.shape[1]
-    fig, axes = plt.subplots(n, 1, figsize=(7.5, 2.5 * n), sharex=True, squeeze=False)
+    fig, axes = _subplots(n, 1, figsize=(7.5, 2.5 * n), sharex=True, squeeze=False)
     for j in range(n):
         ax = axes[j, 0]
         u = _unit(revolute[j])
@@ -129,9 +151,8 @@ def fields_figure(t, taus: dict, *, names, revolute):
     and orbit, which the offload brings close together, are not flattened into one line beside the full
     weight; the legend sits below the plots, off the data.
     """
-    plt = _plt()
     n = next(iter(taus.values())).shape[1]
-    fig, axes = plt.subplots(n, 1, figsize=(7.5, 2.4 * n + 0.6), sharex=True, squeeze=False)
+    fig, axes = _subplots(n, 1, figsize=(7.5, 2.4 * n + 0.6), sharex=True, squeeze=False)
     styles = ["-", "--", ":", "-."]
     handles = []
     for j in range(n):
@@ -186,10 +207,9 @@ def budget_figure(t, total, parts: dict, *, joint: int, name: str, revolute: boo
     ``noisy``: part (or "total") -> True to draw that curve as a band (its running range over 5 samples) with its
     running mean, for parts driven by the measurement noise (``noise_note`` says so on the figure).
     """
-    plt = _plt()
     u = _unit(revolute)
     noisy = noisy or {}
-    fig, (ax, axb) = plt.subplots(1, 2, figsize=(13.0, 5.2), width_ratios=(2.3, 1.7))
+    fig, (ax, axb) = _subplots(1, 2, figsize=(13.0, 5.2), width_ratios=(2.3, 1.7))
     for k, (key, arr) in enumerate(parts.items()):
         x = arr[:, joint]
         label = BUDGET_LABELS.get(key, key)
@@ -245,8 +265,7 @@ def budget_figure(t, total, parts: dict, *, joint: int, name: str, revolute: boo
 
 def cable_figure(t, angle_deg, *, labels, limit_deg: float | None = None):
     """Each cable's angle from vertical over time, degrees."""
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(7.5, 3.6))
+    fig, ax = _subplots(figsize=(7.5, 3.6))
     for k, lab in enumerate(labels):
         ax.plot(t, angle_deg[:, k], lw=1.4, label=f"{lab}: max {np.max(angle_deg[:, k]):.3g}°")
     if limit_deg is not None:
@@ -265,9 +284,8 @@ def servo_figure(t, rows):
 
     ``rows``: list of (label, unit, position, command, speed, v_max) with (K,) arrays.
     """
-    plt = _plt()
     n = len(rows)
-    fig, axes = plt.subplots(n, 3, figsize=(13.0, 2.4 * n), sharex=True, squeeze=False)
+    fig, axes = _subplots(n, 3, figsize=(13.0, 2.4 * n), sharex=True, squeeze=False)
     for i, (label, unit, pos, cmd, speed, vmax) in enumerate(rows):
         ax, axl, axv = axes[i]
         axl.plot(t, np.asarray(cmd) - np.asarray(pos), color="C3", lw=1.2)
@@ -303,9 +321,8 @@ def excitation_figure(t, q, qd, qdd, *, names, revolute, limits, ramp: tuple[flo
         drawn at ±value for "qd" / "qdd" (a magnitude) and at value for "q" (a bound); label names it in the legend
     ramp : (end of the ramp-in, start of the ramp-out), s, shaded
     """
-    plt = _plt()
     n = q.shape[1]
-    fig, axes = plt.subplots(n, 3, figsize=(11.0, 2.2 * n + 0.8), sharex=True, squeeze=False)
+    fig, axes = _subplots(n, 3, figsize=(11.0, 2.2 * n + 0.8), sharex=True, squeeze=False)
     for j in range(n):
         pu = "rad" if revolute[j] else "m"
         for c, (key, y, lab) in enumerate((("q", q, f"q{j + 1} [{pu}]"), ("qd", qd, f"q̇{j + 1} [{pu}/s]"),
