@@ -315,9 +315,10 @@ def _run(scenario: str, out: Optional[str], crosscheck: Optional[bool], debug: b
                                               if debug else None)
             state.stage = "writing files"
             status.update("writing files")
+            summ = job.summary(jr)  # once: written to summary.json and printed below
             with journal() as done:
                 state.done = done
-                written = job.write(jr, folder, extra=job.failure_outputs(failure), report=report)
+                written = job.write(jr, folder, extra=job.failure_outputs(failure), report=report, summary_dict=summ)
     except ZerogError as err:
         if state.done is not None:  # the outputs could not be written: say what became of the folder
             from .report.outdir import MANIFEST
@@ -337,7 +338,6 @@ def _run(scenario: str, out: Optional[str], crosscheck: Optional[bool], debug: b
         raise
     except Exception as err:  # noqa: BLE001 - a bug: say so in one line
         _internal(err, debug)
-    summ = job.summary(jr)
     _print_run(sc, summ, folder, written, time.perf_counter() - t0)
     if failure is None:
         from .checks import confirm
@@ -798,6 +798,9 @@ app.command("studies")(_studies_cmd)
 
 
 def main() -> None:  # console-script entry point (through zerog_launch, which catches a Ctrl-C while importing)
+    # No zerog command renders with MuJoCo: without this, importing mujoco loads an OpenGL back-end (GLFW), about
+    # 0.1 s of CPU for nothing. A user's own MUJOCO_GL is kept.
+    os.environ.setdefault("MUJOCO_GL", "disable")
     try:
         app()
     except KeyboardInterrupt:  # a command without its own handler (run has one), or typer itself

@@ -415,10 +415,13 @@ FIELD_LABELS = {"offload": "compound force field", "ground": "1 g field", "orbit
 OUTPUT_PATTERNS = ("timeseries.csv", "summary.json", "*.png")
 
 
-def write(jr: JobResult, out_dir: str | Path, *, extra=(), report: bool = False) -> list[Path]:
+def write(jr: JobResult, out_dir: str | Path, *, extra=(), report: bool = False, summary_dict: dict | None = None
+          ) -> list[Path]:
     """Write timeseries.csv, the PNG figures and summary.json into ``out_dir`` as one whole run; return the paths.
 
     ``extra``: more (name, bytes) outputs of the same run (``forward_partial.csv``).
+    ``summary_dict``: :func:`summary` of ``jr`` where the caller has made it already (the CLI prints it too), so
+    that it is made once (its provenance asks git and every distribution's metadata); made here otherwise.
     ``report``: also write ``report.html`` (:mod:`zerog.report.html`), made from the run's other outputs before
     anything is put in place; it is one of the run's outputs (in the folder's manifest), and the manifest it
     embeds lists every other output.
@@ -478,7 +481,8 @@ def write(jr: JobResult, out_dir: str | Path, *, extra=(), report: bool = False)
     outputs = [("timeseries.csv", csv_bytes(header, table))]
     outputs += [(fname, (lambda fig=fig: F.png_bytes(fig))) for fname, fig in figs]
     outputs += list(extra)
-    outputs.append(("summary.json", (json.dumps(summary(jr), indent=2) + "\n").encode("utf-8")))
+    summ = summary(jr) if summary_dict is None else summary_dict
+    outputs.append(("summary.json", (json.dumps(summ, indent=2) + "\n").encode("utf-8")))
     if report:
         from .report.html import REPORT_NAME, parse_run, render_run
 

@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import hashlib
 import threading
+from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 
@@ -109,9 +111,26 @@ def _source(dyn) -> str:
     return "\n".join(head) + "\n" + "\n\n".join([dyn.kernel_source("forward"), LOOP])
 
 
+def _stem(dyn) -> str:
+    """The generated module's name: a hash of everything its source is made from (the structure's key, the
+    kernel generator's fingerprint, this file: :data:`LOOP` and the header), so that the source itself need
+    not be generated to find the module (generating ``forward_one``'s text costs more than loading it)."""
+    from .lagrange import generator_fingerprint
+
+    ident = "\n".join((generator_fingerprint(), _own_fingerprint(), dyn.structure_key, TEMPLATE_VERSION, repr(PIVOT_MIN)))
+    return f"rk4run_{hashlib.sha256(ident.encode()).hexdigest()[:24]}"
+
+
+@lru_cache(maxsize=1)
+def _own_fingerprint() -> str:
+    """SHA-256 (hex) of this module's source bytes (the loop's text and the header :func:`_source` writes)."""
+    return hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
+
+
 def rk4_module(dyn):
-    """The generated module (``rk4_nodes``) for the compiled dynamics ``dyn`` (a CompiledDynamics); named by the
-    hash of its source, so any change of the structure or of :data:`LOOP` makes a new one."""
+    """The generated module (``rk4_nodes``) for the compiled dynamics ``dyn`` (a CompiledDynamics); named by a
+    hash of what its source is made from (:func:`_stem`), so any change of the structure, of the kernel
+    generator or of :data:`LOOP` makes a new one."""
     from . import generated_module
     from .lagrange import cache_dir
 
@@ -120,13 +139,12 @@ def rk4_module(dyn):
         mod = _LOADED.get(key0)
         if mod is not None:
             return mod
-        src = _source(dyn)
-        stem = f"rk4run_{hashlib.sha256(src.encode()).hexdigest()[:24]}"
+        stem = _stem(dyn)
 
         def check(m) -> bool:
             return getattr(m, "STRUCTURE_KEY", None) == dyn.structure_key
 
-        mod, _ = generated_module(stem, lambda: src, check=check)
+        mod, _ = generated_module(stem, lambda: _source(dyn), check=check)  # the source is made only when missing
         _LOADED[key0] = mod
     return mod
 

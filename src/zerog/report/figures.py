@@ -103,7 +103,8 @@ def crosscheck_figure(t, tau_model, tau_ref, *, joint: int, name: str, revolute:
     else:
         ref = max(float(scale), TORQUE_FLOOR)
         of = f"of its scale {ref:.3g} {u}"
-    ax.set_title(f"Joint {joint + 1} ({name}) in the {field_label}: max |difference| = "
+    # two lines: on one, the title was wider than the figure (the PNG is the figure's own canvas, not cropped)
+    ax.set_title(f"Joint {joint + 1} ({name}) in the {field_label}:\nmax |difference| = "
                  f"{np.max(np.abs(diff)):.2g} {u} ({np.max(np.abs(diff)) / ref:.1e} {of})", fontsize=10)
     fig.tight_layout()
     return fig

@@ -259,8 +259,12 @@ def csv_bytes(header: list[str], rows) -> bytes:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(header)
-    for row in rows:
-        w.writerow([repr(float(x)) for x in row])
+    if getattr(rows, "ndim", None) == 2 and str(getattr(rows, "dtype", "")) == "float64":  # a numpy table
+        # the same text, faster: a float's repr needs no quoting, so the rows are joined as the writer would
+        buf.write("".join(",".join(map(repr, row)) + "\n" for row in rows.tolist()))
+    else:
+        for row in rows:
+            w.writerow([repr(float(x)) for x in row])
     return buf.getvalue().encode("utf-8")
 
 
