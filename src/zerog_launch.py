@@ -27,7 +27,12 @@ def main() -> None:
     if came:
         sys.stderr.write("interrupted by Ctrl-C (SIGINT) while starting: nothing was done.\n")
         raise SystemExit(130)
-    cli_main()
+    try:
+        cli_main()
+    finally:
+        from zerog.cli import end_of_process
+
+        end_of_process()  # the command is done: the interpreter's last collections are skipped (0.5 s of CPU)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -6,6 +6,7 @@ works in SI units. ``zerog --help`` imports only typer, rich and numpy.
 
 from __future__ import annotations
 
+import gc
 import math
 import os
 import signal
@@ -258,6 +259,11 @@ def run(
     main = threading.current_thread() is threading.main_thread()  # only there can handlers be set
     old_int = signal.getsignal(signal.SIGINT)
     old = signal.signal(signal.SIGTERM, on_term) if main else None
+    # One run is one bounded job whose cyclic garbage (its figures) is small, while each pass of the cyclic
+    # collector walks every object numba, matplotlib and scipy made when imported (a quarter of a million;
+    # 0.4 s of CPU over a paper run): the collector waits until the run is over. Freed by reference count as ever.
+    collecting = gc.isenabled()
+    gc.disable()
     try:
         _run(scenario, out, crosscheck, debug, state, allow_outside, allow_large, report)
     except KeyboardInterrupt as e:
@@ -268,6 +274,8 @@ def run(
         _say_interrupted(state, "SIGTERM" if sigterm else "Ctrl-C (SIGINT)")
         raise typer.Exit(143 if sigterm else 130) from None
     finally:
+        if collecting:
+            gc.enable()
         if main:
             signal.signal(signal.SIGTERM, old)
             if old_int is not None:
@@ -808,5 +816,15 @@ def main() -> None:  # console-script entry point (through zerog_launch, which c
         raise SystemExit(130) from None
 
 
+def end_of_process() -> None:
+    """Before the interpreter exits: leave every object to the OS. Its last collections would walk all of them
+    (numba's, matplotlib's, scipy's: half a second of CPU after a `zerog run`) only to free memory that the
+    process gives back anyway; objects with finalizers that matter (files, locks) are closed by then."""
+    gc.freeze()
+
+
 if __name__ == "__main__":  # pragma: no cover
-    main()
+    try:
+        main()
+    finally:
+        end_of_process()
