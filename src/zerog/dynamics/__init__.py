@@ -369,6 +369,35 @@ def forward_dynamics(arm: Arm, field: Field, q, qd, tau, *, method: str = "auto"
     return _finite_out(qdd, "the joint acceleration", names, arrays)
 
 
+def positive_definite_along(arm: Arm, field: Field, q) -> bool:
+    """True if M(q) is finite and passes :func:`forward_dynamics`' test at every sample of q (..., n): its
+    Cholesky pivot ratio (smallest over largest diagonal entry of L) above :data:`SINGULAR_PIVOT_RATIO`.
+
+    M's columns come from the blocked Newton–Euler kernel (τ of q̈ = e_j at q̇ = 0, no gravity, no lift: the
+    kernel :func:`inverse_dynamics` and :func:`decompose` run anyway) and the factorisation from numpy, so a
+    check of a motion compiles nothing of its own (forward dynamics by Newton–Euler is another kernel, 10 s of
+    compilation on a first run). False says only that forward_dynamics may refuse some sample; it names it.
+    """
+    pk = _pk(arm, field)
+    q = as_joint_array(arm, q)
+    n = arm.n
+    Q = np.ascontiguousarray(q.reshape(-1, n), dtype=float)
+    zero = np.zeros_like(Q)
+    M = np.empty((Q.shape[0], n, n))
+    for j in range(n):
+        e = np.zeros_like(Q)
+        e[:, j] = 1.0
+        M[:, :, j] = rnea(arm, pk, Q, zero, e, gravity=False, lift=False)
+    if not np.all(np.isfinite(M)):
+        return False
+    try:
+        L = np.linalg.cholesky(M)  # (from the lower triangle, as the kernels' own factorisation)
+    except np.linalg.LinAlgError:
+        return False
+    d = np.diagonal(L, axis1=-2, axis2=-1)
+    return bool(np.all(np.min(d, axis=-1) > SINGULAR_PIVOT_RATIO * np.max(d, axis=-1)))
+
+
 def _singular(arm: Arm, pk: Packed, q, pivot: np.ndarray):
     k = int(np.argmin(pivot.ravel()))
     sample = tuple(int(i) for i in np.unravel_index(k, pivot.shape))

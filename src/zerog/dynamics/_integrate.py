@@ -158,21 +158,31 @@ def rk4_run(dyn, q0, qd0, T, TAU, *, blowup: float, k=None):
     """
     mod = rk4_module(dyn)
     n = dyn.n
-    T = np.ascontiguousarray(T, dtype=float)
+    T = _read_only(T)
     N = T.size
     Q = np.full((N, n), np.nan)
     QD = np.full((N, n), np.nan)
-    K = np.ascontiguousarray(dyn.k0 if k is None else k, dtype=float)
-    m, code = mod.rk4_nodes(np.ascontiguousarray(q0, dtype=float), np.ascontiguousarray(qd0, dtype=float), T,
-                            np.ascontiguousarray(TAU, dtype=float), K, float(blowup), Q, QD)
+    m, code = mod.rk4_nodes(_read_only(q0), _read_only(qd0), T, _read_only(TAU), _read_only(dyn.k0 if k is None else k),
+                            float(blowup), Q, QD)
     return Q, QD, int(m), int(code)
+
+
+def _read_only(a) -> np.ndarray:
+    """``a`` as a C-contiguous float array marked read-only (a view; a copy only where it was not such an array):
+    numba compiles a kernel once per combination of its arguments' writability, so every input goes in one way."""
+    v = np.ascontiguousarray(a, dtype=float).view()
+    v.flags.writeable = False
+    return v
 
 
 def accelerations(dyn, Q, QD, TAU, *, k=None) -> np.ndarray:
     """q̈ (N, n) at N states under torques (N, n), by the same generated ``forward_one`` as the run (NaN rows where
     the mass matrix is not positive definite)."""
     mod = rk4_module(dyn)
-    Q, QD, TAU = (np.ascontiguousarray(a, dtype=float).reshape(-1, dyn.n) for a in (Q, QD, TAU))
+    # the state writable and the torques and parameters read-only, as rk4_nodes hands them to forward_one: one
+    # compilation of forward_one serves both
+    Q, QD = (np.require(np.asarray(a, dtype=float).reshape(-1, dyn.n), requirements=("C", "W")) for a in (Q, QD))
+    TAU = _read_only(np.asarray(TAU, dtype=float).reshape(-1, dyn.n))
     out = np.empty_like(Q)
-    mod.forward_rows(Q, QD, TAU, np.ascontiguousarray(dyn.k0 if k is None else k, dtype=float), out)
+    mod.forward_rows(Q, QD, TAU, _read_only(dyn.k0 if k is None else k), out)
     return out

@@ -287,9 +287,11 @@ def rnea_blocked(Q, QD, QDD, joint, link, rb, gacc, use_lift, out):
         for j in range(NB):
             BUF[(_A + i) * NB + j] = rb[2, i] * gacc
             BUF[(_E + i) * NB + j] = rb[2, i]
-    need_e = False
-    for k in range(n):
-        need_e = need_e or link[k, 13] != 0.0 or (use_lift and link[k, 17] != 0.0)
+    ne = 0  # (a count, not `need_e = need_e or ...`: that typed need_e as a literal False at one call of _block
+    for k in range(n):  # and a bool at the other, and numba compiled _block twice on a first run)
+        if link[k, 13] != 0.0 or (use_lift and link[k, 17] != 0.0):
+            ne += 1
+    need_e = ne > 0
     full = B - B % NB
     bad = 0
     for b0 in range(0, full, NB):
@@ -298,9 +300,13 @@ def rnea_blocked(Q, QD, QDD, joint, link, rb, gacc, use_lift, out):
     if full < B:  # the last, partial block, through zero-padded copies
         nb = B - full
         Qp, QDp, QDDp, Op = np.zeros((NB, n)), np.zeros((NB, n)), np.zeros((NB, n)), np.empty((NB, n))
-        Qp[:nb] = Q[full:]
-        QDp[:nb] = QD[full:]
-        QDDp[:nb] = QDD[full:]
+        for i in range(nb):  # element loops, not slice assignments: numba compiles those's shape checks and
+            for k in range(n):  # error messages (string formatting), seconds of compilation on a first run
+                Qp[i, k] = Q[full + i, k]
+                QDp[i, k] = QD[full + i, k]
+                QDDp[i, k] = QDD[full + i, k]
         bad += _block(Qp, QDp, QDDp, Op, joint, link, use_lift, need_e, BUF)  # (zero padding counts nothing)
-        out[full:] = Op[:nb]
+        for i in range(nb):
+            for k in range(n):
+                out[full + i, k] = Op[i, k]
     return bad

@@ -357,14 +357,14 @@ _MASS_OK_LOCK = threading.Lock()
 
 #: The source files whose arithmetic decides the mass-matrix check (zerog.scenario.checked).
 _MASS_CHECK_SOURCES = ("dynamics/__init__.py", "dynamics/rnea.py", "dynamics/_rnea_kernels.py", "dynamics/lagrange.py",
-                       "arm.py", "fields.py")
+                       "dynamics/_rnea_blocked.py", "arm.py", "fields.py")
 
 
 def _check_mass_matrix(r: _Reader, arm: Arm, field: Field, traj, t: np.ndarray, data: dict) -> None:
     """The forward runs need M(q) positive definite along the motion: check it at (up to 2001 of) the samples."""
     import hashlib
 
-    from ..dynamics import forward_dynamics, mass_matrix, singular_joint
+    from ..dynamics import forward_dynamics, mass_matrix, positive_definite_along, singular_joint
 
     ts = t if t.size <= 2001 else np.unique(np.concatenate([t[:: max(1, t.size // 2000)], t[-1:]]))
     q = np.ascontiguousarray(traj(ts)[0], dtype=float)
@@ -381,7 +381,10 @@ def _check_mass_matrix(r: _Reader, arm: Arm, field: Field, traj, t: np.ndarray, 
         return
     z = np.zeros_like(q)
     try:
-        forward_dynamics(arm, field, q, z, z)
+        # M by the Newton–Euler kernel the run uses anyway; only a motion that fails it meets forward_dynamics
+        # (its own kernel), which then passes it after all or names the sample
+        if not positive_definite_along(arm, field, q):
+            forward_dynamics(arm, field, q, z, z)
         if key is not None:
             with _MASS_OK_LOCK:
                 _MASS_OK[key] = True
