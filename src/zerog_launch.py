@@ -20,7 +20,7 @@ def main() -> None:
     except ValueError:  # not the main thread: nothing to hold
         previous = None
     try:
-        from zerog.cli import main as cli_main
+        from zerog.cli import end_of_process, main as cli_main
     finally:
         if previous is not None:
             _signal.signal(_signal.SIGINT, previous)
@@ -30,8 +30,6 @@ def main() -> None:
     try:
         cli_main()
     finally:
-        from zerog.cli import end_of_process
-
         end_of_process()  # the command is done: the interpreter's last collections are skipped (0.5 s of CPU)
 
 

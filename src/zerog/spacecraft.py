@@ -38,9 +38,11 @@ Base modes
 it) or ``base="fixed"`` (the base is held: base acceleration zero; the wrench is what holds it;
 today's fixed-base orbit).
 
-Numerics: a Newton–Euler recursion of base + arm in numba (``zerog.dynamics._floating_kernels``),
-H by its columns (unit accelerations), forward dynamics by Cholesky of H, runs by classical RK4 with
-the quaternion renormalised after each step. SI units throughout.
+Numerics: a Newton–Euler recursion of base + arm in numba (``zerog.dynamics._floating_kernels``):
+inverse dynamics in link coordinates on blocks of samples (the fixed-base RNEA's kernel from the moving
+base), H by its columns (unit accelerations), forward dynamics by Cholesky of H, runs by classical RK4
+with the quaternion renormalised after each step. The kernels' module says, with measured figures, why
+the numeric recursion and not a generated kernel is the route here. SI units throughout.
 """
 
 from __future__ import annotations
@@ -54,6 +56,7 @@ import numpy as np
 from .arm import Arm
 from .errors import ArgumentError, ShapeError, SingularMassMatrixError, SpacecraftError
 from .validate import number
+from .kinematics import com_positions, fk, jacobian
 
 __all__ = [
     "Spacecraft", "BaseMode", "inverse_dynamics", "forward_dynamics", "mass_matrix", "bias", "momentum",
@@ -215,19 +218,40 @@ def _pack(arm: Arm, sc: Spacecraft, *, base_inertia: bool = True) -> _Pack:
                  bI=c(np.array(sc.inertia, dtype=float)) if base_inertia else np.zeros((3, 3)))
 
 
+def _links(pk: _Pack) -> tuple[np.ndarray, np.ndarray]:
+    """(joint, link): the arm's constants of the link-coordinate kernel (no added masses or lifts on orbit)."""
+    # lazy: the blocked kernel's module loads numba
+    from .dynamics._rnea_blocked import pack_links
+    from .dynamics.rnea import Packed
+
+    n = pk.mass.shape[0]
+    z, z3 = np.zeros(n), np.zeros((n, 3))
+    joint, link, _ = pack_links(Packed(dh=pk.dh, trig=pk.trig, rev=pk.rev, modified=pk.modified, base=pk.mount,
+                                       mass=pk.mass, com=pk.com, inertia=pk.inertia, vmass=z, vpoint=z3, lift=z,
+                                       lpoint=z3, g=0.0))
+    return joint, link
+
+
 def _mode(base: str) -> bool:
     if base not in _MODES:
         raise SpacecraftError(f"base = {base!r}; expected one of {list(_MODES)}")
     return base == "fixed"
 
 
-def _arr(x, last: int, what: str) -> np.ndarray:
+def _loose(x, last: int, what: str) -> np.ndarray:
+    """x as a float array of shape (..., last), its values not checked (the inverse-dynamics kernel counts NaN,
+    ±inf and non-unit quaternions as it reads them; :func:`_generalized_force` then checks in full)."""
     try:
         a = np.asarray(x, dtype=float)
     except (TypeError, ValueError):
         raise ShapeError(f"{what} is not numeric; expected (..., {last}) numbers") from None
     if a.ndim == 0 or a.shape[-1] != last:
         raise ShapeError(f"{what} has shape {a.shape}; expected (..., {last})")
+    return a
+
+
+def _arr(x, last: int, what: str) -> np.ndarray:
+    a = _loose(x, last, what)
     if not np.all(np.isfinite(a)):
         raise ShapeError(f"{what} holds NaN or inf; expected finite numbers")
     return a
@@ -257,13 +281,18 @@ def _cat(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _generalized_force(arm, pk, pose, twist, q, qd, acc, qdd):
-    from .dynamics import _floating_kernels as K
+    from .dynamics import _floating_kernels as K  # lazy: loads numba
 
     n = arm.n
     batch, (P, TW, Q, QD, A, QDD) = _flat([pose, twist, q, qd, acc, qdd], [7, 6, n, n, 6, n])
     out = np.empty((P.shape[0], 6 + n))
-    K.inverse_batch(P, TW, Q, QD, A, QDD, pk.dh, pk.trig, pk.rev, pk.modified, pk.mount, pk.mass, pk.com, pk.inertia,
-                    pk.bm, pk.bc, pk.bI, out)
+    joint, link = _links(pk)
+    bad = K.inverse_blocked(P, TW, A, Q, QD, QDD, joint, link, pk.mount[:3, :3].copy(), pk.mount[:3, 3].copy(), pk.bm,
+                            pk.bc, pk.bI, out)
+    if bad:  # some input was NaN or ±inf or a quaternion not a unit one: the full checks name which
+        _pose(pose)
+        for x, k, w in ((twist, 6, "twist"), (q, n, "q"), (qd, n, "qd"), (acc, 6, "base_acc"), (qdd, n, "qdd")):
+            _arr(x, k, w)
     return out.reshape(batch + (6 + n,))
 
 
@@ -289,11 +318,12 @@ def inverse_dynamics(arm: Arm, sc: Spacecraft, pose, twist, q, qd, base_acc, qdd
     """
     fixed = _mode(base)
     pk = _pack(arm, sc)
-    pose = _pose(pose)
-    twist, base_acc = _arr(twist, 6, "twist"), _arr(base_acc, 6, "base_acc")
+    pose = _loose(pose, 7, "pose (x, y, z, qw, qx, qy, qz)")
+    twist, base_acc = _loose(twist, 6, "twist"), _loose(base_acc, 6, "base_acc")
     if fixed:
+        _arr(twist, 6, "twist"), _arr(base_acc, 6, "base_acc")
         twist, base_acc = np.zeros(6), np.zeros(6)
-    q, qd, qdd = (_arr(x, arm.n, w) for x, w in ((q, "q"), (qd, "qd"), (qdd, "qdd")))
+    q, qd, qdd = (_loose(x, arm.n, w) for x, w in ((q, "q"), (qd, "qd"), (qdd, "qdd")))
     u = _generalized_force(arm, pk, pose, twist, q, qd, base_acc, qdd)
     return u[..., :6], u[..., 6:]
 
@@ -302,8 +332,9 @@ def bias(arm: Arm, sc: Spacecraft, pose, twist, q, qd) -> np.ndarray:
     """C (..., 6 + n): the generalized force at zero generalized acceleration (velocity terms; no gravity on orbit),
     in the order (F world, N_o body, τ)."""
     pk = _pack(arm, sc)
-    q, qd = _arr(q, arm.n, "q"), _arr(qd, arm.n, "qd")
-    return _generalized_force(arm, pk, _pose(pose), _arr(twist, 6, "twist"), q, qd, np.zeros(6), np.zeros(arm.n))
+    q, qd = _loose(q, arm.n, "q"), _loose(qd, arm.n, "qd")
+    return _generalized_force(arm, pk, _loose(pose, 7, "pose (x, y, z, qw, qx, qy, qz)"), _loose(twist, 6, "twist"),
+                              q, qd, np.zeros(6), np.zeros(arm.n))
 
 
 def mass_matrix(arm: Arm, sc: Spacecraft, pose, q) -> np.ndarray:
@@ -314,7 +345,7 @@ def mass_matrix(arm: Arm, sc: Spacecraft, pose, q) -> np.ndarray:
     joint-space inertia). Rows 0–2 are world axes, rows 3–5 body axes about the body origin o, so that
     ``H @ ν`` is (linear momentum world axes, angular momentum about o in body axes, joint momenta).
     """
-    from .dynamics import _floating_kernels as K
+    from .dynamics import _floating_kernels as K  # lazy: loads numba
 
     pk = _pack(arm, sc)
     n = arm.n
@@ -336,7 +367,7 @@ def forward_dynamics(arm: Arm, sc: Spacecraft, pose, twist, q, qd, tau, wrench=N
 
     Raises SingularMassMatrixError where H is not positive definite.
     """
-    from .dynamics import _floating_kernels as K
+    from .dynamics import _floating_kernels as K  # lazy: loads numba
 
     fixed = _mode(base)
     pk = _pack(arm, sc)
@@ -362,8 +393,6 @@ def forward_dynamics(arm: Arm, sc: Spacecraft, pose, twist, q, qd, tau, wrench=N
 
 def system_com(arm: Arm, sc: Spacecraft, pose, q) -> np.ndarray:
     """(..., 3) the centre of mass of spacecraft + arm, world coordinates, m."""
-    from .kinematics import com_positions
-
     pose = _pose(pose)
     q = _arr(q, arm.n, "q")
     cb = com_positions(mounted_arm(arm, sc), q)  # (..., n, 3) body frame
@@ -396,8 +425,6 @@ def momentum(arm: Arm, sc: Spacecraft, pose, twist, q, qd) -> tuple[np.ndarray, 
 def _ee_jacobians(arm, sc, pose, q):
     """(J_b (..., 6, 6), J_m (..., 6, n), p_ee world): end-effector twist (linear world, angular world)
     = J_b·(v_o, ω) + J_m·q̇, at the tool origin."""
-    from .kinematics import fk, jacobian
-
     ma = mounted_arm(arm, sc)
     R = quat_to_matrix(pose[..., 3:])
     Jbody = jacobian(ma, q)  # (..., 6, n) body axes
@@ -437,8 +464,6 @@ def generalized_jacobian(arm: Arm, sc: Spacecraft, pose, q, *, base: BaseMode = 
 
 def end_effector(arm: Arm, sc: Spacecraft, pose, q) -> np.ndarray:
     """(..., 4, 4) the tool frame's pose in the world for the base at ``pose``."""
-    from .kinematics import fk
-
     pose, q = _pose(pose), _arr(q, arm.n, "q")
     T = np.zeros(pose.shape[:-1] + (4, 4))
     T[..., :3, :3] = quat_to_matrix(pose[..., 3:])
@@ -517,7 +542,7 @@ def prescribed_run(arm: Arm, sc: Spacecraft, trajectory, t_end: float, dt: float
     integrated from it by RK4 at step ``dt`` (the joints are evaluated at each stage's time), the quaternion
     renormalised after each step. ``pose0`` (7,) defaults to :meth:`Spacecraft.initial_pose`.
     """
-    from .dynamics import _floating_kernels as K
+    from .dynamics import _floating_kernels as K  # lazy: loads numba
 
     pk = _pack(arm, sc)
     t_end = number(t_end, "prescribed_run t_end", error=SpacecraftError, unit="s", lo=0, lo_open=True)
@@ -545,7 +570,7 @@ def forward_run(arm: Arm, sc: Spacecraft, tau, dt: float, *, pose0=None, twist0=
     (default :meth:`Spacecraft.initial_pose`), ``twist0`` (6,) (v_o world, ω body; default 0), ``q0``, ``qd0``
     (n,) (default 0). The quaternion is renormalised after every step. Returns K + 1 states.
     """
-    from .dynamics import _floating_kernels as K
+    from .dynamics import _floating_kernels as K  # lazy: loads numba
 
     fixed = _mode(base)
     pk = _pack(arm, sc)

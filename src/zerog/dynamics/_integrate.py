@@ -26,6 +26,8 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
+from . import generated_module
+from .lagrange import cache_dir, generator_fingerprint
 
 __all__ = ["rk4_module", "rk4_run", "accelerations", "TEMPLATE_VERSION", "PIVOT_MIN"]
 
@@ -115,8 +117,6 @@ def _stem(dyn) -> str:
     """The generated module's name: a hash of everything its source is made from (the structure's key, the
     kernel generator's fingerprint, this file: :data:`LOOP` and the header), so that the source itself need
     not be generated to find the module (generating ``forward_one``'s text costs more than loading it)."""
-    from .lagrange import generator_fingerprint
-
     ident = "\n".join((generator_fingerprint(), _own_fingerprint(), dyn.structure_key, TEMPLATE_VERSION, repr(PIVOT_MIN)))
     return f"rk4run_{hashlib.sha256(ident.encode()).hexdigest()[:24]}"
 
@@ -131,9 +131,6 @@ def rk4_module(dyn):
     """The generated module (``rk4_nodes``) for the compiled dynamics ``dyn`` (a CompiledDynamics); named by a
     hash of what its source is made from (:func:`_stem`), so any change of the structure, of the kernel
     generator or of :data:`LOOP` makes a new one."""
-    from . import generated_module
-    from .lagrange import cache_dir
-
     key0 = (str(cache_dir()), dyn.structure_key)
     with _LOCK:
         mod = _LOADED.get(key0)

@@ -25,6 +25,16 @@ zerog's own model of the same motion in orbit, τ_model = rnea(arm, Orbit, q, q�
 valid samples inside the band, and the RMS of the difference. Where the arm's
 inertias are as designed, the two agree within the band.
 
+The target environment. Where the scenario's ``[target]`` is the Moon, Mars or another gravity g_t > 0
+(the rig offloads to it, :mod:`zerog.fields`), the torques the same motion needs there are the orbit
+torques plus the arm's own weight at g_t:
+
+    τ̂_target = τ̂_orbit + G_t(q),   G_t(q) = (g_t / g)·G(q),
+
+G_t the holding torque of the arm's designed masses at g_t (gravity torques scale with g). The band is
+τ̂_orbit's: G_t is computed from the design, not estimated, so it adds no variance. zerog's model beside
+it is rnea(arm, Ground(g_t), q, q̇, q̈). With g_t = 0 (orbit) both are the orbit's.
+
 Ground torques: measured against the model of the rig as designed
 (τ_arm + Y·θ_design) and as identified (τ_arm + Y·θ̂); per joint the residual,
 its RMS and the normalised RMS (RMS / range of the measured torque).
@@ -38,9 +48,15 @@ import numpy as np
 
 from ..arm import Arm
 from ..errors import IdentificationError, LogError
+from ..dynamics.rnea import rnea
+from ..fields import Ground, Orbit, loads
+from ..linalg import guarded
+from ..tables import dataset, frame, html_summary, html_table
+from ..scenario import load
 from .differentiation import Derivatives, differentiate, smoothing_noise_std
-from .identification import RATIO_REFUSE, Identification, RigDesign, identify, regressor
+from .identification import Identification, RATIO_REFUSE, RigDesign, identify, regressor, regressor_noise_gram
 from .readers import PLAUSIBLE_RATE_HZ, Log
+from .consistency import physical_fit
 
 __all__ = ["OrbitPrediction", "GroundComparison", "Analysis", "predict_orbit", "compare_ground", "analyse"]
 
@@ -58,6 +74,13 @@ class OrbitPrediction:
     valid: np.ndarray
     #: the residual diagnostics say the model error is too large for a band (the band is then NaN): the reason
     refused: str = ""
+    #: m/s², the target environment's gravity (the scenario's ``[target]``; 0: orbit)
+    target_g: float = 0.0
+    #: (K, n) τ̂_target = τ̂_orbit + G_t(q), the target environment's torques from the test (band: ``band``);
+    #: the orbit's when target_g = 0
+    tau_target: np.ndarray | None = None
+    #: (K, n) zerog's model of the motion in the target environment, rnea(arm, Ground(g_t), q, q̇, q̈)
+    tau_target_model: np.ndarray | None = None
 
     def inside(self) -> np.ndarray:
         """(n,) fraction of valid samples where the model lies inside the band (NaN when refused)."""
@@ -99,11 +122,9 @@ class GroundComparison:
                 "identified": self._stats((self.measured - self.identified)[v], self.measured[v])}
 
 
-def predict_orbit(arm: Arm, idf: Identification, d: Derivatives, tau) -> OrbitPrediction:
-    """τ̂_orbit and its band at the samples of ``d`` (tau: the measured torques there, (K, n))."""
-    from ..dynamics.rnea import rnea
-    from ..fields import Ground, Orbit, loads
-
+def predict_orbit(arm: Arm, idf: Identification, d: Derivatives, tau, *, target_g: float = 0.0) -> OrbitPrediction:
+    """τ̂_orbit and its band at the samples of ``d`` (tau: the measured torques there, (K, n)); with ``target_g``
+    (m/s², > 0: the Moon, Mars…) also the target environment's τ̂_target = τ̂_orbit + G_t(q) (module docstring)."""
     tau = np.asarray(tau, float)
     if idf.model_at is not None:  # the rig-in-the-loop model (zerog.groundtest.rigmodel), linearised at its estimate
         Y, keys, tau_arm = idf.model_at(d)
@@ -131,7 +152,14 @@ def predict_orbit(arm: Arm, idf: Identification, d: Derivatives, tau) -> OrbitPr
                    f"{RATIO_REFUSE:g}) and the model error {dg.model_error.max():.3g} N·m is not small against the "
                    f"torques: the model does not explain this log, so no band is given")
         std = np.full_like(std, np.nan)
-    return OrbitPrediction(d.t, tau_orbit, std, idf.t95 * std, model, fric, d.valid.copy(), refused)
+    g_t = float(target_g)
+    if g_t > 0.0:
+        tau_target = tau_orbit + rnea(arm, loads(arm, Ground(g=g_t)), d.q, z, z)
+        model_target = rnea(arm, loads(arm, Ground(g=g_t)), d.q, d.qd, d.qdd)
+    else:
+        g_t, tau_target, model_target = 0.0, tau_orbit, model
+    return OrbitPrediction(d.t, tau_orbit, std, idf.t95 * std, model, fric, d.valid.copy(), refused, g_t, tau_target,
+                           model_target)
 
 
 def compare_ground(arm: Arm, idf: Identification, d: Derivatives, tau) -> GroundComparison:
@@ -188,14 +216,10 @@ class Analysis:
         ``tau1_designed_Nm``, ``tau1_identified_Nm``…) and orbit_torques.csv (``tau1_orbit_Nm`` with its 95 % band
         ``tau1_orbit_lo95_Nm``/``…_hi95_Nm``, ``tau1_model_Nm``, ``tau1_friction_Nm``…, ``valid`` 1/0);
         ``form="long"``: one row per sample and series. The parameters: :meth:`parameters_dataframe`."""
-        from ..tables import frame
-
         return frame(*self._columns(), form=form)
 
     def to_xarray(self):
         """The analysis per sample as an xarray Dataset over ``time`` and ``joint``, units as attributes."""
-        from ..tables import dataset
-
         return dataset(*self._columns(), attrs={"scenario": self.scenario_name, "log": self.log.file})
 
     def parameters_dataframe(self):
@@ -209,8 +233,6 @@ class Analysis:
                               "reason": p.reason} for p in self.identification.parameters])
 
     def _repr_html_(self) -> str:
-        from ..tables import html_summary, html_table
-
         o = self.orbit
         inside = o.inside()
         lines = [f"{self.log.file}: {self.log.t.size} samples at {self.log.rate_hz:g} Hz against {self.scenario_name}",
@@ -243,6 +265,7 @@ def check_time_base(log: Log) -> None:
                        file=log.file)
 
 
+@guarded("the analysis of the log (zerog.groundtest.analyse)")
 def analyse(log: Log, scenario, *, cutoff_hz: float | None = None, friction: bool = True, offset: bool = True,
             rank_tol: float = 1e-6, inertial: bool = False, compensate: bool = True,
             rig_model: bool = True) -> Analysis:
@@ -261,8 +284,6 @@ def analyse(log: Log, scenario, *, cutoff_hz: float | None = None, friction: boo
     Raises LogError when the log's time base is implausible for a time in seconds (:func:`check_time_base`).
     """
     if isinstance(scenario, (str,)) or hasattr(scenario, "__fspath__"):
-        from ..scenario import load
-
         scenario = load(scenario)
     arm = scenario.arm
     if log.n != arm.n:
@@ -289,7 +310,7 @@ def analyse(log: Log, scenario, *, cutoff_hz: float | None = None, friction: boo
                      "from this motion, so it cannot determine their bandwidths and dampings (a motion that does: "
                      "`zerog excite`); the least-squares result with the first-order lag model is reported")
     elif rig_model and design.rig is not None and not design.rig.ideal:
-        from .rigmodel import refine
+        from .rigmodel import refine  # lazy: loads numba
 
         try:
             idf = refine(arm, design, log.t, log.q, d, tau, ls=idf, friction=friction, offset=offset,
@@ -300,9 +321,6 @@ def analyse(log: Log, scenario, *, cutoff_hz: float | None = None, friction: boo
                          f"lag model is reported")
     full = physical = None
     if inertial:
-        from .consistency import physical_fit
-        from .identification import regressor_noise_gram
-
         full = identify(arm, design, d.q[keep], d.qd[keep], d.qdd[keep], tau[keep], inertial=True, **kw)
         model = regressor(arm, design, d.q[keep], d.qd[keep], d.qdd[keep], friction=friction, offset=offset,
                           inertial=True)
@@ -310,6 +328,7 @@ def analyse(log: Log, scenario, *, cutoff_hz: float | None = None, friction: boo
         physical = physical_fit(arm, design, model, tau[keep], weights=1.0 / np.maximum(full.sigma_tau, 1e-300),
                                 noise_gram=Cn, theta_unconstrained=full.theta)
     return Analysis(log=log, scenario_name=scenario.name, arm=arm, design=design, derivatives=d, identification=idf,
-                    ground=compare_ground(arm, idf, d, tau), orbit=predict_orbit(arm, idf, d, tau),
+                    ground=compare_ground(arm, idf, d, tau),
+                    orbit=predict_orbit(arm, idf, d, tau, target_g=float(getattr(scenario, "target_g", 0.0) or 0.0)),
                     used_samples=int(keep.sum()), notes=tuple(notes), inertial=full, least_squares=ls,
                     physical=physical)

@@ -70,14 +70,16 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterable, Union
+import fcntl
 
 from ..errors import OutputError
+from .. import __version__
 from .files import JOURNAL as _JOURNAL
 from .files import check_target_file, check_writable_dir, existing, new_folder_mode, signals_held, write_bytes
 from .files import fsync_dir as _fsync_dir
 
 __all__ = ["MANIFEST", "FolderState", "inspect", "check_run_folder", "write_run", "add_output", "output_lock",
-           "manifest_files", "claim"]
+           "manifest_files", "claim", "adopt"]
 
 #: The manifest's name inside an output folder.
 MANIFEST = ".zerog-manifest.json"
@@ -214,8 +216,6 @@ def output_lock(folder: str | os.PathLike):
     OutputError
         Another process holds it (the message names its process id).
     """
-    import fcntl
-
     real = _real(folder)
     if real in _HELD:
         yield real
@@ -298,8 +298,6 @@ def _clean_leftovers(real: Path) -> None:
 
 
 def _manifest_bytes(files: dict, complete: bool = True) -> bytes:
-    from .. import __version__
-
     return (json.dumps({"written_by": f"zerog {__version__}", "complete": complete, "files": files}, indent=2,
                        sort_keys=True) + "\n").encode("utf-8")
 
@@ -432,6 +430,35 @@ def _in_place(folder, real: Path, state: FolderState, outputs: list[Output]) -> 
         if isinstance(e, OutputError):
             raise
         raise OutputError(f"cannot write the output folder {folder}: {e.strerror or e}", path=str(folder)) from e
+
+
+def adopt(folder: str | os.PathLike, names: Iterable[str], folders: Iterable[str] = ()) -> list[str]:
+    """List as zerog's, in a new manifest, the regular files ``names`` (and the folders ``folders``) of a folder
+    zerog wrote before it kept a manifest (a study folder of an earlier zerog, whose study.json the caller has
+    matched): they may then be replaced like any file of zerog's. Names that are missing, links or not regular
+    files are left out. Returns the names listed. Refused (OutputError) where a manifest exists already.
+    """
+    with output_lock(folder) as real:
+        if (real / MANIFEST).exists() or (real / MANIFEST).is_symlink():
+            raise OutputError(f"output folder {folder} has a manifest already; nothing to adopt", path=str(folder))
+        files: dict[str, dict] = {}
+        for name in names:
+            p = real / name
+            try:
+                st = os.lstat(p)
+            except OSError:
+                continue
+            if stat.S_ISREG(st.st_mode):
+                files[name] = {"bytes": st.st_size, "sha256": _sha256(p)}
+        for name in folders:
+            p = real / name
+            if p.is_dir() and not p.is_symlink():
+                files[name] = {"folder": True}
+        try:
+            write_bytes(real / MANIFEST, _manifest_bytes(files, complete=False))
+        except OSError as e:
+            raise OutputError(f"cannot write the output folder {folder}: {e.strerror or e}", path=str(folder)) from e
+        return sorted(files)
 
 
 def add_output(folder: str | os.PathLike, name: str, data: bytes) -> Path:

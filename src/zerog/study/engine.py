@@ -22,9 +22,13 @@ import time
 
 import numpy as np
 
-from ..errors import StudyError
+from ..errors import StudyError, ZerogError
+from ..scenario import from_data
+from ..dynamics import inverse_dynamics
+from ..fields import target_field
 
-from .objectives import OBJECTIVES, columns
+from .objectives import FREE_FLOATING, OBJECTIVES, columns, from_inverse, from_rig_result
+from .batched import simulate_batch
 
 __all__ = ["run_chunk", "objective_columns", "scenario_of", "engine_for"]
 
@@ -46,8 +50,6 @@ def structure(sc) -> tuple[int, tuple[int, ...]]:
 
 def scenario_of(st, values):
     """The validated scenario of one sample (raises the scenario's own error if it is invalid)."""
-    from ..scenario import from_data
-
     return from_data(st.scenario_data(values), file=st.base_file, base=st.base_dir)
 
 
@@ -58,8 +60,6 @@ def engine_for(st) -> str:
 
 
 def _message(e: BaseException) -> str:
-    from ..errors import ZerogError
-
     s = str(e).strip().replace("\n", " ")
     return s if isinstance(e, ZerogError) else f"{type(e).__name__}: {s}"
 
@@ -70,10 +70,6 @@ def _g(sc) -> float:
 
 def _inverse_rows(scs):
     """Objectives of field-only scenarios, batched over those sharing arm and field."""
-    from ..dynamics import inverse_dynamics
-    from ..fields import target_field
-    from .objectives import from_inverse
-
     out = {}
     groups: dict = {}
     for i, sc in scs.items():
@@ -88,9 +84,25 @@ def _inverse_rows(scs):
     return out
 
 
+def _floating_row(sc) -> dict:
+    """The free-floating objectives of one scenario (:func:`zerog.study.objectives.from_floating`): its motion on the
+    ``[orbit]`` spacecraft under zero momentum (:func:`zerog.floating_orbit.run`, without the evidence run)."""
+    # lazy: free-floating rows only; these load the floating kernels (numba)
+    from .. import floating_orbit
+    from ..dynamics import inverse_dynamics
+    from ..fields import Orbit
+    from .objectives import from_floating
+
+    if sc.spacecraft is None:
+        raise StudyError('the scenario\'s base is fixed; expected [orbit] base = "free-floating" for the '
+                         "free-floating objectives")
+    fo = floating_orbit.run(sc.arm, sc.spacecraft, sc.trajectory, sc.t, sc.orbit_step, evidence=False)
+    q, qd, qdd = sc.trajectory(sc.t)
+    return from_floating(fo, inverse_dynamics(sc.arm, Orbit(), q, qd, qdd))
+
+
 def _reference_rows(scs):
-    from ..rig import against_target, simulate_rig
-    from .objectives import from_rig_result
+    from ..rig import against_target, simulate_rig  # lazy: loads numba
 
     out = {}
     for i, sc in scs.items():
@@ -105,8 +117,6 @@ def _reference_rows(scs):
 
 
 def _batched_rows(scs, dt, tolerance):
-    from .batched import simulate_batch
-
     out = {}
     groups: dict = {}
     for i, sc in scs.items():
@@ -171,6 +181,15 @@ def run_chunk(st, ids, values, n: int, cables: tuple[int, ...]) -> dict:
             status[j] = r
         else:
             rows[j] = r
+    if any(o in FREE_FLOATING for o in st.objectives):  # the arm on its free-floating spacecraft, row by row
+        for j in list(rows):
+            t0 = time.perf_counter()
+            try:
+                rows[j] = {**rows[j], **_floating_row(scs[j])}
+            except Exception as e:  # noqa: BLE001 - a failing scenario is a row with its message
+                status[j] = _message(e)
+                del rows[j]
+            wall[j] += time.perf_counter() - t0
     out = {"id": ids}
     for i, p in enumerate(st.parameters):
         out[p.name] = values[:, i].tolist()
