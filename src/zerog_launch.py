@@ -20,14 +20,17 @@ def main() -> None:
     except ValueError:  # not the main thread: nothing to hold
         previous = None
     try:
-        from zerog.cli import main as cli_main
+        from zerog.cli import end_of_process, main as cli_main
     finally:
         if previous is not None:
             _signal.signal(_signal.SIGINT, previous)
     if came:
         sys.stderr.write("interrupted by Ctrl-C (SIGINT) while starting: nothing was done.\n")
         raise SystemExit(130)
-    cli_main()
+    try:
+        cli_main()
+    finally:
+        end_of_process()  # the command is done: the interpreter's last collections are skipped (0.5 s of CPU)
 
 
 if __name__ == "__main__":  # pragma: no cover

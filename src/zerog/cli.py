@@ -11,6 +11,9 @@ every name these modules define is importable from here as well.
 
 from __future__ import annotations
 
+import gc
+import os
+
 from .errors import CrosscheckFailure, OptionError, OutputError, ZerogError  # noqa: F401  (as before the split)
 from .report.terminal import Table, safe  # noqa: F401  (as before the split)
 from .cli_app import (app, console, out_console, err_console, DEFAULT_POSTURE_DEG, _arm_or_exit, _dh_table,
@@ -29,6 +32,9 @@ app.command("studies")(_studies_cmd)
 
 
 def main() -> None:  # console-script entry point (through zerog_launch, which catches a Ctrl-C while importing)
+    # No zerog command renders with MuJoCo: without this, importing mujoco loads an OpenGL back-end (GLFW), about
+    # 0.1 s of CPU for nothing. A user's own MUJOCO_GL is kept.
+    os.environ.setdefault("MUJOCO_GL", "disable")
     try:
         app()
     except KeyboardInterrupt:  # a command without its own handler (run has one), or typer itself
@@ -36,5 +42,15 @@ def main() -> None:  # console-script entry point (through zerog_launch, which c
         raise SystemExit(130) from None
 
 
+def end_of_process() -> None:
+    """Before the interpreter exits: leave every object to the OS. Its last collections would walk all of them
+    (numba's, matplotlib's, scipy's: half a second of CPU after a `zerog run`) only to free memory that the
+    process gives back anyway; objects with finalizers that matter (files, locks) are closed by then."""
+    gc.freeze()
+
+
 if __name__ == "__main__":  # pragma: no cover
-    main()
+    try:
+        main()
+    finally:
+        end_of_process()

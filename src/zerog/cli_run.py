@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import math
 import os
 import signal
@@ -117,6 +118,11 @@ def run(
     main = threading.current_thread() is threading.main_thread()  # only there can handlers be set
     old_int = signal.getsignal(signal.SIGINT)
     old = signal.signal(signal.SIGTERM, on_term) if main else None
+    # One run is one bounded job whose cyclic garbage (its figures) is small, while each pass of the cyclic
+    # collector walks every object numba, matplotlib and scipy made when imported (a quarter of a million;
+    # 0.4 s of CPU over a paper run): the collector waits until the run is over. Freed by reference count as ever.
+    collecting = gc.isenabled()
+    gc.disable()
     try:
         _run(scenario, out, crosscheck, debug, state, allow_outside, allow_large, report)
     except KeyboardInterrupt as e:
@@ -127,6 +133,8 @@ def run(
         _say_interrupted(state, "SIGTERM" if sigterm else "Ctrl-C (SIGINT)")
         raise typer.Exit(143 if sigterm else 130) from None
     finally:
+        if collecting:
+            gc.enable()
         if main:
             signal.signal(signal.SIGTERM, old)
             if old_int is not None:
@@ -171,9 +179,10 @@ def _run(scenario: str, out: Optional[str], crosscheck: Optional[bool], debug: b
                                               if debug else None)
             state.stage = "writing files"
             status.update("writing files")
+            summ = job.summary(jr)  # once: written to summary.json and printed below
             with journal() as done:
                 state.done = done
-                written = job.write(jr, folder, extra=job.failure_outputs(failure), report=report)
+                written = job.write(jr, folder, extra=job.failure_outputs(failure), report=report, summary_dict=summ)
     except ZerogError as err:
         if state.done is not None:  # the outputs could not be written: say what became of the folder
             from .report.outdir import MANIFEST  # lazy: not loaded by zerog --help, listings, check
@@ -193,7 +202,6 @@ def _run(scenario: str, out: Optional[str], crosscheck: Optional[bool], debug: b
         raise
     except Exception as err:  # noqa: BLE001 - a bug: say so in one line
         _internal(err, debug)
-    summ = job.summary(jr)
     _print_run(sc, summ, folder, written, time.perf_counter() - t0)
     if failure is None:
         from .checks import confirm  # lazy: not loaded by zerog --help, listings, check

@@ -22,10 +22,12 @@ from __future__ import annotations
 
 import hashlib
 import threading
+from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 from . import generated_module
-from .lagrange import cache_dir
+from .lagrange import cache_dir, generator_fingerprint
 
 __all__ = ["rk4_module", "rk4_run", "accelerations", "TEMPLATE_VERSION", "PIVOT_MIN"]
 
@@ -111,21 +113,35 @@ def _source(dyn) -> str:
     return "\n".join(head) + "\n" + "\n\n".join([dyn.kernel_source("forward"), LOOP])
 
 
+def _stem(dyn) -> str:
+    """The generated module's name: a hash of everything its source is made from (the structure's key, the
+    kernel generator's fingerprint, this file: :data:`LOOP` and the header), so that the source itself need
+    not be generated to find the module (generating ``forward_one``'s text costs more than loading it)."""
+    ident = "\n".join((generator_fingerprint(), _own_fingerprint(), dyn.structure_key, TEMPLATE_VERSION, repr(PIVOT_MIN)))
+    return f"rk4run_{hashlib.sha256(ident.encode()).hexdigest()[:24]}"
+
+
+@lru_cache(maxsize=1)
+def _own_fingerprint() -> str:
+    """SHA-256 (hex) of this module's source bytes (the loop's text and the header :func:`_source` writes)."""
+    return hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
+
+
 def rk4_module(dyn):
-    """The generated module (``rk4_nodes``) for the compiled dynamics ``dyn`` (a CompiledDynamics); named by the
-    hash of its source, so any change of the structure or of :data:`LOOP` makes a new one."""
+    """The generated module (``rk4_nodes``) for the compiled dynamics ``dyn`` (a CompiledDynamics); named by a
+    hash of what its source is made from (:func:`_stem`), so any change of the structure, of the kernel
+    generator or of :data:`LOOP` makes a new one."""
     key0 = (str(cache_dir()), dyn.structure_key)
     with _LOCK:
         mod = _LOADED.get(key0)
         if mod is not None:
             return mod
-        src = _source(dyn)
-        stem = f"rk4run_{hashlib.sha256(src.encode()).hexdigest()[:24]}"
+        stem = _stem(dyn)
 
         def check(m) -> bool:
             return getattr(m, "STRUCTURE_KEY", None) == dyn.structure_key
 
-        mod, _ = generated_module(stem, lambda: src, check=check)
+        mod, _ = generated_module(stem, lambda: _source(dyn), check=check)  # the source is made only when missing
         _LOADED[key0] = mod
     return mod
 
@@ -139,21 +155,31 @@ def rk4_run(dyn, q0, qd0, T, TAU, *, blowup: float, k=None):
     """
     mod = rk4_module(dyn)
     n = dyn.n
-    T = np.ascontiguousarray(T, dtype=float)
+    T = _read_only(T)
     N = T.size
     Q = np.full((N, n), np.nan)
     QD = np.full((N, n), np.nan)
-    K = np.ascontiguousarray(dyn.k0 if k is None else k, dtype=float)
-    m, code = mod.rk4_nodes(np.ascontiguousarray(q0, dtype=float), np.ascontiguousarray(qd0, dtype=float), T,
-                            np.ascontiguousarray(TAU, dtype=float), K, float(blowup), Q, QD)
+    m, code = mod.rk4_nodes(_read_only(q0), _read_only(qd0), T, _read_only(TAU), _read_only(dyn.k0 if k is None else k),
+                            float(blowup), Q, QD)
     return Q, QD, int(m), int(code)
+
+
+def _read_only(a) -> np.ndarray:
+    """``a`` as a C-contiguous float array marked read-only (a view; a copy only where it was not such an array):
+    numba compiles a kernel once per combination of its arguments' writability, so every input goes in one way."""
+    v = np.ascontiguousarray(a, dtype=float).view()
+    v.flags.writeable = False
+    return v
 
 
 def accelerations(dyn, Q, QD, TAU, *, k=None) -> np.ndarray:
     """q̈ (N, n) at N states under torques (N, n), by the same generated ``forward_one`` as the run (NaN rows where
     the mass matrix is not positive definite)."""
     mod = rk4_module(dyn)
-    Q, QD, TAU = (np.ascontiguousarray(a, dtype=float).reshape(-1, dyn.n) for a in (Q, QD, TAU))
+    # the state writable and the torques and parameters read-only, as rk4_nodes hands them to forward_one: one
+    # compilation of forward_one serves both
+    Q, QD = (np.require(np.asarray(a, dtype=float).reshape(-1, dyn.n), requirements=("C", "W")) for a in (Q, QD))
+    TAU = _read_only(np.asarray(TAU, dtype=float).reshape(-1, dyn.n))
     out = np.empty_like(Q)
-    mod.forward_rows(Q, QD, TAU, np.ascontiguousarray(dyn.k0 if k is None else k, dtype=float), out)
+    mod.forward_rows(Q, QD, TAU, _read_only(dyn.k0 if k is None else k), out)
     return out

@@ -17,7 +17,7 @@ from ..arm import Arm
 from ..errors import JointLimitError, LogError, ScenarioError, SingularMassMatrixError, ZerogError
 from ..fields import Field
 from .. import trajectory as T
-from ..dynamics import forward_dynamics, mass_matrix, singular_joint
+from ..dynamics import forward_dynamics, mass_matrix, positive_definite_along, singular_joint
 from . import checked
 from .reader import DEG, _and, _choices_text, _Reader
 from .schema import allowed as schema_allowed, variants
@@ -352,7 +352,7 @@ _MASS_OK_LOCK = threading.Lock()
 
 #: The source files whose arithmetic decides the mass-matrix check (zerog.scenario.checked).
 _MASS_CHECK_SOURCES = ("dynamics/__init__.py", "dynamics/rnea.py", "dynamics/_rnea_kernels.py", "dynamics/lagrange.py",
-                       "arm.py", "fields.py")
+                       "dynamics/_rnea_blocked.py", "arm.py", "fields.py")
 
 
 def _check_mass_matrix(r: _Reader, arm: Arm, field: Field, traj, t: np.ndarray, data: dict) -> None:
@@ -372,7 +372,10 @@ def _check_mass_matrix(r: _Reader, arm: Arm, field: Field, traj, t: np.ndarray, 
         return
     z = np.zeros_like(q)
     try:
-        forward_dynamics(arm, field, q, z, z)
+        # M by the Newton–Euler kernel the run uses anyway; only a motion that fails it meets forward_dynamics
+        # (its own kernel), which then passes it after all or names the sample
+        if not positive_definite_along(arm, field, q):
+            forward_dynamics(arm, field, q, z, z)
         if key is not None:
             with _MASS_OK_LOCK:
                 _MASS_OK[key] = True
