@@ -1018,11 +1018,11 @@ def residual_diagnostics(res, torque_noise, qdd_var, window, hac_lags, tau_scale
         rho_in = np.concatenate([acf[qm:0:-1], acf[:qm + 1]])  # ρ_l, l = −qm … qm
         full = np.zeros(2 * qm + 1 + 2 * m_l)
         full[m_l:m_l + rho_in.size] = rho_in  # ρ_l for l = −qm − m_l … qm + m_l, zero beyond qm
-        V = np.empty((m_l, m_l))
-        for a in range(m_l):
-            for b in range(m_l):
-                shift = b - a
-                V[a, b] = float(np.sum(rho_in * full[m_l + shift:m_l + shift + rho_in.size])) / K
+        # V depends on b − a only: its 2m − 1 distinct entries, then the Toeplitz matrix
+        vs = np.array([float(np.sum(rho_in * full[m_l + sh:m_l + sh + rho_in.size])) / K
+                       for sh in range(-(m_l - 1), m_l)])
+        ab = np.arange(m_l)
+        V = vs[ab[None, :] - ab[:, None] + m_l - 1]
         r_hat = acf[lo_lag:hi_lag + 1]
         try:
             stat = float(r_hat @ np.linalg.solve(V, r_hat))

@@ -54,6 +54,7 @@ from numba import njit
 
 from ..arm import COULOMB_SMOOTHING, Arm
 from ..errors import IdentificationError, NameLookupError
+from ..rig.geometry import points_kernel
 
 __all__ = ["SERVO_PARAMS", "RigReplay", "Refinement", "prepare_replay", "replay_servos", "rig_columns", "refine", "H_MAX",
            "FD_STEP"]
@@ -131,6 +132,15 @@ def _replay_kernel(instants, cmds, t_out, w, z, vmax, amax, x0, hmax, X, XD, XDD
             i_o += 1
 
 
+@njit(cache=True)
+def _points_batch(Q, QD, dh, trig, rev, modified, base, links, points, R, Pf, Z, O, P, V, A, J):
+    """:meth:`zerog.rig.geometry.RigGeometry.points_kin` at each row of Q, QD (K, n) into P, V, A (K, m, 3) and J
+    (K, m, 3, n) (zeroed by the caller: zero beyond each point's link)."""
+    for k in range(Q.shape[0]):
+        points_kernel(Q[k:k + 1], QD[k], dh, trig, rev, modified, base, links, points, R, Pf, Z, O, P[k], V[k], A[k],
+                      J[k])
+
+
 @dataclass(frozen=True, eq=False)
 class RigReplay:
     """What the replay needs, fixed for one log: the rig, its geometry, the held commands, the points' kinematics.
@@ -197,9 +207,11 @@ def prepare_replay(arm: Arm, rig, t_log, q_log, t_out, q, qd) -> RigReplay:
     x0 = np.concatenate([[psi0], r0])
     K, n = np.asarray(q).shape
     P, V, Ab = (np.empty((K, m, 3)) for _ in range(3))
-    J = np.empty((K, m, 3, n))
-    for k in range(K):
-        P[k], V[k], Ab[k], J[k] = geo.points_kin(q[k], qd[k])
+    J = np.zeros((K, m, 3, n))
+    # geo.points_kin at every sample, in one compiled loop (a Python call per sample cost ~0.1 s per 3000 samples)
+    _points_batch(np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(qd, dtype=float), geo._dh, geo._trig,
+                  geo._rev, geo._modified, geo._base, geo.links, geo.points, geo._R, geo._P, geo._Z, geo._O,
+                  P, V, Ab, J)
     if t_out[0] < instants[0] - 1e-12 or np.any(np.diff(t_out) <= 0):
         raise IdentificationError("rig replay: the model's times must increase and start at or after the log's first")
     return RigReplay(rig, geo, instants, cmds, t_out, x0, float(t_log[-1]), window, P, V, Ab, J)
@@ -402,16 +414,32 @@ def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool 
     Cn = None
     if regressor_noise is not None:
         sq_d, sq_dd = (np.asarray(x, float) for x in regressor_noise)
-        rpk = prepare_replay(arm, rig, t_log, q_log, d.t[keep], d.q[keep], d.qd[keep])
+        # the same replay at the kept samples: the commands are the log's, the points' kinematics a subset
+        rpk = replace(rp, t_out=d.t[keep], P=rp.P[keep], V=rp.V[keep], Ab=rp.Ab[keep], J=rp.J[keep])
         Cn = _noise_gram(arm, design, rpk, d.q[keep], phi0, pl + 4, sq_d, sq_dd, friction, offset)
     Cl = None if Cn is None else Cn[np.ix_(range(n), list(range(pl)) + [pl + 4], list(range(pl)) + [pl + 4])]
 
+    # the filter is linear, so the φ-free columns are filtered once and only the φ columns per call (the same
+    # values as filtering cols.Y(φ) whole, to rounding)
+    ik = np.flatnonzero(keep)  # never an end sample, so both neighbours exist
+
+    def at_keep(x):
+        return 0.25 * x[ik - 1] + 0.5 * x[ik] + 0.25 * x[ik + 1]
+
+    base_f = at_keep(cols.base)
+
     def Yf(phi):
-        return _smooth3(cols.Y(phi))[keep]
+        Y = base_f.copy()
+        parts = at_keep(np.stack(rig_columns(cols.rp, cols.qdd, phi, cols.g), axis=-1))  # (K', m, n, 3)
+        for k in range(cols.m):
+            Y[..., cols.i_lift[k]] = parts[:, k, :, 0]
+            Y[..., cols.i_hook[k]] += parts[:, k, :, 1]
+            Y[..., cols.i_refl[k]] = parts[:, k, :, 2]
+        return Y
 
     def theta_of(Y):
-        Z = np.concatenate([Y, yf[..., None]], axis=-1)
-        G = np.einsum("i,kia,kib->ab", w**2, Z, Z)
+        Z = (np.concatenate([Y, yf[..., None]], axis=-1) * w[None, :, None]).reshape(-1, pl + 1)
+        G = Z.T @ Z  # Σ_i w_i²·Z_iᵀZ_i as one BLAS product (an einsum over three axes does not reach BLAS)
         if Cl is not None:
             G = G - np.einsum("i,iab->ab", w**2, Cl)
         A, b = G[:pl, :pl], G[:pl, pl]
@@ -424,7 +452,7 @@ def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool 
         return ((yf - Y @ theta_of(Y)) * w).ravel()
 
     sol = least_squares(resid, phi0, bounds=(np.full(4, 1e-3), np.full(4, np.inf)), x_scale=np.abs(phi0),
-                        method="trf", diff_step=FD_STEP, xtol=1e-12, ftol=1e-14, gtol=1e-14, max_nfev=200)
+                        method="trf", diff_step=FD_STEP, xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=200)
     phi = sol.x
     th_hat = theta_of(Yf(phi))
 
