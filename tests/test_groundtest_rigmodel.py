@@ -144,30 +144,23 @@ def test_noise_free_recovery_to_1e_3(rig_log):
     assert all(p.ci95[0] <= truth[p.key] <= p.ci95[1] for p in refined.parameters)
 
 
-def test_coverage_with_angle_and_torque_noise(rig_log):
-    """The rig-in-the-loop log with angle noise σ_q = 2e-5 rad and torque noise 2 mN·m, 10 seeds, analysed as
-    `zerog analyse` does (q̇, q̈ from the noisy angles, noise-compensated least squares, then the refinement whose
-    servo replay is driven by the noisy angles): the pooled coverage of the 95 % intervals of the parameters called
-    identified (about 190 intervals) lies within [0.835, 0.995], the issue's 90–99 % widened by three binomial
-    standard deviations at N = 190 (3·√(0.9·0.1/190) = 0.065 below, 3·√(0.99·0.01/190) ≈ 0.02 above, capped).
-    The 100-seed sweep over σ_q = 1e-5, 2e-5, 4e-5 rad is benchmarks/groundtest.py's."""
-    arm, design, res = rig_log["arm"], rig_log["design"], rig_log["res"]
-    truth = design.theta(arm)
-    hits = seen = 0
-    for seed in range(10):
-        rng = np.random.default_rng(500 + seed)
-        q = res.q + rng.normal(0.0, 2e-5, res.q.shape)
-        tau = res.tau + rng.normal(0.0, 0.002, res.tau.shape)
-        d = differentiate(res.t, q)
-        k = d.valid
-        noise = (d.sigma_q * d.noise_gain[1], d.sigma_q * d.noise_gain[2])
-        sig = smoothing_noise_std(tau, d.window, d.polyorder)
-        ls = identify(arm, design, d.q[k], d.qd[k], d.qdd[k], tau[d.index][k], regressor_noise=noise,
-                      window=d.window, torque_noise=sig)
-        idf = refine(arm, design, res.t, q, d, tau[d.index], ls=ls, regressor_noise=noise, torque_noise=sig)
-        for p in idf.parameters:
-            if p.identified:
-                seen += 1
-                hits += p.ci95[0] <= truth[p.key] <= p.ci95[1]
-    assert seen >= 150
-    assert 0.835 <= hits / seen <= 0.995, (hits, seen)
+@pytest.mark.parametrize("sigma_q", [1e-5, 2e-5, 4e-5])
+def test_coverage_with_angle_and_torque_noise(rig_log, sigma_q):
+    """Issue 20's coverage on the rig in the loop: the noise-free log of this module plus angle noise σ_q and torque
+    noise 2 mN·m, 100 seeds, each analysed by zerog.groundtest.prediction.analyse against paper-rig as it is written
+    (δ −0.5 % on both beams, no friction), the call `zerog analyse LOG --scenario paper-rig` makes after reading the
+    log: q̇, q̈ from the noisy angles, noise-compensated least squares, then the refinement whose servo replay is
+    driven by the noisy angles. The refinement runs on every seed, and the 95 % intervals of the parameters called
+    identified hold the truth in 90–99 % of the N pooled intervals widened by three binomial standard deviations,
+    [0.90 − 3√(0.09/N), 0.99 + 3√(0.0099/N)] (N ≈ 1900: [0.879, 0.997]); each parameter called identified on ≥ 20
+    seeds likewise for its own N (N = 100: [0.81, 1])."""
+    from coverage_helpers import check, coverage
+
+    from zerog.scenario import load
+
+    res = rig_log["res"]
+    truth = rig_log["design"].theta(rig_log["arm"])
+    hits, seen, names, refined = coverage(res.t, res.q, res.tau, load("paper-rig"), truth, sigma_q)
+    assert refined == 100
+    assert seen.sum() >= 1500, dict(zip(names, seen))
+    check(hits, seen, names)

@@ -466,6 +466,49 @@ def test_residual_diagnostics_flag_a_wrong_arm(truth):
     assert verdicts["wrong"].model_error.max() > verdicts["built"].implied.max()
 
 
+def test_residual_diagnostics_flag_an_unmodelled_cable_stiffness(truth):
+    """A rig the model cannot explain: suspension 1's cable is elastic, its tension falling by k = 10 N/m per metre its
+    point rises from where it started (T = T_s − k·(z − z₀): a spring in the load path that the scenario's balance
+    beam does not have; the point travels 0.25 m, so the tension swings by 2.5 N). The log: the simulated motion, and
+    the torques the joints then apply, τ + k·(z − z₀)·J_zᵀ (the net-lift column's −J_zᵀ per newton of upward pull,
+    hand-derived from zerog.kinematics.point_motion and jacobian of the point, no identification code), angle noise
+    2e-5 rad, torque noise 2 mN·m. The same log without the spring is explained (residual RMS within 1.5× the noise
+    the log implies, white beyond the differentiator's window); with it, the residual diagnostics say the model does
+    not explain the log, and the model error they state is above the noise the log implies on joint 2, which carries
+    the spring's torque (suspension 1 hangs link 2; joint 1's axis is vertical, J_z has no part in it).
+
+    (Measured on this two-harmonic motion: a spring of 2–5 N/m is not flagged: along a motion of few frequencies
+    k·(z − z₀) is nearly −(k/ω²)·z̈, a smaller reflected mass, which the fit reports instead: 1.87 and 0.90 kg for
+    the 2.5 kg built. From 10 N/m the residual RMS is 3.3× the implied noise on joint 2.)"""
+    from zerog.groundtest.differentiation import smoothing_noise_std
+    from zerog.kinematics import point_motion
+
+    res, arm, design = truth["res"], truth["arm"], truth["design"]
+    link, pt = design.links[0], design.points[0]
+    z = point_motion(arm, res.q, res.qd, res.qdd, link=link, point=pt)[0][:, 2]
+    Jz = jacobian(arm, res.q, link=link, point=pt)[:, 2, :]  # (K, n)
+    k_cable = 10.0
+    spring = (k_cable * (z - z[0]))[:, None] * Jz
+    assert np.abs(spring[:, 1]).max() > 0.5  # N·m, 250 times the torque noise
+    np.testing.assert_allclose(spring[:, [0, 2]], 0.0, atol=1e-12)
+    rng = np.random.default_rng(9)
+    q = res.q + rng.normal(0.0, 2e-5, res.q.shape)
+    noise_tau = rng.normal(0.0, 0.002, res.tau.shape)
+    d = differentiate(res.t, q)
+    k = d.valid
+    verdicts = {}
+    for name, extra in (("as built", 0.0), ("elastic cable", spring)):
+        tau = res.tau + OFFSET + extra + noise_tau
+        idf = identify(arm, design, d.q[k], d.qd[k], d.qdd[k], tau[d.index][k],
+                       regressor_noise=(d.sigma_q * d.noise_gain[1], d.sigma_q * d.noise_gain[2]),
+                       torque_noise=smoothing_noise_std(tau, d.window, d.polyorder), window=d.window)
+        verdicts[name] = idf.diagnostics
+    assert verdicts["as built"].explains, verdicts["as built"].describe()
+    dg = verdicts["elastic cable"]
+    assert not dg.explains, dg.describe()
+    assert dg.model_error[1] > dg.implied[1], dg.describe()
+
+
 @pytest.fixture(scope="module")
 def paper_motion_log():
     """The paper's uniformly accelerated motion (paper-rig: 20 s, 100 Hz) on paper-rig's own rig in the loop (2 and
@@ -570,32 +613,28 @@ def test_angle_noise_bias_is_compensated(truth):
             assert abs(np.nanmean(col)) < 0.65, (names[a], np.nanmean(col), plain[a])
 
 
-def test_coverage_with_angle_noise_on_the_mujoco_rig(mujoco_log):
-    """MuJoCo's rig in the loop (50 Hz servos lagging, cables leaning; viscous friction), angle noise 2e-5 rad and
-    torque noise 2 mN·m, 100 seeds, the regressor built from the noisy log as zerog analyse does (q̇, q̈ by the
-    differentiator, noise-compensated, bounds, Newey–West): the 95 % intervals of the parameters called identified
-    hold the truth in 90-99 % of the cases pooled, each parameter identified on ≥ 20 seeds in ≥ 85 %.
-    The sweep over σ_q = 1e-5, 2e-5, 4e-5 is benchmarks/groundtest.py's (CPU)."""
+@pytest.mark.parametrize("sigma_q", [1e-5, 2e-5, 4e-5])
+def test_coverage_with_angle_noise_on_the_mujoco_rig(mujoco_log, sigma_q):
+    """Issue 20's coverage on MuJoCo's rig in the loop (50 Hz servos lagging, cables leaning, viscous friction; none
+    of zerog's rig dynamics), angle noise σ_q and torque noise 2 mN·m, 100 seeds, each log analysed by
+    zerog.groundtest.prediction.analyse, the call `zerog analyse` makes after reading the log (q̇, q̈ from the noisy
+    angles, noise-compensated least squares with bounds and Newey–West; the servos' 50 Hz is above the
+    differentiator's cut-off, so no rig-in-the-loop refinement), against a scenario that states the rig as designed
+    (both beams at δ = −0.5 %, no friction). The 95 % intervals of the parameters called identified hold the truth in
+    90–99 % of the N pooled intervals widened by three binomial standard deviations, [0.90 − 3√(0.09/N),
+    0.99 + 3√(0.0099/N)] (N ≈ 1500: [0.877, 0.997]); each parameter called identified on ≥ 20 seeds likewise for its
+    own N (N = 100: [0.81, 1])."""
+    from coverage_helpers import as_designed, check, coverage
+
+    from zerog.scenario import load
+
     arm, rig, o = mujoco_log
-    design = RigDesign.from_rig(arm, rig, G)
-    values = design.theta(arm)
-    hits = seen = None
-    for seed in range(100):
-        rng = np.random.default_rng(500 + seed)
-        q = o["q"] + rng.normal(0.0, 2e-5, o["q"].shape)
-        tau = o["tau"] + rng.normal(0.0, 0.002, o["tau"].shape)
-        idf = _fit_noisy(arm, design, o["t"], q, tau)
-        if hits is None:
-            hits, seen = np.zeros(len(idf.parameters)), np.zeros(len(idf.parameters))
-        for a, p in enumerate(idf.parameters):
-            if p.identified:
-                seen[a] += 1
-                hits[a] += p.ci95[0] <= values[p.key] <= p.ci95[1]
-    rate = hits.sum() / seen.sum()
-    assert 0.90 <= rate <= 0.99, rate
-    often = seen >= 20
-    assert often.sum() >= 10
-    assert (hits[often] / seen[often]).min() >= 0.85, dict(zip([p.name for p in idf.parameters], hits / seen))
+    truth = RigDesign.from_rig(arm, rig, G).theta(arm)
+    sc = as_designed(load("paper-rig"), zerog.paper_arm(), rig)
+    hits, seen, names, refined = coverage(o["t"], o["q"], o["tau"], sc, truth, sigma_q)
+    assert refined == 0
+    assert seen.sum() >= 1000 and (seen >= 20).sum() >= 12, dict(zip(names, seen))
+    check(hits, seen, names)
 
 
 def test_noise_free_rig_in_the_loop_states_its_model_error(mujoco_log):

@@ -284,7 +284,19 @@ def analyse(log: Log, scenario, *, cutoff_hz: float | None = None, friction: boo
     idf = identify(arm, design, d.q[keep], d.qd[keep], d.qdd[keep], tau[keep], **kw)
     ls = None
     lags_seen = all(p.identified for p in idf.parameters if p.key[0] == "r")
-    if rig_model and design.rig is not None and not design.rig.ideal and not lags_seen:
+    # a servo whose loop is faster than the band the differentiator resolves follows the logged motion as a pure lag
+    # (its second-order terms are (f_motion/f_servo)² smaller): the log determines 2ζ/ω, not ω and ζ apart, and a
+    # fit of both moves along that ridge with a linearised interval that does not hold (MuJoCo's 50 Hz servos: 0 %
+    # coverage of bandwidth and damping)
+    fast = [] if design.rig is None or design.rig.ideal else [
+        f"{name} {s.bandwidth_hz:g} Hz" for name, s in (("rotation", design.rig.rotation), ("linear", design.rig.linear))
+        if s.bandwidth_hz > d.cutoff_hz]
+    if rig_model and fast:
+        notes.append(f"the rig-in-the-loop refinement was not run: the servos' designed bandwidths ({', '.join(fast)}) "
+                     f"are above the differentiator's cut-off {d.cutoff_hz:.3g} Hz, so the log gives each servo's lag "
+                     f"2ζ/ω but not its bandwidth and damping apart; the least-squares result with the first-order lag "
+                     f"model is reported")
+    elif rig_model and design.rig is not None and not design.rig.ideal and not lags_seen:
         notes.append("the rig-in-the-loop refinement was not run: least squares does not identify the servos' lags "
                      "from this motion, so it cannot determine their bandwidths and dampings (a motion that does: "
                      "`zerog excite`); the least-squares result with the first-order lag model is reported")
