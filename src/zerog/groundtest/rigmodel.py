@@ -414,28 +414,12 @@ def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool 
     Cn = None
     if regressor_noise is not None:
         sq_d, sq_dd = (np.asarray(x, float) for x in regressor_noise)
-        # the same replay at the kept samples: the commands are the log's, the points' kinematics a subset
-        rpk = replace(rp, t_out=d.t[keep], P=rp.P[keep], V=rp.V[keep], Ab=rp.Ab[keep], J=rp.J[keep])
+        rpk = prepare_replay(arm, rig, t_log, q_log, d.t[keep], d.q[keep], d.qd[keep])
         Cn = _noise_gram(arm, design, rpk, d.q[keep], phi0, pl + 4, sq_d, sq_dd, friction, offset)
     Cl = None if Cn is None else Cn[np.ix_(range(n), list(range(pl)) + [pl + 4], list(range(pl)) + [pl + 4])]
 
-    # the filter is linear, so the φ-free columns are filtered once and only the φ columns per call (the same
-    # values as filtering cols.Y(φ) whole, to rounding)
-    ik = np.flatnonzero(keep)  # never an end sample, so both neighbours exist
-
-    def at_keep(x):
-        return 0.25 * x[ik - 1] + 0.5 * x[ik] + 0.25 * x[ik + 1]
-
-    base_f = at_keep(cols.base)
-
     def Yf(phi):
-        Y = base_f.copy()
-        parts = at_keep(np.stack(rig_columns(cols.rp, cols.qdd, phi, cols.g), axis=-1))  # (K', m, n, 3)
-        for k in range(cols.m):
-            Y[..., cols.i_lift[k]] = parts[:, k, :, 0]
-            Y[..., cols.i_hook[k]] += parts[:, k, :, 1]
-            Y[..., cols.i_refl[k]] = parts[:, k, :, 2]
-        return Y
+        return _smooth3(cols.Y(phi))[keep]
 
     def theta_of(Y):
         Z = (np.concatenate([Y, yf[..., None]], axis=-1) * w[None, :, None]).reshape(-1, pl + 1)
@@ -452,7 +436,7 @@ def refine(arm: Arm, design, t_log, q_log, d, tau_d, *, ls=None, friction: bool 
         return ((yf - Y @ theta_of(Y)) * w).ravel()
 
     sol = least_squares(resid, phi0, bounds=(np.full(4, 1e-3), np.full(4, np.inf)), x_scale=np.abs(phi0),
-                        method="trf", diff_step=FD_STEP, xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=200)
+                        method="trf", diff_step=FD_STEP, xtol=1e-12, ftol=1e-14, gtol=1e-14, max_nfev=200)
     phi = sol.x
     th_hat = theta_of(Yf(phi))
 
