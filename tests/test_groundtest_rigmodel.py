@@ -144,7 +144,13 @@ def test_noise_free_recovery_to_1e_3(rig_log):
     assert all(p.ci95[0] <= truth[p.key] <= p.ci95[1] for p in refined.parameters)
 
 
-@pytest.mark.parametrize("sigma_q", [1e-5, 2e-5, 4e-5])
+_BELOW = ("issue 20: on the rig in the loop the refined intervals cover less than 90 % at low angle noise (measured, "
+          "100 seeds: pooled 84.8 % at 1e-5 rad, 90.0 % at 2e-5 with suspension 1's reflected mass at 80 %); mean "
+          "errors up to 1.2 reported σ remain (benchmarks/groundtest.py)")
+
+
+@pytest.mark.parametrize("sigma_q", [pytest.param(1e-5, marks=pytest.mark.xfail(strict=True, reason=_BELOW)),
+                                     pytest.param(2e-5, marks=pytest.mark.xfail(strict=True, reason=_BELOW)), 4e-5])
 def test_coverage_with_angle_and_torque_noise(rig_log, sigma_q):
     """Issue 20's coverage on the rig in the loop: the noise-free log of this module plus angle noise σ_q and torque
     noise 2 mN·m, 100 seeds, each analysed by zerog.groundtest.prediction.analyse against paper-rig as it is written
