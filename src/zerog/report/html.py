@@ -45,10 +45,19 @@ import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
+import tomllib
+import importlib.util
+import csv
+from importlib import resources
 
 import numpy as np
 
-from ..errors import ReportError
+from ..errors import ReportError, ZerogError
+from .outdir import MANIFEST, add_output, manifest_files
+from ..arm import arm_from_rows
+from ..kinematics import frames
+from .files import write_bytes
+from .sections import analysis_sections, study_sections
 
 __all__ = ["REPORT_NAME", "RunData", "read_run", "render_run", "render_folder", "read_folder_files", "folder_kind",
            "build", "write_report", "verify", "Verification",
@@ -128,8 +137,6 @@ def read_files(folder: str | os.PathLike) -> dict[str, bytes]:
     ReportError
         No manifest (not a complete zerog output folder), or a listed file is missing or changed.
     """
-    from .outdir import MANIFEST, manifest_files
-
     folder = Path(folder)
     if not folder.is_dir():
         raise ReportError(f"{folder}: not a folder; expected the output folder of a zerog run", path=str(folder))
@@ -139,9 +146,9 @@ def read_files(folder: str | os.PathLike) -> dict[str, bytes]:
                           "expected the output folder of a finished `zerog run`", path=str(folder))
     out = {}
     for name in sorted(listed):
-        if name == REPORT_NAME:
-            continue
         entry = listed[name]
+        if name == REPORT_NAME or entry.get("folder"):  # a study's chunks/ folder: its rows are in results.*
+            continue
         try:
             data = (folder / name).read_bytes()
         except OSError as e:
@@ -248,11 +255,14 @@ def _layout(title: str, ytitle: str, *, y2title: str | None = None, xtitle: str 
     lay = {"title": {"text": title, "font": {"size": 15}}, "xaxis": {"title": {"text": xtitle}, "automargin": True},
            "yaxis": {"title": {"text": ytitle}, "automargin": True, "exponentformat": "power"},
            "legend": {"orientation": "h", "y": -0.28, "x": 0, "yanchor": "top"},
-           "margin": {"l": 70, "r": 70 if y2title else 20, "t": 50, "b": 40}, "height": 420,
+           "margin": {"l": 70, "r": 20, "t": 50, "b": 40}, "height": 420,
            "hovermode": "x unified", "template": None, "paper_bgcolor": "#ffffff", "plot_bgcolor": "#fbfbfb"}
-    if y2title:
-        lay["yaxis2"] = {"title": {"text": y2title}, "overlaying": "y", "side": "right", "automargin": True,
-                         "exponentformat": "power", "showgrid": False}
+    if y2title:  # its own panel below the first (never drawn over the other curves), sharing the time axis
+        lay["yaxis"]["domain"] = [0.40, 1.0]
+        lay["yaxis2"] = {"title": {"text": y2title, "font": {"size": 12}}, "domain": [0.0, 0.30], "anchor": "x",
+                         "automargin": True, "exponentformat": "power", "zeroline": True}
+        lay["xaxis"]["anchor"] = "y2"
+        lay["height"] = 500
     return lay
 
 
@@ -318,7 +328,7 @@ def _figures(run: RunData, names: list[str], limits: dict) -> _Figures:
         mj = col(f"tau{j + 1}_rig_mujoco" if rig else f"tau{j + 1}_{key}_mujoco")
         if mine is not None and mj is not None:
             F.add("crosscheck", f"{names[j]}: torque by zerog's model and by MuJoCo, and their difference "
-                                f"(right axis).",
+                                f"(lower panel).",
                   [_line(x, mine, "zerog model" + (" (rig run)" if rig else ""), _COLORS[0]),
                    _line(x, mj, "MuJoCo" + (" (rig twin)" if rig else " (mj_inverse)"), _COLORS[1], dash="dash"),
                    _line(x, mine - mj, "model − MuJoCo", _COLORS[7], axis="y2", width=1.2)],
@@ -335,8 +345,8 @@ def _figures(run: RunData, names: list[str], limits: dict) -> _Figures:
             if pm is not None:
                 data.append(_line(x, pm, "paper's model of this rig", _COLORS[4], dash="dot"))
         data.append(_line(x, g - o, "ground test − orbit", _COLORS[1], axis="y2", width=1.5))
-        F.add("orbit", f"{names[j]}: the ground test beside orbit; the difference ground test − orbit on the right "
-                       "axis, so it is never hidden under the curves.",
+        F.add("orbit", f"{names[j]}: the ground test beside orbit; the difference ground test − orbit in its own "
+                       "panel below, so it is never hidden under the curves.",
               data, _layout(f"{names[j]}: ground test vs orbit", f"torque ({u})", y2title=f"ground test − orbit ({u})"))
     for j in range(n):
         u = _units(h, j)
@@ -348,9 +358,9 @@ def _figures(run: RunData, names: list[str], limits: dict) -> _Figures:
         data = [_line(x, g, test_label, _COLORS[0])]
         if o is not None:
             data.append(_line(x, o, "orbit (0 g)", _COLORS[2], dash="dash"))
-        data.append(_line(x, g1, "plain 1 g (no offload; right axis)", _COLORS[3], axis="y2", dash="dot"))
-        F.add("fields", f"{names[j]}: the torque in each field; plain 1 g on its own (right) axis, so that the "
-                        "ground test and orbit do not flatten into one line beside it.",
+        data.append(_line(x, g1, "plain 1 g (no offload; lower panel)", _COLORS[3], axis="y2", dash="dot"))
+        F.add("fields", f"{names[j]}: the torque in each field; plain 1 g in its own panel below, so that the "
+                        "ground test and orbit do not flatten into one line beside it, nor lie under it.",
               data, _layout(f"{names[j]}: fields", f"torque, ground test and orbit ({u})", y2title=f"torque in 1 g ({u})"))
     if rig:
         parts = sorted({name.split("_", 1)[1].rsplit("_", 1)[0] for name in h
@@ -397,13 +407,13 @@ def _figures(run: RunData, names: list[str], limits: dict) -> _Figures:
             data = [_line(x, F.col(pos), "position", _COLORS[0]), _line(x, F.col(cmd), "command", _COLORS[1], dash="dash")]
             lim = limits.get("rotation" if sv == "boom" else "linear")
             if rate is not None:
-                data.append(_line(x, F.col(rate), f"speed ({unit}/s, right axis)", _COLORS[2], axis="y2", width=1.2))
+                data.append(_line(x, F.col(rate), f"speed ({unit}/s, lower panel)", _COLORS[2], axis="y2", width=1.2))
                 if lim is not None:
                     data.append(_line([x[0], x[-1]], [lim, lim], "speed limit", "#000000", dash="dot", axis="y2", width=1))
                     data.append(_line([x[0], x[-1]], [-lim, -lim], "−speed limit", "#000000", dash="dot", axis="y2",
                                       width=1))
             label = "boom (rotation servo)" if sv == "boom" else f"carriage of link {sv[8:]} (linear servo)"
-            F.add("rig", f"{label}: position against command; speed against its limit (right axis)."
+            F.add("rig", f"{label}: position against command; speed against its limit (lower panel)."
                   + ("" if i >= len(vmax) else f" Largest speed {vmax[i]:.3g} {unit}/s."),
                   data, _layout(label, f"position ({unit})", y2title=f"speed ({unit}/s)"))
     return F
@@ -430,9 +440,6 @@ def _arm(run: RunData):
     Only the D-H rows, joint types, centres of mass and the base are recorded: enough for the frames
     (:func:`zerog.kinematics.frames`); the masses are not needed to draw it.
     """
-    from ..arm import arm_from_rows
-    from ..errors import ZerogError
-
     geo = run.summary.get("geometry", {}).get("arm")
     if not isinstance(geo, dict):
         return None
@@ -446,8 +453,6 @@ def _arm(run: RunData):
 
 def _scene(run: RunData, arm) -> dict | None:
     """Frame origins, joint axes, centres of mass and (rig) boom, carriages and suspension points, per frame."""
-    from ..kinematics import frames
-
     if arm is None:
         return None
     n = arm.n
@@ -575,8 +580,6 @@ def _closure(s: dict) -> list[dict]:
 
 def _parameters(sc_text: str) -> list[dict]:
     """Every value the scenario states (dotted key, value as written), for the input-pedigree table."""
-    import tomllib
-
     try:
         data = tomllib.loads(sc_text)
     except (tomllib.TOMLDecodeError, RecursionError):
@@ -668,8 +671,6 @@ def _plotly_js() -> tuple[str, str]:
     """(plotly.js source, its version): the file the plotly package ships, read without importing plotly."""
     global _PLOTLY
     if _PLOTLY is None:
-        import importlib.util
-
         spec = importlib.util.find_spec("plotly")
         path = None
         if spec is not None and spec.submodule_search_locations:
@@ -686,8 +687,6 @@ def _plotly_js() -> tuple[str, str]:
 
 
 def _static(name: str) -> str:
-    from importlib import resources
-
     return resources.files("zerog.report").joinpath("templates", name).read_text(encoding="utf-8")
 
 
@@ -710,7 +709,11 @@ def render_run(run: RunData) -> bytes:
     figs = _figures(run, names, _servo_limits(run))
     scene = _scene(run, arm)
     manifest = manifest_of(run.files)
-    data = {"figures": [{"id": f["id"], "figure": f["figure"]} for f in figs.items], "scene": scene,
+    for f in figs.items:  # the time axis once in the page ("@t"), not once a curve
+        for tr in f["figure"]["data"]:
+            if tr.get("x") is figs.x:
+                tr["x"] = "@t"
+    data = {"figures": [{"id": f["id"], "figure": f["figure"]} for f in figs.items], "scene": scene, "t": figs.x,
             "verdicts": {c["name"]: c["passed"] for c in checks}}
     app_js = _static("report.js")
     plotly_js, plotly_version = _plotly_js()
@@ -760,13 +763,10 @@ def write_report(folder: str | os.PathLike, out: str | os.PathLike | None = None
     """
     data = build(folder)
     if out is None:
-        from .outdir import add_output, manifest_files
-
         if manifest_files(folder) is not None:
             add_output(folder, REPORT_NAME, data)
             return Path(folder) / REPORT_NAME
         out = Path(folder) / REPORT_NAME  # a folder without zerog's manifest (a study's, an analysis's)
-    from .files import write_bytes
 
     out = Path(out)
     write_bytes(out, data)
@@ -795,8 +795,6 @@ def folder_kind(summary: dict) -> str:
 def read_folder_files(folder: str | os.PathLike) -> dict[str, bytes]:
     """The files of a zerog output folder: those of its manifest (checked, :func:`read_files`) where it has one,
     else every regular, non-hidden file directly in it (a study's or an analysis's folder), the report left out."""
-    from .outdir import manifest_files
-
     folder = Path(folder)
     if not folder.is_dir():
         raise ReportError(f"{folder}: not a folder; expected the output folder of zerog run, study or analyse",
@@ -835,8 +833,6 @@ def _node(v, depth: int) -> dict:
 
 
 def _csv_table(data: bytes) -> dict | None:
-    import csv
-
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError:
@@ -871,6 +867,12 @@ def render_folder(files: dict[str, bytes], *, where: str = "folder") -> bytes:
         elif name.endswith(".png") and data.startswith(b"\x89PNG"):
             images.append({"name": name, "src": "data:image/png;base64," + base64.b64encode(data).decode("ascii"),
                            "id": f"image-{len(images) + 1}"})
+    sections = (study_sections(files, summary) if kind == "study" else
+                analysis_sections(files, summary) if kind == "analysis" else [])
+    shown = {name for sec in sections for name in sec["images"]}
+    for sec in sections:
+        sec["images"] = [im for name in sec["images"] for im in images if im["name"] == name]
+    images = [im for im in images if im["name"] not in shown]
     manifest = manifest_of(files)
     app_js = _static("folder.js")
     csp = ("default-src 'none'; script-src " + _csp_hash(app_js) + "; style-src 'unsafe-inline'; img-src data:; "
@@ -878,8 +880,13 @@ def render_folder(files: dict[str, bytes], *, where: str = "folder") -> bytes:
     titles = {"study": "zerog study report", "analysis": "zerog ground-test analysis report",
               "run": "zerog run report", "folder": "zerog report"}
     study = summary.get("study") if isinstance(summary.get("study"), dict) else {}
-    name = summary.get("name") or study.get("name") or Path(where).name
+    name = summary.get("name") or study.get("name") or (summary["study"] if isinstance(summary.get("study"), str)
+                                                       else None)
+    if not name and kind == "analysis" and isinstance(summary.get("log"), dict):
+        name = f"{summary['log'].get('file', '')} against {summary.get('scenario', '')}"
+    name = name or Path(where).name
     ctx = {"kind": kind, "title": titles[kind], "name": str(name), "tree_rows": _tree(summary), "tables": tables,
+           "sections": sections,
            "images": images, "files": [{"name": k, "bytes": v["bytes"], "sha256": v["sha256"]}
                                        for k, v in manifest["files"].items()],
            "prov": summary.get("provenance", {}) if isinstance(summary.get("provenance"), dict) else {},
@@ -931,8 +938,6 @@ def verify(report: str | os.PathLike, folder: str | os.PathLike) -> Verification
     Every file the report's manifest lists must be in the folder with the same bytes; a file of zerog's
     manifest there that the report does not list (other than the report itself) is a difference too.
     """
-    from .outdir import manifest_files
-
     report = Path(report)
     try:
         body = report.read_bytes()
@@ -957,7 +962,8 @@ def verify(report: str | os.PathLike, folder: str | os.PathLike) -> Verification
     listed = manifest_files(folder)
     if listed is None:  # a study's or an analysis's folder: its regular files
         listed = {p.name: {} for p in folder.iterdir() if p.is_file() and not p.is_symlink() and not p.name.startswith(".")}
-    for name in sorted(set(listed) - set(stated) - {REPORT_NAME}):
+    listed = {k for k, v in listed.items() if not (isinstance(v, dict) and v.get("folder"))}
+    for name in sorted(listed - set(stated) - {REPORT_NAME}):
         problems.append(f"{name}: in the folder but not in the report (written later?)")
     return Verification(not problems, tuple(problems), len(stated))
 
