@@ -174,9 +174,10 @@ def test_noise_free_intervals_cover_the_truth(rig_log):
     assert not out, out
 
 
-_BELOW = ("issue 20: on the rig in the loop the refined intervals cover less than 90 % at low angle noise (measured, "
-          "100 seeds: pooled 84.8 % at 1e-5 rad, 90.0 % at 2e-5 with suspension 1's reflected mass at 80 %); mean "
-          "errors up to 1.2 reported σ remain (benchmarks/groundtest.py)")
+_BELOW = ("issue 20: on the rig in the loop the refined intervals cover less than 90 % at low angle noise (100 seeds, "
+          "with the [1/4, 1/2, 1/4]-filter refinement: pooled 84.8 % at 1e-5 rad, 90.0 % at 2e-5 with suspension 1's "
+          "reflected mass at 80 %; still outside the band with the differentiator-kernel refinement); mean errors up "
+          "to 1.2 reported σ remain (benchmarks/groundtest.py)")
 
 
 @pytest.mark.parametrize("sigma_q", [pytest.param(1e-5, marks=pytest.mark.xfail(strict=True, reason=_BELOW)),
