@@ -180,16 +180,24 @@ _BELOW = ("issue 20: on the rig in the loop the refined intervals cover less tha
           "to 1.2 reported σ remain (benchmarks/groundtest.py)")
 
 
-@pytest.mark.parametrize("sigma_q", [pytest.param(1e-5, marks=pytest.mark.xfail(strict=True, reason=_BELOW)),
-                                     pytest.param(2e-5, marks=pytest.mark.xfail(strict=True, reason=_BELOW)), 4e-5])
+#: seeds the suite runs per noise level on the rig in the loop: one seed's refined analysis costs 2.5-3 s of CPU, so
+#: the issue's 100 seeds at three levels (~15 min) are benchmarks/groundtest.py's; the suite keeps 12 at 4e-5 rad
+SUITE_SEEDS = 12
+
+
+# the two levels that miss the band are not run in the suite (100 seeds each would cost ~5 min of CPU to show a known
+# failure); benchmarks/groundtest.py measures them
+@pytest.mark.parametrize("sigma_q", [pytest.param(1e-5, marks=pytest.mark.xfail(run=False, reason=_BELOW)),
+                                     pytest.param(2e-5, marks=pytest.mark.xfail(run=False, reason=_BELOW)), 4e-5])
 def test_coverage_with_angle_and_torque_noise(rig_log, sigma_q):
     """Issue 20's coverage on the rig in the loop: the noise-free log of this module plus angle noise σ_q and torque
-    noise 2 mN·m, 100 seeds, each analysed by zerog.groundtest.prediction.analyse against paper-rig as it is written
+    noise 2 mN·m, SUITE_SEEDS seeds here (100 in benchmarks/groundtest.py), each analysed by zerog.groundtest.prediction.analyse against paper-rig as it is written
     (δ −0.5 % on both beams, no friction), the call `zerog analyse LOG --scenario paper-rig` makes after reading the
     log: q̇, q̈ from the noisy angles, noise-compensated least squares, then the refinement whose servo replay is
     driven by the noisy angles. The refinement runs on every seed, and the 95 % intervals of the parameters called
     identified hold the truth in 90–99 % of the N pooled intervals widened by three binomial standard deviations,
-    [0.90 − 3√(0.09/N), 0.99 + 3√(0.0099/N)] (N ≈ 1900: [0.879, 0.997]); each parameter called identified on ≥ 20
+    [0.90 − 3√(0.09/N), 0.99 + 3√(0.0099/N)] (N ≈ 1900 for 100 seeds: [0.879, 0.997]; N ≈ 230 for 12:
+    [0.841, 0.995]); each parameter called identified on ≥ 20
     seeds likewise for its own N (N = 100: [0.81, 1])."""
     from coverage_helpers import check, coverage
 
@@ -197,7 +205,7 @@ def test_coverage_with_angle_and_torque_noise(rig_log, sigma_q):
 
     res = rig_log["res"]
     truth = rig_log["design"].theta(rig_log["arm"])
-    hits, seen, names, refined = coverage(res.t, res.q, res.tau, load("paper-rig"), truth, sigma_q)
-    assert refined == 100
-    assert seen.sum() >= 1500, dict(zip(names, seen))
+    hits, seen, names, refined = coverage(res.t, res.q, res.tau, load("paper-rig"), truth, sigma_q, seeds=SUITE_SEEDS)
+    assert refined == SUITE_SEEDS
+    assert seen.sum() >= 15 * SUITE_SEEDS, dict(zip(names, seen))
     check(hits, seen, names)
