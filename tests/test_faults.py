@@ -207,6 +207,8 @@ elif where == "write":
             pause()
         return out
     files.write_bytes = paused
+    import zerog.report.outdir as outdir  # the staging writer holds its own reference to write_bytes
+    outdir.write_bytes = paused
 elif where == "fail-forward":
     from zerog.simulate import IntegrationError
     real = job.forward

@@ -112,6 +112,7 @@ class Trajectory(ABC):
     position with zero velocity and acceleration.
 
     >>> import numpy as np, zerog
+    >>> from zerog.trajectory import UniformAcceleration
     >>> paper = UniformAcceleration(np.zeros(3), np.radians([0.5, -0.5, 1.0]), duration=20.0)
     >>> q, qd, qdd = paper(np.linspace(0.0, 20.0, 201))
     >>> q.shape
