@@ -36,7 +36,9 @@ for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_
 
 import argparse  # noqa: E402
 import dataclasses
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -44,39 +46,24 @@ import zerog
 from zerog.rig import BalanceBeam, Rig, Servo, Suspension, simulate_rig
 from zerog.scenario import load
 from zerog.groundtest import FourierTrajectory, RigDesign, design_excitation, regressor
-from zerog.groundtest.excitation import RampedExcitation, regressor_condition
+from zerog.groundtest.excitation import regressor_condition
 from zerog.groundtest.identification import BOUNDS
 from zerog.groundtest.prediction import analyse
 from zerog.groundtest.readers import Log
 
-TORQUE_NOISE = 0.002
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from coverage_helpers import ANGLE_NOISE, TORQUE_NOISE, as_designed, rig_in_the_loop_log  # noqa: E402
+
 OFFSET = np.array([0.1, -0.05, 0.02])
-ANGLE_NOISE = (1e-5, 2e-5, 4e-5)
 #: the exact-model and MuJoCo logs' suspensions, link (0-based): (δ, hook kg, reflected kg)
 TRUE = {1: (-0.02, 0.3, 2.5), 2: (0.01, 0.2, 1.5)}
 FOURIER = dict(q0=np.radians([0.0, 60.0, -90.0]), a=[[0.5, 0.1], [0.6, -0.15], [-0.7, 0.2]],
                b=[[0.1, 0.1], [-0.2, 0.1], [0.2, -0.1]], f0=0.2)
-#: `zerog excite --scenario paper-rig` (3 harmonics of 0.1 Hz, seed 0): its Fourier coefficients, rad
-EXCITE_A = [[0.09623337421354763, -0.02877978968550161, 0.07575995869934506],
-            [-0.01640181148051176, -0.04944484667316875, 0.01268001963690465],
-            [0.16031246001037605, 0.15726928251527264, -0.01656105143795169]]
-EXCITE_B = [[-0.08349064195120857, -0.04704605128920859, -0.06608106287157728],
-            [-0.23804307330519534, 0.003166030742177, -0.13301253296336357],
-            [-0.08751128834312777, 0.04652888367750049, -0.02073125955334972]]
 
 
 def _with_friction(arm, friction):
     return zerog.Arm([dataclasses.replace(lk, viscous=b, coulomb=c) for lk, (b, c) in zip(arm.links, friction)],
                      name=arm.name)
-
-
-def _as_designed(sc, arm, rig):
-    """The scenario the engineer analyses with: paper-rig's, with ``rig``'s servos, measurement and masses but every
-    beam at paper-rig's δ = −0.5 %, and the arm without friction or offsets."""
-    sus = tuple(dataclasses.replace(s, unloader=BalanceBeam.matching(arm.links[s.link].mass + s.hook_mass,
-                                                                     s.unloader.reflected_mass, unloading_error=-0.005))
-                for s in rig.suspensions)
-    return dataclasses.replace(sc, arm=arm, rig=dataclasses.replace(rig, suspensions=sus))
 
 
 def exact_log():
@@ -89,23 +76,14 @@ def exact_log():
     truth = RigDesign.from_rig(arm, rig, 9.81).theta(arm)
     for j, o in enumerate(OFFSET):
         truth[("j", j, "offset")] = float(o)
-    return res.t, res.q, res.tau + OFFSET, _as_designed(load("paper-rig"), base, rig), truth
+    return res.t, res.q, res.tau + OFFSET, as_designed(load("paper-rig"), base, rig), truth
 
 
 def rig_log():
-    sc = load("paper-rig")
-    arm = _with_friction(sc.arm, [(0.3, 0.2), (0.2, 0.1), (0.1, 0.05)])
-    sus = list(sc.rig.suspensions)
-    s = sus[0]
-    sus[0] = dataclasses.replace(s, unloader=BalanceBeam.matching(arm.links[s.link].mass + s.hook_mass,
-                                                                  s.unloader.reflected_mass, unloading_error=-0.012))
-    rig = dataclasses.replace(sc.rig, suspensions=tuple(sus),
-                              measurement=dataclasses.replace(sc.rig.measurement, noise_rad=0.0))
-    q0 = np.asarray(sc.trajectory(sc.t[0])[0], float)
-    traj = RampedExcitation(FourierTrajectory(q0, np.array(EXCITE_A), np.array(EXCITE_B), f0=0.1), ramp=10.0)
-    t = np.arange(0.0, traj.t_end + 1e-9, 0.01)
-    res = simulate_rig(arm, rig, traj, t, g=sc.field.g)
-    return res.t, res.q, res.tau, sc, RigDesign.from_rig(arm, rig, sc.field.g).theta(arm)
+    """The rig-in-the-loop log of tests/test_groundtest_rigmodel.py (coverage_helpers.rig_in_the_loop_log), 100 Hz."""
+    L = rig_in_the_loop_log(rate_hz=100.0)
+    res = L["res"]
+    return res.t, res.q, res.tau, load("paper-rig"), L["design"].theta(L["arm"])
 
 
 def mujoco_log():
@@ -118,7 +96,7 @@ def mujoco_log():
               rotation=Servo(50.0, 0.7), linear=Servo(50.0, 0.7))
     traj = FourierTrajectory(FOURIER["q0"], FOURIER["a"], FOURIER["b"], f0=FOURIER["f0"])
     o = zmr.run_rig(arm, rig, traj, np.arange(0.0, 5.0, 1 / 200.0), g=9.81)
-    return o["t"], o["q"], o["tau"], _as_designed(load("paper-rig"), base, rig), RigDesign.from_rig(arm, rig, 9.81).theta(arm)
+    return o["t"], o["q"], o["tau"], as_designed(load("paper-rig"), base, rig), RigDesign.from_rig(arm, rig, 9.81).theta(arm)
 
 
 LOGS = {"exact": ("exact-model log (ideal rig, simulate_rig)", exact_log),
@@ -209,7 +187,7 @@ def main() -> None:
     rng = np.random.default_rng(0)
     tau = tau_arm + Y @ th + rng.normal(0.0, TORQUE_NOISE, tau_arm.shape)
     log = Log(t, q + rng.normal(0.0, 2e-5, q.shape), tau, 200.0, "long.csv", "csv", ())
-    sc = _as_designed(load("paper-rig"), zerog.paper_arm(), rig)
+    sc = as_designed(load("paper-rig"), zerog.paper_arm(), rig)
     t0, c0 = time.perf_counter(), time.process_time()
     analyse(log, sc)
     t_fit, c_fit = time.perf_counter() - t0, time.process_time() - c0

@@ -13,11 +13,45 @@ import math
 
 import numpy as np
 
-from zerog.rig import BalanceBeam
+import zerog
+from zerog.groundtest.excitation import FourierTrajectory, RampedExcitation
+from zerog.groundtest.identification import RigDesign
+from zerog.rig import BalanceBeam, simulate_rig
+from zerog.scenario import load
 
 TORQUE_NOISE = 0.002  # N·m
 ANGLE_NOISE = (1e-5, 2e-5, 4e-5)  # rad
 SEEDS = 100
+
+#: the rig-in-the-loop log's joint friction, (viscous N·m·s/rad, Coulomb N·m) per joint
+RIG_FRICTION = [(0.3, 0.2), (0.2, 0.1), (0.1, 0.05)]
+#: `zerog excite --scenario paper-rig` (3 harmonics of 0.1 Hz, seed 0): its Fourier coefficients, rad
+EXCITE_A = [[0.09623337421354763, -0.02877978968550161, 0.07575995869934506],
+            [-0.01640181148051176, -0.04944484667316875, 0.01268001963690465],
+            [0.16031246001037605, 0.15726928251527264, -0.01656105143795169]]
+EXCITE_B = [[-0.08349064195120857, -0.04704605128920859, -0.06608106287157728],
+            [-0.23804307330519534, 0.003166030742177, -0.13301253296336357],
+            [-0.08751128834312777, 0.04652888367750049, -0.02073125955334972]]
+
+
+def rig_in_the_loop_log(rtol=1e-10, rate_hz=100.0) -> dict:
+    """paper-rig's own rig in the loop (simulate_rig) with RIG_FRICTION and δ = −1.2 % on link 2, noise-free, along
+    the `zerog excite` motion (EXCITE_A/B, 10 s ramps, one 10 s period), sampled at ``rate_hz``:
+    dict(arm, rig, res (RigResult), g, design (RigDesign of the truth))."""
+    sc = load("paper-rig")
+    arm = zerog.Arm([dataclasses.replace(lk, viscous=b, coulomb=c) for lk, (b, c) in zip(sc.arm.links, RIG_FRICTION)],
+                    name=sc.arm.name)
+    sus = list(sc.rig.suspensions)
+    s = sus[0]
+    sus[0] = dataclasses.replace(s, unloader=BalanceBeam.matching(arm.links[s.link].mass + s.hook_mass,
+                                                                  s.unloader.reflected_mass, unloading_error=-0.012))
+    rig = dataclasses.replace(sc.rig, suspensions=tuple(sus),
+                              measurement=dataclasses.replace(sc.rig.measurement, noise_rad=0.0))
+    q0 = np.asarray(sc.trajectory(sc.t[0])[0], float)
+    traj = RampedExcitation(FourierTrajectory(q0, np.array(EXCITE_A), np.array(EXCITE_B), f0=0.1), ramp=10.0)
+    t = np.arange(0.0, traj.t_end + 1e-9, 1.0 / rate_hz)
+    res = simulate_rig(arm, rig, traj, t, g=sc.field.g, rtol=rtol, atol=rtol)
+    return dict(arm=arm, rig=rig, res=res, g=sc.field.g, design=RigDesign.from_rig(arm, rig, sc.field.g))
 
 
 def as_designed(sc, arm, rig, delta: float = -0.005):

@@ -1,7 +1,7 @@
 """The model of the rig the log came from (zerog.groundtest.rigmodel) against zerog.rig.simulate_rig, the rig in
 the loop: paper-rig's own rig (2 Hz rotation and 3 Hz linear servos with their speed and acceleration limits,
 50 Hz sampled measurement, 5 ms latency) with joint friction and δ = −1.2 % on link 2, noise-free, along the
-`zerog excite --scenario paper-rig` excitation (its default design, seed 0: the coefficients below; 10 s ramps
+`zerog excite --scenario paper-rig` excitation (its default design, seed 0: coverage_helpers.EXCITE_A/B; 10 s ramps
 and one 10 s period), logged at 100 Hz (the issue's log) and, from the same run, at 200 Hz.
 
 The simulation runs once per module (about a minute on one core): it is the only independent source of a log of
@@ -16,40 +16,12 @@ import types
 import numpy as np
 import pytest
 
-import zerog
 from zerog.groundtest.differentiation import differentiate, smoothing_noise_std
-from zerog.groundtest.excitation import FourierTrajectory, RampedExcitation
-from zerog.groundtest.identification import RigDesign, identify, parameter_scale
+from zerog.groundtest.identification import identify, parameter_scale
 from zerog.groundtest.rigmodel import SERVO_PARAMS, _Columns, prepare_replay, refine, replay_servos
 
-FRICTION = [(0.3, 0.2), (0.2, 0.1), (0.1, 0.05)]
-#: `zerog excite --scenario paper-rig` (3 harmonics of 0.1 Hz, seed 0), its Fourier coefficients (rad)
-EXCITE_A = [[0.09623337421354763, -0.02877978968550161, 0.07575995869934506],
-            [-0.01640181148051176, -0.04944484667316875, 0.01268001963690465],
-            [0.16031246001037605, 0.15726928251527264, -0.01656105143795169]]
-EXCITE_B = [[-0.08349064195120857, -0.04704605128920859, -0.06608106287157728],
-            [-0.23804307330519534, 0.003166030742177, -0.13301253296336357],
-            [-0.08751128834312777, 0.04652888367750049, -0.02073125955334972]]
+from coverage_helpers import check, coverage, rig_in_the_loop_log
 
-
-def make_log(rtol=1e-10, rate_hz=100.0):
-    from zerog.rig import BalanceBeam, simulate_rig
-    from zerog.scenario import load
-
-    sc = load("paper-rig")
-    arm = zerog.Arm([dataclasses.replace(lk, viscous=b, coulomb=c) for lk, (b, c) in zip(sc.arm.links, FRICTION)],
-                    name=sc.arm.name)
-    sus = list(sc.rig.suspensions)
-    s = sus[0]
-    sus[0] = dataclasses.replace(s, unloader=BalanceBeam.matching(arm.links[s.link].mass + s.hook_mass,
-                                                                  s.unloader.reflected_mass, unloading_error=-0.012))
-    rig = dataclasses.replace(sc.rig, suspensions=tuple(sus),
-                              measurement=dataclasses.replace(sc.rig.measurement, noise_rad=0.0))
-    q0 = np.asarray(sc.trajectory(sc.t[0])[0], float)
-    traj = RampedExcitation(FourierTrajectory(q0, np.array(EXCITE_A), np.array(EXCITE_B), f0=0.1), ramp=10.0)
-    t = np.arange(0.0, traj.t_end + 1e-9, 1.0 / rate_hz)
-    res = simulate_rig(arm, rig, traj, t, g=sc.field.g, rtol=rtol, atol=rtol)
-    return dict(arm=arm, rig=rig, res=res, g=sc.field.g, design=RigDesign.from_rig(arm, rig, sc.field.g))
 
 
 _FIELDS = ("t", "q", "qd", "qdd", "tau", "boom", "boom_rate", "boom_acc", "carriage", "carriage_rate", "carriage_acc")
@@ -57,7 +29,7 @@ _FIELDS = ("t", "q", "qd", "qdd", "tau", "boom", "boom_rate", "boom_acc", "carri
 
 @pytest.fixture(scope="module")
 def rig_log():
-    L = make_log(rate_hz=200.0)
+    L = rig_in_the_loop_log(rate_hz=200.0)
     L["res200"] = L["res"]
     L["res"] = res = types.SimpleNamespace(**{f: getattr(L["res200"], f)[::2] for f in _FIELDS})
     d = differentiate(res.t, res.q)
@@ -199,8 +171,6 @@ def test_coverage_with_angle_and_torque_noise(rig_log, sigma_q):
     [0.90 − 3√(0.09/N), 0.99 + 3√(0.0099/N)] (N ≈ 1900 for 100 seeds: [0.879, 0.997]; N ≈ 230 for 12:
     [0.841, 0.995]); each parameter called identified on ≥ 20
     seeds likewise for its own N (N = 100: [0.81, 1])."""
-    from coverage_helpers import check, coverage
-
     from zerog.scenario import load
 
     res = rig_log["res"]
