@@ -82,7 +82,7 @@ from ..arm import Arm, friction_torque
 from ..dynamics.rnea import pack, rnea, rnea_mass_matrix
 from ..fields import Ground, Offload, Orbit, loads, target_gravity
 from ..kinematics import as_joint_array
-from ..trajectory import MinimumJerk, Trapezoidal, UniformAcceleration, _ThroughWaypoints
+from ..trajectory import MinimumJerk, Trapezoidal, UniformAcceleration, ThroughWaypoints
 from ..tables import dataset, frame, html_rig_summary
 from ..report.rig import summary
 from .geometry import RigGeometry
@@ -148,7 +148,7 @@ def motion_breakpoints(trajectory, t0: float, t_end: float) -> np.ndarray:
     if isinstance(trajectory, Trapezoidal):
         T, tb = trajectory.duration, trajectory.blend_time
         pts = [trajectory.t0, trajectory.t0 + T, *(trajectory.t0 + tb), *(trajectory.t0 + T - tb)]
-    elif isinstance(trajectory, _ThroughWaypoints):
+    elif isinstance(trajectory, ThroughWaypoints):
         pts = list(trajectory.times)
     elif isinstance(trajectory, MinimumJerk):
         pts = [trajectory.t0, trajectory.t0 + trajectory.duration]

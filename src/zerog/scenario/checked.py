@@ -18,7 +18,7 @@ import hashlib
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from .. import __version__
-from ..dynamics._cache import cache_dir
+from ..dynamics.lagrange import cache_dir
 
 __all__ = ["mark", "passed", "record"]
 

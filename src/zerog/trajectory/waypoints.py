@@ -12,7 +12,7 @@ from .base import (Trajectory, _ACC, _VEL, _derivative_coeffs, _frozen, _numbers
                    _times_and_waypoints)
 
 
-class _ThroughWaypoints(Trajectory):
+class ThroughWaypoints(Trajectory):
     """Shared by the piecewise polynomials: ``times`` (K,), ``waypoints`` (K, n), ``_coeffs``."""
 
     @property
@@ -32,7 +32,7 @@ class _ThroughWaypoints(Trajectory):
 
 
 @dataclass(frozen=True, eq=False)
-class Cubic(_ThroughWaypoints):
+class Cubic(ThroughWaypoints):
     """Clamped cubic spline through waypoints, one per joint.
 
     On segment k, t_k ≤ t ≤ t_(k+1), with h_k = t_(k+1) − t_k, τ = t − t_k,
@@ -135,7 +135,7 @@ def _clamped_slopes(h: np.ndarray, delta: np.ndarray, v0: np.ndarray, v1: np.nda
 
 
 @dataclass(frozen=True, eq=False)
-class Quintic(_ThroughWaypoints):
+class Quintic(ThroughWaypoints):
     """Piecewise quintic through waypoints with a velocity and acceleration at each.
 
     On segment k, with h = t_(k+1) − t_k, τ = t − t_k and the boundary values
@@ -228,7 +228,7 @@ class Quintic(_ThroughWaypoints):
 
 
 @dataclass(frozen=True, eq=False)
-class Table(_ThroughWaypoints):
+class Table(ThroughWaypoints):
     """A tabulated motion: one row of joint values (and optionally velocities and accelerations) per time.
 
     The interpolation, stated:
