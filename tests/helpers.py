@@ -17,6 +17,8 @@ Nothing here takes a reference value from the code under test.
 from __future__ import annotations
 
 import copy
+import csv
+import io
 import math
 import tomllib
 from functools import lru_cache
@@ -288,3 +290,14 @@ def paper_rig_variant(changes: dict, *, duration: float, samples: int, file: str
             node = node[int(k)] if k.isdigit() else node.setdefault(k, {})
         node[keys[-1]] = v
     return from_data(d, file=file)
+
+
+def csv_module_text(header, rows) -> bytes:
+    """The reference for zerog's CSV files: Python's csv writer, each number as repr(float) (what
+    zerog.report.files.csv_bytes documents)."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    for row in rows:
+        w.writerow([repr(float(x)) for x in row])
+    return buf.getvalue().encode("utf-8")

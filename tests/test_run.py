@@ -12,7 +12,7 @@ import zerog
 from zerog import job
 from zerog.report import figures as F
 from zerog.scenario import load, loads_text
-from helpers import HANG_S
+from helpers import HANG_S, csv_module_text
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -88,24 +88,12 @@ def test_csv_torques_match_an_independent_evaluation(paper_run):
     assert np.max(np.abs(parts - model)) < 1e-15
 
 
-def _csv_writer_text(header, rows) -> bytes:
-    """Python's csv writer, each number as repr(float): what zerog.report.files.csv_bytes documents."""
-    import io
-
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(header)
-    for row in rows:
-        w.writerow([repr(float(x)) for x in row])
-    return buf.getvalue().encode("utf-8")
-
-
 def test_run_timeseries_is_the_csv_writers_text(paper_run):
     """Re-serialising the run's own CSV numbers through the csv writer gives the file back byte for byte."""
     out, _ = paper_run
     data = (out / "timeseries.csv").read_bytes()
     rows = list(csv.reader(data.decode("utf-8").splitlines()))
-    assert _csv_writer_text(rows[0], np.array(rows[1:], dtype=float)) == data
+    assert csv_module_text(rows[0], np.array(rows[1:], dtype=float)) == data
 
 
 def test_figures_have_the_expected_axes():

@@ -1,8 +1,6 @@
 """The cheaper ways `zerog run` writes its outputs give the same files: CSV text, figures that fit their canvas,
 the mass-matrix check of a scenario (issue 22: nothing paid twice, no figure's numbers changed)."""
 
-import csv
-import io
 
 import numpy as np
 import pytest
@@ -13,15 +11,7 @@ from zerog.errors import SingularMassMatrixError
 from zerog.report import figures as F
 from zerog.report.files import csv_bytes
 
-
-def _csv_module_text(header, rows) -> bytes:
-    """The reference: Python's csv writer, each number as repr(float) (what csv_bytes documents)."""
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(header)
-    for row in rows:
-        w.writerow([repr(float(x)) for x in row])
-    return buf.getvalue().encode("utf-8")
+from helpers import csv_module_text
 
 
 def test_csv_bytes_of_a_table_are_the_csv_writers_text():
@@ -30,9 +20,9 @@ def test_csv_bytes_of_a_table_are_the_csv_writers_text():
     table[0, :6] = [np.nan, np.inf, -np.inf, -0.0, 5e-324, 1.0]
     header = ["t_s", "a,b", 'q"uote'] + [f"c{i}" for i in range(6)]
     got = csv_bytes(header, table)
-    assert got == _csv_module_text(header, table)
+    assert got == csv_module_text(header, table)
     assert got == csv_bytes(header, [list(r) for r in table])  # the general path (rows as lists) agrees
-    assert csv_bytes(header, table[:0]) == _csv_module_text(header, [])
+    assert csv_bytes(header, table[:0]) == csv_module_text(header, [])
 
 
 def _figure(k: int):
