@@ -60,7 +60,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import IdentificationError, TrajectoryError
-from ..trajectory import Trajectory
+from ..trajectory import FromStart, Trajectory
 from ..kinematics import frames, joint_axes
 from ..linalg import guarded
 from .identification import RigDesign, regressor, servo_lag
@@ -76,7 +76,7 @@ __all__ = ["FourierTrajectory", "RampedExcitation", "Excitation", "Limit", "desi
 
 
 @dataclass(frozen=True, eq=False)
-class FourierTrajectory(Trajectory):
+class FourierTrajectory(FromStart):
     """Swevers' finite Fourier series (module docstring). Periodic; held at its t_end state outside the span.
 
     Parameters
@@ -123,14 +123,6 @@ class FourierTrajectory(Trajectory):
         object.__setattr__(self, "f0", float(self.f0))
         object.__setattr__(self, "duration", dur)
         object.__setattr__(self, "t0", float(self.t0))
-
-    @property
-    def n(self) -> int:
-        return self.q0.size
-
-    @property
-    def t_end(self) -> float:
-        return self.t0 + self.duration
 
     @property
     def harmonics(self) -> int:

@@ -50,7 +50,7 @@ from __future__ import annotations
 
 from .base import (_POS, _VEL, _ACC, CROSSING_TOL, _numbers, _scalar, _joint_vector, _per_joint, _times_and_waypoints,
                    _frozen, _as_times, Trajectory, _limit_message, _derivative_coeffs, _horner, _piecewise)
-from .profiles import _FromStart, UniformAcceleration, Trapezoidal, MinimumJerk
+from .profiles import FromStart, UniformAcceleration, Trapezoidal, MinimumJerk
 from .waypoints import ThroughWaypoints, Cubic, _clamped_slopes, Quintic, Table
 
 __all__ = ["Trajectory", "UniformAcceleration", "Trapezoidal", "Cubic", "Quintic", "MinimumJerk", "Table"]

@@ -14,7 +14,7 @@ from .base import Trajectory, _ACC, _POS, _VEL, _frozen, _joint_vector, _per_joi
 # ---------------------------------------------------------------------------
 
 
-class _FromStart(Trajectory):
+class FromStart(Trajectory):
     """Shared by the profiles set by a start posture ``q0`` (n,), a start time ``t0`` and a ``duration``."""
 
     @property
@@ -27,7 +27,7 @@ class _FromStart(Trajectory):
 
 
 @dataclass(frozen=True, eq=False)
-class UniformAcceleration(_FromStart):
+class UniformAcceleration(FromStart):
     """Every joint at constant acceleration: the seed paper's motion.
 
     With τ = t − t0 ≥ 0::
@@ -91,7 +91,7 @@ class UniformAcceleration(_FromStart):
 
 
 @dataclass(frozen=True, eq=False)
-class Trapezoidal(_FromStart):
+class Trapezoidal(FromStart):
     """Rest to rest, trapezoidal velocity per joint, all joints finishing together.
 
     One joint alone, distance D = |q1 − q0|, limits v_max, a_max: it
@@ -201,7 +201,7 @@ class Trapezoidal(_FromStart):
 
 
 @dataclass(frozen=True, eq=False)
-class MinimumJerk(_FromStart):
+class MinimumJerk(FromStart):
     """Minimum-jerk point-to-point motion (Flash & Hogan 1985), rest to rest.
 
     With T = ``duration``, s = (t − t0)/T ∈ [0, 1] and Δ = q1 − q0::
